@@ -1,0 +1,71 @@
+//! "Did you mean" suggestions: the closest candidate by edit distance,
+//! case-insensitively, when it is close enough to be a plausible typo.
+
+/// Optimal string alignment distance (Levenshtein plus adjacent swaps).
+pub fn distance(a: &str, b: &str) -> usize {
+    let a: Vec<char> = a.chars().flat_map(char::to_lowercase).collect();
+    let b: Vec<char> = b.chars().flat_map(char::to_lowercase).collect();
+    let (n, m) = (a.len(), b.len());
+    let mut d = vec![vec![0usize; m + 1]; n + 1];
+    for (i, row) in d.iter_mut().enumerate() {
+        row[0] = i;
+    }
+    for j in 0..=m {
+        d[0][j] = j;
+    }
+    for i in 1..=n {
+        for j in 1..=m {
+            let cost = usize::from(a[i - 1] != b[j - 1]);
+            d[i][j] = (d[i - 1][j] + 1).min(d[i][j - 1] + 1).min(d[i - 1][j - 1] + cost);
+            if i > 1 && j > 1 && a[i - 1] == b[j - 2] && a[i - 2] == b[j - 1] {
+                d[i][j] = d[i][j].min(d[i - 2][j - 2] + 1);
+            }
+        }
+    }
+    d[n][m]
+}
+
+fn normalized(s: &str) -> String {
+    s.chars().filter(|c| !matches!(c, '-' | '_' | '?' | ':')).flat_map(char::to_lowercase).collect()
+}
+
+/// The candidate closest to `name`, if plausibly a typo of it. Names that
+/// differ only by `-`/`_` or by an `is-` prefix (`is-lifted` vs `lifted`)
+/// count as close, since those are the slips LLM-written domains make.
+pub fn closest<'c>(name: &str, candidates: impl IntoIterator<Item = &'c str>) -> Option<&'c str> {
+    let target = normalized(name);
+    let stripped = |s: &str| -> String { normalized(s.strip_prefix("is-").or_else(|| s.strip_prefix("is_")).unwrap_or(s)) };
+    let mut best: Option<(usize, &str)> = None;
+    for c in candidates {
+        if c.eq_ignore_ascii_case(name) {
+            continue;
+        }
+        let nc = normalized(c);
+        let dist = if nc == target || stripped(c) == stripped(name) { 0 } else { distance(&target, &nc) };
+        let limit = (target.chars().count().max(nc.chars().count()) / 3).max(1);
+        if dist <= limit && best.is_none_or(|(d, _)| dist < d) {
+            best = Some((dist, c));
+        }
+    }
+    best.map(|(_, c)| c)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn finds_typos_and_prefix_slips() {
+        assert_eq!(closest("is-lifted", ["lifted", "is-open"]), Some("lifted"));
+        assert_eq!(closest("on-tabel", ["on-table", "clear"]), Some("on-table"));
+        assert_eq!(closest("lift_block", ["lift-block"]), Some("lift-block"));
+        assert_eq!(closest("xyz", ["on-table", "clear"]), None);
+        assert_eq!(closest(":predicate", [":predicates", ":types"]), Some(":predicates"));
+    }
+
+    #[test]
+    fn distance_counts_swaps_as_one() {
+        assert_eq!(distance("abcd", "abdc"), 1);
+        assert_eq!(distance("", "abc"), 3);
+    }
+}
