@@ -1,1 +1,26 @@
-//! placeholder
+//! `bladec-compiler`: the meaning of BPDDL. It resolves names, checks types,
+//! kinds, levels and behavior bodies, and lowers the AST of `bladec-grammar`
+//! into the typed, serializable IR that the planner, runtime and tools read.
+//! It depends only on `bladec-grammar`; it does no IO and no printing (the
+//! CLI and the LSP render its diagnostics).
+//!
+//! Entry point: [`check`] on in-memory texts. Modules, in pipeline order:
+//! `stdlib` (the primitive library), `types` (hierarchy), `resolve` (terms,
+//! atoms, formulas, effects), `body` (primitive sequences), `domain` and
+//! `problem` (lowering), `lints` (whole-domain checks), `ir` (the output).
+
+mod analysis;
+mod body;
+mod domain;
+pub mod intern;
+pub mod ir;
+mod lints;
+mod problem;
+mod resolve;
+pub mod stdlib;
+pub mod types;
+
+pub use analysis::{check, Analysis, Input};
+pub use bladec_grammar::{Code, Diagnostic, FileId, Severity, Span};
+pub use body::shape_text;
+pub use domain::KNOWN_REQUIREMENTS;

@@ -549,7 +549,15 @@ impl<'a> Builder<'a> {
                     Some(SExpr::Atom(n)) if n.kind == Tok::Number => {
                         key_span = key.span.to(n.span);
                         match self.text(n).parse::<u32>() {
-                            Ok(v) => level = v,
+                            Ok(v) if v >= 2 => level = v,
+                            Ok(v) => {
+                                self.err(
+                                    Diagnostic::new(Code::BadLevel, key.span.to(n.span), format!("`:precondition-level {v}` is not allowed"))
+                                        .label("levels given this way start at 2")
+                                        .help("level 1 is the plain `:precondition`, the part the planner searches over"),
+                                );
+                                level = 0;
+                            }
                             Err(_) => {
                                 self.err(
                                     Diagnostic::new(Code::BadLevel, n.span, format!("`{}` is not a precondition level", self.text(n)))

@@ -70,9 +70,8 @@ codes! {
     GeometricInLevelOne = "E0111", Error, "a geometric predicate in a level-1 precondition";
     BadLevel = "E0112", Error, "an invalid precondition level";
     DerivedMisuse = "E0113", Error, "a derived predicate used where only basic predicates may appear";
-    ContradictoryEffect = "E0114", Error, "an effect that both adds and deletes the same atom";
-    FreeVariable = "E0115", Error, "a variable in a problem's initial state or goal that no quantifier binds";
-    NumericMisuse = "E0116", Error, "a numeric expression where it does not belong, or a malformed one";
+    FreeVariable = "E0114", Error, "a variable in a problem's initial state or goal that no quantifier binds";
+    NumericMisuse = "E0115", Error, "a numeric expression where it does not belong, or a malformed one";
     // Behavior bodies.
     UnknownPrimitive = "E0201", Error, "a body step that is not a contact primitive";
     PrimitiveArity = "E0202", Error, "a contact primitive given more arguments than it takes";
@@ -87,7 +86,7 @@ codes! {
     MissingBody = "W0006", Warning, "a behavior without a `:body`";
     ShadowedVariable = "W0007", Warning, "a quantified variable that hides an outer one";
     UnreachableVisibility = "W0008", Warning, "a visibility predicate that no behavior can make true";
-    BodyArgumentNotParameter = "W0009", Warning, "a body argument that is a constant rather than a parameter";
+    ContradictoryEffect = "W0009", Warning, "an effect that both adds and deletes the same atom";
 }
 
 impl std::fmt::Display for Code {

@@ -1,0 +1,106 @@
+//! `bladec check DOMAIN [PROBLEM ...]`.
+
+use super::{use_color, EXIT_ERRORS, EXIT_OK, EXIT_USAGE};
+use crate::files::Files;
+use crate::{render, ColorChoice, Emit, Format};
+use bladec_compiler::{check, Input};
+use bladec_grammar::Severity;
+use std::io::Write;
+use std::path::PathBuf;
+
+pub struct Options {
+    pub domain: PathBuf,
+    pub problems: Vec<PathBuf>,
+    pub format: Format,
+    pub emit: Option<Emit>,
+    pub out: Option<PathBuf>,
+    pub deny_warnings: bool,
+    pub color: ColorChoice,
+}
+
+pub fn run(opts: &Options) -> u8 {
+    let mut files = Files::new();
+    let mut ids = Vec::new();
+    for path in std::iter::once(&opts.domain).chain(&opts.problems) {
+        match files.read(path) {
+            Ok(id) => ids.push(id),
+            Err(e) => {
+                eprintln!("error: {e}");
+                return EXIT_USAGE;
+            }
+        }
+    }
+    let inputs: Vec<Input> = ids.iter().map(|&id| Input { file: id, text: &files.get(id).text }).collect();
+    let mut analysis = check(inputs[0], &inputs[1..]);
+    if opts.deny_warnings {
+        for d in &mut analysis.diagnostics {
+            d.severity = Severity::Error;
+        }
+    }
+    let errors = analysis.error_count();
+    let warnings = analysis.warning_count();
+    match opts.format {
+        Format::Json => {
+            let diagnostics: Vec<_> = analysis.diagnostics.iter().map(|d| render::json(&files, d)).collect();
+            let doc = serde_json::json!({ "diagnostics": diagnostics });
+            println!("{}", serde_json::to_string_pretty(&doc).unwrap_or_default());
+        }
+        Format::Human => {
+            let color = use_color(opts.color);
+            let mut err = std::io::stderr().lock();
+            for d in &analysis.diagnostics {
+                let _ = render::human(&files, d, color, &mut err);
+            }
+            let summary = match (errors, warnings) {
+                (0, 0) => None,
+                (e, w) => Some(format!("{} error{}, {} warning{}", e, if e == 1 { "" } else { "s" }, w, if w == 1 { "" } else { "s" })),
+            };
+            if let Some(domain) = &analysis.domain {
+                let name = domain.name_of(domain.name);
+                let what = format!(
+                    "domain `{name}`: {} behaviors, {} predicates, {} types; {} problem{}",
+                    domain.actions.len(),
+                    domain.predicates.len(),
+                    domain.types.len(),
+                    analysis.problems.len(),
+                    if analysis.problems.len() == 1 { "" } else { "s" }
+                );
+                let _ = match summary {
+                    Some(s) if errors > 0 => writeln!(err, "error: {s} ({what})"),
+                    Some(s) => writeln!(err, "checked {what}; {s}"),
+                    None => writeln!(err, "ok: {what}"),
+                };
+            } else if let Some(s) = summary {
+                let _ = writeln!(err, "error: {s}");
+            }
+        }
+    }
+    if let Some(Emit::Ir) = opts.emit {
+        if errors > 0 {
+            eprintln!("error: the IR is not written because the input has errors");
+            return EXIT_ERRORS;
+        }
+        let doc = serde_json::json!({ "domain": analysis.domain, "problems": analysis.problems });
+        let text = match serde_json::to_string_pretty(&doc) {
+            Ok(t) => t + "\n",
+            Err(e) => {
+                eprintln!("error: cannot serialize the IR: {e}");
+                return EXIT_USAGE;
+            }
+        };
+        match &opts.out {
+            Some(path) => {
+                if let Err(e) = crate::atomic::write(path, text.as_bytes()) {
+                    eprintln!("error: cannot write `{}`: {e}", path.display());
+                    return EXIT_USAGE;
+                }
+            }
+            None => print!("{text}"),
+        }
+    }
+    if errors > 0 {
+        EXIT_ERRORS
+    } else {
+        EXIT_OK
+    }
+}

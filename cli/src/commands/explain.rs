@@ -1,0 +1,30 @@
+//! `bladec explain [CODE]`.
+
+use super::{EXIT_OK, EXIT_USAGE};
+use bladec_grammar::Code;
+
+pub fn run(code: Option<&str>) -> u8 {
+    match code {
+        None => {
+            for c in Code::ALL {
+                println!("{}  {}", c.as_str(), c.title());
+            }
+            EXIT_OK
+        }
+        Some(s) => match Code::from_str(s) {
+            Some(c) => {
+                let sev = match c.default_severity() {
+                    bladec_grammar::Severity::Error => "error",
+                    bladec_grammar::Severity::Warning => "warning",
+                };
+                println!("{} ({sev}): {}", c.as_str(), c.title());
+                println!("See docs/language.md for the rules behind it.");
+                EXIT_OK
+            }
+            None => {
+                eprintln!("error: unknown diagnostic code `{s}`; `bladec explain` lists them all");
+                EXIT_USAGE
+            }
+        },
+    }
+}
