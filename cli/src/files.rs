@@ -24,13 +24,14 @@ pub struct ReadError {
 
 impl std::fmt::Display for ReadError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let hint = match self.error.kind() {
-            std::io::ErrorKind::NotFound => " (no such file)",
-            std::io::ErrorKind::PermissionDenied => " (permission denied)",
-            std::io::ErrorKind::InvalidData => " (not UTF-8 text)",
-            _ => "",
+        let why = match self.error.kind() {
+            std::io::ErrorKind::NotFound => "no such file".to_string(),
+            std::io::ErrorKind::PermissionDenied => "permission denied".to_string(),
+            std::io::ErrorKind::IsADirectory => "it is a directory".to_string(),
+            std::io::ErrorKind::InvalidData => format!("not UTF-8 text ({})", self.error),
+            _ => self.error.to_string(),
         };
-        write!(f, "cannot read `{}`: {}{hint}", self.path.display(), self.error)
+        write!(f, "cannot read `{}`: {why}", self.path.display())
     }
 }
 

@@ -1,97 +1,14 @@
-//! `bladec`, the command line of the BLADE toolchain: the top layer. It
-//! parses flags, reads and writes files, renders diagnostics and sets exit
-//! codes; all analysis lives in the crates below (grammar, compiler).
-//!
-//! Exit codes: 0 success, 1 the input has errors (or warnings with
-//! `--deny-warnings`), 2 usage or IO error.
+//! The `bladec` binary: real standard streams wired to [`bladec::run`].
 
-mod atomic;
-mod commands;
-mod files;
-mod render;
-
-use clap::{Parser, Subcommand, ValueEnum};
-use std::path::PathBuf;
+use std::io::IsTerminal;
 use std::process::ExitCode;
 
-#[derive(Parser)]
-#[command(name = "bladec", version, about = "Toolchain for BLADE behavior libraries (.bpddl, a superset of PDDL)")]
-struct Cli {
-    #[command(subcommand)]
-    command: Command,
-}
-
-#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum Format {
-    Human,
-    Json,
-}
-
-#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum ColorChoice {
-    Auto,
-    Always,
-    Never,
-}
-
-#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum Emit {
-    /// The typed IR as JSON, on standard output.
-    Ir,
-}
-
-#[derive(Subcommand)]
-enum Command {
-    /// Parse, resolve and type-check a domain and its problems.
-    Check {
-        /// The domain file (.bpddl or .pddl).
-        domain: PathBuf,
-        /// Problem files, each checked against the domain.
-        problems: Vec<PathBuf>,
-        /// How to print diagnostics.
-        #[arg(long, value_enum, default_value = "human")]
-        format: Format,
-        /// Also write a compiled artifact to standard output.
-        #[arg(long, value_enum)]
-        emit: Option<Emit>,
-        /// Write the emitted artifact to this file (atomically) instead of standard output.
-        #[arg(long, short, requires = "emit")]
-        out: Option<PathBuf>,
-        /// Treat warnings as errors (exit code 1).
-        #[arg(long)]
-        deny_warnings: bool,
-        #[arg(long, value_enum, default_value = "auto")]
-        color: ColorChoice,
-    },
-    /// Pretty-print files in the canonical layout (comments are kept).
-    Fmt {
-        #[arg(required = true)]
-        files: Vec<PathBuf>,
-        /// Rewrite the files in place (atomically) instead of printing.
-        #[arg(long, short, conflicts_with = "check")]
-        write: bool,
-        /// Exit with 1 if any file is not formatted; print nothing else.
-        #[arg(long)]
-        check: bool,
-        /// Line width to fit lists into.
-        #[arg(long, default_value_t = 80)]
-        width: usize,
-    },
-    /// Explain a diagnostic code, or list all codes.
-    Explain {
-        /// A code such as E0101.
-        code: Option<String>,
-    },
-}
-
 fn main() -> ExitCode {
-    let cli = Cli::parse();
-    let code = match cli.command {
-        Command::Check { domain, problems, format, emit, out, deny_warnings, color } => {
-            commands::check::run(&commands::check::Options { domain, problems, format, emit, out, deny_warnings, color })
-        }
-        Command::Fmt { files, write, check, width } => commands::fmt::run(&files, write, check, width),
-        Command::Explain { code } => commands::explain::run(code.as_deref()),
-    };
+    let stdout = std::io::stdout();
+    let stderr = std::io::stderr();
+    let err_is_terminal = stderr.is_terminal();
+    let mut out = stdout.lock();
+    let mut err = stderr.lock();
+    let code = bladec::run(std::env::args_os(), &mut bladec::Io { out: &mut out, err: &mut err, err_is_terminal });
     ExitCode::from(code)
 }

@@ -16,7 +16,7 @@ fn aspan(files: &Files, span: Span) -> AriadneSpan {
 }
 
 /// Writes one diagnostic the way rustc does, with source context.
-pub fn human(files: &Files, d: &Diagnostic, color: bool, out: &mut impl std::io::Write) -> std::io::Result<()> {
+pub fn human(files: &Files, d: &Diagnostic, color: bool, out: &mut dyn std::io::Write) -> std::io::Result<()> {
     let (kind, main_color) = match d.severity {
         Severity::Error => (ReportKind::Error, Color::Red),
         Severity::Warning => (ReportKind::Warning, Color::Yellow),
@@ -35,6 +35,12 @@ pub fn human(files: &Files, d: &Diagnostic, color: bool, out: &mut impl std::io:
     }
     let cache = ariadne::sources(files.iter().map(|(_, f)| (f.path.clone(), f.text.clone())));
     report.finish().write(cache, out)
+}
+
+/// The `--format json` document.
+#[derive(Serialize)]
+pub struct JsonReport {
+    pub diagnostics: Vec<JsonDiagnostic>,
 }
 
 #[derive(Serialize)]

@@ -2,10 +2,9 @@
 
 use super::{use_color, EXIT_ERRORS, EXIT_OK, EXIT_USAGE};
 use crate::files::Files;
-use crate::{render, ColorChoice, Emit, Format};
+use crate::{render, ColorChoice, Emit, Format, Io};
 use bladec_compiler::{check, Input};
 use bladec_grammar::Severity;
-use std::io::Write;
 use std::path::PathBuf;
 
 pub struct Options {
@@ -18,14 +17,14 @@ pub struct Options {
     pub color: ColorChoice,
 }
 
-pub fn run(opts: &Options) -> u8 {
+pub fn run(opts: &Options, io: &mut Io) -> u8 {
     let mut files = Files::new();
     let mut ids = Vec::new();
     for path in std::iter::once(&opts.domain).chain(&opts.problems) {
         match files.read(path) {
             Ok(id) => ids.push(id),
             Err(e) => {
-                eprintln!("error: {e}");
+                let _ = writeln!(io.err, "error: {e}");
                 return EXIT_USAGE;
             }
         }
@@ -41,15 +40,14 @@ pub fn run(opts: &Options) -> u8 {
     let warnings = analysis.warning_count();
     match opts.format {
         Format::Json => {
-            let diagnostics: Vec<_> = analysis.diagnostics.iter().map(|d| render::json(&files, d)).collect();
-            let doc = serde_json::json!({ "diagnostics": diagnostics });
-            println!("{}", serde_json::to_string_pretty(&doc).unwrap_or_default());
+            let doc = render::JsonReport { diagnostics: analysis.diagnostics.iter().map(|d| render::json(&files, d)).collect() };
+            let _ = writeln!(io.out, "{}", serde_json::to_string_pretty(&doc).unwrap_or_default());
         }
         Format::Human => {
-            let color = use_color(opts.color);
-            let mut err = std::io::stderr().lock();
+            let color = use_color(opts.color, io);
+            let err = &mut *io.err;
             for d in &analysis.diagnostics {
-                let _ = render::human(&files, d, color, &mut err);
+                let _ = render::human(&files, d, color, err);
             }
             let summary = match (errors, warnings) {
                 (0, 0) => None,
@@ -77,25 +75,32 @@ pub fn run(opts: &Options) -> u8 {
     }
     if let Some(Emit::Ir) = opts.emit {
         if errors > 0 {
-            eprintln!("error: the IR is not written because the input has errors");
+            let _ = writeln!(io.err, "error: the IR is not written because the input has errors");
             return EXIT_ERRORS;
         }
-        let doc = serde_json::json!({ "domain": analysis.domain, "problems": analysis.problems });
+        #[derive(serde::Serialize)]
+        struct IrDocument<'a> {
+            domain: &'a Option<bladec_compiler::ir::Domain>,
+            problems: &'a [bladec_compiler::ir::Problem],
+        }
+        let doc = IrDocument { domain: &analysis.domain, problems: &analysis.problems };
         let text = match serde_json::to_string_pretty(&doc) {
             Ok(t) => t + "\n",
             Err(e) => {
-                eprintln!("error: cannot serialize the IR: {e}");
+                let _ = writeln!(io.err, "error: cannot serialize the IR: {e}");
                 return EXIT_USAGE;
             }
         };
         match &opts.out {
             Some(path) => {
                 if let Err(e) = crate::atomic::write(path, text.as_bytes()) {
-                    eprintln!("error: cannot write `{}`: {e}", path.display());
+                    let _ = writeln!(io.err, "error: cannot write `{}`: {e}", path.display());
                     return EXIT_USAGE;
                 }
             }
-            None => print!("{text}"),
+            None => {
+                let _ = write!(io.out, "{text}");
+            }
         }
     }
     if errors > 0 {

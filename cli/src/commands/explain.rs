@@ -1,13 +1,14 @@
 //! `bladec explain [CODE]`.
 
 use super::{EXIT_OK, EXIT_USAGE};
+use crate::Io;
 use bladec_grammar::Code;
 
-pub fn run(code: Option<&str>) -> u8 {
+pub fn run(code: Option<&str>, io: &mut Io) -> u8 {
     match code {
         None => {
             for c in Code::ALL {
-                println!("{}  {}", c.as_str(), c.title());
+                let _ = writeln!(io.out, "{}  {}", c.as_str(), c.title());
             }
             EXIT_OK
         }
@@ -17,12 +18,12 @@ pub fn run(code: Option<&str>) -> u8 {
                     bladec_grammar::Severity::Error => "error",
                     bladec_grammar::Severity::Warning => "warning",
                 };
-                println!("{} ({sev}): {}", c.as_str(), c.title());
-                println!("See docs/language.md for the rules behind it.");
+                let _ = writeln!(io.out, "{} ({sev}): {}", c.as_str(), c.title());
+                let _ = writeln!(io.out, "See docs/language.md for the rules behind it.");
                 EXIT_OK
             }
             None => {
-                eprintln!("error: unknown diagnostic code `{s}`; `bladec explain` lists them all");
+                let _ = writeln!(io.err, "error: unknown diagnostic code `{s}`; `bladec explain` lists them all");
                 EXIT_USAGE
             }
         },

@@ -1,0 +1,116 @@
+//! `bladec` (library part of the CLI crate): the top layer. It parses
+//! flags, reads and writes files, renders diagnostics and sets exit codes;
+//! all analysis lives in the crates below (grammar, compiler). It may depend
+//! on every other bladec crate. The binary (`main.rs`) only wires real
+//! stdout/stderr to [`run`], so tests drive the whole CLI in-process.
+//!
+//! Exit codes: 0 success, 1 the input has errors (or warnings with
+//! `--deny-warnings`), 2 usage or IO error.
+
+pub mod atomic;
+mod commands;
+pub mod files;
+pub mod render;
+
+use clap::{Parser, Subcommand, ValueEnum};
+use std::path::PathBuf;
+use std::ffi::OsString;
+use std::io::Write;
+
+#[derive(Parser)]
+#[command(name = "bladec", version, about = "Toolchain for BLADE behavior libraries (.bpddl, a superset of PDDL)")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Format {
+    Human,
+    Json,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ColorChoice {
+    Auto,
+    Always,
+    Never,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Emit {
+    /// The typed IR as JSON, on standard output.
+    Ir,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Parse, resolve and type-check a domain and its problems.
+    Check {
+        /// The domain file (.bpddl or .pddl).
+        domain: PathBuf,
+        /// Problem files, each checked against the domain.
+        problems: Vec<PathBuf>,
+        /// How to print diagnostics.
+        #[arg(long, value_enum, default_value = "human")]
+        format: Format,
+        /// Also write a compiled artifact to standard output.
+        #[arg(long, value_enum)]
+        emit: Option<Emit>,
+        /// Write the emitted artifact to this file (atomically) instead of standard output.
+        #[arg(long, short, requires = "emit")]
+        out: Option<PathBuf>,
+        /// Treat warnings as errors (exit code 1).
+        #[arg(long)]
+        deny_warnings: bool,
+        #[arg(long, value_enum, default_value = "auto")]
+        color: ColorChoice,
+    },
+    /// Pretty-print files in the canonical layout (comments are kept).
+    Fmt {
+        #[arg(required = true)]
+        files: Vec<PathBuf>,
+        /// Rewrite the files in place (atomically) instead of printing.
+        #[arg(long, short, conflicts_with = "check")]
+        write: bool,
+        /// Exit with 1 if any file is not formatted; print nothing else.
+        #[arg(long)]
+        check: bool,
+        /// Line width to fit lists into.
+        #[arg(long, default_value_t = 80)]
+        width: usize,
+    },
+    /// Explain a diagnostic code, or list all codes.
+    Explain {
+        /// A code such as E0101.
+        code: Option<String>,
+    },
+}
+
+/// Where a run writes: standard output and error, and whether error is a
+/// terminal (for `--color auto`).
+pub struct Io<'a> {
+    pub out: &'a mut dyn Write,
+    pub err: &'a mut dyn Write,
+    pub err_is_terminal: bool,
+}
+
+/// Runs the CLI on `args` (including the program name); returns the exit code.
+pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>, io: &mut Io) -> u8 {
+    let cli = match Cli::try_parse_from(args) {
+        Ok(cli) => cli,
+        Err(e) => {
+            let code = if e.use_stderr() { commands::EXIT_USAGE } else { commands::EXIT_OK };
+            let text = if io.err_is_terminal { e.render().ansi().to_string() } else { e.render().to_string() };
+            let _ = if e.use_stderr() { write!(io.err, "{text}") } else { write!(io.out, "{text}") };
+            return code;
+        }
+    };
+    match cli.command {
+        Command::Check { domain, problems, format, emit, out, deny_warnings, color } => {
+            commands::check::run(&commands::check::Options { domain, problems, format, emit, out, deny_warnings, color }, io)
+        }
+        Command::Fmt { files, write, check, width } => commands::fmt::run(&files, write, check, width, io),
+        Command::Explain { code } => commands::explain::run(code.as_deref(), io),
+    }
+}
