@@ -1,9 +1,52 @@
-//! `bladec fmt FILE...` (placeholder until the formatter lands).
+//! `bladec fmt FILE...`: print, rewrite (`--write`, atomically) or verify
+//! (`--check`) the canonical layout. Files with syntax errors are never
+//! rewritten; their diagnostics are shown instead.
 
-use crate::Io;
+use super::{EXIT_ERRORS, EXIT_OK, EXIT_USAGE};
+use crate::files::Files;
+use crate::{render, Io};
+use bladec_compiler::fmt::{format_file, FormatError, FormatOptions};
 use std::path::PathBuf;
 
-pub fn run(_files: &[PathBuf], _write: bool, _check: bool, _width: usize, io: &mut Io) -> u8 {
-    let _ = writeln!(io.err, "error: fmt is not wired yet");
-    2
+pub fn run(paths: &[PathBuf], write: bool, check: bool, width: usize, io: &mut Io) -> u8 {
+    let opts = FormatOptions { width, ..FormatOptions::default() };
+    let mut files = Files::new();
+    let mut status = EXIT_OK;
+    for path in paths {
+        let id = match files.read(path) {
+            Ok(id) => id,
+            Err(e) => {
+                let _ = writeln!(io.err, "error: {e}");
+                return EXIT_USAGE;
+            }
+        };
+        let text = &files.get(id).text;
+        match format_file(id, text, &opts) {
+            Ok(formatted) => {
+                if check {
+                    if &formatted != text {
+                        let _ = writeln!(io.err, "{} is not formatted", path.display());
+                        status = EXIT_ERRORS;
+                    }
+                } else if write {
+                    if &formatted != text {
+                        if let Err(e) = crate::atomic::write(path, formatted.as_bytes()) {
+                            let _ = writeln!(io.err, "error: cannot write `{}`: {e}", path.display());
+                            return EXIT_USAGE;
+                        }
+                    }
+                } else {
+                    let _ = write!(io.out, "{formatted}");
+                }
+            }
+            Err(FormatError::Syntax(diags)) => {
+                status = EXIT_ERRORS;
+                for d in &diags {
+                    let _ = render::human(&files, d, io.err_is_terminal, io.err);
+                }
+                let _ = writeln!(io.err, "error: `{}` has syntax errors and was not formatted", path.display());
+            }
+        }
+    }
+    status
 }
