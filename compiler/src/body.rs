@@ -63,7 +63,7 @@ pub(crate) fn check_body(r: &mut Resolver, scope: &mut Scope, lib: &PrimitiveLib
         let arity = prim.params.len();
         let mut args = Vec::new();
         for a in s.args.iter().take(arity) {
-            if let Some((t, _)) = r.term(scope, a, Place::Precondition(1)) {
+            if let Some(t) = r.term(scope, a, Place::Precondition(1)) {
                 args.push(t);
             }
         }
@@ -119,7 +119,7 @@ fn gripper_ok(r: &mut Resolver, lib: &PrimitiveLib, def: &BodyDef, src: &[ast::S
                 // Name a primitive that would bridge the two states, if one exists.
                 let bridge = lib.primitives.iter().find(|p| p.from.contains(&prev.to) && from & (1 << p.to.index()) != 0);
                 let hint = match bridge {
-                    Some(b) => format!("after `{prev_name}` the gripper is `{after}`, but `{name}` needs it {needs}; insert `({} ...)` between them, or split the behavior", r.symbols.resolve(b.name)),
+                    Some(b) => format!("after `{prev_name}` the gripper is `{after}`, but `{name}` needs it {needs}; insert `({}{})` between them, or split the behavior", r.symbols.resolve(b.name), if b.params.is_empty() { "" } else { " ..." }),
                     None => format!("after `{prev_name}` the gripper is `{after}`, but `{name}` needs it {needs}"),
                 };
                 d = d.help(hint);

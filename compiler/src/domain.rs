@@ -256,7 +256,7 @@ pub(crate) fn lower(d: &ast::Domain, lib: &ast::PrimitiveLib, diags: &mut Vec<Di
         if x.params.len() != decl_arity {
             let decl_span = r.t.preds[pid.index()].span;
             r.diags.push(
-                Diagnostic::new(Code::WrongArity, x.name.span, format!("derived predicate `{}` has {} parameters here but {} in its declaration", x.name.text, x.params.len(), decl_arity))
+                Diagnostic::new(Code::WrongArity, x.name.span, format!("derived predicate `{}` has {} parameter{} here but {} in its declaration", x.name.text, x.params.len(), if x.params.len() == 1 { "" } else { "s" }, decl_arity))
                     .label("parameter count differs")
                     .with_label(decl_span, "declared here"),
             );

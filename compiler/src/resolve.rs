@@ -158,16 +158,16 @@ impl Resolver<'_> {
         ids
     }
 
-    pub fn term(&mut self, scope: &mut Scope, term: &ast::Term, place: Place) -> Option<(Term, Vec<TypeId>)> {
+    pub fn term(&mut self, scope: &mut Scope, term: &ast::Term, place: Place) -> Option<Term> {
         match term {
             ast::Term::Var(n) => {
                 if let Some(v) = self.symbols.get(&n.text).and_then(|s| scope.lookup(s)) {
                     scope.uses[v.index()] += 1;
-                    return Some((Term::Var(v), scope.vars[v.index()].types.clone()));
+                    return Some(Term::Var(v));
                 }
                 let (code, msg, help) = match place {
                     Place::Init => (Code::FreeVariable, format!("variable `{}` in the initial state", n.text), "the initial state lists ground facts: use an object name".to_string()),
-                    Place::Goal => (Code::UndeclaredVariable, format!("unbound variable `{}`", n.text), "bind it with `(exists (?x - type) ...)` or use an object".to_string()),
+                    Place::Goal => (Code::UndeclaredVariable, format!("unbound variable `{}`", n.text), format!("bind it with `(exists ({} - type) ...)` or use an object", n.text)),
                     _ => (Code::UndeclaredVariable, format!("undeclared variable `{}`", n.text), format!("add it to `:parameters`, e.g. `({} - type)`", n.text)),
                 };
                 let mut d = Diagnostic::new(code, n.span, msg).label("not bound here");
@@ -183,7 +183,7 @@ impl Resolver<'_> {
             }
             ast::Term::Const(n) => {
                 if let Some(&o) = self.symbols.get(&n.text).and_then(|s| self.t.object_index.get(&s)) {
-                    return Some((Term::Object(o), self.t.objects[o.index()].types.clone()));
+                    return Some(Term::Object(o));
                 }
                 let mut d = Diagnostic::new(Code::UndeclaredObject, n.span, format!("undeclared object `{}`", n.text));
                 let candidates: Vec<&str> = self.t.objects.iter().map(|o| self.symbols.resolve(o.name)).collect();
@@ -207,29 +207,33 @@ impl Resolver<'_> {
     }
 
     fn check_args(&mut self, scope: &mut Scope, what: &str, name: &str, decl: &[Param], decl_span: Span, args: &[ast::Term], span: Span, place: Place) -> Option<Vec<Term>> {
+        let t: &Tables = self.t;
         let mut out = Vec::with_capacity(args.len());
         let mut ok = true;
         for (i, a) in args.iter().enumerate() {
-            match self.term(scope, a, place) {
-                Some((term, types)) => {
-                    if let Some(p) = decl.get(i) {
-                        if !self.t.types.compatible(&types, &p.types) {
-                            let d = Diagnostic::new(
-                                Code::TypeMismatch,
-                                a.span(),
-                                format!("type mismatch: `{}` is {}, but {what} `{name}` expects {} here", a.name().text, type_names(self.symbols, self.t, &types), type_names(self.symbols, self.t, &p.types)),
-                            )
-                            .label(format!("has type {}", type_names(self.symbols, self.t, &types)))
-                            .with_label(p.span, format!("parameter {} declared here", i + 1))
-                            .help("no object can have both types, so this can never hold");
-                            self.err(d);
-                            ok = false;
-                        }
-                    }
-                    out.push(term);
+            let Some(term) = self.term(scope, a, place) else {
+                ok = false;
+                continue;
+            };
+            let types = match term {
+                Term::Var(v) => scope.vars[v.index()].types.as_slice(),
+                Term::Object(o) => t.objects[o.index()].types.as_slice(),
+            };
+            if let Some(p) = decl.get(i) {
+                if !t.types.compatible(types, &p.types) {
+                    let d = Diagnostic::new(
+                        Code::TypeMismatch,
+                        a.span(),
+                        format!("type mismatch: `{}` is {}, but {what} `{name}` expects {} here", a.name().text, type_names(self.symbols, t, types), type_names(self.symbols, t, &p.types)),
+                    )
+                    .label(format!("has type {}", type_names(self.symbols, t, types)))
+                    .with_label(p.span, format!("parameter {} declared here", i + 1))
+                    .help("no object can have both types, so this can never hold");
+                    self.err(d);
+                    ok = false;
                 }
-                None => ok = false,
             }
+            out.push(term);
         }
         if args.len() != decl.len() {
             let sig = decl.iter().map(|p| self.symbols.resolve(p.name).to_string()).collect::<Vec<_>>().join(" ");
@@ -268,13 +272,19 @@ impl Resolver<'_> {
             return None;
         };
         self.pred_uses[pid.index()] += 1;
-        let decl = &self.t.preds[pid.index()];
+        let t: &Tables = self.t;
+        let decl = &t.preds[pid.index()];
         match (decl.kind, place) {
             (PredicateKind::Geometric, Place::Precondition(1) | Place::WhenCondition) => {
-                let d = Diagnostic::new(Code::GeometricInLevelOne, name.span, format!("geometric predicate `{}` in a level-1 precondition", name.text))
+                let (where_, help) = if place == Place::WhenCondition {
+                    ("the condition of a conditional effect", "the planner evaluates `when` conditions ahead of time; use an ordinary predicate here, or check the geometry in a `:precondition-level 2 (...)`")
+                } else {
+                    ("a level-1 precondition", "geometric conditions are checked in the now: move it to `:precondition-level 2 (...)`")
+                };
+                let d = Diagnostic::new(Code::GeometricInLevelOne, name.span, format!("geometric predicate `{}` in {where_}", name.text))
                     .label("the planner cannot evaluate geometry ahead of time")
                     .with_label(decl.span, "declared in `:geometric-predicates` here")
-                    .help("geometric conditions are checked in the now: move it to `:precondition-level 2 (...)`");
+                    .help(help);
                 self.err(d);
             }
             _ => {}
@@ -286,8 +296,7 @@ impl Resolver<'_> {
                 .help("change the basic predicates its `:derived` rule reads instead");
             self.err(d);
         }
-        let (params, decl_span) = (decl.params.clone(), decl.span);
-        let args = self.check_args(scope, "predicate", &name.text, &params, decl_span, &a.args, a.span, place)?;
+        let args = self.check_args(scope, "predicate", &name.text, &decl.params, decl.span, &a.args, a.span, place)?;
         Some(Atom { predicate: pid, args, span: a.span })
     }
 
@@ -304,9 +313,9 @@ impl Resolver<'_> {
             self.err(d);
             return None;
         };
-        let decl = &self.t.funcs[fid.index()];
-        let (params, decl_span) = (decl.params.clone(), decl.span);
-        let args = self.check_args(scope, "function", &name.text, &params, decl_span, &f.args, f.span, place)?;
+        let t: &Tables = self.t;
+        let decl = &t.funcs[fid.index()];
+        let args = self.check_args(scope, "function", &name.text, &decl.params, decl.span, &f.args, f.span, place)?;
         Some(Fluent { function: fid, args, span: f.span })
     }
 
@@ -348,7 +357,7 @@ impl Resolver<'_> {
                 None => FormulaKind::Invalid,
             },
             ast::Formula::Equal(a, b, _) => match (self.term(scope, a, place), self.term(scope, b, place)) {
-                (Some((l, _)), Some((r, _))) => FormulaKind::Equal { left: l, right: r },
+                (Some(l), Some(r)) => FormulaKind::Equal { left: l, right: r },
                 _ => FormulaKind::Invalid,
             },
             ast::Formula::Compare(op, a, b, _) => FormulaKind::Compare { cmp: *op, left: self.num_expr(scope, a, place), right: self.num_expr(scope, b, place) },

@@ -531,7 +531,7 @@ impl<'a> Builder<'a> {
             };
             let k = self.text(&key).to_ascii_lowercase();
             if !ACTION_KEYS.contains(&k.as_str()) {
-                let mut d = Diagnostic::new(Code::UnknownKeyword, key.span, format!("unknown keyword `{k}` in {}", self.text(&head))).label("not part of a behavior");
+                let mut d = Diagnostic::new(Code::UnknownKeyword, key.span, format!("unknown keyword `{k}` in `{} {}`", self.text(&head), action.name.text)).label("not part of a behavior");
                 if let Some(s) = crate::suggest::closest(&k, ACTION_KEYS.iter().copied()) {
                     d = d.help(format!("did you mean `{s}`?")).suggest(key.span, s);
                 } else {
