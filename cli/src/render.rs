@@ -25,10 +25,14 @@ pub fn human(files: &Files, d: &Diagnostic, color: bool, out: &mut dyn std::io::
         .with_config(Config::default().with_color(color).with_index_type(IndexType::Byte))
         .with_code(d.code)
         .with_message(&d.message);
-    let primary = Label::new(aspan(files, d.primary.span)).with_color(main_color).with_order(0);
-    report = report.with_label(if d.primary.message.is_empty() { primary } else { primary.with_message(&d.primary.message) });
-    for (i, l) in d.labels.iter().enumerate() {
-        report = report.with_label(Label::new(aspan(files, l.span)).with_message(&l.message).with_color(Color::Blue).with_order(i as i32 + 1));
+    // Labels go in source order: ariadne starts a new source block (headed
+    // by the primary location) whenever a label lies above the previous one.
+    let mut labels: Vec<(Span, &str, Color)> = vec![(d.primary.span, d.primary.message.as_str(), main_color)];
+    labels.extend(d.labels.iter().map(|l| (l.span, l.message.as_str(), Color::Blue)));
+    labels.sort_by_key(|(span, _, _)| (span.file != d.primary.span.file, span.file, span.start));
+    for (span, message, color) in labels {
+        let label = Label::new(aspan(files, span)).with_color(color);
+        report = report.with_label(if message.is_empty() { label } else { label.with_message(message) });
     }
     if let Some(h) = &d.help {
         report = report.with_help(h);

@@ -81,9 +81,9 @@ pub(crate) fn check_body(r: &mut Resolver, scope: &mut Scope, lib: &PrimitiveLib
         } else if s.args.len() < arity {
             let missing: Vec<&str> = prim.params[s.args.len()..].iter().map(|p| r.symbols.resolve(*p)).collect();
             r.diags.push(
-                Diagnostic::new(Code::OmittedArgument, s.span, format!("`{pname}` is missing argument{} {}", if missing.len() == 1 { "" } else { "s" }, missing.join(" ")))
+                Diagnostic::new(Code::OmittedArgument, s.span, format!("`{pname}` is missing argument{} `{}`", if missing.len() == 1 { "" } else { "s" }, missing.join(" ")))
                     .label(format!("`{pname}` is declared as `{sig}`"))
-                    .help("the paper allows leaving arguments out, but segmentation and verification can then not tie this step to an object"),
+                    .help("the paper allows leaving arguments out, but then segmentation and verification cannot tie this step to an object"),
             );
         }
         steps.push(Step { primitive: crate::ir::PrimId(pid as u32), args, span: s.span });
@@ -178,7 +178,7 @@ fn match_shape(r: &mut Resolver, scope: &Scope, lib: &PrimitiveLib, def: &BodyDe
             let text = shape_text(lib, shape, r.symbols);
             Diagnostic::new(Code::IllegalBodyShape, span, format!("the body of `{behavior}` has the primitives of shape {sname} but not its arguments"))
                 .label(format!("`{now}` here must be `{was}`"))
-                .with_label(first, format!("shape {sname}'s `{var}` is bound to `{was}` here"))
+                .with_label(first, format!("`{was}` is bound here, as `{var}` of shape {sname}"))
                 .with_label(shape.span, format!("shape {sname} is declared here"))
                 .help(format!("in shape {sname}, {text}, every `{var}` is the same object"))
         }

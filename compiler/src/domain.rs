@@ -81,9 +81,13 @@ fn declare_types(d: &ast::Domain, symbols: &mut Interner, diags: &mut Vec<Diagno
             TypeId(defs.len() as u32 - 1)
         })
     };
+    let mut edge_spans: HashMap<(TypeId, TypeId), Span> = HashMap::new();
     for t in &d.types {
         let child = declare(&t.name, &mut defs, symbols);
         let parents: Vec<TypeId> = if t.ty.names.is_empty() { vec![TypeId::OBJECT] } else { t.ty.names.iter().map(|p| declare(p, &mut defs, symbols)).collect() };
+        for &p in &parents {
+            edge_spans.entry((child, p)).or_insert(t.name.span);
+        }
         if child == TypeId::OBJECT {
             continue;
         }
@@ -104,17 +108,21 @@ fn declare_types(d: &ast::Domain, symbols: &mut Interner, diags: &mut Vec<Diagno
             def.parents.push(TypeId::OBJECT);
         }
     }
-    break_cycles(&mut defs, symbols, diags);
+    break_cycles(&mut defs, &edge_spans, symbols, diags);
     let index = defs.iter().enumerate().map(|(i, t)| (t.name, TypeId(i as u32))).collect();
     (defs, index)
 }
 
 /// Reports each cycle once and cuts the edge that closes it.
-fn break_cycles(defs: &mut [TypeDef], symbols: &Interner, diags: &mut Vec<Diagnostic>) {
+fn break_cycles(defs: &mut [TypeDef], edge_spans: &HashMap<(TypeId, TypeId), Span>, symbols: &Interner, diags: &mut Vec<Diagnostic>) {
     // 0 = unvisited, 1 = on the DFS path, 2 = done.
     let mut state = vec![0u8; defs.len()];
     let mut path: Vec<usize> = Vec::new();
-    fn visit(t: usize, defs: &mut [TypeDef], state: &mut [u8], path: &mut Vec<usize>, symbols: &Interner, diags: &mut Vec<Diagnostic>) {
+    struct Ctx<'c> {
+        edge_spans: &'c HashMap<(TypeId, TypeId), Span>,
+        symbols: &'c Interner,
+    }
+    fn visit(t: usize, defs: &mut [TypeDef], state: &mut [u8], path: &mut Vec<usize>, cx: &Ctx, diags: &mut Vec<Diagnostic>) {
         state[t] = 1;
         path.push(t);
         let mut i = 0;
@@ -122,9 +130,9 @@ fn break_cycles(defs: &mut [TypeDef], symbols: &Interner, diags: &mut Vec<Diagno
             let p = defs[t].parents[i].index();
             if state[p] == 1 {
                 let start = path.iter().position(|&x| x == p).unwrap_or(0);
-                let mut names: Vec<&str> = path[start..].iter().map(|&x| symbols.resolve(defs[x].name)).collect();
-                names.push(symbols.resolve(defs[p].name));
-                let span = defs[t].span.unwrap_or_default();
+                let mut names: Vec<&str> = path[start..].iter().map(|&x| cx.symbols.resolve(defs[x].name)).collect();
+                names.push(cx.symbols.resolve(defs[p].name));
+                let span = cx.edge_spans.get(&(TypeId(t as u32), TypeId(p as u32))).copied().or(defs[t].span).unwrap_or_default();
                 diags.push(
                     Diagnostic::new(Code::TypeCycle, span, format!("the type hierarchy has a cycle: {}", names.join(" < ")))
                         .label("this declaration closes the cycle")
@@ -134,16 +142,17 @@ fn break_cycles(defs: &mut [TypeDef], symbols: &Interner, diags: &mut Vec<Diagno
                 continue;
             }
             if state[p] == 0 {
-                visit(p, defs, state, path, symbols, diags);
+                visit(p, defs, state, path, cx, diags);
             }
             i += 1;
         }
         path.pop();
         state[t] = 2;
     }
+    let cx = Ctx { edge_spans, symbols };
     for t in 0..defs.len() {
         if state[t] == 0 {
-            visit(t, defs, &mut state, &mut path, symbols, diags);
+            visit(t, defs, &mut state, &mut path, &cx, diags);
         }
     }
 }
@@ -276,7 +285,15 @@ pub(crate) fn lower(d: &ast::Domain, lib: &ast::PrimitiveLib, diags: &mut Vec<Di
         let mut preconditions: Vec<LeveledCondition> = Vec::new();
         for p in &a.preconditions {
             let formula = r.formula(&mut scope, &p.formula, Place::Precondition(p.level));
-            preconditions.push(LeveledCondition { level: p.level, formula });
+            // A level given twice (already reported) means both conditions.
+            match preconditions.iter_mut().find(|c| c.level == p.level) {
+                Some(c) => {
+                    let span = c.formula.span.to(formula.span);
+                    let first = std::mem::replace(&mut c.formula, Formula { kind: FormulaKind::Invalid, span });
+                    c.formula = Formula { kind: FormulaKind::And { args: vec![first, formula] }, span };
+                }
+                None => preconditions.push(LeveledCondition { level: p.level, formula }),
+            }
         }
         preconditions.sort_by_key(|c| c.level);
         let effect = match &a.effect {
@@ -326,6 +343,7 @@ pub(crate) fn lower(d: &ast::Domain, lib: &ast::PrimitiveLib, diags: &mut Vec<Di
         actions,
         derived,
         primitives: lib_ir,
+        name_span: d.name.span,
         span: d.span,
     };
     LoweredDomain { domain, pred_uses }

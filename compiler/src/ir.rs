@@ -257,6 +257,7 @@ pub struct Domain {
     pub derived: Vec<DerivedDef>,
     /// The primitive library the bodies were checked against.
     pub primitives: PrimitiveLib,
+    pub name_span: Span,
     pub span: Span,
 }
 

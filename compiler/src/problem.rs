@@ -16,7 +16,7 @@ pub(crate) fn lower(p: &ast::Problem, domain: &Domain, pred_uses: &mut [u32], di
                 diags.push(
                     Diagnostic::new(Code::DomainMismatch, n.span, format!("problem `{}` is for domain `{}`, but it is checked against domain `{}`", p.name.text, n.text, symbols.resolve(domain.name)))
                         .label(format!("expected `{}`", symbols.resolve(domain.name)))
-                        .with_label(domain.span, "the domain it is checked against")
+                        .with_label(domain.name_span, "the domain it is checked against")
                         .help("pass this problem together with its own domain, or fix `(:domain ...)`")
                         .suggest(n.span, symbols.resolve(domain.name).to_string()),
                 );

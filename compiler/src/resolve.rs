@@ -139,6 +139,12 @@ impl Resolver<'_> {
                         .with_label(prev.name.span, "first declared here")
                         .help("give each variable its own name"),
                 );
+                // Both spellings then mean the first variable (no cascade of
+                // "unused" warnings for it).
+                if let Some(first) = scope.lookup(name) {
+                    ids.push(first);
+                    continue;
+                }
             } else if let Some(outer) = scope.lookup(name) {
                 let outer_span = scope.vars[outer.index()].span;
                 self.err(
@@ -254,12 +260,13 @@ impl Resolver<'_> {
             let mut d = Diagnostic::new(Code::UndeclaredPredicate, name.span, format!("undeclared predicate `{}`", name.text)).label("not declared in `:predicates`");
             let sym = self.symbols.get(&name.text);
             let candidates: Vec<&str> = self.t.preds.iter().map(|p| self.symbols.resolve(p.name)).collect();
-            if let Some(s) = closest(&name.text, candidates) {
-                d = d.help(format!("did you mean `{s}`?")).suggest(name.span, s);
-            } else if sym.is_some_and(|s| self.t.func_index.contains_key(&s)) {
+            // An exact name of another kind of thing explains more than a near miss.
+            if sym.is_some_and(|s| self.t.func_index.contains_key(&s)) {
                 d = d.help(format!("`{}` is a function: compare it, e.g. `(> ({}) 0)`", name.text, name.text));
             } else if sym.is_some_and(|s| self.t.action_names.contains_key(&s)) {
-                d = d.help(format!("`{}` is a behavior, not a predicate", name.text));
+                d = d.help(format!("`{}` is a behavior, not a predicate; a precondition can only test predicates", name.text));
+            } else if let Some(s) = closest(&name.text, candidates) {
+                d = d.help(format!("did you mean `{s}`?")).suggest(name.span, s);
             } else {
                 let params: Vec<String> = (0..a.args.len()).map(|i| format!("?x{}", i + 1)).collect();
                 d = d.help(format!("declare it: `(:predicates ({}{}{}))`", name.text, if params.is_empty() { "" } else { " " }, params.join(" ")));

@@ -89,7 +89,7 @@ pub fn balance(file: FileId, text: &str, tokens: Vec<Token>, diags: &mut Vec<Dia
             Tok::RParen if stack.is_empty() => {
                 let mut d = Diagnostic::new(Code::UnmatchedParen, Span::new(file, tok.start as usize, tok.end as usize), "unmatched `)`")
                     .label("this `)` closes nothing")
-                    .help("remove it, or look for a `(` missing earlier");
+                    .help("remove it; or, if an earlier `)` closes a list too soon (see the other errors), remove that one instead");
                 if let Some(prev) = out.last() {
                     d = d.with_label(Span::new(file, prev.start as usize, prev.end as usize), "everything up to here is already closed");
                 }

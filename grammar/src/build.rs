@@ -240,13 +240,13 @@ impl<'a> Builder<'a> {
                     return None;
                 }
                 if !known.contains(&h.as_str()) {
-                    let mut d = Diagnostic::new(Code::UnknownKeyword, a.span, format!("unknown section `{h}`")).label("not a section of this definition");
+                    let d = Diagnostic::new(Code::UnknownKeyword, a.span, format!("unknown section `{h}`")).label("not a section of this definition");
                     if let Some(s) = crate::suggest::closest(&h, known.iter().copied()) {
-                        d = d.help(format!("did you mean `{s}`?")).suggest(a.span, s);
-                    } else {
-                        d = d.help(format!("the sections are {}", known.join(", ")));
+                        // Read it as the section meant, so its contents are still checked.
+                        self.err(d.help(format!("did you mean `{s}`? (read as `{s}`)")).suggest(a.span, s));
+                        return Some((s.to_string(), a, list));
                     }
-                    self.err(d);
+                    self.err(d.help(format!("the sections are {}", known.join(", "))));
                     return None;
                 }
                 Some((h, a, list))
@@ -375,12 +375,16 @@ impl<'a> Builder<'a> {
                 SExpr::Atom(a) if a.kind == want => {
                     out.push(Typed { name: self.name(a), ty: TypeSpec::default() });
                 }
+                SExpr::Atom(a) if want == Tok::Variable && a.kind == Tok::Name => {
+                    // `(on x y)` for `(on ?x ?y)`: report, then read it as the variable meant.
+                    let t = self.text(a);
+                    let d = self.expected(items[i].span(), what, &items[i]).help(format!("variables start with `?`: `?{t}`")).suggest(a.span, format!("?{t}"));
+                    self.err(d);
+                    out.push(Typed { name: Name { text: SmolStr::new(format!("?{t}")), span: a.span }, ty: TypeSpec::default() });
+                }
                 other => {
                     let mut d = self.expected(other.span(), what, other);
-                    if want == Tok::Variable && matches!(other, SExpr::Atom(a) if a.kind == Tok::Name) {
-                        let t = self.src[other.span().range()].to_string();
-                        d = d.help(format!("variables start with `?`: `?{t}`")).suggest(other.span(), format!("?{t}"));
-                    } else if want == Tok::Name && matches!(other, SExpr::Atom(a) if a.kind == Tok::Variable) {
+                    if want == Tok::Name && matches!(other, SExpr::Atom(a) if a.kind == Tok::Variable) {
                         d = d.help("variables are only allowed in parameter lists and formulas");
                     }
                     self.err(d);
@@ -556,7 +560,7 @@ impl<'a> Builder<'a> {
                                         .label("levels given this way start at 2")
                                         .help("level 1 is the plain `:precondition`, the part the planner searches over"),
                                 );
-                                level = 0;
+                                level = 2;
                             }
                             Err(_) => {
                                 self.err(
@@ -564,7 +568,7 @@ impl<'a> Builder<'a> {
                                         .label("expected a whole number >= 2")
                                         .help("level 1 is `:precondition`; write `:precondition-level 2 (...)` for conditions checked before execution"),
                                 );
-                                level = 0;
+                                level = 2;
                             }
                         }
                         i += 1;
@@ -575,7 +579,7 @@ impl<'a> Builder<'a> {
                                 .label("level missing")
                                 .help("write `:precondition-level 2 (formula)`"),
                         );
-                        level = 0;
+                        level = 2;
                     }
                 }
             }
@@ -619,12 +623,24 @@ impl<'a> Builder<'a> {
                 },
                 ":precondition" | ":precondition-level" => {
                     let formula = self.formula(value);
-                    if level != 0 {
-                        action.preconditions.push(Precondition { level, keyword_span: key_span, formula });
-                    }
+                    action.preconditions.push(Precondition { level, keyword_span: key_span, formula });
                 }
-                ":effect" => action.effect = Some(self.effect(value)),
-                ":body" => action.body = self.body(value),
+                ":effect" => {
+                    // A second `:effect` (already reported) adds to the first.
+                    let e = self.effect(value);
+                    action.effect = Some(match action.effect.take() {
+                        Some(first) => {
+                            let span = first.span().to(e.span());
+                            Effect::And(vec![first, e], span)
+                        }
+                        None => e,
+                    });
+                }
+                ":body" => {
+                    // A malformed body (already reported) still counts as given.
+                    let body = self.body(value).unwrap_or(Body { steps: vec![], span: value.span() });
+                    action.body.get_or_insert(body);
+                }
                 _ => unreachable!(),
             }
             i += 2;

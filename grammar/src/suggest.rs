@@ -42,7 +42,10 @@ pub fn closest<'c>(name: &str, candidates: impl IntoIterator<Item = &'c str>) ->
         }
         let nc = normalized(c);
         let dist = if nc == target || stripped(c) == stripped(name) { 0 } else { distance(&target, &nc) };
-        let limit = (target.chars().count().max(nc.chars().count()) / 3).max(1);
+        // Very short names (`?y`) are one edit from any other short name: only
+        // suggest for them what differs in spelling conventions alone.
+        let longest = target.chars().count().max(nc.chars().count());
+        let limit = if longest <= 2 { 0 } else { (longest / 3).max(1) };
         if dist <= limit && best.is_none_or(|(d, _)| dist < d) {
             best = Some((dist, c));
         }
@@ -60,6 +63,8 @@ mod tests {
         assert_eq!(closest("on-tabel", ["on-table", "clear"]), Some("on-table"));
         assert_eq!(closest("lift_block", ["lift-block"]), Some("lift-block"));
         assert_eq!(closest("xyz", ["on-table", "clear"]), None);
+        assert_eq!(closest("?y", ["?x"]), None);
+        assert_eq!(closest("?Y", ["?y"]), None, "same name up to case is not a suggestion");
         assert_eq!(closest(":predicate", [":predicates", ":types"]), Some(":predicates"));
     }
 

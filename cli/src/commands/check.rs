@@ -55,13 +55,13 @@ pub fn run(opts: &Options, io: &mut Io) -> u8 {
             };
             if let Some(domain) = &analysis.domain {
                 let name = domain.name_of(domain.name);
+                let plural = |n: usize, word: &str| format!("{n} {word}{}", if n == 1 { "" } else { "s" });
                 let what = format!(
-                    "domain `{name}`: {} behaviors, {} predicates, {} types; {} problem{}",
-                    domain.actions.len(),
-                    domain.predicates.len(),
-                    domain.types.len(),
-                    analysis.problems.len(),
-                    if analysis.problems.len() == 1 { "" } else { "s" }
+                    "domain `{name}`: {}, {}, {}; {}",
+                    plural(domain.actions.len(), "behavior"),
+                    plural(domain.predicates.len(), "predicate"),
+                    plural(domain.types.len() - 1, "type"),
+                    plural(analysis.problems.len(), "problem"),
                 );
                 let _ = match summary {
                     Some(s) if errors > 0 => writeln!(err, "error: {s} ({what})"),
