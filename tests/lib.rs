@@ -100,7 +100,7 @@ pub fn ir_without_spans(domain: &str, problems: &[&str]) -> (serde_json::Value, 
 fn strip_spans(v: &mut serde_json::Value) {
     match v {
         serde_json::Value::Object(map) => {
-            map.remove("span");
+            map.retain(|k, _| k != "span" && !k.ends_with("_span"));
             map.values_mut().for_each(strip_spans);
         }
         serde_json::Value::Array(items) => items.iter_mut().for_each(strip_spans),

@@ -42,10 +42,11 @@ pub fn closest<'c>(name: &str, candidates: impl IntoIterator<Item = &'c str>) ->
         }
         let nc = normalized(c);
         let dist = if nc == target || stripped(c) == stripped(name) { 0 } else { distance(&target, &nc) };
-        // Very short names (`?y`) are one edit from any other short name: only
-        // suggest for them what differs in spelling conventions alone.
-        let longest = target.chars().count().max(nc.chars().count());
-        let limit = if longest <= 2 { 0 } else { (longest / 3).max(1) };
+        // Very short names (`?y`) are one substitution from any other short
+        // name: for them only a dropped or doubled character counts.
+        let (lt, lc) = (target.chars().count(), nc.chars().count());
+        let longest = lt.max(lc);
+        let limit = if longest <= 2 { usize::from(lt != lc) } else { (longest / 3).max(1) };
         if dist <= limit && best.is_none_or(|(d, _)| dist < d) {
             best = Some((dist, c));
         }
@@ -64,6 +65,7 @@ mod tests {
         assert_eq!(closest("lift_block", ["lift-block"]), Some("lift-block"));
         assert_eq!(closest("xyz", ["on-table", "clear"]), None);
         assert_eq!(closest("?y", ["?x"]), None);
+        assert_eq!(closest("qq", ["q"]), Some("q"));
         assert_eq!(closest("?Y", ["?y"]), None, "same name up to case is not a suggestion");
         assert_eq!(closest(":predicate", [":predicates", ":types"]), Some(":predicates"));
     }
