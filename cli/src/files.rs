@@ -35,6 +35,12 @@ impl std::fmt::Display for ReadError {
     }
 }
 
+impl Default for Files {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
 impl Files {
     pub fn new() -> Self {
         let stdlib = SourceFile { path: STDLIB_PATH.to_string(), text: STDLIB_TEXT.to_string(), lines: LineIndex::new(STDLIB_TEXT) };

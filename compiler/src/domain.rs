@@ -330,7 +330,6 @@ pub(crate) fn lower(d: &ast::Domain, lib: &ast::PrimitiveLib, diags: &mut Vec<Di
             span: a.span,
         });
     }
-    drop(r);
     let Tables { type_defs, objects, preds, funcs, .. } = t;
     let domain = Domain {
         name,

@@ -112,6 +112,5 @@ pub(crate) fn lower(p: &ast::Problem, domain: &Domain, pred_uses: &mut [u32], di
     };
     let metric = p.metric.as_ref().map(|m| Metric { maximize: m.maximize, expr: r.num_expr(&mut scope, &m.expr, Place::Goal), span: m.span });
     let goal_vars = scope.vars;
-    drop(r);
     Problem { name, domain_name, symbols, objects: t.objects, init, init_values, goal_vars, goal, metric, span: p.span }
 }

@@ -66,6 +66,14 @@ impl Scope {
     }
 }
 
+/// What an argument list is checked against: a predicate's or function's declaration.
+struct Signature<'d> {
+    what: &'static str,
+    name: &'d str,
+    params: &'d [Param],
+    span: Span,
+}
+
 pub(crate) struct Resolver<'a> {
     pub symbols: &'a mut Interner,
     pub t: &'a Tables,
@@ -212,7 +220,8 @@ impl Resolver<'_> {
         }
     }
 
-    fn check_args(&mut self, scope: &mut Scope, what: &str, name: &str, decl: &[Param], decl_span: Span, args: &[ast::Term], span: Span, place: Place) -> Option<Vec<Term>> {
+    fn check_args(&mut self, scope: &mut Scope, sig: Signature, args: &[ast::Term], span: Span, place: Place) -> Option<Vec<Term>> {
+        let Signature { what, name, params: decl, span: decl_span } = sig;
         let t: &Tables = self.t;
         let mut out = Vec::with_capacity(args.len());
         let mut ok = true;
@@ -281,8 +290,8 @@ impl Resolver<'_> {
         self.pred_uses[pid.index()] += 1;
         let t: &Tables = self.t;
         let decl = &t.preds[pid.index()];
-        match (decl.kind, place) {
-            (PredicateKind::Geometric, Place::Precondition(1) | Place::WhenCondition) => {
+        if decl.kind == PredicateKind::Geometric && matches!(place, Place::Precondition(1) | Place::WhenCondition) {
+            {
                 let (where_, help) = if place == Place::WhenCondition {
                     ("the condition of a conditional effect", "the planner evaluates `when` conditions ahead of time; use an ordinary predicate here, or check the geometry in a `:precondition-level 2 (...)`")
                 } else {
@@ -294,7 +303,6 @@ impl Resolver<'_> {
                     .help(help);
                 self.err(d);
             }
-            _ => {}
         }
         if decl.derived && matches!(place, Place::Effect | Place::Init) {
             let d = Diagnostic::new(Code::DerivedMisuse, name.span, format!("derived predicate `{}` cannot be {}", name.text, if place == Place::Effect { "changed by an effect" } else { "listed in the initial state" }))
@@ -303,7 +311,8 @@ impl Resolver<'_> {
                 .help("change the basic predicates its `:derived` rule reads instead");
             self.err(d);
         }
-        let args = self.check_args(scope, "predicate", &name.text, &decl.params, decl.span, &a.args, a.span, place)?;
+        let sig = Signature { what: "predicate", name: &name.text, params: &decl.params, span: decl.span };
+        let args = self.check_args(scope, sig, &a.args, a.span, place)?;
         Some(Atom { predicate: pid, args, span: a.span })
     }
 
@@ -322,7 +331,8 @@ impl Resolver<'_> {
         };
         let t: &Tables = self.t;
         let decl = &t.funcs[fid.index()];
-        let args = self.check_args(scope, "function", &name.text, &decl.params, decl.span, &f.args, f.span, place)?;
+        let sig = Signature { what: "function", name: &name.text, params: &decl.params, span: decl.span };
+        let args = self.check_args(scope, sig, &f.args, f.span, place)?;
         Some(Fluent { function: fid, args, span: f.span })
     }
 

@@ -29,10 +29,10 @@ impl TypeTable {
                     if p == t || p >= n {
                         continue;
                     }
-                    for w in 0..words {
-                        let merged = anc[t][w] | anc[p][w];
-                        if merged != anc[t][w] {
-                            anc[t][w] = merged;
+                    let parent_row = anc[p].clone();
+                    for (word, parent_word) in anc[t].iter_mut().zip(parent_row) {
+                        if *word | parent_word != *word {
+                            *word |= parent_word;
                             changed = true;
                         }
                     }

@@ -29,6 +29,8 @@ pub struct Typed {
     pub ty: TypeSpec,
 }
 
+// A file holds one or two documents; boxing the domain would buy nothing.
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Debug, PartialEq)]
 pub enum Document {
     Domain(Domain),

@@ -35,7 +35,7 @@ macro_rules! codes {
                 match self { $(Code::$variant => Severity::$severity),* }
             }
 
-            pub fn from_str(s: &str) -> Option<Code> {
+            pub fn parse(s: &str) -> Option<Code> {
                 match s.to_ascii_uppercase().as_str() { $($code => Some(Code::$variant),)* _ => None }
             }
         }
@@ -174,7 +174,7 @@ mod tests {
         let mut seen = std::collections::HashSet::new();
         for &code in Code::ALL {
             assert!(seen.insert(code.as_str()), "duplicate code {code}");
-            assert_eq!(Code::from_str(code.as_str()), Some(code));
+            assert_eq!(Code::parse(code.as_str()), Some(code));
             let is_warning = code.as_str().starts_with('W');
             assert_eq!(is_warning, code.default_severity() == Severity::Warning, "{code}");
         }

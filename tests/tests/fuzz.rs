@@ -78,7 +78,7 @@ proptest! {
             match kind {
                 0 => text.replace_range(start..end, ""),
                 1 => text.insert_str(start, &piece),
-                _ => text.insert_str(end, ")"),
+                _ => text.insert(end, ')'),
             }
         }
         assert_sane(&text, None);
@@ -98,9 +98,12 @@ proptest! {
     }
 }
 
+/// One atom of a generated action: which predicate, negated, first argument.
+type GenAtom = (prop::sample::Index, bool, prop::sample::Index);
+
 /// A STRIPS domain with predicates `p0..` of the given arities and actions
 /// whose atoms use only their own parameters.
-fn generated_domain(arities: &[usize], actions: &[(usize, Vec<(prop::sample::Index, bool, prop::sample::Index)>)]) -> String {
+fn generated_domain(arities: &[usize], actions: &[(usize, Vec<GenAtom>)]) -> String {
     let mut s = String::from("(define (domain gen) (:requirements :strips :negative-preconditions) (:types thing) (:predicates");
     for (i, a) in arities.iter().enumerate() {
         s.push_str(&format!(" (p{i}"));

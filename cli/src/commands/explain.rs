@@ -12,7 +12,7 @@ pub fn run(code: Option<&str>, io: &mut Io) -> u8 {
             }
             EXIT_OK
         }
-        Some(s) => match Code::from_str(s) {
+        Some(s) => match Code::parse(s) {
             Some(c) => {
                 let sev = match c.default_severity() {
                     bladec_grammar::Severity::Error => "error",
