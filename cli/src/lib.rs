@@ -80,6 +80,18 @@ enum Command {
         #[arg(long, default_value_t = 80)]
         width: usize,
     },
+    /// Check a plan against the domain and problem, step by step (independent of the planner).
+    Validate {
+        domain: PathBuf,
+        problem: PathBuf,
+        /// A plan in IPC format: one `(action arg ...)` per line; `;` comments.
+        plan: PathBuf,
+        #[arg(long, value_enum, default_value = "human")]
+        format: Format,
+        /// Also require the preconditions of level 2 and up at each step.
+        #[arg(long)]
+        all_levels: bool,
+    },
     /// Explain a diagnostic code, or list all codes.
     Explain {
         /// A code such as E0101.
@@ -111,6 +123,7 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>, io: &mut
             commands::check::run(&commands::check::Options { domain, problems, format, emit, out, deny_warnings, color }, io)
         }
         Command::Fmt { files, write, check, width } => commands::fmt::run(&files, write, check, width, io),
+        Command::Validate { domain, problem, plan, format, all_levels } => commands::validate::run(&domain, &problem, &plan, format, all_levels, io),
         Command::Explain { code } => commands::explain::run(code.as_deref(), io),
     }
 }

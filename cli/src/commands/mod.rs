@@ -3,6 +3,8 @@
 pub mod check;
 pub mod explain;
 pub mod fmt;
+pub mod load;
+pub mod validate;
 
 use crate::{ColorChoice, Io};
 

@@ -1,0 +1,1 @@
+//! Plan validation over the lifted IR (being written).
