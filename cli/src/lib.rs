@@ -43,6 +43,26 @@ pub enum Emit {
     Ir,
 }
 
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum SearchArg {
+    /// Enforced hill-climbing, then greedy best-first search (FF).
+    Ff,
+    /// Enforced hill-climbing only (incomplete).
+    Ehc,
+    /// Greedy best-first search with preferred operators.
+    Gbfs,
+    /// A* (optimal with --heuristic max or blind).
+    Astar,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum HeuristicArg {
+    Ff,
+    Add,
+    Max,
+    Blind,
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Parse, resolve and type-check a domain and its problems.
@@ -79,6 +99,44 @@ enum Command {
         /// Line width to fit lists into.
         #[arg(long, default_value_t = 80)]
         width: usize,
+    },
+    /// Find a plan (FF: enforced hill-climbing, then greedy best-first search).
+    ///
+    /// Exit codes: 0 plan found, 1 input errors, 2 usage/IO, 3 proven unsolvable,
+    /// 4 time limit, 5 memory limit, 6 an incomplete search gave up.
+    Plan {
+        domain: PathBuf,
+        problem: PathBuf,
+        #[arg(long, value_enum, default_value = "ff")]
+        search: SearchArg,
+        #[arg(long, value_enum, default_value = "ff")]
+        heuristic: HeuristicArg,
+        /// Seconds (grounding included).
+        #[arg(long)]
+        time_limit: Option<f64>,
+        /// MiB for the search's state tables.
+        #[arg(long)]
+        memory_limit: Option<u64>,
+        /// Write the plan here (atomically) instead of standard output.
+        #[arg(long, short)]
+        out: Option<PathBuf>,
+        #[arg(long, value_enum, default_value = "human")]
+        format: Format,
+        /// Plan over every precondition level, not just level 1.
+        #[arg(long)]
+        all_levels: bool,
+        /// Print each step's causal links and its level-2 checks.
+        #[arg(long)]
+        explain: bool,
+    },
+    /// Show the grounded task: counts, or everything with --verbose.
+    Ground {
+        domain: PathBuf,
+        problem: PathBuf,
+        #[arg(long, short)]
+        verbose: bool,
+        #[arg(long)]
+        all_levels: bool,
     },
     /// Check a plan against the domain and problem, step by step (independent of the planner).
     Validate {
@@ -123,6 +181,23 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>, io: &mut
             commands::check::run(&commands::check::Options { domain, problems, format, emit, out, deny_warnings, color }, io)
         }
         Command::Fmt { files, write, check, width } => commands::fmt::run(&files, write, check, width, io),
+        Command::Plan { domain, problem, search, heuristic, time_limit, memory_limit, out, format, all_levels, explain } => {
+            let algorithm = match search {
+                SearchArg::Ff => bladec_planner::Algorithm::Ff,
+                SearchArg::Ehc => bladec_planner::Algorithm::Ehc,
+                SearchArg::Gbfs => bladec_planner::Algorithm::Gbfs,
+                SearchArg::Astar => bladec_planner::Algorithm::Astar,
+            };
+            let heuristic = match heuristic {
+                HeuristicArg::Ff => bladec_planner::HeuristicKind::Ff,
+                HeuristicArg::Add => bladec_planner::HeuristicKind::Add,
+                HeuristicArg::Max => bladec_planner::HeuristicKind::Max,
+                HeuristicArg::Blind => bladec_planner::HeuristicKind::Blind,
+            };
+            let opts = commands::plan::PlanOptions { domain, problem, algorithm, heuristic, time_limit, memory_limit_mb: memory_limit, out, format, all_levels, explain };
+            commands::plan::run(&opts, io)
+        }
+        Command::Ground { domain, problem, verbose, all_levels } => commands::plan::ground_cmd(&domain, &problem, verbose, all_levels, io),
         Command::Validate { domain, problem, plan, format, all_levels } => commands::validate::run(&domain, &problem, &plan, format, all_levels, io),
         Command::Explain { code } => commands::explain::run(code.as_deref(), io),
     }

@@ -4,6 +4,7 @@ pub mod check;
 pub mod explain;
 pub mod fmt;
 pub mod load;
+pub mod plan;
 pub mod validate;
 
 use crate::{ColorChoice, Io};

@@ -1,0 +1,328 @@
+//! `bladec plan DOMAIN PROBLEM` and `bladec ground DOMAIN PROBLEM`.
+//!
+//! Exit codes beyond the common ones: 3 the problem is proven unsolvable,
+//! 4 the time limit was reached, 5 the memory limit was reached, 6 an
+//! incomplete search (`--search ehc`) gave up.
+
+use super::load::{domain_and_problem, Loaded};
+use super::{EXIT_ERRORS, EXIT_OK, EXIT_USAGE};
+use crate::{Format, Io};
+use bladec_compiler::ir::{Domain, Problem};
+use bladec_planner::task::{Fact, GroundLiteral, Task};
+use bladec_planner::{op_text, Algorithm, Config, GroundError, GroundOptions, HeuristicKind, Limits, OpId, Outcome, Status};
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+pub const EXIT_UNSOLVABLE: u8 = 3;
+pub const EXIT_TIME_LIMIT: u8 = 4;
+pub const EXIT_MEMORY_LIMIT: u8 = 5;
+pub const EXIT_GAVE_UP: u8 = 6;
+
+pub struct PlanOptions {
+    pub domain: PathBuf,
+    pub problem: PathBuf,
+    pub algorithm: Algorithm,
+    pub heuristic: HeuristicKind,
+    pub time_limit: Option<f64>,
+    pub memory_limit_mb: Option<u64>,
+    pub out: Option<PathBuf>,
+    pub format: Format,
+    pub all_levels: bool,
+    pub explain: bool,
+}
+
+fn ground_error(io: &mut Io, e: &GroundError, loaded: &Loaded) {
+    let mut d = bladec_grammar::Diagnostic::new(bladec_grammar::Code::Unsupported, e.span.unwrap_or_default(), e.message.clone()).label("here");
+    if let Some(h) = &e.help {
+        d = d.help(h.clone());
+    }
+    if e.span.is_some() {
+        let _ = crate::render::human(&loaded.files, &d, io.err_is_terminal, io.err);
+    } else {
+        let _ = writeln!(io.err, "error: {}", e.message);
+    }
+}
+
+pub fn fact_text(domain: &Domain, problem: &Problem, fact: &Fact) -> String {
+    let Some(atom) = &fact.atom else { return "(goal-reached)".to_string() };
+    let text = literal_text(domain, problem, &GroundLiteral { atom: atom.clone(), positive: true });
+    if fact.negated {
+        format!("(not {text})")
+    } else {
+        text
+    }
+}
+
+fn literal_text(domain: &Domain, problem: &Problem, l: &GroundLiteral) -> String {
+    let mut s = format!("({}", domain.name_of(domain.predicates[l.atom.predicate.index()].name));
+    for a in l.atom.args.iter() {
+        s.push(' ');
+        s.push_str(problem.symbols.resolve(problem.objects[a.index()].name));
+    }
+    s.push(')');
+    if l.positive {
+        s
+    } else {
+        format!("(not {s})")
+    }
+}
+
+/// The level >= 2 conditions of `op` that do not hold in the initial state.
+fn unmet_levels(domain: &Domain, problem: &Problem, task: &Task, op: OpId) -> Vec<(u32, String)> {
+    let init: std::collections::HashSet<(u32, Vec<u32>)> = problem.init.iter().map(|a| (a.predicate.0, a.args.iter().map(|o| o.0).collect())).collect();
+    let holds = |l: &GroundLiteral| init.contains(&(l.atom.predicate.0, l.atom.args.iter().map(|o| o.0).collect())) == l.positive;
+    let mut out = Vec::new();
+    for (level, dnf) in &task.ops[op.index()].higher_levels {
+        if dnf.iter().any(|conj| conj.iter().all(holds)) {
+            continue;
+        }
+        // Name the literals of the first alternative that fail.
+        let failing: Vec<String> = dnf.first().map(|c| c.iter().filter(|l| !holds(l)).map(|l| literal_text(domain, problem, l)).collect()).unwrap_or_default();
+        out.push((*level, if failing.is_empty() { "no alternative holds".to_string() } else { failing.join(" ") }));
+    }
+    out
+}
+
+fn peak_rss_mb() -> Option<f64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb / 1024.0)
+}
+
+#[derive(Serialize)]
+struct JsonStep {
+    action: String,
+    cost: u32,
+}
+
+#[derive(Serialize)]
+struct JsonStats {
+    facts: usize,
+    operators: usize,
+    bindings: usize,
+    expansions: u64,
+    evaluations: u64,
+    generated: u64,
+    states: usize,
+    ehc_failed: bool,
+    ground_seconds: f64,
+    search_seconds: f64,
+    peak_rss_mb: Option<f64>,
+}
+
+#[derive(Serialize)]
+struct JsonLevel {
+    level: u32,
+    unmet: String,
+}
+
+#[derive(Serialize)]
+struct JsonPlan {
+    status: &'static str,
+    plan: Option<Vec<JsonStep>>,
+    cost: Option<u64>,
+    unit_cost: bool,
+    first_step_unmet: Vec<JsonLevel>,
+    stats: JsonStats,
+}
+
+fn status_name(s: &Status) -> (&'static str, u8) {
+    match s {
+        Status::Solved(_) => ("solved", EXIT_OK),
+        Status::Unsolvable => ("unsolvable", EXIT_UNSOLVABLE),
+        Status::TimeLimit => ("time-limit", EXIT_TIME_LIMIT),
+        Status::MemoryLimit => ("memory-limit", EXIT_MEMORY_LIMIT),
+        Status::Failed => ("gave-up", EXIT_GAVE_UP),
+    }
+}
+
+/// Causal links: for each step, which earlier step (or the initial state)
+/// supplies each of its preconditions.
+fn explain(loaded: &Loaded, outcome: &Outcome, plan: &[OpId], io: &mut Io) {
+    let (d, p, task) = (&loaded.domain, &loaded.problem, &outcome.task);
+    let mut supplier: Vec<Option<usize>> = vec![None; task.num_facts()];
+    let mut state = vec![false; task.num_facts()];
+    for f in &task.init {
+        state[f.index()] = true;
+    }
+    let _ = writeln!(io.out, "; causal links (step <- supplier)");
+    for (i, &op) in plan.iter().enumerate() {
+        let o = &task.ops[op.index()];
+        let _ = writeln!(io.out, "; {}. {}", i + 1, op_text(d, p, task, op));
+        for f in &o.pre {
+            let from = match supplier[f.index()] {
+                Some(s) => format!("step {}", s + 1),
+                None => "initial state".to_string(),
+            };
+            let _ = writeln!(io.out, ";      {:<40} <- {from}", fact_text(d, p, &task.facts[f.index()]));
+        }
+        for (level, dnf) in &o.higher_levels {
+            let text: Vec<String> = dnf.iter().map(|c| c.iter().map(|l| literal_text(d, p, l)).collect::<Vec<_>>().join(" ")).collect();
+            let _ = writeln!(io.out, ";      level {level}, checked in the now: {}", if text.is_empty() { "false".to_string() } else { text.join(" | ") });
+        }
+        let fired: Vec<usize> = o.cond.iter().enumerate().filter(|(_, c)| c.condition.iter().all(|f| state[f.index()])).map(|(k, _)| k).collect();
+        let mut dels: Vec<usize> = o.del.iter().map(|f| f.index()).collect();
+        let mut adds: Vec<usize> = o.add.iter().map(|f| f.index()).collect();
+        for k in fired {
+            dels.extend(o.cond[k].del.iter().map(|f| f.index()));
+            adds.extend(o.cond[k].add.iter().map(|f| f.index()));
+        }
+        for f in dels {
+            state[f] = false;
+        }
+        for f in adds {
+            state[f] = true;
+            supplier[f] = Some(i);
+        }
+    }
+}
+
+pub fn run(opts: &PlanOptions, io: &mut Io) -> u8 {
+    let loaded = match domain_and_problem(&opts.domain, &opts.problem, io) {
+        Ok(l) => l,
+        Err(code) => return code,
+    };
+    let config = Config {
+        algorithm: opts.algorithm,
+        heuristic: opts.heuristic,
+        ground: GroundOptions { all_levels: opts.all_levels },
+        limits: Limits { time: opts.time_limit.map(Duration::from_secs_f64), memory: opts.memory_limit_mb.map(|m| (m as usize) << 20) },
+    };
+    let outcome = match bladec_planner::plan(&loaded.domain, &loaded.problem, &config) {
+        Ok(o) => o,
+        Err(e) => {
+            ground_error(io, &e, &loaded);
+            return EXIT_ERRORS;
+        }
+    };
+    let (d, p, task) = (&loaded.domain, &loaded.problem, &outcome.task);
+    let (status, code) = status_name(&outcome.status);
+    let plan = outcome.plan();
+    let unmet = plan.as_ref().and_then(|pl| pl.first()).map(|&op| unmet_levels(d, p, task, op)).unwrap_or_default();
+    let stats = JsonStats {
+        facts: task.num_facts(),
+        operators: task.ops.len(),
+        bindings: outcome.ground_stats.bindings,
+        expansions: outcome.search_stats.expansions,
+        evaluations: outcome.search_stats.evaluations,
+        generated: outcome.search_stats.generated,
+        states: outcome.search_stats.states,
+        ehc_failed: outcome.search_stats.ehc_failed,
+        ground_seconds: outcome.ground_time.as_secs_f64(),
+        search_seconds: outcome.search_time.as_secs_f64(),
+        peak_rss_mb: peak_rss_mb(),
+    };
+    let mut text = String::new();
+    if let Some(pl) = &plan {
+        for &op in pl {
+            text.push_str(&op_text(d, p, task, op));
+            text.push('\n');
+        }
+        text.push_str(&format!("; cost = {} ({})\n", outcome.cost().unwrap_or(0), if task.uses_costs { "general cost" } else { "unit cost" }));
+    }
+    if let (Some(path), Some(_)) = (&opts.out, &plan) {
+        if let Err(e) = crate::atomic::write(path, text.as_bytes()) {
+            let _ = writeln!(io.err, "error: cannot write `{}`: {e}", path.display());
+            return EXIT_USAGE;
+        }
+    }
+    match opts.format {
+        Format::Json => {
+            let doc = JsonPlan {
+                status,
+                plan: plan.as_ref().map(|pl| pl.iter().map(|&op| JsonStep { action: op_text(d, p, task, op), cost: task.ops[op.index()].cost }).collect()),
+                cost: outcome.cost(),
+                unit_cost: !task.uses_costs,
+                first_step_unmet: unmet.iter().map(|(level, u)| JsonLevel { level: *level, unmet: u.clone() }).collect(),
+                stats,
+            };
+            let _ = writeln!(io.out, "{}", serde_json::to_string_pretty(&doc).unwrap_or_default());
+        }
+        Format::Human => {
+            if opts.out.is_none() {
+                let _ = write!(io.out, "{text}");
+            }
+            if opts.explain {
+                if let Some(pl) = &plan {
+                    explain(&loaded, &outcome, pl, io);
+                }
+            }
+            let s = &stats;
+            let _ = writeln!(
+                io.err,
+                "{status}: {} facts, {} operators; {} expansions, {} evaluations{}; ground {:.3} s, search {:.3} s{}",
+                s.facts,
+                s.operators,
+                s.expansions,
+                s.evaluations,
+                if s.ehc_failed { " (EHC failed, GBFS fallback)" } else { "" },
+                s.ground_seconds,
+                s.search_seconds,
+                s.peak_rss_mb.map(|m| format!(", peak memory {m:.1} MB")).unwrap_or_default()
+            );
+            for (level, u) in &unmet {
+                let _ = writeln!(io.err, "note: before step 1 the runtime must still achieve its level-{level} precondition: {u}");
+            }
+            match outcome.status {
+                Status::Unsolvable => {
+                    let _ = writeln!(io.err, "the problem is unsolvable: no plan exists (proven by exhausting the reachable states{})", if outcome.search_stats.expansions == 0 { "; the goal is not even relaxed-reachable" } else { "" });
+                }
+                Status::TimeLimit => {
+                    let _ = writeln!(io.err, "no plan found within the time limit (this proves nothing about solvability)");
+                }
+                Status::MemoryLimit => {
+                    let _ = writeln!(io.err, "no plan found within the memory limit (this proves nothing about solvability)");
+                }
+                Status::Failed => {
+                    let _ = writeln!(io.err, "enforced hill-climbing gave up; it is incomplete: try `--search ff` or `--search gbfs`");
+                }
+                Status::Solved(_) => {}
+            }
+        }
+    }
+    code
+}
+
+pub fn ground_cmd(domain: &Path, problem: &Path, verbose: bool, all_levels: bool, io: &mut Io) -> u8 {
+    let loaded = match domain_and_problem(domain, problem, io) {
+        Ok(l) => l,
+        Err(code) => return code,
+    };
+    let grounded = match bladec_planner::ground(&loaded.domain, &loaded.problem, &GroundOptions { all_levels }) {
+        Ok(g) => g,
+        Err(e) => {
+            ground_error(io, &e, &loaded);
+            return EXIT_ERRORS;
+        }
+    };
+    let (d, p, t) = (&loaded.domain, &loaded.problem, &grounded.task);
+    let complements = t.facts.iter().filter(|f| f.negated).count();
+    let conditional = t.ops.iter().filter(|o| !o.cond.is_empty()).count();
+    let _ = writeln!(io.out, "facts: {} ({} fluent atoms, {} complements for negative conditions)", t.num_facts(), t.num_facts() - complements, complements);
+    let _ = writeln!(io.out, "operators: {} ({} with conditional effects) from {} reachable bindings", t.ops.len(), conditional, grounded.stats.bindings);
+    let _ = writeln!(io.out, "static atoms folded away: {}", grounded.stats.static_atoms);
+    let _ = writeln!(io.out, "initial state: {} facts; goal: {} facts{}", t.init.len(), t.goal.len(), if grounded.unsolvable { " (unreachable: unsolvable)" } else { "" });
+    let _ = writeln!(io.out, "costs: {}", if t.uses_costs { "from (total-cost)" } else { "unit" });
+    if verbose {
+        let _ = writeln!(io.out, "\n; facts");
+        for (i, f) in t.facts.iter().enumerate() {
+            let _ = writeln!(io.out, "{i:>6} {}", fact_text(d, p, f));
+        }
+        let _ = writeln!(io.out, "\n; operators");
+        for (i, o) in t.ops.iter().enumerate() {
+            let names = |fs: &[bladec_planner::FactId]| fs.iter().map(|f| fact_text(d, p, &t.facts[f.index()])).collect::<Vec<_>>().join(" ");
+            let _ = writeln!(io.out, "{i:>6} {} cost {}\n         pre: {}\n         add: {}\n         del: {}", op_text(d, p, t, OpId(i as u32)), o.cost, names(&o.pre), names(&o.add), names(&o.del));
+            for c in &o.cond {
+                let _ = writeln!(io.out, "         when {}: add {} del {}", names(&c.condition), names(&c.add), names(&c.del));
+            }
+            for (level, dnf) in &o.higher_levels {
+                let _ = writeln!(io.out, "         level {level}: {} alternative(s)", dnf.len());
+            }
+        }
+        let _ = writeln!(io.out, "\n; init: {}", t.init.iter().map(|f| fact_text(d, p, &t.facts[f.index()])).collect::<Vec<_>>().join(" "));
+        let _ = writeln!(io.out, "; goal: {}", t.goal.iter().map(|f| fact_text(d, p, &t.facts[f.index()])).collect::<Vec<_>>().join(" "));
+    }
+    EXIT_OK
+}

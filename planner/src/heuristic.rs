@@ -1,0 +1,220 @@
+//! Delete-relaxation heuristics over unary operators (one per operator and
+//! add effect; conditional effects add their condition to the operator's
+//! precondition): h_max, h_add, and h_FF as the cost of the relaxed plan
+//! extracted along h_add's best supporters, with FF's helpful actions (the
+//! relaxed plan's operators applicable in the state). All scratch memory
+//! is allocated once per task, not per evaluation.
+
+use crate::state::has;
+use crate::task::{FactId, OpId, Task};
+use std::cmp::Reverse;
+use std::collections::BinaryHeap;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum HeuristicKind {
+    /// FF: relaxed plan cost (inadmissible), with helpful actions.
+    Ff,
+    /// Sum of goal costs (inadmissible).
+    Add,
+    /// Max of goal costs (admissible).
+    Max,
+    /// 0 at goals, else the cheapest operator cost (admissible).
+    Blind,
+}
+
+const UNREACHED: u64 = u64::MAX;
+const NONE: u32 = u32::MAX;
+
+struct Unary {
+    op: OpId,
+    effect: FactId,
+    cost: u64,
+    pre_start: u32,
+    pre_len: u32,
+}
+
+pub struct Heuristic {
+    kind: HeuristicKind,
+    unary: Vec<Unary>,
+    pre_data: Vec<FactId>,
+    /// Unary operators with each fact in their precondition.
+    pre_of: Vec<Vec<u32>>,
+    no_pre: Vec<u32>,
+    goal: Vec<FactId>,
+    min_cost: u64,
+    // Scratch, reused across evaluations.
+    cost: Vec<u64>,
+    supporter: Vec<u32>,
+    unsatisfied: Vec<u32>,
+    acc: Vec<u64>,
+    heap: BinaryHeap<Reverse<(u64, u32)>>,
+    op_marked: Vec<bool>,
+    fact_marked: Vec<bool>,
+    marked_ops: Vec<OpId>,
+    stack: Vec<FactId>,
+}
+
+/// The heuristic value (`None`: dead end) and, for h_FF, helpful actions.
+#[derive(Debug, Default)]
+pub struct Evaluation {
+    pub h: Option<u64>,
+    pub preferred: Vec<OpId>,
+}
+
+impl Heuristic {
+    pub fn new(task: &Task, kind: HeuristicKind) -> Self {
+        let mut unary = Vec::new();
+        let mut pre_data = Vec::new();
+        for (i, op) in task.ops.iter().enumerate() {
+            let mut add_unary = |pre: Vec<FactId>, effects: &[FactId]| {
+                let start = pre_data.len() as u32;
+                pre_data.extend_from_slice(&pre);
+                for &e in effects {
+                    unary.push(Unary { op: OpId(i as u32), effect: e, cost: op.cost as u64, pre_start: start, pre_len: pre.len() as u32 });
+                }
+            };
+            add_unary(op.pre.clone(), &op.add);
+            for c in &op.cond {
+                let mut pre = op.pre.clone();
+                pre.extend_from_slice(&c.condition);
+                pre.sort();
+                pre.dedup();
+                add_unary(pre, &c.add);
+            }
+        }
+        let n = task.num_facts();
+        let mut pre_of = vec![Vec::new(); n];
+        let mut no_pre = Vec::new();
+        for (u, un) in unary.iter().enumerate() {
+            if un.pre_len == 0 {
+                no_pre.push(u as u32);
+            }
+            for f in &pre_data[un.pre_start as usize..(un.pre_start + un.pre_len) as usize] {
+                pre_of[f.index()].push(u as u32);
+            }
+        }
+        let min_cost = task.ops.iter().map(|o| o.cost as u64).min().unwrap_or(0);
+        let nu = unary.len();
+        Heuristic {
+            kind,
+            unary,
+            pre_data,
+            pre_of,
+            no_pre,
+            goal: task.goal.clone(),
+            min_cost,
+            cost: vec![UNREACHED; n],
+            supporter: vec![NONE; n],
+            unsatisfied: vec![0; nu],
+            acc: vec![0; nu],
+            heap: BinaryHeap::new(),
+            op_marked: vec![false; task.ops.len()],
+            fact_marked: vec![false; n],
+            marked_ops: Vec::new(),
+            stack: Vec::new(),
+        }
+    }
+
+    pub fn kind(&self) -> HeuristicKind {
+        self.kind
+    }
+
+    fn enqueue(&mut self, f: FactId, cost: u64, by: u32) {
+        if cost < self.cost[f.index()] {
+            self.cost[f.index()] = cost;
+            self.supporter[f.index()] = by;
+            self.heap.push(Reverse((cost, f.0)));
+        }
+    }
+
+    /// Relaxed exploration: costs of every fact from `state` (Dijkstra-like).
+    fn explore(&mut self, state: &[u64], max: bool) {
+        self.cost.fill(UNREACHED);
+        self.supporter.fill(NONE);
+        self.heap.clear();
+        for (u, un) in self.unary.iter().enumerate() {
+            self.unsatisfied[u] = un.pre_len;
+            self.acc[u] = 0;
+        }
+        for f in 0..self.cost.len() {
+            if has(state, f) {
+                self.enqueue(FactId(f as u32), 0, NONE);
+            }
+        }
+        for i in 0..self.no_pre.len() {
+            let u = self.no_pre[i] as usize;
+            let (e, c) = (self.unary[u].effect, self.unary[u].cost);
+            self.enqueue(e, c, u as u32);
+        }
+        while let Some(Reverse((c, f))) = self.heap.pop() {
+            if c > self.cost[f as usize] {
+                continue;
+            }
+            for k in 0..self.pre_of[f as usize].len() {
+                let u = self.pre_of[f as usize][k] as usize;
+                self.acc[u] = if max { self.acc[u].max(c) } else { self.acc[u].saturating_add(c) };
+                self.unsatisfied[u] -= 1;
+                if self.unsatisfied[u] == 0 {
+                    let total = self.acc[u].saturating_add(self.unary[u].cost);
+                    let e = self.unary[u].effect;
+                    self.enqueue(e, total, u as u32);
+                }
+            }
+        }
+    }
+
+    pub fn evaluate(&mut self, task: &Task, state: &[u64]) -> Evaluation {
+        let at_goal = self.goal.iter().all(|g| has(state, g.index()));
+        match self.kind {
+            HeuristicKind::Blind => return Evaluation { h: Some(if at_goal { 0 } else { self.min_cost }), preferred: vec![] },
+            _ if at_goal => return Evaluation { h: Some(0), preferred: vec![] },
+            _ => {}
+        }
+        self.explore(state, self.kind == HeuristicKind::Max);
+        let mut h: u64 = 0;
+        for g in &self.goal {
+            let c = self.cost[g.index()];
+            if c == UNREACHED {
+                return Evaluation { h: None, preferred: vec![] };
+            }
+            h = if self.kind == HeuristicKind::Max { h.max(c) } else { h.saturating_add(c) };
+        }
+        if self.kind != HeuristicKind::Ff {
+            return Evaluation { h: Some(h), preferred: vec![] };
+        }
+        // Relaxed plan extraction along best supporters.
+        self.marked_ops.clear();
+        self.stack.clear();
+        self.stack.extend_from_slice(&self.goal);
+        let mut plan_cost: u64 = 0;
+        while let Some(f) = self.stack.pop() {
+            if self.fact_marked[f.index()] {
+                continue;
+            }
+            self.fact_marked[f.index()] = true;
+            let u = self.supporter[f.index()];
+            if u == NONE {
+                continue;
+            }
+            let op = self.unary[u as usize].op;
+            if !self.op_marked[op.index()] {
+                self.op_marked[op.index()] = true;
+                self.marked_ops.push(op);
+                plan_cost = plan_cost.saturating_add(self.unary[u as usize].cost);
+            }
+            let (start, len) = (self.unary[u as usize].pre_start as usize, self.unary[u as usize].pre_len as usize);
+            self.stack.extend_from_slice(&self.pre_data[start..start + len]);
+        }
+        let mut preferred = Vec::new();
+        for &op in &self.marked_ops {
+            self.op_marked[op.index()] = false;
+            if task.ops[op.index()].pre.iter().all(|p| has(state, p.index())) {
+                preferred.push(op);
+            }
+        }
+        self.fact_marked.fill(false);
+        // A relaxed plan of zero-cost operators still means work remains.
+        let h = if self.marked_ops.is_empty() { 0 } else { plan_cost.max(1) };
+        Evaluation { h: Some(h), preferred }
+    }
+}

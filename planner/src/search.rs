@@ -1,0 +1,357 @@
+//! Search algorithms over the grounded task.
+//!
+//! | algorithm | complete | optimal |
+//! |---|---|---|
+//! | enforced hill-climbing (FF): breadth-first plateau escape over helpful actions | no | no |
+//! | greedy best-first, eager, with a preferred-operator queue (boosted on progress) | yes | no |
+//! | A* (reopening) | yes | with an admissible heuristic (`max`, `blind`) |
+//!
+//! The default, [`Algorithm::Ff`], is FF's: enforced hill-climbing, and
+//! greedy best-first search from the initial state if it fails. Dead ends
+//! (states from which the relaxed goal is unreachable) are pruned, which is
+//! safe: the delete relaxation never loses a solution.
+
+use crate::heuristic::{Heuristic, HeuristicKind};
+use crate::state::{StateId, StateRegistry};
+use crate::successors::{apply, satisfies, Successors};
+use crate::task::{OpId, Task};
+use std::cmp::Reverse;
+use std::collections::{BinaryHeap, VecDeque};
+use std::time::{Duration, Instant};
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Algorithm {
+    Ff,
+    Ehc,
+    Gbfs,
+    Astar,
+}
+
+#[derive(Clone, Debug)]
+pub struct Limits {
+    pub time: Option<Duration>,
+    /// Bytes the search's own tables may hold.
+    pub memory: Option<usize>,
+}
+
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Status {
+    Solved(Vec<OpId>),
+    /// The whole reachable space (modulo dead ends) was searched.
+    Unsolvable,
+    /// An incomplete algorithm (EHC alone) gave up.
+    Failed,
+    TimeLimit,
+    MemoryLimit,
+}
+
+#[derive(Clone, Debug, Default)]
+pub struct Stats {
+    pub expansions: u64,
+    pub evaluations: u64,
+    pub generated: u64,
+    pub states: usize,
+    pub ehc_failed: bool,
+    pub search_bytes: usize,
+}
+
+struct Node {
+    parent: StateId,
+    op: OpId,
+    g: u64,
+}
+
+struct Ctx<'t> {
+    task: &'t Task,
+    succ: Successors,
+    heur: Heuristic,
+    reg: StateRegistry,
+    nodes: Vec<Node>,
+    stats: Stats,
+    start: Instant,
+    limits: Limits,
+    scratch: Vec<u64>,
+    ops: Vec<OpId>,
+}
+
+const NO_PARENT: StateId = StateId::MAX;
+
+impl<'t> Ctx<'t> {
+    fn new(task: &'t Task, kind: HeuristicKind, limits: Limits) -> Self {
+        Ctx {
+            task,
+            succ: Successors::new(task),
+            heur: Heuristic::new(task, kind),
+            reg: StateRegistry::new(task.num_facts()),
+            nodes: Vec::new(),
+            stats: Stats::default(),
+            start: Instant::now(),
+            limits,
+            scratch: Vec::new(),
+            ops: Vec::new(),
+        }
+    }
+
+    fn initial(&mut self) -> StateId {
+        let mut s = vec![0u64; self.reg.words()];
+        for f in &self.task.init {
+            crate::state::set(&mut s, f.index());
+        }
+        self.intern(&s)
+    }
+
+    /// Registers a state, growing the node table for new ones.
+    fn intern(&mut self, s: &[u64]) -> StateId {
+        let (id, new) = self.reg.insert(s);
+        if new {
+            self.nodes.push(Node { parent: NO_PARENT, op: OpId(0), g: u64::MAX });
+        }
+        id
+    }
+
+    /// Checked every few hundred expansions.
+    fn over_limit(&mut self) -> Option<Status> {
+        if self.stats.expansions % 256 != 0 {
+            return None;
+        }
+        if self.limits.time.is_some_and(|t| self.start.elapsed() > t) {
+            return Some(Status::TimeLimit);
+        }
+        let bytes = self.reg.bytes() + self.nodes.capacity() * std::mem::size_of::<Node>();
+        self.stats.search_bytes = self.stats.search_bytes.max(bytes);
+        if self.limits.memory.is_some_and(|m| bytes > m) {
+            return Some(Status::MemoryLimit);
+        }
+        None
+    }
+
+    fn evaluate(&mut self, id: StateId) -> crate::heuristic::Evaluation {
+        self.stats.evaluations += 1;
+        let state = self.reg.get(id).to_vec();
+        self.heur.evaluate(self.task, &state)
+    }
+
+    fn is_goal(&self, id: StateId) -> bool {
+        satisfies(self.reg.get(id), &self.task.goal)
+    }
+
+    fn successors(&mut self, id: StateId) -> Vec<OpId> {
+        let state = self.reg.get(id).to_vec();
+        let mut ops = std::mem::take(&mut self.ops);
+        self.succ.applicable(self.task, &state, &mut ops);
+        let out = ops.clone();
+        self.ops = ops;
+        out
+    }
+
+    fn child(&mut self, id: StateId, op: OpId) -> StateId {
+        let state = self.reg.get(id).to_vec();
+        let mut scratch = std::mem::take(&mut self.scratch);
+        apply(self.task, &state, op, &mut scratch);
+        let c = self.intern(&scratch);
+        self.scratch = scratch;
+        self.stats.generated += 1;
+        c
+    }
+
+    fn path(&self, mut id: StateId) -> Vec<OpId> {
+        let mut ops = Vec::new();
+        while self.nodes[id as usize].parent != NO_PARENT {
+            ops.push(self.nodes[id as usize].op);
+            id = self.nodes[id as usize].parent;
+        }
+        ops.reverse();
+        ops
+    }
+
+    /// FF's enforced hill-climbing. `Err` carries a limit status.
+    fn ehc(&mut self) -> Result<Option<Vec<OpId>>, Status> {
+        let mut current = self.initial();
+        let mut eval = self.evaluate(current);
+        let Some(mut h) = eval.h else { return Ok(None) };
+        let mut plan = Vec::new();
+        let mut preferred = std::mem::take(&mut eval.preferred);
+        while !self.is_goal(current) {
+            // Breadth-first search for a strictly better state, over helpful actions.
+            let mut visited = std::collections::HashSet::new();
+            visited.insert(current);
+            let mut queue: VecDeque<(StateId, Vec<OpId>, Vec<OpId>)> = VecDeque::new();
+            queue.push_back((current, Vec::new(), preferred.clone()));
+            let mut improved = None;
+            'bfs: while let Some((s, path, helpful)) = queue.pop_front() {
+                self.stats.expansions += 1;
+                if let Some(st) = self.over_limit() {
+                    return Err(st);
+                }
+                for op in helpful {
+                    let c = self.child(s, op);
+                    if !visited.insert(c) {
+                        continue;
+                    }
+                    let e = self.evaluate(c);
+                    let Some(hc) = e.h else { continue };
+                    let mut p = path.clone();
+                    p.push(op);
+                    if hc < h || self.is_goal(c) {
+                        improved = Some((c, p, hc, e.preferred));
+                        break 'bfs;
+                    }
+                    queue.push_back((c, p, e.preferred));
+                }
+            }
+            let Some((c, p, hc, pref)) = improved else { return Ok(None) };
+            plan.extend(p);
+            current = c;
+            h = hc;
+            preferred = pref;
+        }
+        Ok(Some(plan))
+    }
+
+    /// Eager greedy best-first search with a preferred-operator queue.
+    fn gbfs(&mut self) -> Status {
+        let init = self.initial();
+        self.nodes[init as usize].g = 0;
+        let e = self.evaluate(init);
+        let Some(h0) = e.h else { return Status::Unsolvable };
+        if self.is_goal(init) {
+            return Status::Solved(vec![]);
+        }
+        let mut counter = 0u64;
+        let mut open: [BinaryHeap<Reverse<(u64, u64, StateId)>>; 2] = [BinaryHeap::new(), BinaryHeap::new()];
+        let mut preferred_of: Vec<Vec<OpId>> = Vec::new();
+        let mut closed: Vec<bool> = Vec::new();
+        let ensure = |id: StateId, preferred_of: &mut Vec<Vec<OpId>>, closed: &mut Vec<bool>| {
+            if preferred_of.len() <= id as usize {
+                preferred_of.resize(id as usize + 1, Vec::new());
+                closed.resize(id as usize + 1, false);
+            }
+        };
+        ensure(init, &mut preferred_of, &mut closed);
+        preferred_of[init as usize] = e.preferred;
+        open[0].push(Reverse((h0, 0, init)));
+        open[1].push(Reverse((h0, 0, init)));
+        // Lower priority value is served first; progress boosts the preferred queue.
+        let mut priority = [0i64, 0i64];
+        let mut best_h = h0;
+        loop {
+            let q = if open[1].is_empty() { 0 } else if open[0].is_empty() || priority[1] <= priority[0] { 1 } else { 0 };
+            let Some(Reverse((_, _, id))) = open[q].pop() else { return Status::Unsolvable };
+            priority[q] += 1;
+            if closed[id as usize] {
+                continue;
+            }
+            closed[id as usize] = true;
+            self.stats.expansions += 1;
+            if let Some(st) = self.over_limit() {
+                return st;
+            }
+            let preferred = std::mem::take(&mut preferred_of[id as usize]);
+            let g = self.nodes[id as usize].g;
+            for op in self.successors(id) {
+                let c = self.child(id, op);
+                ensure(c, &mut preferred_of, &mut closed);
+                if self.nodes[c as usize].g != u64::MAX {
+                    continue;
+                }
+                self.nodes[c as usize] = Node { parent: id, op, g: g + self.task.ops[op.index()].cost as u64 };
+                if self.is_goal(c) {
+                    return Status::Solved(self.path(c));
+                }
+                let e = self.evaluate(c);
+                let Some(hc) = e.h else {
+                    closed[c as usize] = true;
+                    continue;
+                };
+                if hc < best_h {
+                    best_h = hc;
+                    priority[1] -= 1000;
+                }
+                preferred_of[c as usize] = e.preferred;
+                counter += 1;
+                open[0].push(Reverse((hc, counter, c)));
+                if preferred.contains(&op) {
+                    open[1].push(Reverse((hc, counter, c)));
+                }
+            }
+        }
+    }
+
+    /// A* with reopening; optimal with an admissible heuristic.
+    fn astar(&mut self) -> Status {
+        let init = self.initial();
+        self.nodes[init as usize].g = 0;
+        let Some(h0) = self.evaluate(init).h else { return Status::Unsolvable };
+        let mut h_of: Vec<u64> = vec![u64::MAX; init as usize + 1];
+        h_of[init as usize] = h0;
+        let mut open: BinaryHeap<Reverse<(u64, u64, u64, StateId)>> = BinaryHeap::new();
+        let mut counter = 0u64;
+        open.push(Reverse((h0, h0, 0, init)));
+        while let Some(Reverse((f, _, _, id))) = open.pop() {
+            let g = self.nodes[id as usize].g;
+            let hid = h_of[id as usize];
+            if f > g.saturating_add(hid) {
+                continue; // stale entry
+            }
+            if self.is_goal(id) {
+                return Status::Solved(self.path(id));
+            }
+            self.stats.expansions += 1;
+            if let Some(st) = self.over_limit() {
+                return st;
+            }
+            for op in self.successors(id) {
+                let c = self.child(id, op);
+                let gc = g + self.task.ops[op.index()].cost as u64;
+                if gc >= self.nodes[c as usize].g {
+                    continue;
+                }
+                let is_new = self.nodes[c as usize].g == u64::MAX;
+                self.nodes[c as usize] = Node { parent: id, op, g: gc };
+                if h_of.len() <= c as usize {
+                    h_of.resize(c as usize + 1, u64::MAX);
+                }
+                if is_new {
+                    h_of[c as usize] = self.evaluate(c).h.unwrap_or(u64::MAX);
+                }
+                let hc = h_of[c as usize];
+                if hc == u64::MAX {
+                    continue;
+                }
+                counter += 1;
+                open.push(Reverse((gc.saturating_add(hc), hc, counter, c)));
+            }
+        }
+        Status::Unsolvable
+    }
+}
+
+/// Runs `algorithm` with `heuristic` on `task`.
+pub fn search(task: &Task, algorithm: Algorithm, heuristic: HeuristicKind, limits: Limits) -> (Status, Stats) {
+    let mut cx = Ctx::new(task, heuristic, limits.clone());
+    let status = match algorithm {
+        Algorithm::Ehc | Algorithm::Ff => match cx.ehc() {
+            Ok(Some(plan)) => Status::Solved(plan),
+            Err(limit) => limit,
+            Ok(None) if algorithm == Algorithm::Ehc => Status::Failed,
+            Ok(None) => {
+                // FF's fallback: a complete search from scratch.
+                let expansions = cx.stats.expansions;
+                let evaluations = cx.stats.evaluations;
+                let mut fresh = Ctx::new(task, heuristic, limits);
+                fresh.start = cx.start;
+                fresh.stats.expansions = expansions;
+                fresh.stats.evaluations = evaluations;
+                fresh.stats.ehc_failed = true;
+                let st = fresh.gbfs();
+                cx = fresh;
+                st
+            }
+        },
+        Algorithm::Gbfs => cx.gbfs(),
+        Algorithm::Astar => cx.astar(),
+    };
+    cx.stats.states = cx.reg.len();
+    cx.stats.search_bytes = cx.stats.search_bytes.max(cx.reg.bytes() + cx.nodes.capacity() * std::mem::size_of::<Node>());
+    (status, cx.stats)
+}
