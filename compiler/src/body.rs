@@ -139,7 +139,7 @@ fn term_text(r: &Resolver, scope: &Scope, t: Term) -> String {
     }
 }
 
-fn match_shape(r: &mut Resolver, scope: &Scope, lib: &PrimitiveLib, def: &BodyDef, src: &[ast::Step], behavior: &str) -> Option<crate::intern::Symbol> {
+fn match_shape(r: &mut Resolver, scope: &Scope, lib: &PrimitiveLib, def: &BodyDef, src: &[ast::Step], behavior: &str) -> Option<String> {
     // (shape, conflicting arg span, shape var, first binding span)
     let mut near_miss: Option<(&ShapeDef, Span, String, Span, String, String)> = None;
     for shape in &lib.shapes {
@@ -163,7 +163,7 @@ fn match_shape(r: &mut Resolver, scope: &Scope, lib: &PrimitiveLib, def: &BodyDe
             }
         }
         match conflict {
-            None => return Some(shape.name),
+            None => return Some(shape.name.clone()),
             Some((span, var, first, was, now)) => {
                 if near_miss.is_none() {
                     near_miss = Some((shape, span, var, first, was, now));
@@ -174,7 +174,7 @@ fn match_shape(r: &mut Resolver, scope: &Scope, lib: &PrimitiveLib, def: &BodyDe
     let body_span = src[0].span.to(src[src.len() - 1].span);
     let d = match near_miss {
         Some((shape, span, var, first, was, now)) => {
-            let sname = r.symbols.resolve(shape.name).to_string();
+            let sname = shape.name.clone();
             let text = shape_text(lib, shape, r.symbols);
             Diagnostic::new(Code::IllegalBodyShape, span, format!("the body of `{behavior}` has the primitives of shape {sname} but not its arguments"))
                 .label(format!("`{now}` here must be `{was}`"))
@@ -183,7 +183,7 @@ fn match_shape(r: &mut Resolver, scope: &Scope, lib: &PrimitiveLib, def: &BodyDe
                 .help(format!("in shape {sname}, {text}, every `{var}` is the same object"))
         }
         None => {
-            let listing: Vec<String> = lib.shapes.iter().map(|s| format!("{}. {}", r.symbols.resolve(s.name), shape_text(lib, s, r.symbols))).collect();
+            let listing: Vec<String> = lib.shapes.iter().map(|s| format!("{}. {}", s.name, shape_text(lib, s, r.symbols))).collect();
             Diagnostic::new(Code::IllegalBodyShape, body_span, format!("the body of `{behavior}` matches none of the legal body shapes"))
                 .label("not a legal combination of primitives")
                 .help(format!("the legal bodies are: {}", listing.join("; ")))

@@ -169,7 +169,7 @@ pub struct Step {
 pub struct BodyDef {
     pub steps: Vec<Step>,
     /// The legal shape it matched (e.g. `C`), when it matched one.
-    pub shape: Option<Symbol>,
+    pub shape: Option<String>,
     pub span: Span,
 }
 
@@ -227,7 +227,9 @@ pub struct PrimitiveDef {
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ShapeDef {
-    pub name: Symbol,
+    /// Not interned: shape names (`A`..`D`) must not decide how same-named
+    /// objects of a problem are spelled.
+    pub name: String,
     /// Each step: the primitive and the shape variables (by index) it takes.
     pub steps: Vec<(PrimId, Vec<u32>)>,
     pub var_names: Vec<Symbol>,

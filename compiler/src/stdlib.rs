@@ -88,7 +88,7 @@ pub fn lower(lib: &ast::PrimitiveLib, symbols: &mut Interner, diags: &mut Vec<Di
             }
             steps.push((PrimId(pid as u32), vars));
         }
-        shapes.push(ShapeDef { name: symbols.intern(&s.name.text), steps, var_names, doc: s.doc.clone(), span: s.span });
+        shapes.push(ShapeDef { name: s.name.text.to_string(), steps, var_names, doc: s.doc.clone(), span: s.span });
     }
     PrimitiveLib { name: symbols.intern(&lib.name.text), states, primitives, shapes }
 }
@@ -107,7 +107,7 @@ mod tests {
         assert!(diags.is_empty(), "{diags:?}");
         let names: Vec<&str> = lib.primitives.iter().map(|p| symbols.resolve(p.name)).collect();
         assert_eq!(names, ["grasp", "place", "move", "push", "move-to", "open", "close"]);
-        let shapes: Vec<&str> = lib.shapes.iter().map(|s| symbols.resolve(s.name)).collect();
+        let shapes: Vec<&str> = lib.shapes.iter().map(|s| s.name.as_str()).collect();
         assert_eq!(shapes, ["A", "B", "C", "D"]);
         assert!(lib.primitives.iter().all(|p| p.doc.is_some()));
     }

@@ -156,6 +156,9 @@ struct LitEffect {
     add: bool,
 }
 
+/// The body of a quantifier, grounded once per assignment of its variables.
+type QuantifiedBody<'b> = dyn FnMut(&mut Vec<ObjectId>) -> Result<G, GroundError> + 'b;
+
 struct Grounder<'a> {
     opts: &'a GroundOptions,
     /// Objects of each type (including subtypes).
@@ -230,8 +233,8 @@ impl<'a> Grounder<'a> {
     }
 
     /// Expands `vars` over their objects, combining the instances of `body` with `combine`.
-    fn quantify(&self, vars: &[VarId], var_defs: &[VarDef], binding: &mut Vec<ObjectId>, body: &mut dyn FnMut(&Self, &mut Vec<ObjectId>) -> Result<G, GroundError>, combine: fn(Vec<G>) -> G) -> Result<G, GroundError> {
-        let Some((&first, rest)) = vars.split_first() else { return body(self, binding) };
+    fn quantify(&self, vars: &[VarId], var_defs: &[VarDef], binding: &mut Vec<ObjectId>, body: &mut QuantifiedBody, combine: fn(Vec<G>) -> G) -> Result<G, GroundError> {
+        let Some((&first, rest)) = vars.split_first() else { return body(binding) };
         let mut parts = Vec::new();
         for o in self.candidates(&var_defs[first.index()].types) {
             binding[first.index()] = o;
@@ -262,7 +265,7 @@ impl<'a> Grounder<'a> {
             }
             FormulaKind::Exists { vars: qv, body } | FormulaKind::Forall { vars: qv, body } => {
                 let existential = matches!(f.kind, FormulaKind::Exists { .. }) == positive;
-                let mut inner = |g: &Self, b: &mut Vec<ObjectId>| g.formula(body, vars, b, positive);
+                let mut inner = |b: &mut Vec<ObjectId>| self.formula(body, vars, b, positive);
                 self.quantify(qv, vars, binding, &mut inner, if existential { or } else { and })?
             }
             FormulaKind::Atom { atom } => {

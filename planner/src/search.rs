@@ -111,7 +111,7 @@ impl<'t> Ctx<'t> {
 
     /// Checked every few hundred expansions.
     fn over_limit(&mut self) -> Option<Status> {
-        if self.stats.expansions % 256 != 0 {
+        if !self.stats.expansions.is_multiple_of(256) {
             return None;
         }
         if self.limits.time.is_some_and(|t| self.start.elapsed() > t) {
