@@ -772,7 +772,10 @@ pub fn ground(domain: &Domain, problem: &Problem, opts: &GroundOptions) -> Resul
             let (add, del) = with_complements(a, d);
             CondEffect { condition: positive(c), add, del }
         }).collect();
-        task.ops.push(Operator { action: Some(r.action), args: r.args.into_vec(), pre: positive(&r.pre), add, del, cond, cost: r.cost, higher_levels: r.higher });
+        let mut touched: Vec<(FactId, FactId)> = r.add.iter().chain(&r.del).chain(r.cond.iter().flat_map(|(_, a, d)| a.iter().chain(d))).filter_map(|f| complement.get(f).map(|&c| (*f, c))).collect();
+        touched.sort();
+        touched.dedup();
+        task.ops.push(Operator { action: Some(r.action), args: r.args.into_vec(), pre: positive(&r.pre), add, del, cond, cost: r.cost, complements: touched, higher_levels: r.higher });
     }
     let init_set: HashSet<FactId> = problem.init.iter().filter_map(|a| fact_of.get(&AtomKey { predicate: a.predicate, args: a.args.clone().into_boxed_slice() }).copied()).collect();
     task.init = init_set.iter().copied().collect();
@@ -790,7 +793,7 @@ pub fn ground(domain: &Domain, problem: &Problem, opts: &GroundOptions) -> Resul
         let gf = FactId(task.facts.len() as u32);
         task.facts.push(Fact { atom: None, negated: false });
         for c in &goal_lits {
-            task.ops.push(Operator { action: None, args: vec![], pre: positive(c), add: vec![gf], del: vec![], cond: vec![], cost: 0, higher_levels: vec![] });
+            task.ops.push(Operator { action: None, args: vec![], pre: positive(c), add: vec![gf], del: vec![], cond: vec![], cost: 0, complements: vec![], higher_levels: vec![] });
         }
         task.goal = vec![gf];
     }

@@ -1,6 +1,6 @@
-//! Delete-relaxation heuristics over unary operators (one per operator and
-//! add effect; conditional effects add their condition to the operator's
-//! precondition): h_max, h_add, and h_FF as the cost of the relaxed plan
+//! Delete-relaxation heuristics over relaxed operators (one per operator,
+//! and one per conditional effect with its condition added to the
+//! operator's precondition): h_max, h_add, and h_FF as the cost of the relaxed plan
 //! extracted along h_add's best supporters, with FF's helpful actions (the
 //! relaxed plan's operators applicable in the state). All scratch memory
 //! is allocated once per task, not per evaluation.
@@ -25,19 +25,24 @@ pub enum HeuristicKind {
 const UNREACHED: u64 = u64::MAX;
 const NONE: u32 = u32::MAX;
 
-struct Unary {
+/// A relaxed operator: an operator's precondition (plus a conditional
+/// effect's condition) and every fact it adds. Sharing one counter per
+/// precondition set, not per added fact, is what keeps evaluation cheap.
+struct Relaxed {
     op: OpId,
-    effect: FactId,
     cost: u64,
     pre_start: u32,
     pre_len: u32,
+    eff_start: u32,
+    eff_len: u32,
 }
 
 pub struct Heuristic {
     kind: HeuristicKind,
-    unary: Vec<Unary>,
+    relaxed: Vec<Relaxed>,
     pre_data: Vec<FactId>,
-    /// Unary operators with each fact in their precondition.
+    eff_data: Vec<FactId>,
+    /// Relaxed operators with each fact in their precondition.
     pre_of: Vec<Vec<u32>>,
     no_pre: Vec<u32>,
     goal: Vec<FactId>,
@@ -63,50 +68,59 @@ pub struct Evaluation {
 
 impl Heuristic {
     pub fn new(task: &Task, kind: HeuristicKind) -> Self {
-        let mut unary = Vec::new();
-        let mut pre_data = Vec::new();
+        let mut relaxed = Vec::new();
+        let (mut pre_data, mut eff_data) = (Vec::new(), Vec::new());
         for (i, op) in task.ops.iter().enumerate() {
-            let mut add_unary = |pre: Vec<FactId>, effects: &[FactId]| {
-                let start = pre_data.len() as u32;
-                pre_data.extend_from_slice(&pre);
-                for &e in effects {
-                    unary.push(Unary { op: OpId(i as u32), effect: e, cost: op.cost as u64, pre_start: start, pre_len: pre.len() as u32 });
+            let mut add = |pre: &[FactId], effects: &[FactId]| {
+                if effects.is_empty() {
+                    return;
                 }
+                relaxed.push(Relaxed {
+                    op: OpId(i as u32),
+                    cost: op.cost as u64,
+                    pre_start: pre_data.len() as u32,
+                    pre_len: pre.len() as u32,
+                    eff_start: eff_data.len() as u32,
+                    eff_len: effects.len() as u32,
+                });
+                pre_data.extend_from_slice(pre);
+                eff_data.extend_from_slice(effects);
             };
-            add_unary(op.pre.clone(), &op.add);
+            add(&op.pre, &op.add);
             for c in &op.cond {
                 let mut pre = op.pre.clone();
                 pre.extend_from_slice(&c.condition);
                 pre.sort();
                 pre.dedup();
-                add_unary(pre, &c.add);
+                add(&pre, &c.add);
             }
         }
         let n = task.num_facts();
         let mut pre_of = vec![Vec::new(); n];
         let mut no_pre = Vec::new();
-        for (u, un) in unary.iter().enumerate() {
-            if un.pre_len == 0 {
-                no_pre.push(u as u32);
+        for (r, rop) in relaxed.iter().enumerate() {
+            if rop.pre_len == 0 {
+                no_pre.push(r as u32);
             }
-            for f in &pre_data[un.pre_start as usize..(un.pre_start + un.pre_len) as usize] {
-                pre_of[f.index()].push(u as u32);
+            for f in &pre_data[rop.pre_start as usize..(rop.pre_start + rop.pre_len) as usize] {
+                pre_of[f.index()].push(r as u32);
             }
         }
         let min_cost = task.ops.iter().map(|o| o.cost as u64).min().unwrap_or(0);
-        let nu = unary.len();
+        let nr = relaxed.len();
         Heuristic {
             kind,
-            unary,
+            relaxed,
             pre_data,
+            eff_data,
             pre_of,
             no_pre,
             goal: task.goal.clone(),
             min_cost,
             cost: vec![UNREACHED; n],
             supporter: vec![NONE; n],
-            unsatisfied: vec![0; nu],
-            acc: vec![0; nu],
+            unsatisfied: vec![0; nr],
+            acc: vec![0; nr],
             heap: BinaryHeap::new(),
             op_marked: vec![false; task.ops.len()],
             fact_marked: vec![false; n],
@@ -127,37 +141,49 @@ impl Heuristic {
         }
     }
 
+    fn fire(&mut self, r: usize, total: u64) {
+        let (start, len) = (self.relaxed[r].eff_start as usize, self.relaxed[r].eff_len as usize);
+        for k in start..start + len {
+            let e = self.eff_data[k];
+            self.enqueue(e, total, r as u32);
+        }
+    }
+
     /// Relaxed exploration: costs of every fact from `state` (Dijkstra-like).
     fn explore(&mut self, state: &[u64], max: bool) {
         self.cost.fill(UNREACHED);
         self.supporter.fill(NONE);
         self.heap.clear();
-        for (u, un) in self.unary.iter().enumerate() {
-            self.unsatisfied[u] = un.pre_len;
-            self.acc[u] = 0;
+        for (r, rop) in self.relaxed.iter().enumerate() {
+            self.unsatisfied[r] = rop.pre_len;
         }
-        for f in 0..self.cost.len() {
-            if has(state, f) {
-                self.enqueue(FactId(f as u32), 0, NONE);
+        self.acc.fill(0);
+        for (w, &word) in state.iter().enumerate() {
+            let mut bits = word;
+            while bits != 0 {
+                let f = w * 64 + bits.trailing_zeros() as usize;
+                bits &= bits - 1;
+                if f < self.cost.len() {
+                    self.enqueue(FactId(f as u32), 0, NONE);
+                }
             }
         }
         for i in 0..self.no_pre.len() {
-            let u = self.no_pre[i] as usize;
-            let (e, c) = (self.unary[u].effect, self.unary[u].cost);
-            self.enqueue(e, c, u as u32);
+            let r = self.no_pre[i] as usize;
+            let c = self.relaxed[r].cost;
+            self.fire(r, c);
         }
         while let Some(Reverse((c, f))) = self.heap.pop() {
             if c > self.cost[f as usize] {
                 continue;
             }
             for k in 0..self.pre_of[f as usize].len() {
-                let u = self.pre_of[f as usize][k] as usize;
-                self.acc[u] = if max { self.acc[u].max(c) } else { self.acc[u].saturating_add(c) };
-                self.unsatisfied[u] -= 1;
-                if self.unsatisfied[u] == 0 {
-                    let total = self.acc[u].saturating_add(self.unary[u].cost);
-                    let e = self.unary[u].effect;
-                    self.enqueue(e, total, u as u32);
+                let r = self.pre_of[f as usize][k] as usize;
+                self.acc[r] = if max { self.acc[r].max(c) } else { self.acc[r].saturating_add(c) };
+                self.unsatisfied[r] -= 1;
+                if self.unsatisfied[r] == 0 {
+                    let total = self.acc[r].saturating_add(self.relaxed[r].cost);
+                    self.fire(r, total);
                 }
             }
         }
@@ -196,13 +222,13 @@ impl Heuristic {
             if u == NONE {
                 continue;
             }
-            let op = self.unary[u as usize].op;
+            let rop = &self.relaxed[u as usize];
+            let (op, cost, start, len) = (rop.op, rop.cost, rop.pre_start as usize, rop.pre_len as usize);
             if !self.op_marked[op.index()] {
                 self.op_marked[op.index()] = true;
                 self.marked_ops.push(op);
-                plan_cost = plan_cost.saturating_add(self.unary[u as usize].cost);
+                plan_cost = plan_cost.saturating_add(cost);
             }
-            let (start, len) = (self.unary[u as usize].pre_start as usize, self.unary[u as usize].pre_len as usize);
             self.stack.extend_from_slice(&self.pre_data[start..start + len]);
         }
         let mut preferred = Vec::new();

@@ -73,6 +73,13 @@ pub fn apply(task: &Task, state: &[u64], op: OpId, out: &mut Vec<u64>) {
             set(out, f.index());
         }
     }
+    for &(f, c) in &op.complements {
+        if has(out, f.index()) {
+            clear(out, c.index());
+        } else {
+            set(out, c.index());
+        }
+    }
 }
 
 pub fn satisfies(state: &[u64], facts: &[crate::task::FactId]) -> bool {

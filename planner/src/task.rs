@@ -66,6 +66,10 @@ pub struct Operator {
     pub del: Vec<FactId>,
     pub cond: Vec<CondEffect>,
     pub cost: u32,
+    /// (fact, complement) pairs this operator may change. Applying it sets
+    /// each complement to the negation of its fact afterwards, which keeps
+    /// them consistent even when adds and deletes are conditional.
+    pub complements: Vec<(FactId, FactId)>,
     /// Preconditions of levels >= 2 (not planned over unless flattened),
     /// each a disjunction of conjunctions of ground literals.
     pub higher_levels: Vec<(u32, Vec<Vec<GroundLiteral>>)>,

@@ -176,6 +176,12 @@ fn explain(loaded: &Loaded, outcome: &Outcome, plan: &[OpId], io: &mut Io) {
             state[f] = true;
             supplier[f] = Some(i);
         }
+        for &(f, c) in &o.complements {
+            if state[c.index()] == state[f.index()] {
+                state[c.index()] = !state[f.index()];
+                supplier[c.index()] = Some(i);
+            }
+        }
     }
 }
 

@@ -1,0 +1,6 @@
+(define (domain cnd2)
+  (:requirements :adl)
+  (:predicates (p) (q) (done-a) (goal))
+  (:action a :parameters () :precondition (and) :effect (and (p) (when (q) (not (p))) (done-a)))
+  (:action drop-q :parameters () :precondition (goal) :effect (not (q)))
+  (:action b :parameters () :precondition (and (not (p)) (done-a)) :effect (goal)))

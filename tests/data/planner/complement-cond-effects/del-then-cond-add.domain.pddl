@@ -1,0 +1,6 @@
+(define (domain cnd)
+  (:requirements :adl)
+  (:predicates (p) (q) (done-a) (goal))
+  (:action a :parameters () :precondition (and) :effect (and (not (p)) (when (q) (p)) (done-a)))
+  (:action drop-q :parameters () :precondition (goal) :effect (not (q)))
+  (:action b :parameters () :precondition (and (not (p)) (done-a)) :effect (goal)))

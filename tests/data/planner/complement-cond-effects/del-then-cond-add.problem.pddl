@@ -1,0 +1,1 @@
+(define (problem cnd-1) (:domain cnd) (:init (p) (q)) (:goal (goal)))

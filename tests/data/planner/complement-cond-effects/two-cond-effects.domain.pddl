@@ -1,0 +1,6 @@
+(define (domain cnd3)
+  (:requirements :adl)
+  (:predicates (p) (q) (r) (done-a) (goal))
+  (:action a :parameters () :precondition (and) :effect (and (when (q) (p)) (when (r) (not (p))) (done-a)))
+  (:action drop :parameters () :precondition (goal) :effect (and (not (q)) (not (r))))
+  (:action b :parameters () :precondition (and (not (p)) (done-a)) :effect (goal)))
