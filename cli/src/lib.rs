@@ -138,6 +138,15 @@ enum Command {
         #[arg(long)]
         all_levels: bool,
     },
+    /// Draw the behavior dependency graph (A -> B when an effect of A can satisfy a precondition of B).
+    Graph {
+        domain: PathBuf,
+        #[arg(long, value_enum, default_value = "dot")]
+        format: commands::graph::GraphFormat,
+        /// Write here (atomically) instead of standard output.
+        #[arg(long, short)]
+        out: Option<PathBuf>,
+    },
     /// Check a plan against the domain and problem, step by step (independent of the planner).
     Validate {
         domain: PathBuf,
@@ -197,6 +206,7 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>, io: &mut
             let opts = commands::plan::PlanOptions { domain, problem, algorithm, heuristic, time_limit, memory_limit_mb: memory_limit, out, format, all_levels, explain };
             commands::plan::run(&opts, io)
         }
+        Command::Graph { domain, format, out } => commands::graph::run(&domain, format, out.as_ref(), io),
         Command::Ground { domain, problem, verbose, all_levels } => commands::plan::ground_cmd(&domain, &problem, verbose, all_levels, io),
         Command::Validate { domain, problem, plan, format, all_levels } => commands::validate::run(&domain, &problem, &plan, format, all_levels, io),
         Command::Explain { code } => commands::explain::run(code.as_deref(), io),

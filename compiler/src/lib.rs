@@ -12,6 +12,7 @@
 mod analysis;
 mod body;
 mod domain;
+pub mod deps;
 pub mod fmt;
 pub mod intern;
 pub mod ir;

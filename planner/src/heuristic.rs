@@ -46,17 +46,69 @@ pub struct Heuristic {
     pre_of: Vec<Vec<u32>>,
     no_pre: Vec<u32>,
     goal: Vec<FactId>,
+    is_goal: Vec<bool>,
     min_cost: u64,
     // Scratch, reused across evaluations.
     cost: Vec<u64>,
     supporter: Vec<u32>,
-    unsatisfied: Vec<u32>,
-    acc: Vec<u64>,
-    heap: BinaryHeap<Reverse<(u64, u32)>>,
+    /// Per relaxed operator: (preconditions not yet reached, accumulated cost),
+    /// side by side so that one cache line serves both.
+    progress: Vec<(u32, u64)>,
+    queue: CostQueue,
     op_marked: Vec<bool>,
     fact_marked: Vec<bool>,
     marked_ops: Vec<OpId>,
     stack: Vec<FactId>,
+}
+
+/// A monotone priority queue of facts by cost: buckets for small costs
+/// (the common case, O(1) per operation), a heap beyond them.
+#[derive(Default)]
+struct CostQueue {
+    buckets: Vec<Vec<u32>>,
+    current: usize,
+    in_buckets: usize,
+    overflow: BinaryHeap<Reverse<(u64, u32)>>,
+}
+
+const MAX_BUCKETS: u64 = 1 << 16;
+
+impl CostQueue {
+    fn clear(&mut self) {
+        let from = self.current.min(self.buckets.len());
+        for b in &mut self.buckets[from..] {
+            b.clear();
+        }
+        self.current = 0;
+        self.in_buckets = 0;
+        self.overflow.clear();
+    }
+
+    fn push(&mut self, cost: u64, f: u32) {
+        if cost < MAX_BUCKETS {
+            let c = cost as usize;
+            if c >= self.buckets.len() {
+                self.buckets.resize_with(c + 1, Vec::new);
+            }
+            // Costs never drop below the one being expanded (Dijkstra order).
+            self.current = self.current.min(c);
+            self.buckets[c].push(f);
+            self.in_buckets += 1;
+        } else {
+            self.overflow.push(Reverse((cost, f)));
+        }
+    }
+
+    fn pop(&mut self) -> Option<(u64, u32)> {
+        while self.in_buckets > 0 {
+            if let Some(f) = self.buckets[self.current].pop() {
+                self.in_buckets -= 1;
+                return Some((self.current as u64, f));
+            }
+            self.current += 1;
+        }
+        self.overflow.pop().map(|Reverse(x)| x)
+    }
 }
 
 /// The heuristic value (`None`: dead end) and, for h_FF, helpful actions.
@@ -116,12 +168,12 @@ impl Heuristic {
             pre_of,
             no_pre,
             goal: task.goal.clone(),
+            is_goal: (0..n).map(|f| task.goal.contains(&FactId(f as u32))).collect(),
             min_cost,
             cost: vec![UNREACHED; n],
             supporter: vec![NONE; n],
-            unsatisfied: vec![0; nr],
-            acc: vec![0; nr],
-            heap: BinaryHeap::new(),
+            progress: vec![(0, 0); nr],
+            queue: CostQueue::default(),
             op_marked: vec![false; task.ops.len()],
             fact_marked: vec![false; n],
             marked_ops: Vec::new(),
@@ -137,7 +189,7 @@ impl Heuristic {
         if cost < self.cost[f.index()] {
             self.cost[f.index()] = cost;
             self.supporter[f.index()] = by;
-            self.heap.push(Reverse((cost, f.0)));
+            self.queue.push(cost, f.0);
         }
     }
 
@@ -153,11 +205,10 @@ impl Heuristic {
     fn explore(&mut self, state: &[u64], max: bool) {
         self.cost.fill(UNREACHED);
         self.supporter.fill(NONE);
-        self.heap.clear();
-        for (r, rop) in self.relaxed.iter().enumerate() {
-            self.unsatisfied[r] = rop.pre_len;
+        self.queue.clear();
+        for (p, rop) in self.progress.iter_mut().zip(&self.relaxed) {
+            *p = (rop.pre_len, 0);
         }
-        self.acc.fill(0);
         for (w, &word) in state.iter().enumerate() {
             let mut bits = word;
             while bits != 0 {
@@ -173,16 +224,25 @@ impl Heuristic {
             let c = self.relaxed[r].cost;
             self.fire(r, c);
         }
-        while let Some(Reverse((c, f))) = self.heap.pop() {
+        // Once every goal has its final cost, nothing later can matter.
+        let mut goals_left = self.goal.len();
+        while let Some((c, f)) = self.queue.pop() {
             if c > self.cost[f as usize] {
                 continue;
             }
+            if self.is_goal[f as usize] {
+                goals_left -= 1;
+                if goals_left == 0 {
+                    break;
+                }
+            }
             for k in 0..self.pre_of[f as usize].len() {
                 let r = self.pre_of[f as usize][k] as usize;
-                self.acc[r] = if max { self.acc[r].max(c) } else { self.acc[r].saturating_add(c) };
-                self.unsatisfied[r] -= 1;
-                if self.unsatisfied[r] == 0 {
-                    let total = self.acc[r].saturating_add(self.relaxed[r].cost);
+                let p = &mut self.progress[r];
+                p.1 = if max { p.1.max(c) } else { p.1.saturating_add(c) };
+                p.0 -= 1;
+                if p.0 == 0 {
+                    let total = p.1.saturating_add(self.relaxed[r].cost);
                     self.fire(r, total);
                 }
             }
@@ -231,6 +291,8 @@ impl Heuristic {
             }
             self.stack.extend_from_slice(&self.pre_data[start..start + len]);
         }
+        // Preferred operators (FF's helpful actions as Fast Downward defines
+        // them): the relaxed plan's operators that are applicable now.
         let mut preferred = Vec::new();
         for &op in &self.marked_ops {
             self.op_marked[op.index()] = false;

@@ -76,6 +76,9 @@ struct Ctx<'t> {
 
 const NO_PARENT: StateId = StateId::MAX;
 
+/// Expansions one enforced hill-climbing plateau search may use.
+const EHC_PLATEAU_LIMIT: usize = 5_000;
+
 impl<'t> Ctx<'t> {
     fn new(task: &'t Task, kind: HeuristicKind, limits: Limits) -> Self {
         Ctx {
@@ -178,8 +181,15 @@ impl<'t> Ctx<'t> {
             let mut queue: VecDeque<(StateId, Vec<OpId>, Vec<OpId>)> = VecDeque::new();
             queue.push_back((current, Vec::new(), preferred.clone()));
             let mut improved = None;
+            let mut plateau = 0usize;
             'bfs: while let Some((s, path, helpful)) = queue.pop_front() {
                 self.stats.expansions += 1;
+                // A huge plateau is better left to the complete search, which
+                // keeps what it learns (FF's EHC would search it exhaustively).
+                plateau += 1;
+                if plateau > EHC_PLATEAU_LIMIT {
+                    return Ok(None);
+                }
                 if let Some(st) = self.over_limit() {
                     return Err(st);
                 }

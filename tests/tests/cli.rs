@@ -111,3 +111,27 @@ fn explain_lists_and_explains_codes() {
     assert!(one.stdout.starts_with("E0111 (error): a geometric predicate in a level-1 precondition"), "{}", one.stdout);
     assert_eq!(bladec(&["explain", "E9999"]).code, 2);
 }
+
+#[test]
+fn graph_shows_the_behavior_dependencies_the_paper_names() {
+    let run = bladec(&["graph", "domains/calvin/domain.bpddl"]);
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    let dot = &run.stdout;
+    assert!(dot.starts_with("digraph \"calvin\""));
+    let node = |name: &str| -> String {
+        let line = dot.lines().find(|l| l.contains(&format!("label=\"{name}\\n"))).unwrap_or_else(|| panic!("no node {name}"));
+        line.trim().split(' ').next().unwrap_or("").to_string()
+    };
+    let edge = |from: &str, to: &str| -> Option<String> {
+        let (f, t) = (node(from), node(to));
+        dot.lines().find(|l| l.trim().starts_with(&format!("{f} -> {t} "))).map(str::to_string)
+    };
+    // Lift before place; open the drawer before placing inside it.
+    assert!(edge("lift-block-table", "place-in-drawer").is_some_and(|e| e.contains("\"lifted\"")));
+    assert!(edge("open-drawer", "place-in-drawer").is_some_and(|e| e.contains("is-open")));
+    // Moving a block off the slider's path only serves a level-2 condition: dashed.
+    assert!(edge("lift-block-table", "move-slider-left").is_some_and(|e| e.contains("not is-blocking") && e.contains("dashed")));
+    // Placing frees the gripper, which opening the drawer needs.
+    assert!(edge("place-in-drawer", "open-drawer").is_some_and(|e| e.contains("not lifted")));
+    assert!(edge("turn-on-led", "place-in-drawer").is_none(), "the LED has nothing to do with the drawer");
+}

@@ -3,6 +3,7 @@
 pub mod check;
 pub mod explain;
 pub mod fmt;
+pub mod graph;
 pub mod load;
 pub mod plan;
 pub mod validate;
