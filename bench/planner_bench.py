@@ -13,7 +13,6 @@ usage: python3 bench/planner_bench.py BENCH_DIR [-t SEC] [-p PEERS] [--reuse DIR
 import argparse
 import collections
 import os
-import resource
 import statistics
 import subprocess
 import sys
@@ -41,15 +40,19 @@ def run_bladec(bench, limit, out):
         plan = os.path.join(out, "plans", f"{d}-{p}.plan")
         if os.path.exists(plan):
             os.remove(plan)
-        before = resource.getrusage(resource.RUSAGE_CHILDREN)
+        stats = os.path.join(out, "time.txt")
         t = time.perf_counter()
         try:
-            r = subprocess.run([BLADEC, "plan", "--time-limit", str(limit), "--out", plan, dom, prob], capture_output=True, text=True, timeout=limit + 30)
+            # /usr/bin/time gives this one process's peak RSS, as peers.sh measures the peers.
+            r = subprocess.run(["/usr/bin/time", "-o", stats, "-f", "%M", BLADEC, "plan", "--time-limit", str(limit), "--out", plan, dom, prob], capture_output=True, text=True, timeout=limit + 30)
             code = r.returncode
         except subprocess.TimeoutExpired:
             code = 4
         wall = time.perf_counter() - t
-        rss = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024.0
+        try:
+            rss = int(open(stats).read().split()[-1]) / 1024.0
+        except (OSError, ValueError, IndexError):
+            rss = float("nan")
         status = {0: "ok", 3: "nosolution", 4: "timeout", 5: "memout"}.get(code, "error")
         length = "NA"
         if code == 0:
@@ -60,7 +63,6 @@ def run_bladec(bench, limit, out):
                 status = "invalid"
                 print(f"INVALID PLAN {d} {p}: {v.stdout.strip()} {v.stderr.strip()}", file=sys.stderr)
         solved = "1" if status == "ok" else "0"
-        # ru_maxrss of children is a running maximum; report it as an upper bound.
         rows.append(["bladec", d, p, solved, length, f"{wall:.3f}", f"{rss:.1f}", status])
         print("\t".join(rows[-1]), file=sys.stderr, flush=True)
     return rows
