@@ -167,6 +167,24 @@ fn params(r: &mut Resolver, list: &[ast::Typed]) -> Vec<Param> {
     }).collect()
 }
 
+/// Declares each item under its name; a name given twice is reported and
+/// the second item skipped.
+fn declare_unique<T, D>(r: &mut Resolver, what: &str, items: &[T], name_of: impl Fn(&T) -> &ast::Name, mut make: impl FnMut(&mut Resolver, Symbol, &T) -> D) -> Vec<D> {
+    let mut seen: HashMap<Symbol, Span> = HashMap::new();
+    let mut out = Vec::with_capacity(items.len());
+    for item in items {
+        let name = name_of(item);
+        let sym = r.symbols.intern(&name.text);
+        if let Some(&first) = seen.get(&sym) {
+            duplicate(r.diags, what, name, first);
+            continue;
+        }
+        seen.insert(sym, name.span);
+        out.push(make(r, sym, item));
+    }
+    out
+}
+
 pub(crate) struct LoweredDomain {
     pub domain: Domain,
     pub pred_uses: Vec<u32>,
@@ -181,45 +199,14 @@ pub(crate) fn lower(d: &ast::Domain, lib: &ast::PrimitiveLib, diags: &mut Vec<Di
 
     // Everything below resolves types, which needs only `t.types`/`t.type_defs`.
     let mut no_uses: Vec<u32> = Vec::new();
-    let mut constants = Vec::new();
-    let mut preds = Vec::new();
-    let mut funcs = Vec::new();
-    {
+    let (constants, preds, funcs) = {
         let mut r = Resolver { symbols: &mut symbols, t: &t, diags, pred_uses: &mut no_uses };
-        let mut seen: HashMap<Symbol, Span> = HashMap::new();
-        for c in &d.constants {
-            let sym = r.symbols.intern(&c.name.text);
-            if let Some(&first) = seen.get(&sym) {
-                duplicate(r.diags, "constant", &c.name, first);
-                continue;
-            }
-            seen.insert(sym, c.name.span);
-            let types = r.type_spec(&c.ty);
-            constants.push(ObjectDef { name: sym, types, span: c.name.span });
-        }
-        let mut seen: HashMap<Symbol, Span> = HashMap::new();
-        for p in &d.predicates {
-            let sym = r.symbols.intern(&p.name.text);
-            if let Some(&first) = seen.get(&sym) {
-                duplicate(r.diags, "predicate", &p.name, first);
-                continue;
-            }
-            seen.insert(sym, p.name.span);
-            let params = params(&mut r, &p.params);
-            preds.push(PredicateDef { name: sym, params, kind: p.kind, derived: false, doc: p.doc.clone(), span: p.span });
-        }
-        let mut seen: HashMap<Symbol, Span> = HashMap::new();
-        for f in &d.functions {
-            let sym = r.symbols.intern(&f.name.text);
-            if let Some(&first) = seen.get(&sym) {
-                duplicate(r.diags, "function", &f.name, first);
-                continue;
-            }
-            seen.insert(sym, f.name.span);
-            let params = params(&mut r, &f.params);
-            funcs.push(FunctionDef { name: sym, params, doc: f.doc.clone(), span: f.span });
-        }
-    }
+        (
+            declare_unique(&mut r, "constant", &d.constants, |c| &c.name, |r, name, c| ObjectDef { name, types: r.type_spec(&c.ty), span: c.name.span }),
+            declare_unique(&mut r, "predicate", &d.predicates, |p| &p.name, |r, name, p| PredicateDef { name, params: params(r, &p.params), kind: p.kind, derived: false, doc: p.doc.clone(), span: p.span }),
+            declare_unique(&mut r, "function", &d.functions, |f| &f.name, |r, name, f| FunctionDef { name, params: params(r, &f.params), doc: f.doc.clone(), span: f.span }),
+        )
+    };
     t.object_index = constants.iter().enumerate().map(|(i, o): (usize, &ObjectDef)| (o.name, ObjectId(i as u32))).collect();
     t.objects = constants;
     t.pred_index = preds.iter().enumerate().map(|(i, p): (usize, &PredicateDef)| (p.name, PredId(i as u32))).collect();
