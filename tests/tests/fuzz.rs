@@ -48,8 +48,10 @@ fn pddl_soup() -> impl Strategy<Value = String> {
     prop::collection::vec(token, 0..200).prop_map(|ts| ts.join(" "))
 }
 
-fn corpus() -> Vec<String> {
-    ipc_suites().into_iter().chain(shipped_domains()).map(|(d, _)| std::fs::read_to_string(d).expect("readable")).collect()
+/// Every IPC and shipped domain, read once per test process.
+fn corpus() -> &'static [String] {
+    static FILES: std::sync::OnceLock<Vec<String>> = std::sync::OnceLock::new();
+    FILES.get_or_init(|| ipc_suites().into_iter().chain(shipped_domains()).map(|(d, _)| std::fs::read_to_string(d).expect("readable")).collect())
 }
 
 proptest! {
