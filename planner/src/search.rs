@@ -167,11 +167,13 @@ impl<'t> Ctx<'t> {
         ops
     }
 
-    /// FF's enforced hill-climbing. `Err` carries a limit status.
+    /// FF's enforced hill-climbing. `Err` carries a final status (a limit,
+    /// or a proof of unsolvability); `Ok(None)` means it gave up.
     fn ehc(&mut self) -> Result<Option<Vec<OpId>>, Status> {
         let mut current = self.initial();
         let mut eval = self.evaluate(current);
-        let Some(mut h) = eval.h else { return Ok(None) };
+        // A relaxed dead end at the start proves there is no plan at all.
+        let Some(mut h) = eval.h else { return Err(Status::Unsolvable) };
         let mut plan = Vec::new();
         let mut preferred = std::mem::take(&mut eval.preferred);
         while !self.is_goal(current) {
