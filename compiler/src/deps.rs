@@ -20,7 +20,7 @@ pub struct Dependency {
 pub type DependencyGraph = DiGraph<ActionId, Vec<Dependency>>;
 
 /// (atom, polarity) of every literal an effect can make true.
-fn achieved<'e>(e: &'e Effect, out: &mut Vec<(&'e Atom, bool)>) {
+pub(crate) fn achieved<'e>(e: &'e Effect, out: &mut Vec<(&'e Atom, bool)>) {
     match &e.kind {
         EffectKind::And { args } => args.iter().for_each(|x| achieved(x, out)),
         EffectKind::Add { atom } => out.push((atom, true)),
@@ -31,7 +31,7 @@ fn achieved<'e>(e: &'e Effect, out: &mut Vec<(&'e Atom, bool)>) {
 }
 
 /// (atom, polarity) of every literal a formula needs, by NNF polarity.
-fn required<'f>(f: &'f Formula, positive: bool, out: &mut Vec<(&'f Atom, bool)>) {
+pub(crate) fn required<'f>(f: &'f Formula, positive: bool, out: &mut Vec<(&'f Atom, bool)>) {
     match &f.kind {
         FormulaKind::And { args } | FormulaKind::Or { args } => args.iter().for_each(|x| required(x, positive, out)),
         FormulaKind::Not { arg } => required(arg, !positive, out),

@@ -1,6 +1,7 @@
 //! Whole-domain static checks that need the finished IR: self-contradictory
 //! effects and preconditions, unused predicates, unreachable visibility.
 
+use crate::deps::{achieved, required as needed};
 use crate::ir::*;
 use bladec_grammar::ast::PredicateKind;
 use bladec_grammar::{Code, Diagnostic};
@@ -83,34 +84,12 @@ fn unsatisfiable_preconditions(d: &Domain, a: &ActionDef, diags: &mut Vec<Diagno
     }
 }
 
-fn formula_atoms<'f>(f: &'f Formula, out: &mut Vec<&'f Atom>) {
-    match &f.kind {
-        FormulaKind::And { args } | FormulaKind::Or { args } => args.iter().for_each(|x| formula_atoms(x, out)),
-        FormulaKind::Not { arg } => formula_atoms(arg, out),
-        FormulaKind::Imply { premise, conclusion } => {
-            formula_atoms(premise, out);
-            formula_atoms(conclusion, out);
-        }
-        FormulaKind::Exists { body, .. } | FormulaKind::Forall { body, .. } => formula_atoms(body, out),
-        FormulaKind::Atom { atom } => out.push(atom),
-        FormulaKind::Equal { .. } | FormulaKind::Compare { .. } | FormulaKind::Invalid => {}
-    }
-}
-
-fn added_predicates(e: &Effect, out: &mut Vec<PredId>) {
-    match &e.kind {
-        EffectKind::And { args } => args.iter().for_each(|x| added_predicates(x, out)),
-        EffectKind::Add { atom } => out.push(atom.predicate),
-        EffectKind::Forall { body, .. } | EffectKind::When { body, .. } => added_predicates(body, out),
-        _ => {}
-    }
-}
-
 fn unreachable_visibility(d: &Domain, diags: &mut Vec<Diagnostic>) {
-    let mut added = Vec::new();
+    let mut literals = Vec::new();
     for a in &d.actions {
-        added_predicates(&a.effect, &mut added);
+        achieved(&a.effect, &mut literals);
     }
+    let added: Vec<PredId> = literals.iter().filter(|(_, positive)| *positive).map(|(atom, _)| atom.predicate).collect();
     for (i, p) in d.predicates.iter().enumerate() {
         let pid = PredId(i as u32);
         if p.kind != PredicateKind::Visibility || added.contains(&pid) || p.derived {
@@ -120,9 +99,9 @@ fn unreachable_visibility(d: &Domain, diags: &mut Vec<Diagnostic>) {
         for a in &d.actions {
             let mut atoms = Vec::new();
             for c in &a.preconditions {
-                formula_atoms(&c.formula, &mut atoms);
+                needed(&c.formula, true, &mut atoms);
             }
-            required |= atoms.iter().any(|x| x.predicate == pid);
+            required |= atoms.iter().any(|(x, _)| x.predicate == pid);
         }
         if required {
             let name = d.name_of(p.name);

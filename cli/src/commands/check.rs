@@ -21,12 +21,9 @@ pub fn run(opts: &Options, io: &mut Io) -> u8 {
     let mut files = Files::new();
     let mut ids = Vec::new();
     for path in std::iter::once(&opts.domain).chain(&opts.problems) {
-        match files.read(path) {
+        match super::read(&mut files, path, io) {
             Ok(id) => ids.push(id),
-            Err(e) => {
-                let _ = writeln!(io.err, "error: {e}");
-                return EXIT_USAGE;
-            }
+            Err(code) => return code,
         }
     }
     let inputs: Vec<Input> = ids.iter().map(|&id| Input { file: id, text: &files.get(id).text }).collect();

@@ -13,12 +13,9 @@ pub fn run(paths: &[PathBuf], write: bool, check: bool, width: usize, io: &mut I
     let mut files = Files::new();
     let mut status = EXIT_OK;
     for path in paths {
-        let id = match files.read(path) {
+        let id = match super::read(&mut files, path, io) {
             Ok(id) => id,
-            Err(e) => {
-                let _ = writeln!(io.err, "error: {e}");
-                return EXIT_USAGE;
-            }
+            Err(code) => return code,
         };
         let text = &files.get(id).text;
         match format_file(id, text, &opts) {

@@ -34,12 +34,9 @@ fn svg(dot: &str) -> Result<Vec<u8>, String> {
 
 pub fn run(domain: &Path, format: GraphFormat, out: Option<&PathBuf>, io: &mut Io) -> u8 {
     let mut files = Files::new();
-    let id = match files.read(domain) {
+    let id = match super::read(&mut files, domain, io) {
         Ok(id) => id,
-        Err(e) => {
-            let _ = writeln!(io.err, "error: {e}");
-            return EXIT_USAGE;
-        }
+        Err(code) => return code,
     };
     let analysis = check(Input { file: id, text: &files.get(id).text }, &[]);
     let Some(d) = analysis.domain.as_ref().filter(|_| analysis.error_count() == 0) else {

@@ -19,13 +19,7 @@ pub fn domain_and_problem(domain: &Path, problem: &Path, io: &mut Io) -> Result<
     let mut files = Files::new();
     let mut ids = Vec::new();
     for path in [domain, problem] {
-        match files.read(path) {
-            Ok(id) => ids.push(id),
-            Err(e) => {
-                let _ = writeln!(io.err, "error: {e}");
-                return Err(EXIT_USAGE);
-            }
-        }
+        ids.push(super::read(&mut files, path, io)?);
     }
     let analysis = check(Input { file: ids[0], text: &files.get(ids[0]).text }, &[Input { file: ids[1], text: &files.get(ids[1]).text }]);
     if analysis.error_count() > 0 {

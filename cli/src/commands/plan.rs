@@ -8,6 +8,7 @@ use super::load::{domain_and_problem, Loaded};
 use super::{EXIT_ERRORS, EXIT_OK, EXIT_USAGE};
 use crate::{Format, Io};
 use bladec_compiler::ir::{Domain, Problem};
+use bladec_planner::state::has;
 use bladec_planner::task::{Fact, GroundLiteral, Task};
 use bladec_planner::{op_text, Algorithm, Config, GroundError, GroundOptions, HeuristicKind, Limits, OpId, Outcome, Status};
 use serde::Serialize;
@@ -143,10 +144,11 @@ fn status_name(s: &Status) -> (&'static str, u8) {
 fn explain(loaded: &Loaded, outcome: &Outcome, plan: &[OpId], io: &mut Io) {
     let (d, p, task) = (&loaded.domain, &loaded.problem, &outcome.task);
     let mut supplier: Vec<Option<usize>> = vec![None; task.num_facts()];
-    let mut state = vec![false; task.num_facts()];
+    let mut state = vec![0u64; task.num_facts().div_ceil(64).max(1)];
     for f in &task.init {
-        state[f.index()] = true;
+        bladec_planner::state::set(&mut state, f.index());
     }
+    let mut next = Vec::new();
     let _ = writeln!(io.out, "; causal links (step <- supplier)");
     for (i, &op) in plan.iter().enumerate() {
         let o = &task.ops[op.index()];
@@ -162,26 +164,14 @@ fn explain(loaded: &Loaded, outcome: &Outcome, plan: &[OpId], io: &mut Io) {
             let text: Vec<String> = dnf.iter().map(|c| c.iter().map(|l| literal_text(d, p, l)).collect::<Vec<_>>().join(" ")).collect();
             let _ = writeln!(io.out, ";      level {level}, checked in the now: {}", if text.is_empty() { "false".to_string() } else { text.join(" | ") });
         }
-        let fired: Vec<usize> = o.cond.iter().enumerate().filter(|(_, c)| c.condition.iter().all(|f| state[f.index()])).map(|(k, _)| k).collect();
-        let mut dels: Vec<usize> = o.del.iter().map(|f| f.index()).collect();
-        let mut adds: Vec<usize> = o.add.iter().map(|f| f.index()).collect();
-        for k in fired {
-            dels.extend(o.cond[k].del.iter().map(|f| f.index()));
-            adds.extend(o.cond[k].add.iter().map(|f| f.index()));
-        }
-        for f in dels {
-            state[f] = false;
-        }
-        for f in adds {
-            state[f] = true;
-            supplier[f] = Some(i);
-        }
-        for &(f, c) in &o.complements {
-            if state[c.index()] == state[f.index()] {
-                state[c.index()] = !state[f.index()];
-                supplier[c.index()] = Some(i);
+        // The step supplies what it makes true.
+        bladec_planner::successors::apply(task, &state, op, &mut next);
+        for (f, s) in supplier.iter_mut().enumerate() {
+            if !has(&state, f) && has(&next, f) {
+                *s = Some(i);
             }
         }
+        std::mem::swap(&mut state, &mut next);
     }
 }
 

@@ -14,12 +14,9 @@ use std::path::Path;
 pub fn run(domain: &Path, problem: &Path, plan: &Path, format: Format, all_levels: bool, io: &mut Io) -> u8 {
     // The plan first: a missing plan file is a usage error whatever the domain says.
     let mut plan_files = Files::new();
-    let plan_text = match plan_files.read(plan) {
+    let plan_text = match super::read(&mut plan_files, plan, io) {
         Ok(id) => plan_files.get(id).text.clone(),
-        Err(e) => {
-            let _ = writeln!(io.err, "error: {e}");
-            return EXIT_USAGE;
-        }
+        Err(code) => return code,
     };
     let steps = match validate::parse_plan(&plan_text) {
         Ok(s) => s,
