@@ -109,7 +109,7 @@ fn declare_types(d: &ast::Domain, symbols: &mut Interner, diags: &mut Vec<Diagno
         }
     }
     break_cycles(&mut defs, &edge_spans, symbols, diags);
-    let index = defs.iter().enumerate().map(|(i, t)| (t.name, TypeId(i as u32))).collect();
+    let index = by_name(&defs, |t| t.name, TypeId);
     (defs, index)
 }
 
@@ -207,11 +207,11 @@ pub(crate) fn lower(d: &ast::Domain, lib: &ast::PrimitiveLib, diags: &mut Vec<Di
             declare_unique(&mut r, "function", &d.functions, |f| &f.name, |r, name, f| FunctionDef { name, params: params(r, &f.params), doc: f.doc.clone(), span: f.span }),
         )
     };
-    t.object_index = constants.iter().enumerate().map(|(i, o): (usize, &ObjectDef)| (o.name, ObjectId(i as u32))).collect();
+    t.object_index = by_name(&constants, |o| o.name, ObjectId);
     t.objects = constants;
-    t.pred_index = preds.iter().enumerate().map(|(i, p): (usize, &PredicateDef)| (p.name, PredId(i as u32))).collect();
+    t.pred_index = by_name(&preds, |p| p.name, PredId);
     t.preds = preds;
-    t.func_index = funcs.iter().enumerate().map(|(i, f): (usize, &FunctionDef)| (f.name, FuncId(i as u32))).collect();
+    t.func_index = by_name(&funcs, |f| f.name, FuncId);
     t.funcs = funcs;
     let mut action_spans: Vec<(Symbol, Span)> = Vec::new();
     for a in &d.actions {
@@ -335,17 +335,22 @@ pub(crate) fn lower(d: &ast::Domain, lib: &ast::PrimitiveLib, diags: &mut Vec<Di
     LoweredDomain { domain, pred_uses }
 }
 
+/// The id of each item by its name, ids being positions in `items`.
+fn by_name<T, I>(items: &[T], name: impl Fn(&T) -> Symbol, id: impl Fn(u32) -> I) -> HashMap<Symbol, I> {
+    items.iter().enumerate().map(|(i, x)| (name(x), id(i as u32))).collect()
+}
+
 /// Rebuilds the lookup tables of a lowered domain (for problems).
 pub(crate) fn tables_of(d: &Domain) -> Tables {
     Tables {
         types: TypeTable::new(&d.types),
-        type_index: d.types.iter().enumerate().map(|(i, t)| (t.name, TypeId(i as u32))).collect(),
+        type_index: by_name(&d.types, |t| t.name, TypeId),
         type_defs: d.types.clone(),
-        pred_index: d.predicates.iter().enumerate().map(|(i, p)| (p.name, PredId(i as u32))).collect(),
+        pred_index: by_name(&d.predicates, |p| p.name, PredId),
         preds: d.predicates.clone(),
-        func_index: d.functions.iter().enumerate().map(|(i, p)| (p.name, FuncId(i as u32))).collect(),
+        func_index: by_name(&d.functions, |f| f.name, FuncId),
         funcs: d.functions.clone(),
-        object_index: d.constants.iter().enumerate().map(|(i, p)| (p.name, ObjectId(i as u32))).collect(),
+        object_index: by_name(&d.constants, |o| o.name, ObjectId),
         objects: d.constants.clone(),
         action_names: d.actions.iter().map(|a| (a.name, a.span)).collect(),
     }
