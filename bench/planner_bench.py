@@ -8,7 +8,7 @@ prints one Markdown table per domain plus a summary: coverage, median wall
 time over solved problems, median plan length, median peak memory, and the
 ratio of bladec's to Fast Downward's median time on the problems both solve.
 
-usage: python3 bench/planner_bench.py BENCH_DIR [-t SEC] [-p PEERS] [--reuse DIR] [--out DIR]
+usage: python3 bench/planner_bench.py BENCH_DIR [-t SEC] [-p PEERS] [-s PEERS] [--reuse DIR] [--out DIR]
 """
 import argparse
 import collections
@@ -123,6 +123,9 @@ def main():
     ap.add_argument("bench")
     ap.add_argument("-t", type=int, default=60)
     ap.add_argument("-p", default="fd-ff,pyperplan-gbf")
+    # pyperplan needs minutes per large problem: once it times out on a
+    # domain's problem, its larger problems are counted unsolved unrun.
+    ap.add_argument("-s", default="pyperplan-gbf", help="peers.sh -s: peers that skip a domain's rest after a timeout")
     ap.add_argument("--reuse", help="a peers.sh output folder to read instead of running the peers")
     ap.add_argument("--out", default=os.path.join(ROOT, "bench-results", "planner"))
     a = ap.parse_args()
@@ -131,7 +134,7 @@ def main():
     peer_dir = a.reuse
     if not peer_dir and a.p:
         peer_dir = os.path.join(a.out, "peers")
-        subprocess.run(["bash", os.path.join(ROOT, "..", "shared", "scripts", "peers.sh"), "-t", str(a.t), "-p", a.p, "-o", peer_dir, a.bench], check=False, stdout=subprocess.DEVNULL)
+        subprocess.run(["bash", os.path.join(ROOT, "..", "shared", "scripts", "peers.sh"), "-t", str(a.t), "-p", a.p, "-s", a.s, "-o", peer_dir, a.bench], check=False, stdout=subprocess.DEVNULL)
     if peer_dir and os.path.exists(os.path.join(peer_dir, "results.tsv")):
         rows += read_peer_rows(peer_dir)
     summarize(rows)

@@ -42,8 +42,10 @@ pub struct Heuristic {
     relaxed: Vec<Relaxed>,
     pre_data: Vec<FactId>,
     eff_data: Vec<FactId>,
-    /// Relaxed operators with each fact in their precondition.
-    pre_of: Vec<Vec<u32>>,
+    /// Relaxed operators with each fact in their precondition, as one flat
+    /// array sliced by `pre_of_start` (fact f: `pre_of_start[f]..[f + 1]`).
+    pre_of_start: Vec<u32>,
+    pre_of: Vec<u32>,
     no_pre: Vec<u32>,
     goal: Vec<FactId>,
     is_goal: Vec<bool>,
@@ -54,6 +56,8 @@ pub struct Heuristic {
     /// Per relaxed operator: (preconditions not yet reached, accumulated cost),
     /// side by side so that one cache line serves both.
     progress: Vec<(u32, u64)>,
+    /// What `progress` is reset to before each exploration (one memcpy).
+    progress_init: Vec<(u32, u64)>,
     queue: CostQueue,
     op_marked: Vec<bool>,
     fact_marked: Vec<bool>,
@@ -148,23 +152,33 @@ impl Heuristic {
             }
         }
         let n = task.num_facts();
-        let mut pre_of = vec![Vec::new(); n];
+        let mut pre_of_start = vec![0u32; n + 1];
+        for f in &pre_data {
+            pre_of_start[f.index() + 1] += 1;
+        }
+        for f in 0..n {
+            pre_of_start[f + 1] += pre_of_start[f];
+        }
+        let mut fill = pre_of_start.clone();
+        let mut pre_of = vec![0u32; pre_data.len()];
         let mut no_pre = Vec::new();
         for (r, rop) in relaxed.iter().enumerate() {
             if rop.pre_len == 0 {
                 no_pre.push(r as u32);
             }
             for f in &pre_data[rop.pre_start as usize..(rop.pre_start + rop.pre_len) as usize] {
-                pre_of[f.index()].push(r as u32);
+                pre_of[fill[f.index()] as usize] = r as u32;
+                fill[f.index()] += 1;
             }
         }
         let min_cost = task.ops.iter().map(|o| o.cost as u64).min().unwrap_or(0);
-        let nr = relaxed.len();
+        let progress_init: Vec<(u32, u64)> = relaxed.iter().map(|r| (r.pre_len, 0)).collect();
         Heuristic {
             kind,
             relaxed,
             pre_data,
             eff_data,
+            pre_of_start,
             pre_of,
             no_pre,
             goal: task.goal.clone(),
@@ -172,7 +186,8 @@ impl Heuristic {
             min_cost,
             cost: vec![UNREACHED; n],
             supporter: vec![NONE; n],
-            progress: vec![(0, 0); nr],
+            progress: progress_init.clone(),
+            progress_init,
             queue: CostQueue::default(),
             op_marked: vec![false; task.ops.len()],
             fact_marked: vec![false; n],
@@ -185,65 +200,68 @@ impl Heuristic {
         self.kind
     }
 
-    fn enqueue(&mut self, f: FactId, cost: u64, by: u32) {
-        if cost < self.cost[f.index()] {
-            self.cost[f.index()] = cost;
-            self.supporter[f.index()] = by;
-            self.queue.push(cost, f.0);
+    /// Relaxed exploration: costs of every fact from `state` (Dijkstra-like),
+    /// accumulating precondition costs by max (`MAX`) or by sum. This is the
+    /// planner's hot loop, so it works on disjoint field borrows and flat
+    /// slices, and the max/add choice is made at compile time.
+    fn explore<const MAX: bool>(&mut self, state: &[u64]) {
+        let Heuristic { relaxed, eff_data, pre_of_start, pre_of, no_pre, is_goal, cost, supporter, progress, progress_init, queue, goal, .. } = self;
+        cost.fill(UNREACHED);
+        supporter.fill(NONE);
+        queue.clear();
+        progress.copy_from_slice(progress_init);
+        // Plain slices keep base pointers and lengths in registers in the loop.
+        let (cost, supporter, progress) = (&mut cost[..], &mut supporter[..], &mut progress[..]);
+        let (relaxed, eff_data, pre_of_start, pre_of, is_goal) = (&relaxed[..], &eff_data[..], &pre_of_start[..], &pre_of[..], &is_goal[..]);
+        #[inline(always)]
+        fn reach(cost: &mut [u64], supporter: &mut [u32], queue: &mut CostQueue, f: u32, c: u64, by: u32) {
+            let slot = &mut cost[f as usize];
+            if c < *slot {
+                *slot = c;
+                supporter[f as usize] = by;
+                queue.push(c, f);
+            }
         }
-    }
-
-    fn fire(&mut self, r: usize, total: u64) {
-        let (start, len) = (self.relaxed[r].eff_start as usize, self.relaxed[r].eff_len as usize);
-        for k in start..start + len {
-            let e = self.eff_data[k];
-            self.enqueue(e, total, r as u32);
-        }
-    }
-
-    /// Relaxed exploration: costs of every fact from `state` (Dijkstra-like).
-    fn explore(&mut self, state: &[u64], max: bool) {
-        self.cost.fill(UNREACHED);
-        self.supporter.fill(NONE);
-        self.queue.clear();
-        for (p, rop) in self.progress.iter_mut().zip(&self.relaxed) {
-            *p = (rop.pre_len, 0);
-        }
+        let facts = is_goal.len();
         for (w, &word) in state.iter().enumerate() {
             let mut bits = word;
             while bits != 0 {
                 let f = w * 64 + bits.trailing_zeros() as usize;
                 bits &= bits - 1;
-                if f < self.cost.len() {
-                    self.enqueue(FactId(f as u32), 0, NONE);
+                if f < facts {
+                    reach(cost, supporter, queue, f as u32, 0, NONE);
                 }
             }
         }
-        for i in 0..self.no_pre.len() {
-            let r = self.no_pre[i] as usize;
-            let c = self.relaxed[r].cost;
-            self.fire(r, c);
+        for &r in no_pre.iter() {
+            let rop = &relaxed[r as usize];
+            for e in &eff_data[rop.eff_start as usize..(rop.eff_start + rop.eff_len) as usize] {
+                reach(cost, supporter, queue, e.0, rop.cost, r);
+            }
         }
         // Once every goal has its final cost, nothing later can matter.
-        let mut goals_left = self.goal.len();
-        while let Some((c, f)) = self.queue.pop() {
-            if c > self.cost[f as usize] {
+        let mut goals_left = goal.len();
+        while let Some((c, f)) = queue.pop() {
+            if c > cost[f as usize] {
                 continue;
             }
-            if self.is_goal[f as usize] {
+            if is_goal[f as usize] {
                 goals_left -= 1;
                 if goals_left == 0 {
                     break;
                 }
             }
-            for k in 0..self.pre_of[f as usize].len() {
-                let r = self.pre_of[f as usize][k] as usize;
-                let p = &mut self.progress[r];
-                p.1 = if max { p.1.max(c) } else { p.1.saturating_add(c) };
+            let users = &pre_of[pre_of_start[f as usize] as usize..pre_of_start[f as usize + 1] as usize];
+            for &r in users {
+                let p = &mut progress[r as usize];
+                p.1 = if MAX { p.1.max(c) } else { p.1.saturating_add(c) };
                 p.0 -= 1;
                 if p.0 == 0 {
-                    let total = p.1.saturating_add(self.relaxed[r].cost);
-                    self.fire(r, total);
+                    let rop = &relaxed[r as usize];
+                    let total = p.1.saturating_add(rop.cost);
+                    for e in &eff_data[rop.eff_start as usize..(rop.eff_start + rop.eff_len) as usize] {
+                        reach(cost, supporter, queue, e.0, total, r);
+                    }
                 }
             }
         }
@@ -256,7 +274,11 @@ impl Heuristic {
             _ if at_goal => return Evaluation { h: Some(0), preferred: vec![] },
             _ => {}
         }
-        self.explore(state, self.kind == HeuristicKind::Max);
+        if self.kind == HeuristicKind::Max {
+            self.explore::<true>(state);
+        } else {
+            self.explore::<false>(state);
+        }
         let mut h: u64 = 0;
         for g in &self.goal {
             let c = self.cost[g.index()];

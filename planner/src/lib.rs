@@ -15,6 +15,7 @@ pub mod search;
 pub mod state;
 pub mod successors;
 pub mod task;
+mod type_buckets;
 pub mod validate;
 
 pub use ground::{ground, GroundError, GroundOptions, Grounded};

@@ -3,7 +3,7 @@
 //! | algorithm | complete | optimal |
 //! |---|---|---|
 //! | enforced hill-climbing (FF): breadth-first plateau escape over helpful actions | no | no |
-//! | greedy best-first, eager, with a preferred-operator queue (boosted on progress) | yes | no |
+//! | greedy best-first, eager, alternating h, preferred-operator and type-based (h, g) open lists | yes | no |
 //! | A* (reopening) | yes | with an admissible heuristic (`max`, `blind`) |
 //!
 //! The default, [`Algorithm::Ff`], is FF's: enforced hill-climbing, and
@@ -15,6 +15,7 @@ use crate::heuristic::{Heuristic, HeuristicKind};
 use crate::state::{StateId, StateRegistry};
 use crate::successors::{apply, satisfies, Successors};
 use crate::task::{OpId, Task};
+use crate::type_buckets::TypeBuckets;
 use std::cmp::Reverse;
 use std::collections::{BinaryHeap, VecDeque};
 use std::time::{Duration, Instant};
@@ -75,6 +76,33 @@ struct Ctx<'t> {
 }
 
 const NO_PARENT: StateId = StateId::MAX;
+
+/// Each evaluated state's preferred operators, in one arena indexed by
+/// state id, so that no state owns a heap allocation.
+#[derive(Default)]
+struct PreferredArena {
+    at: Vec<(u32, u32)>,
+    ops: Vec<OpId>,
+}
+
+impl PreferredArena {
+    fn set(&mut self, id: StateId, ops: &[OpId]) {
+        if self.at.len() <= id as usize {
+            self.at.resize(id as usize + 1, (0, 0));
+        }
+        self.at[id as usize] = (self.ops.len() as u32, ops.len() as u32);
+        self.ops.extend_from_slice(ops);
+    }
+
+    fn get(&self, id: StateId) -> &[OpId] {
+        let (start, len) = self.at.get(id as usize).copied().unwrap_or((0, 0));
+        &self.ops[start as usize..(start + len) as usize]
+    }
+}
+
+/// How far the preferred queue jumps ahead each time the best h improves.
+/// Fixed, so that runs are reproducible.
+const TYPE_SEED: u64 = 0x5eed_b1ade;
 
 /// Expansions one enforced hill-climbing plateau search may use.
 const EHC_PLATEAU_LIMIT: usize = 5_000;
@@ -230,26 +258,36 @@ impl<'t> Ctx<'t> {
             return Status::Solved(vec![]);
         }
         let mut counter = 0u64;
+        // Three open lists served in strict turn, as Fast Downward's
+        // alternation without boosts: all successors by h, successors
+        // reached by a preferred operator by h, and all successors by type
+        // (h, g) for diversity. Boosting the preferred list on progress (the
+        // other common choice) loses driverlog p16 and p20 within 60 s.
         let mut open: [BinaryHeap<Reverse<(u64, u64, StateId)>>; 2] = [BinaryHeap::new(), BinaryHeap::new()];
-        let mut preferred_of: Vec<Vec<OpId>> = Vec::new();
+        let mut typed = TypeBuckets::new(TYPE_SEED);
+        let mut preferred_of = PreferredArena::default();
         let mut closed: Vec<bool> = Vec::new();
-        let ensure = |id: StateId, preferred_of: &mut Vec<Vec<OpId>>, closed: &mut Vec<bool>| {
-            if preferred_of.len() <= id as usize {
-                preferred_of.resize(id as usize + 1, Vec::new());
+        let ensure = |id: StateId, closed: &mut Vec<bool>| {
+            if closed.len() <= id as usize {
                 closed.resize(id as usize + 1, false);
             }
         };
-        ensure(init, &mut preferred_of, &mut closed);
-        preferred_of[init as usize] = e.preferred;
+        ensure(init, &mut closed);
+        preferred_of.set(init, &e.preferred);
         open[0].push(Reverse((h0, 0, init)));
         open[1].push(Reverse((h0, 0, init)));
-        // Lower priority value is served first; progress boosts the preferred queue.
-        let mut priority = [0i64, 0i64];
-        let mut best_h = h0;
+        typed.push((h0, 0), init);
+        let mut turn = 0usize;
+        let mut preferred = Vec::new();
         loop {
-            let q = if open[1].is_empty() { 0 } else if open[0].is_empty() || priority[1] <= priority[0] { 1 } else { 0 };
-            let Some(Reverse((_, _, id))) = open[q].pop() else { return Status::Unsolvable };
-            priority[q] += 1;
+            let lens = [open[0].len(), open[1].len(), typed.len()];
+            let Some(q) = (0..3).map(|k| (turn + k) % 3).find(|&q| lens[q] > 0) else { return Status::Unsolvable };
+            turn = q + 1;
+            let id = match q {
+                2 => typed.pop(),
+                _ => open[q].pop().map(|Reverse((_, _, id))| id),
+            };
+            let Some(id) = id else { return Status::Unsolvable };
             if closed[id as usize] {
                 continue;
             }
@@ -258,15 +296,17 @@ impl<'t> Ctx<'t> {
             if let Some(st) = self.over_limit() {
                 return st;
             }
-            let preferred = std::mem::take(&mut preferred_of[id as usize]);
+            preferred.clear();
+            preferred.extend_from_slice(preferred_of.get(id));
             let g = self.nodes[id as usize].g;
             for op in self.successors(id) {
                 let c = self.child(id, op);
-                ensure(c, &mut preferred_of, &mut closed);
+                ensure(c, &mut closed);
                 if self.nodes[c as usize].g != u64::MAX {
                     continue;
                 }
-                self.nodes[c as usize] = Node { parent: id, op, g: g + self.task.ops[op.index()].cost as u64 };
+                let gc = g + self.task.ops[op.index()].cost as u64;
+                self.nodes[c as usize] = Node { parent: id, op, g: gc };
                 if self.is_goal(c) {
                     return Status::Solved(self.path(c));
                 }
@@ -275,16 +315,13 @@ impl<'t> Ctx<'t> {
                     closed[c as usize] = true;
                     continue;
                 };
-                if hc < best_h {
-                    best_h = hc;
-                    priority[1] -= 1000;
-                }
-                preferred_of[c as usize] = e.preferred;
+                preferred_of.set(c, &e.preferred);
                 counter += 1;
                 open[0].push(Reverse((hc, counter, c)));
                 if preferred.contains(&op) {
                     open[1].push(Reverse((hc, counter, c)));
                 }
+                typed.push((hc, gc), c);
             }
         }
     }

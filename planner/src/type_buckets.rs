@@ -1,0 +1,88 @@
+//! Type-based exploration (Xie, Müller, Holte and Imai, AAAI 2014): an open
+//! list that buckets states by a "type" (here (h, g)) and serves a random
+//! state of a random bucket. Greedy search alone keeps expanding the
+//! plateau of its best h; mixing this list in visits states at every depth
+//! and h, which is what escapes long plateaus (driverlog, visitall).
+
+use crate::state::StateId;
+use std::collections::HashMap;
+
+pub(crate) struct TypeBuckets {
+    index: HashMap<(u64, u64), usize>,
+    buckets: Vec<((u64, u64), Vec<StateId>)>,
+    len: usize,
+    rng: SplitMix64,
+}
+
+impl TypeBuckets {
+    pub(crate) fn new(seed: u64) -> Self {
+        TypeBuckets { index: HashMap::new(), buckets: Vec::new(), len: 0, rng: SplitMix64(seed) }
+    }
+
+    pub(crate) fn len(&self) -> usize {
+        self.len
+    }
+
+    pub(crate) fn push(&mut self, key: (u64, u64), id: StateId) {
+        let buckets = &mut self.buckets;
+        let at = *self.index.entry(key).or_insert_with(|| {
+            buckets.push((key, Vec::new()));
+            buckets.len() - 1
+        });
+        self.buckets[at].1.push(id);
+        self.len += 1;
+    }
+
+    pub(crate) fn pop(&mut self) -> Option<StateId> {
+        if self.buckets.is_empty() {
+            return None;
+        }
+        let b = self.rng.below(self.buckets.len());
+        let states = &mut self.buckets[b].1;
+        let id = states.swap_remove(self.rng.below(states.len()));
+        self.len -= 1;
+        if states.is_empty() {
+            let (key, _) = self.buckets.swap_remove(b);
+            self.index.remove(&key);
+            if let Some((moved, _)) = self.buckets.get(b) {
+                self.index.insert(*moved, b);
+            }
+        }
+        Some(id)
+    }
+}
+
+/// A tiny, fixed-algorithm generator: reproducible across platforms and
+/// crate versions, which a planner's results must be.
+struct SplitMix64(u64);
+
+impl SplitMix64 {
+    fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+
+    fn below(&mut self, n: usize) -> usize {
+        (self.next() % n as u64) as usize
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn serves_every_state_once() {
+        let mut t = TypeBuckets::new(7);
+        for i in 0..100u32 {
+            t.push(((i % 7) as u64, (i % 3) as u64), i);
+        }
+        let mut seen: Vec<StateId> = std::iter::from_fn(|| t.pop()).collect();
+        seen.sort();
+        assert_eq!(seen, (0..100).collect::<Vec<_>>());
+        assert_eq!(t.len(), 0);
+    }
+}
