@@ -159,6 +159,8 @@ enum Command {
         #[arg(long)]
         all_levels: bool,
     },
+    /// Run episodes through the runtime's executor (symbolic environment, seeded faults).
+    Eval(commands::eval::EvalArgs),
     /// Explain a diagnostic code, or list all codes.
     Explain {
         /// A code such as E0101.
@@ -209,6 +211,7 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>, io: &mut
         Command::Graph { domain, format, out } => commands::graph::run(&domain, format, out.as_ref(), io),
         Command::Ground { domain, problem, verbose, all_levels } => commands::plan::ground_cmd(&domain, &problem, verbose, all_levels, io),
         Command::Validate { domain, problem, plan, format, all_levels } => commands::validate::run(&domain, &problem, &plan, format, all_levels, io),
+        Command::Eval(args) => commands::eval::run(&args, io),
         Command::Explain { code } => commands::explain::run(code.as_deref(), io),
     }
 }

@@ -86,3 +86,14 @@ pub fn evaluate(vocab: &Vocabulary, config: &EvalConfig, mut each: impl FnMut(us
     let n = config.episodes.max(1) as f64;
     Ok(Summary { episodes: config.episodes, successes, success_rate: successes as f64 / n, mean_replans: replans as f64 / n, mean_steps: steps as f64 / n, outcomes })
 }
+
+/// The initial state of `truth` (another problem over the same objects) as
+/// atoms of `vocab`'s world, matched by name.
+pub fn truth_from(vocab: &Vocabulary, truth: &Vocabulary) -> Result<AtomSet, String> {
+    let mut out = AtomSet::new();
+    for a in &truth.problem.init {
+        let text = truth.atom_text(&bladec_planner::task::AtomKey { predicate: a.predicate, args: a.args.clone().into_boxed_slice() });
+        out.insert(vocab.parse_atom(&text).map_err(|e| format!("the true state's atom {text} does not fit the problem: {e}"))?);
+    }
+    Ok(out)
+}
