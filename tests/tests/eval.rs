@@ -1,0 +1,104 @@
+//! `bladec eval --env symbolic`: the exact JSON, seeded reproducibility,
+//! the true state from `--truth`, traces, any domain (plain PDDL too), and
+//! bad input.
+
+use bladec_tests::{bladec, scratch_dir, shipped_domains, Run};
+
+const TEA: &str = "domains/make-tea/domain.bpddl";
+
+fn json(run: &Run) -> serde_json::Value {
+    assert_eq!(run.code, 0, "stdout:\n{}\nstderr:\n{}", run.stdout, run.stderr);
+    serde_json::from_str(&run.stdout).unwrap_or_else(|e| panic!("not JSON ({e}):\n{}", run.stdout))
+}
+
+#[test]
+fn json_has_exactly_the_documented_fields() {
+    let run = bladec(&["eval", "--env", "symbolic", "domains/boil-water/domain.bpddl", "domains/boil-water/problems/task1.bpddl", "--episodes", "5", "--format", "json"]);
+    let v = json(&run);
+    assert_eq!(v, serde_json::json!({"episodes": 5, "successes": 5, "success_rate": 1.0, "mean_replans": 0.0, "mean_steps": 6.0, "outcomes": {"goal": 5, "budget": 0, "dead_end": 0}}));
+}
+
+#[test]
+fn seeded_faults_are_reproducible() {
+    let args = ["eval", TEA, "domains/make-tea/problems/task6.bpddl", "--episodes", "30", "--fault", "flip", "--fault-rate", "0.4", "--format", "json"];
+    let a = json(&bladec(&[&args[..], &["--seed", "3"]].concat()));
+    let b = json(&bladec(&[&args[..], &["--seed", "3"]].concat()));
+    assert_eq!(a, b);
+    assert!(a["mean_replans"].as_f64().is_some_and(|r| r > 1.0), "{a}");
+    let fail = json(&bladec(&["eval", TEA, "domains/make-tea/problems/task6.bpddl", "--episodes", "30", "--fault", "fail", "--fault-rate", "0.3", "--format", "json"]));
+    // Failed behaviors are retried: more steps than the 6 of a clean run.
+    assert!(fail["mean_steps"].as_f64().is_some_and(|s| s > 6.5), "{fail}");
+    assert_eq!(fail["successes"], 30);
+}
+
+#[test]
+fn truth_file_sets_where_the_hidden_kettle_is() {
+    let p = "domains/make-tea/problems/task7.bpddl";
+    let with = json(&bladec(&["eval", TEA, p, "--truth", "domains/make-tea/truth/task7.bpddl", "--episodes", "3", "--format", "json"]));
+    assert_eq!(with["successes"], 3, "{with}");
+    assert_eq!(with["mean_replans"], 1.0, "the left cabinet is searched first, in vain: {with}");
+    // Without a truth the kettle is nowhere: no episode succeeds, and every one ends.
+    let without = json(&bladec(&["eval", TEA, p, "--episodes", "3", "--format", "json"]));
+    assert_eq!(without["successes"], 0, "{without}");
+    let o = &without["outcomes"];
+    assert_eq!(o["budget"].as_u64().unwrap_or(0) + o["dead_end"].as_u64().unwrap_or(0), 3, "{without}");
+}
+
+#[test]
+fn traces_are_written_per_episode() {
+    let dir = scratch_dir("eval-traces");
+    let d = dir.display().to_string();
+    let run = bladec(&["eval", TEA, "domains/make-tea/problems/task6.bpddl", "--episodes", "2", "--traces", &d]);
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    assert!(run.stdout.contains("success: 2/2 (100.0%)"), "{}", run.stdout);
+    for i in 0..2 {
+        let text = std::fs::read_to_string(dir.join(format!("episode-{i:04}.json"))).expect("trace written");
+        let t: serde_json::Value = serde_json::from_str(&text).expect("JSON");
+        assert_eq!(t["segments"][0]["behavior"], "move-teapot-away");
+        assert_eq!(t["outcome"]["stop"], "goal");
+        assert!(t["plans"].as_array().is_some_and(|p| p.iter().any(|p| p["depth"] == 1)));
+    }
+}
+
+#[test]
+fn any_domain_plain_pddl_included() {
+    let dir = bladec_tests::ipc_dir().join("blocks");
+    let (d, p) = (dir.join("domain.pddl").display().to_string(), dir.join("p01.pddl").display().to_string());
+    let clean = json(&bladec(&["eval", &d, &p, "--episodes", "2", "--format", "json"]));
+    assert_eq!(clean["successes"], 2, "{clean}");
+    let v = json(&bladec(&["eval", &d, &p, "--episodes", "20", "--fault", "perturb", "--fault-rate", "0.5", "--format", "json"]));
+    assert_eq!(v["episodes"], 20);
+    let o = &v["outcomes"];
+    assert_eq!(o["goal"].as_u64().unwrap_or(0) + o["budget"].as_u64().unwrap_or(0) + o["dead_end"].as_u64().unwrap_or(0), 20);
+    assert!(v["mean_replans"].as_f64().is_some_and(|r| r > 0.5), "a person re-stacks blocks: {v}");
+    // What the planner cannot ground is an error, not a silent failure.
+    let run = bladec(&["eval", "tests/data/plans/lamps/domain.pddl", "tests/data/plans/lamps/p1.pddl"]);
+    assert_eq!(run.code, 2);
+    assert!(run.stderr.contains("derived predicates"), "{}", run.stderr);
+}
+
+#[test]
+fn every_fault_on_every_shipped_task_ends_within_budget() {
+    for (domain, problems) in shipped_domains() {
+        for p in problems {
+            for fault in ["none", "fail", "perturb", "flip"] {
+                let v = json(&bladec(&["eval", &domain.display().to_string(), &p.display().to_string(), "--episodes", "10", "--fault", fault, "--fault-rate", "0.5", "--max-steps", "40", "--format", "json"]));
+                let o = &v["outcomes"];
+                assert_eq!(o["goal"].as_u64().unwrap_or(0) + o["budget"].as_u64().unwrap_or(0) + o["dead_end"].as_u64().unwrap_or(0), 10, "{}: {fault}: {v}", p.display());
+                assert!(v["mean_steps"].as_f64().is_some_and(|s| s <= 40.0));
+            }
+        }
+    }
+}
+
+#[test]
+fn bad_input_is_reported() {
+    let run = bladec(&["eval", TEA, "domains/make-tea/problems/task6.bpddl", "--fault-rate", "1.5"]);
+    assert_eq!(run.code, 2);
+    assert_eq!(run.stderr, "error: --fault-rate must be in [0, 1], got 1.5\n");
+    let run = bladec(&["eval", TEA, "domains/make-tea/problems/task6.bpddl", "--truth", "domains/boil-water/problems/task1.bpddl"]);
+    assert_ne!(run.code, 0);
+    let run = bladec(&["eval", TEA, "domains/make-tea/problems/task6.bpddl", "--fault", "gremlins"]);
+    assert_eq!(run.code, 2);
+    assert!(run.stderr.contains("gremlins"), "{}", run.stderr);
+}
