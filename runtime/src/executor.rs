@@ -65,7 +65,7 @@ impl Default for ExecutorConfig {
     fn default() -> Self {
         let mut planner = Config::default();
         planner.limits.time = Some(Duration::from_secs(5));
-        ExecutorConfig { budgets: Budgets::default(), planner, min_confidence: 0.5, confirm_stops: true }
+        ExecutorConfig { budgets: Budgets::default(), planner, min_confidence: 0.6, confirm_stops: true }
     }
 }
 

@@ -15,13 +15,18 @@
 //!   `GeometryOracle` over them.
 
 pub mod behavior;
+pub mod bindings;
 pub mod eval;
 pub mod executor;
 pub mod formula;
+pub mod geometry;
 pub mod interfaces;
+pub mod manifest;
 pub mod planning;
 pub mod rng;
 pub mod symbolic;
+#[cfg(feature = "torch")]
+pub mod torch;
 pub mod trace;
 pub mod vocab;
 

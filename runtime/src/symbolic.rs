@@ -147,8 +147,9 @@ impl SymbolicEnv {
         self
     }
 
-    /// Also report the truth as a feature tensor `atoms` (1 true, 0 false,
-    /// 0.5 unobservable) over [`SymbolicEnv::atom_order`], for learned perception.
+    /// Also report features a learned perception can read: per world atom
+    /// a field `truth PRED ARG...` of shape `[2]` (value, observable; an
+    /// unobservable atom reads `[0.5, 0]`), and `frame` (`[frame index]`).
     pub fn with_features(mut self) -> Self {
         self.features = true;
         self
@@ -259,8 +260,14 @@ impl SymbolicEnv {
         }
         let mut features = BTreeMap::new();
         if self.features {
-            let data = self.world_atoms.iter().map(|a| if !self.is_visibility(a) && self.about_hidden(a, &hidden) { 0.5 } else if self.truth.contains(a) { 1.0 } else { 0.0 }).collect();
-            features.insert("atoms".to_string(), Tensor::vector(data));
+            for a in &self.world_atoms {
+                let observable = self.is_visibility(a) || !self.about_hidden(a, &hidden);
+                let value = if !observable { 0.5 } else if self.truth.contains(a) { 1.0 } else { 0.0 };
+                let text = vocab.atom_text(a);
+                let name = format!("truth {}", &text[1..text.len() - 1]);
+                features.insert(name, Tensor::vector(vec![value, if observable { 1.0 } else { 0.0 }]));
+            }
+            features.insert("frame".to_string(), Tensor::vector(vec![self.frame as f32]));
         }
         Observation { frame: self.frame, features, atoms }
     }

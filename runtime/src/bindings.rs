@@ -1,0 +1,157 @@
+//! Perception and policies bound through a [`Manifest`]: classifier
+//! artifacts decide atoms, policy artifacts drive behaviors. The model
+//! format is behind [`ModelLoader`] (TorchScript with the `torch` feature,
+//! see `torch`), so the binding logic is the same for every backend.
+
+use crate::interfaces::{Action, AtomReading, BehaviorCall, Observation, Perception, Policies, Policy, PolicyStep, RuntimeError};
+use crate::manifest::{instantiate, Binding, Classifier, Manifest, PolicyArtifact};
+use crate::planning::fluent_predicates;
+use crate::vocab::Vocabulary;
+use bladec_planner::task::AtomKey;
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// A loaded model: a flat `f32` input of `shape` to a flat output.
+pub trait Model {
+    fn forward(&mut self, input: &[f32], shape: &[usize]) -> Result<Vec<f32>, RuntimeError>;
+}
+
+/// Loads model files of one format.
+pub trait ModelLoader {
+    fn load(&mut self, path: &Path) -> Result<Box<dyn Model>, RuntimeError>;
+}
+
+/// The concatenated, flattened input fields for these arguments; `None`
+/// when the observation lacks one of them (the atom is then unknown).
+fn gather(obs: &Observation, templates: &[String], args: &[String], manifest: &Manifest) -> Result<Option<Vec<f32>>, RuntimeError> {
+    let mut out = Vec::new();
+    for t in templates {
+        let name = instantiate(t, args);
+        let Some(tensor) = obs.features.get(&name) else { return Ok(None) };
+        let expected = manifest.fields.get(t).copied().unwrap_or(tensor.data.len());
+        if tensor.data.len() != expected {
+            return Err(RuntimeError::new(format!("observation field `{name}` has {} values; {} declares {expected} for `{t}`", tensor.data.len(), manifest.path.display())));
+        }
+        out.extend_from_slice(&tensor.data);
+    }
+    Ok(Some(out))
+}
+
+/// Classifier-based perception. Predicates bound to `sensor` pass the
+/// observation's own atom readings through; `geometry` ones are left to
+/// the executor's `GeometryOracle`.
+pub struct ManifestPerception {
+    manifest: Manifest,
+    /// (atom, argument names, classifier, model index) per ground atom.
+    atoms: Vec<(AtomKey, Vec<String>, Classifier, usize)>,
+    models: Vec<Box<dyn Model>>,
+    sensors: Vec<bladec_compiler::ir::PredId>,
+}
+
+impl std::fmt::Debug for ManifestPerception {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ManifestPerception").field("atoms", &self.atoms.len()).finish()
+    }
+}
+
+impl ManifestPerception {
+    pub fn new(manifest: Manifest, vocab: &Vocabulary, loader: &mut dyn ModelLoader) -> Result<Self, RuntimeError> {
+        let fluent = fluent_predicates(vocab);
+        let mut models = Vec::new();
+        let mut index: BTreeMap<std::path::PathBuf, usize> = BTreeMap::new();
+        let mut atoms = Vec::new();
+        let mut sensors = Vec::new();
+        for (name, binding) in &manifest.predicates {
+            let Some(p) = vocab.predicate(name) else { continue };
+            match binding {
+                Binding::Model(c) if fluent[p.index()] => {
+                    let i = match index.get(&c.model) {
+                        Some(&i) => i,
+                        None => {
+                            models.push(loader.load(&c.model)?);
+                            index.insert(c.model.clone(), models.len() - 1);
+                            models.len() - 1
+                        }
+                    };
+                    for atom in vocab.atoms_of(p) {
+                        let args = atom.args.iter().map(|&o| vocab.object_name(o)).collect();
+                        atoms.push((atom, args, c.clone(), i));
+                    }
+                }
+                Binding::Sensor => sensors.push(p),
+                _ => {}
+            }
+        }
+        Ok(ManifestPerception { manifest, atoms, models, sensors })
+    }
+}
+
+impl Perception for ManifestPerception {
+    fn perceive(&mut self, observation: &Observation, _vocab: &Vocabulary) -> Result<Vec<AtomReading>, RuntimeError> {
+        let mut out: Vec<AtomReading> = observation.atoms.iter().filter(|r| self.sensors.contains(&r.atom.predicate)).cloned().collect();
+        for (atom, args, c, i) in &self.atoms {
+            let Some(input) = gather(observation, &c.inputs, args, &self.manifest)? else { continue };
+            let y = self.models[*i].forward(&input, &[1, c.input_size])?;
+            let Some(&p) = y.first() else { return Err(RuntimeError::new(format!("classifier {} returned no value", c.model.display()))) };
+            let value = p >= c.threshold;
+            out.push(AtomReading { atom: atom.clone(), value, confidence: if value { p } else { 1.0 - p } });
+        }
+        Ok(out)
+    }
+}
+
+/// Policies from the manifest's behavior artifacts.
+pub struct ManifestPolicies {
+    manifest: Manifest,
+    models: BTreeMap<String, std::rc::Rc<std::cell::RefCell<Box<dyn Model>>>>,
+}
+
+impl std::fmt::Debug for ManifestPolicies {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ManifestPolicies").field("behaviors", &self.models.keys().collect::<Vec<_>>()).finish()
+    }
+}
+
+impl ManifestPolicies {
+    pub fn new(manifest: Manifest, loader: &mut dyn ModelLoader) -> Result<Self, RuntimeError> {
+        let mut models = BTreeMap::new();
+        for (name, a) in &manifest.behaviors {
+            models.insert(name.clone(), std::rc::Rc::new(std::cell::RefCell::new(loader.load(&a.model)?)));
+        }
+        Ok(ManifestPolicies { manifest, models })
+    }
+}
+
+struct ArtifactPolicy {
+    call: BehaviorCall,
+    args: Vec<String>,
+    spec: PolicyArtifact,
+    manifest: Manifest,
+    model: std::rc::Rc<std::cell::RefCell<Box<dyn Model>>>,
+}
+
+impl Policy for ArtifactPolicy {
+    fn act(&mut self, observation: &Observation) -> Result<PolicyStep, RuntimeError> {
+        let Some(input) = gather(observation, &self.spec.inputs, &self.args, &self.manifest)? else {
+            return Err(RuntimeError::new(format!("the observation lacks an input of the policy {}", self.spec.model.display())));
+        };
+        let y = self.model.borrow_mut().forward(&input, &[1, self.spec.input_size])?;
+        if y.len() != self.spec.command_size + 1 {
+            return Err(RuntimeError::new(format!("policy {} returned {} values, expected {}", self.spec.model.display(), y.len(), self.spec.command_size + 1)));
+        }
+        let done = y[self.spec.command_size] >= self.spec.done_threshold;
+        // A policy without command values acts at the symbolic level.
+        let action = if self.spec.command_size == 0 { Action::Behavior(self.call.clone()) } else { Action::Command(y[..self.spec.command_size].to_vec()) };
+        Ok(PolicyStep { action, done })
+    }
+}
+
+impl Policies for ManifestPolicies {
+    fn start(&mut self, call: &BehaviorCall, vocab: &Vocabulary) -> Result<Box<dyn Policy>, RuntimeError> {
+        let name = vocab.action_name(call.action);
+        let (Some(spec), Some(model)) = (self.manifest.behaviors.get(&name), self.models.get(&name)) else {
+            return Err(RuntimeError::new(format!("behavior `{name}` has no policy artifact in {}", self.manifest.path.display())));
+        };
+        Ok(Box::new(ArtifactPolicy { call: call.clone(), args: call.args.iter().map(|&o| vocab.object_name(o)).collect(), spec: spec.clone(), manifest: self.manifest.clone(), model: model.clone() }))
+    }
+}
