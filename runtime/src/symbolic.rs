@@ -84,6 +84,36 @@ pub struct ScriptedEvent {
     pub del: Vec<AtomKey>,
 }
 
+impl ScriptedEvent {
+    /// Parses `BEHAVIOR[#N]: -(atom) +(atom) ...` (N defaults to 1), e.g.
+    /// `open-drawer: -(is-drawer-open drawer) -(is-visible teabag)`.
+    pub fn parse(text: &str, vocab: &Vocabulary) -> Result<Self, String> {
+        let (head, edits) = text.split_once(':').ok_or_else(|| format!("`{text}`: expected `BEHAVIOR[#N]: -(atom) +(atom) ...`"))?;
+        let (name, occurrence) = match head.trim().split_once('#') {
+            Some((n, k)) => (n.trim(), k.trim().parse::<usize>().ok().filter(|&k| k > 0).ok_or_else(|| format!("`{head}`: the occurrence after `#` must be a positive number"))?),
+            None => (head.trim(), 1),
+        };
+        let after = vocab.domain.action_by_name(name).ok_or_else(|| format!("`{name}` is not a behavior of the domain"))?;
+        let (mut add, mut del) = (Vec::new(), Vec::new());
+        let mut rest = edits.trim();
+        while !rest.is_empty() {
+            let sign = rest.chars().next().unwrap_or(' ');
+            if sign != '+' && sign != '-' {
+                return Err(format!("`{rest}`: each edit starts with `+` (becomes true) or `-` (becomes false)"));
+            }
+            let body = &rest[1..];
+            let end = body.find(')').ok_or_else(|| format!("`{rest}`: unclosed atom"))?;
+            let atom = vocab.parse_atom(&body[..=end])?;
+            if sign == '+' { add.push(atom) } else { del.push(atom) }
+            rest = body[end + 1..].trim_start();
+        }
+        if add.is_empty() && del.is_empty() {
+            return Err(format!("`{text}`: no edits"));
+        }
+        Ok(ScriptedEvent { after, occurrence, add, del })
+    }
+}
+
 pub struct SymbolicEnv {
     truth: AtomSet,
     behaviors: HashMap<BehaviorCall, Vec<GroundBehavior>>,

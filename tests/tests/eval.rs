@@ -102,3 +102,19 @@ fn bad_input_is_reported() {
     assert_eq!(run.code, 2);
     assert!(run.stderr.contains("gremlins"), "{}", run.stderr);
 }
+
+#[test]
+fn scripted_events_reproduce_the_paper_perturbations() {
+    // Make Tea Task 5: the drawer is closed again after the robot opens it.
+    let v = json(&bladec(&["eval", TEA, "domains/make-tea/problems/task5.bpddl", "--episodes", "2", "--event", "open-drawer: -(is-drawer-open drawer) -(is-visible teabag)", "--format", "json"]));
+    assert_eq!(v, serde_json::json!({"episodes": 2, "successes": 2, "success_rate": 1.0, "mean_replans": 1.0, "mean_steps": 6.0, "outcomes": {"goal": 2, "budget": 0, "dead_end": 0}}));
+    // Boil Water Task 2: the kettle is moved from the sink to the table.
+    let v = json(&bladec(&["eval", "domains/boil-water/domain.bpddl", "domains/boil-water/problems/task2.bpddl", "--episodes", "1", "--event", "turn-faucet-head-towards-sink#1: -(is-placed-in kettle sink) +(is-placed-on kettle table)", "--format", "json"]));
+    assert_eq!(v["successes"], 1, "{v}");
+    assert!(v["mean_replans"].as_f64().is_some_and(|r| r >= 1.0), "{v}");
+    for (bad, msg) in [("open-drawer -(is-drawer-open drawer)", "expected `BEHAVIOR[#N]"), ("open-drawers: -(is-drawer-open drawer)", "`open-drawers` is not a behavior"), ("open-drawer#0: -(is-drawer-open drawer)", "positive number"), ("open-drawer: (is-drawer-open drawer)", "starts with `+`"), ("open-drawer: -(is-drawer-open cupboard)", "unknown object `cupboard`")] {
+        let run = bladec(&["eval", TEA, "domains/make-tea/problems/task5.bpddl", "--event", bad]);
+        assert_eq!(run.code, 2, "{bad}");
+        assert!(run.stderr.contains(msg), "{bad}: {}", run.stderr);
+    }
+}

@@ -51,6 +51,11 @@ pub struct EvalArgs {
     /// problem's own `:init`, which is also the robot's initial belief).
     #[arg(long)]
     pub truth: Option<PathBuf>,
+    /// A scripted change of the truth, repeatable: `BEHAVIOR[#N]: -(atom) +(atom) ...`
+    /// applies the edits after the N-th run (default 1) of BEHAVIOR, e.g.
+    /// `--event "open-drawer: -(is-drawer-open drawer) -(is-visible teabag)"`.
+    #[arg(long = "event")]
+    pub events: Vec<String>,
     /// Replans allowed after the first plan.
     #[arg(long, default_value_t = 20)]
     pub max_replans: u32,
@@ -106,6 +111,16 @@ pub fn run(args: &EvalArgs, io: &mut Io) -> u8 {
         Ok(t) => t,
         Err(code) => return code,
     };
+    let mut events = Vec::new();
+    for e in &args.events {
+        match bladec_runtime::symbolic::ScriptedEvent::parse(e, &vocab) {
+            Ok(ev) => events.push(ev),
+            Err(msg) => {
+                let _ = writeln!(io.err, "error: --event {msg}");
+                return EXIT_USAGE;
+            }
+        }
+    }
     let kind = match args.fault {
         FaultArg::None => FaultKind::None,
         FaultArg::Fail => FaultKind::Fail,
@@ -114,7 +129,7 @@ pub fn run(args: &EvalArgs, io: &mut Io) -> u8 {
     };
     let mut executor = ExecutorConfig { budgets: Budgets { max_replans: args.max_replans, max_steps: args.max_steps, max_behavior_steps: args.max_behavior_steps, time: Duration::from_secs_f64(args.time_limit), max_depth: args.max_depth }, ..ExecutorConfig::default() };
     executor.planner.limits.time = Some(Duration::from_secs_f64(args.time_limit));
-    let config = EvalConfig { episodes: args.episodes, seed: args.seed, faults: Faults { kind, rate: if kind == FaultKind::None { 0.0 } else { args.fault_rate } }, executor, truth, events: vec![] };
+    let config = EvalConfig { episodes: args.episodes, seed: args.seed, faults: Faults { kind, rate: if kind == FaultKind::None { 0.0 } else { args.fault_rate } }, executor, truth, events };
     if let Some(dir) = &args.traces {
         if let Err(e) = std::fs::create_dir_all(dir) {
             let _ = writeln!(io.err, "error: cannot create {}: {e}", dir.display());
