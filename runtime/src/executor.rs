@@ -15,7 +15,7 @@
 //!
 //! Stops, each reported distinctly: the goal holds; a proven dead end (no
 //! plan exists from the belief); a budget (replans, low-level steps, wall
-//! time, or the planner's own limits). With `confirm_stops`, the goal and
+//! time, subplan depth, or the planner's own limits). With `confirm_stops`, the goal and
 //! dead ends are confirmed by a second perception first, so one wrong
 //! reading does not end an episode.
 
@@ -74,6 +74,8 @@ pub enum BudgetKind {
     Replans,
     Steps,
     Time,
+    /// Level >= 2 subplans nested deeper than `max_depth`.
+    Depth(String),
     /// The planner gave up or hit its limits.
     Planner(String),
 }
@@ -103,6 +105,7 @@ impl Stop {
             Stop::Budget(BudgetKind::Replans) => "replan budget exhausted".into(),
             Stop::Budget(BudgetKind::Steps) => "step budget exhausted".into(),
             Stop::Budget(BudgetKind::Time) => "time budget exhausted".into(),
+            Stop::Budget(BudgetKind::Depth(why)) => why.clone(),
             Stop::Budget(BudgetKind::Planner(why)) => format!("planner: {why}"),
         }
     }
@@ -254,7 +257,7 @@ impl<'v> Executor<'v> {
         let failing = dnf.iter().map(|c| c.iter().filter(|l| !crate::behavior::holds(l, &run.belief)).cloned().collect::<Vec<Lit>>()).min_by_key(|f| f.len()).unwrap_or_default();
         let failing_text = self.dnf_text(&[failing]);
         if depth >= self.config.budgets.max_depth {
-            return Ok(Chosen::Stop(Stop::DeadEnd(format!("level-{level} precondition {text} of {name} still fails at subplan depth {depth}"))));
+            return Ok(Chosen::Stop(Stop::Budget(BudgetKind::Depth(format!("level-{level} precondition {text} of {name} still fails at subplan depth {depth}")))));
         }
         let r = self.planner.plan(self.vocab, &run.belief, &Goal::Literals(dnf.clone())).map_err(|e| RuntimeError::new(format!("grounding failed: {}", e.message)))?;
         self.record(run, depth + 1, text.clone(), format!("level-{level} precondition of {name} fails in the current state: {failing_text}"), &r.status, r.reused_grounding);

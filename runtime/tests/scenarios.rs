@@ -170,13 +170,19 @@ fn stops_are_distinct() {
 
     // A goal no behavior reaches: proven dead end.
     let mut v = world("boil-water", "task1");
-    let kettle = v.object("kettle").expect("kettle");
-    v.problem.objects.retain(|_| true);
-    let _ = kettle;
     without(&mut v, "is-placed-in");
     without(&mut v, "is-placed-on");
     let e = run(&v, &config());
     assert!(matches!(e.report.stop, Stop::DeadEnd(_)), "{:?}", e.report.stop);
+    assert_eq!(e.report.stop.category(), "dead_end");
+
+    // Level-2 subplans deeper than allowed: a budget, not a dead end.
+    let v = world("boil-water", "task3");
+    let mut c = config();
+    c.executor.budgets.max_depth = 0;
+    let e = run(&v, &c);
+    assert!(matches!(e.report.stop, Stop::Budget(bladec_runtime::executor::BudgetKind::Depth(_))), "{:?}", e.report.stop);
+    assert_eq!(e.report.trace.segments.len(), 5, "stops right before the blocked placement");
 }
 
 #[test]
