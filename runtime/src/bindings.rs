@@ -21,6 +21,17 @@ pub trait ModelLoader {
     fn load(&mut self, path: &Path) -> Result<Box<dyn Model>, RuntimeError>;
 }
 
+/// Loads `path` and checks, with one forward pass on zeros, that the model
+/// maps `input_size` values to `output_size` (the manifest's shapes).
+fn load_checked(loader: &mut dyn ModelLoader, path: &Path, input_size: usize, output_size: usize, what: &str, manifest: &Manifest) -> Result<Box<dyn Model>, RuntimeError> {
+    let mut m = loader.load(path)?;
+    let y = m.forward(&vec![0.0; input_size], &[1, input_size]).map_err(|e| RuntimeError::new(format!("{}: {what}: {} does not accept input_shape [{input_size}]: {e}", manifest.path.display(), path.display())))?;
+    if y.len() != output_size {
+        return Err(RuntimeError::new(format!("{}: {what}: {} outputs {} values, the manifest declares {output_size}", manifest.path.display(), path.display(), y.len())));
+    }
+    Ok(m)
+}
+
 /// The concatenated, flattened input fields for these arguments; `None`
 /// when the observation lacks one of them (the atom is then unknown).
 fn gather(obs: &Observation, templates: &[String], args: &[String], manifest: &Manifest) -> Result<Option<Vec<f32>>, RuntimeError> {
@@ -68,7 +79,7 @@ impl ManifestPerception {
                     let i = match index.get(&c.model) {
                         Some(&i) => i,
                         None => {
-                            models.push(loader.load(&c.model)?);
+                            models.push(load_checked(loader, &c.model, c.input_size, 1, &format!("predicate `{name}`"), &manifest)?);
                             index.insert(c.model.clone(), models.len() - 1);
                             models.len() - 1
                         }
@@ -116,7 +127,8 @@ impl ManifestPolicies {
     pub fn new(manifest: Manifest, loader: &mut dyn ModelLoader) -> Result<Self, RuntimeError> {
         let mut models = BTreeMap::new();
         for (name, a) in &manifest.behaviors {
-            models.insert(name.clone(), std::rc::Rc::new(std::cell::RefCell::new(loader.load(&a.model)?)));
+            let m = load_checked(loader, &a.model, a.input_size, a.command_size + 1, &format!("behavior `{name}`"), &manifest)?;
+            models.insert(name.clone(), std::rc::Rc::new(std::cell::RefCell::new(m)));
         }
         Ok(ManifestPolicies { manifest, models })
     }

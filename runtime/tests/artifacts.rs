@@ -140,3 +140,29 @@ fn bad_manifests_name_the_line() {
     assert_eq!(error_for("output_shape = [1]\ncommand_size = 0", "output_shape = [2]\ncommand_size = 0"), format!("{f}:82:16: output_shape [2] has 2 values; a policy outputs command_size (0) values and a done probability\n  help: use output_shape = [1]"));
     assert_eq!(error_for("name = \"open-drawer\"", "name = \"open-drawers\""), format!("{f}:121:8: the domain has no behavior `open-drawers`"));
 }
+
+/// A model that returns two values whatever it is asked.
+struct Wide;
+struct WideModel;
+
+impl Model for WideModel {
+    fn forward(&mut self, _x: &[f32], _shape: &[usize]) -> Result<Vec<f32>, RuntimeError> {
+        Ok(vec![0.0, 1.0])
+    }
+}
+
+impl ModelLoader for Wide {
+    fn load(&mut self, _path: &Path) -> Result<Box<dyn Model>, RuntimeError> {
+        Ok(Box::new(WideModel))
+    }
+}
+
+#[test]
+fn models_whose_shapes_disagree_with_the_manifest_are_refused_at_load() {
+    let vocab = world("task6");
+    let m = Manifest::load(&manifest_path(), &vocab).expect("valid");
+    let e = ManifestPerception::new(m.clone(), &vocab, &mut Wide).expect_err("refused");
+    assert_eq!(e.message, "tests/data/make-tea/artifacts.toml: predicate `holding`: tests/data/make-tea/models/atom_classifier.pt outputs 2 values, the manifest declares 1");
+    let e = ManifestPolicies::new(m, &mut Wide).expect_err("refused");
+    assert!(e.message.contains("outputs 2 values, the manifest declares 1"), "{}", e.message);
+}
