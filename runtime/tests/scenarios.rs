@@ -204,3 +204,36 @@ fn trace_is_a_demo_trace() {
     assert_eq!(json["objects"]["kettle"], "container");
     assert!(json["init"].as_array().expect("init").iter().any(|a| a == "(is-placed-in kettle sink)"));
 }
+
+#[test]
+fn replans_reuse_the_grounding_while_it_stays_sound() {
+    use bladec_runtime::planning::{Goal, PlanStatus, Planner};
+    use bladec_runtime::symbolic::{ReadingsPerception, SymbolicEnv, SymbolicPolicies};
+    use bladec_runtime::{Executor, Parts};
+    let v = world("boil-water", "task3");
+    let mut env = SymbolicEnv::new(&v, init(&v), Faults::NONE, 0).expect("world");
+    let mut exec = Executor::new(&v, ExecutorConfig::default());
+    let r = exec.run(Parts { environment: &mut env, perception: &mut ReadingsPerception, policies: &mut SymbolicPolicies, geometry: None }, "t3").expect("runs");
+    assert_eq!(r.stop, Stop::Goal);
+    let (groundings, reuses) = exec.grounding_stats();
+    assert_eq!(groundings, 1, "one grounding for the whole episode");
+    assert_eq!(reuses, r.trace.plans.len() - 1);
+    assert!(r.trace.plans[1..].iter().all(|p| p.reused_grounding));
+
+    // An atom the grounding proved unreachable forces a fresh grounding,
+    // and the plan from it is still right.
+    let v = world("make-tea", "task6");
+    let mut planner = Planner::new(&v, bladec_planner::Config::default());
+    let belief = init(&v);
+    let first = planner.plan(&v, &belief, &Goal::Problem).expect("grounds");
+    assert!(!first.reused_grounding);
+    let mut odd = belief.clone();
+    odd.insert(v.parse_atom("(is-placed-inside stove drawer)").expect("atom"));
+    let second = planner.plan(&v, &odd, &Goal::Problem).expect("grounds");
+    assert!(!second.reused_grounding);
+    assert_eq!(planner.groundings, 2);
+    let third = planner.plan(&v, &belief, &Goal::Problem).expect("grounds");
+    assert!(third.reused_grounding, "the original belief fits the newer grounding");
+    let (PlanStatus::Solved(a), PlanStatus::Solved(b)) = (&first.status, &third.status) else { panic!("both solve") };
+    assert_eq!(a.len(), b.len());
+}
