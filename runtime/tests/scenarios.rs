@@ -237,3 +237,38 @@ fn replans_reuse_the_grounding_while_it_stays_sound() {
     let (PlanStatus::Solved(a), PlanStatus::Solved(b)) = (&first.status, &third.status) else { panic!("both solve") };
     assert_eq!(a.len(), b.len());
 }
+
+/// Says the teapot blocks both cabinet doors until the first behavior has run.
+struct TeapotInTheWay {
+    asked: usize,
+}
+
+impl bladec_runtime::GeometryOracle for TeapotInTheWay {
+    fn evaluate(&mut self, atom: &bladec_planner::task::AtomKey, obs: &bladec_runtime::Observation, vocab: &Vocabulary) -> Option<bool> {
+        self.asked += 1;
+        let text = vocab.atom_text(atom);
+        if !text.ends_with(" teapot)") {
+            return Some(false);
+        }
+        Some(obs.frame == 0)
+    }
+}
+
+#[test]
+fn the_geometry_oracle_decides_geometric_predicates() {
+    use bladec_runtime::symbolic::{ReadingsPerception, SymbolicEnv, SymbolicPolicies};
+    use bladec_runtime::{Executor, Parts};
+    // The symbolic readings say nothing blocks the doors; the oracle says
+    // the teapot does at first, so the executor clears it first.
+    let mut v = world("make-tea", "task6");
+    without(&mut v, "is-left-cabinet-door-blocked");
+    without(&mut v, "is-right-cabinet-door-blocked");
+    let mut env = SymbolicEnv::new(&v, init(&v), Faults::NONE, 0).expect("world");
+    let mut oracle = TeapotInTheWay { asked: 0 };
+    let mut exec = Executor::new(&v, ExecutorConfig::default());
+    let r = exec.run(Parts { environment: &mut env, perception: &mut ReadingsPerception, policies: &mut SymbolicPolicies, geometry: Some(&mut oracle) }, "oracle").expect("runs");
+    assert_eq!(r.stop, Stop::Goal, "{:#?}", r.trace);
+    assert_eq!(r.trace.segments[0].behavior, "move-teapot-away");
+    assert!(r.trace.segments[0].for_precondition.is_some());
+    assert!(oracle.asked > 0);
+}
