@@ -149,7 +149,7 @@ impl std::fmt::Debug for Executor<'_> {
     }
 }
 
-struct Run<'a, 'p> {
+struct Run<'p> {
     parts: Parts<'p>,
     start: Instant,
     belief: AtomSet,
@@ -158,7 +158,6 @@ struct Run<'a, 'p> {
     segments: Vec<Segment>,
     replans: u32,
     steps: u64,
-    _marker: std::marker::PhantomData<&'a ()>,
 }
 
 enum Chosen {
@@ -283,7 +282,7 @@ impl<'v> Executor<'v> {
     /// Runs one episode.
     pub fn run(&mut self, parts: Parts<'_>, id: &str) -> Result<RunReport, RuntimeError> {
         let initial: AtomSet = self.vocab.problem.init.iter().map(|a| AtomKey { predicate: a.predicate, args: a.args.clone().into_boxed_slice() }).collect();
-        let mut run = Run { parts, start: Instant::now(), belief: initial.clone(), obs: Observation::default(), plans: Vec::new(), segments: Vec::new(), replans: 0, steps: 0, _marker: std::marker::PhantomData };
+        let mut run = Run { parts, start: Instant::now(), belief: initial.clone(), obs: Observation::default(), plans: Vec::new(), segments: Vec::new(), replans: 0, steps: 0 };
         let obs = run.parts.environment.observe(self.vocab)?;
         run.belief = self.update(&mut run, &obs, &initial, initial.clone())?;
         run.obs = obs;
