@@ -97,7 +97,7 @@ fn bad_input_is_reported() {
     assert_eq!(run.code, 2);
     assert_eq!(run.stderr, "error: --fault-rate must be in [0, 1], got 1.5\n");
     let run = bladec(&["eval", TEA, "domains/make-tea/problems/task6.bpddl", "--truth", "domains/boil-water/problems/task1.bpddl"]);
-    assert_ne!(run.code, 0);
+    assert_eq!(run.code, 1, "a truth for another domain fails its check");
     let run = bladec(&["eval", TEA, "domains/make-tea/problems/task6.bpddl", "--fault", "gremlins"]);
     assert_eq!(run.code, 2);
     assert!(run.stderr.contains("gremlins"), "{}", run.stderr);
@@ -117,4 +117,16 @@ fn scripted_events_reproduce_the_paper_perturbations() {
         assert_eq!(run.code, 2, "{bad}");
         assert!(run.stderr.contains(msg), "{bad}: {}", run.stderr);
     }
+}
+
+#[test]
+fn human_output_and_errors_snapshot() {
+    let ok = bladec(&["eval", "domains/boil-water/domain.bpddl", "domains/boil-water/problems/task3.bpddl", "--episodes", "50", "--seed", "7", "--fault", "fail", "--fault-rate", "0.2"]);
+    assert_eq!(ok.code, 0, "{}", ok.stderr);
+    let truth = bladec(&["eval", TEA, "domains/make-tea/problems/task6.bpddl", "--truth", "tests/data/eval/make-tea-truth-extra-object.bpddl"]);
+    let event = bladec(&["eval", TEA, "domains/make-tea/problems/task6.bpddl", "--event", "open-drawer: +(is-drawer-open drawer"]);
+    let text = format!("$ bladec eval ... boil-water task3 --fault fail --fault-rate 0.2\n{}\n$ bladec eval ... --truth <an extra object>  (exit {})\n{}\n$ bladec eval ... --event <unclosed>  (exit {})\n{}", ok.stdout, truth.code, truth.stderr, event.code, event.stderr);
+    insta::with_settings!({ snapshot_path => bladec_tests::repo_root().join("tests/snapshots"), prepend_module_to_snapshot => false, omit_expression => true }, {
+        insta::assert_snapshot!("eval-human", text);
+    });
 }
