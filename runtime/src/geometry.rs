@@ -1,6 +1,6 @@
 //! Scene geometry over parry3d: posed shapes, the region a door or slider
 //! sweeps, and the geometric relations BLADE domains check in the now
-//! (blocking, on, in, free placement), with a [`GeometryOracle`] that
+//! (blocking, on, in, reachability, free placement), with a [`GeometryOracle`] that
 //! evaluates geometric predicates through a table of [`Relation`]s.
 //!
 //! Math types are parry3d's own (`glam`-based `Pose`, `Vector`): parry3d
@@ -12,7 +12,7 @@ use crate::vocab::Vocabulary;
 use bladec_planner::task::AtomKey;
 use parry3d::bounding_volume::Aabb;
 use parry3d::math::{Pose, Vector};
-use parry3d::query::intersection_test;
+use parry3d::query::{distance, intersection_test};
 use parry3d::shape::{Ball, Cuboid, Cylinder, Shape};
 use serde::Deserialize;
 use std::collections::BTreeMap;
@@ -155,6 +155,15 @@ impl Scene {
         self.objects.iter().filter(|(k, _)| k.as_str() != name).all(|(_, other)| !Self::intersects(o, &pose, other))
     }
 
+    /// Some point of `name` lies within `radius` of `base` (e.g. the arm's
+    /// shoulder and its reach).
+    pub fn reachable(&self, name: &str, base: [f32; 3], radius: f32) -> bool {
+        let Some(o) = self.get(name) else { return false };
+        let point = Ball::new(1e-4);
+        let shape = o.shape.shape();
+        distance(&Pose::from_translation(v(base)), &point, &o.pose(), shape.as_ref()).is_ok_and(|d| d.distance <= radius)
+    }
+
     /// Reads poses from observation features `pose NAME` = `[x, y, z]` or
     /// `[x, y, z, rx, ry, rz]` (axis-angle), for objects of the scene.
     pub fn update_from(&mut self, obs: &Observation) {
@@ -182,6 +191,8 @@ pub enum Relation {
     Occupied { surface: usize },
     On { top: usize, bottom: usize },
     Inside { inner: usize, outer: usize },
+    /// Argument `object` is within `radius` of the point `base`.
+    Reachable { object: usize, base: [f32; 3], radius: f32 },
 }
 
 /// A [`GeometryOracle`] over a [`Scene`]: predicate name -> relation.
@@ -212,6 +223,7 @@ impl GeometryOracle for SceneOracle {
             Relation::Occupied { surface } => self.scene.occupied(&arg(surface)?, self.tolerance),
             Relation::On { top, bottom } => self.scene.on(&arg(top)?, &arg(bottom)?, self.tolerance),
             Relation::Inside { inner, outer } => self.scene.inside(&arg(inner)?, &arg(outer)?),
+            Relation::Reachable { object, base, radius } => self.scene.reachable(&arg(object)?, base, radius),
         })
     }
 }

@@ -65,6 +65,9 @@ fn on_inside_and_free_placement() {
     assert!(!s.inside("kettle", "drawer"));
     assert!(!s.placement_free("teapot", [1.5, 0.12, 0.5]), "the kettle is there");
     assert!(s.placement_free("teapot", [3.0, 0.05, 0.0]));
+    // The kettle's near face is 1.42 m from the origin along x.
+    assert!(s.reachable("kettle", [0.0, 0.12, 0.5], 1.45));
+    assert!(!s.reachable("kettle", [0.0, 0.12, 0.5], 1.38));
 }
 
 #[test]

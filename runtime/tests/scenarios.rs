@@ -168,6 +168,12 @@ fn stops_are_distinct() {
     assert_eq!(e.report.stop, Stop::Budget(bladec_runtime::executor::BudgetKind::Steps));
     assert_eq!(e.report.steps, 7);
 
+    let mut c = config();
+    c.executor.budgets.time = std::time::Duration::from_nanos(1);
+    let e = run(&world("boil-water", "task1"), &c);
+    assert_eq!(e.report.stop, Stop::Budget(bladec_runtime::executor::BudgetKind::Time));
+    assert_eq!(e.report.stop.category(), "budget");
+
     // A goal no behavior reaches: proven dead end.
     let mut v = world("boil-water", "task1");
     without(&mut v, "is-placed-in");
