@@ -293,18 +293,17 @@ impl<'v> Executor<'v> {
             let ty = o.types.first().map(|t| self.vocab.domain.name_of(self.vocab.domain.types[t.index()].name).to_ascii_lowercase()).unwrap_or_else(|| "object".into());
             (self.vocab.object_name(bladec_compiler::ir::ObjectId(i as u32)), ty)
         }).collect();
+        let behaviors = run.segments.len();
         let trace = Trace {
             id: id.to_string(),
-            frames: run.obs.frame - init_frame + 1,
+            frames: run.obs.frame.saturating_sub(init_frame) + 1,
             objects,
             init: init_atoms,
             segments: std::mem::take(&mut run.segments),
             plans: std::mem::take(&mut run.plans),
             faults: Vec::new(),
-            outcome: TraceOutcome { stop: stop.category().into(), detail: stop.detail(), replans: run.replans, steps: run.steps, behaviors: 0 },
+            outcome: TraceOutcome { stop: stop.category().into(), detail: stop.detail(), replans: run.replans, steps: run.steps, behaviors },
         };
-        let mut trace = trace;
-        trace.outcome.behaviors = trace.segments.len();
         Ok(RunReport { stop, replans: run.replans, steps: run.steps, belief: run.belief, trace })
     }
 
