@@ -8,7 +8,7 @@ prints one Markdown table per domain plus a summary: coverage, median wall
 time over solved problems, median plan length, median peak memory, and the
 ratio of bladec's to Fast Downward's median time on the problems both solve.
 
-usage: python3 bench/planner_bench.py BENCH_DIR [-t SEC] [-p PEERS] [-s PEERS] [--reuse DIR] [--out DIR]
+usage: python3 bench/planner_bench.py BENCH_DIR [-t SEC] [-p PEERS] [-s PEERS] [--reuse DIR] [--reuse-bladec] [--out DIR]
 """
 import argparse
 import collections
@@ -90,6 +90,9 @@ def fmt(x, unit=""):
 def summarize(rows):
     by = collections.defaultdict(dict)
     for peer, d, p, solved, length, wall, rss, status in rows:
+        if status == "skipped":  # counted as unsolved, never run
+            by[(peer, d)][p] = (False, None, float("nan"), None)
+            continue
         by[(peer, d)][p] = (solved == "1", None if length == "NA" else int(length), float(wall), None if rss == "NA" else float(rss))
     peers = sorted({r[0] for r in rows}, key=lambda x: (x != "bladec", x))
     domains = sorted({r[1] for r in rows})
@@ -127,10 +130,18 @@ def main():
     # domain's problem, its larger problems are counted unsolved unrun.
     ap.add_argument("-s", default="pyperplan-gbf", help="peers.sh -s: peers that skip a domain's rest after a timeout")
     ap.add_argument("--reuse", help="a peers.sh output folder to read instead of running the peers")
+    ap.add_argument("--reuse-bladec", action="store_true", help="summarize bladec's rows from the last run in --out instead of running it")
     ap.add_argument("--out", default=os.path.join(ROOT, "bench-results", "planner"))
     a = ap.parse_args()
     subprocess.run(["cargo", "build", "--release", "-q", "-p", "bladec"], cwd=ROOT, check=True)
-    rows = run_bladec(a.bench, a.t, a.out)
+    rows_file = os.path.join(a.out, "bladec.tsv")
+    if a.reuse_bladec:
+        rows = [l.rstrip("\n").split("\t") for l in open(rows_file)]
+    else:
+        rows = run_bladec(a.bench, a.t, a.out)
+        with open(rows_file + ".tmp", "w") as f:
+            f.writelines("\t".join(r) + "\n" for r in rows)
+        os.replace(rows_file + ".tmp", rows_file)
     peer_dir = a.reuse
     if not peer_dir and a.p:
         peer_dir = os.path.join(a.out, "peers")

@@ -56,6 +56,16 @@ pub enum SearchArg {
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum HeuristicCostsArg {
+    /// Unit costs for the greedy searches (as FF), action costs for A*.
+    Auto,
+    /// The domain's action costs.
+    Action,
+    /// Every action costs 1.
+    Unit,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum HeuristicArg {
     Ff,
     Add,
@@ -111,6 +121,9 @@ enum Command {
         search: SearchArg,
         #[arg(long, value_enum, default_value = "ff")]
         heuristic: HeuristicArg,
+        /// Which action costs the heuristic counts (plan costs are always the domain's).
+        #[arg(long, value_enum, default_value = "auto")]
+        heuristic_costs: HeuristicCostsArg,
         /// Seconds (grounding included).
         #[arg(long)]
         time_limit: Option<f64>,
@@ -192,7 +205,7 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>, io: &mut
             commands::check::run(&commands::check::Options { domain, problems, format, emit, out, deny_warnings, color }, io)
         }
         Command::Fmt { files, write, check, width } => commands::fmt::run(&files, write, check, width, io),
-        Command::Plan { domain, problem, search, heuristic, time_limit, memory_limit, out, format, all_levels, explain } => {
+        Command::Plan { domain, problem, search, heuristic, heuristic_costs, time_limit, memory_limit, out, format, all_levels, explain } => {
             let algorithm = match search {
                 SearchArg::Ff => bladec_planner::Algorithm::Ff,
                 SearchArg::Ehc => bladec_planner::Algorithm::Ehc,
@@ -205,7 +218,12 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>, io: &mut
                 HeuristicArg::Max => bladec_planner::HeuristicKind::Max,
                 HeuristicArg::Blind => bladec_planner::HeuristicKind::Blind,
             };
-            let opts = commands::plan::PlanOptions { domain, problem, algorithm, heuristic, time_limit, memory_limit_mb: memory_limit, out, format, all_levels, explain };
+            let heuristic_costs = match heuristic_costs {
+                HeuristicCostsArg::Auto => bladec_planner::HeuristicCosts::Auto,
+                HeuristicCostsArg::Action => bladec_planner::HeuristicCosts::Action,
+                HeuristicCostsArg::Unit => bladec_planner::HeuristicCosts::Unit,
+            };
+            let opts = commands::plan::PlanOptions { domain, problem, algorithm, heuristic, heuristic_costs, time_limit, memory_limit_mb: memory_limit, out, format, all_levels, explain };
             commands::plan::run(&opts, io)
         }
         Command::Graph { domain, format, out } => commands::graph::run(&domain, format, out.as_ref(), io),

@@ -22,6 +22,21 @@ pub enum HeuristicKind {
     Blind,
 }
 
+/// Which operator costs the heuristic counts. Greedy search only follows
+/// h, and an h built on action costs sends it astray where costs vary
+/// widely (elevators: fast and slow lifts); FF and LAMA's first iteration
+/// count every operator as one. A* needs the real costs to be optimal.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum HeuristicCosts {
+    /// Unit costs for EHC and greedy best-first search, action costs for A*.
+    #[default]
+    Auto,
+    /// The task's action costs.
+    Action,
+    /// Every operator costs 1.
+    Unit,
+}
+
 const UNREACHED: u64 = u64::MAX;
 const NONE: u32 = u32::MAX;
 
@@ -123,7 +138,8 @@ pub struct Evaluation {
 }
 
 impl Heuristic {
-    pub fn new(task: &Task, kind: HeuristicKind) -> Self {
+    /// `unit`: count every operator as cost 1 (see [`HeuristicCosts`]).
+    pub fn new(task: &Task, kind: HeuristicKind, unit: bool) -> Self {
         let mut relaxed = Vec::new();
         let (mut pre_data, mut eff_data) = (Vec::new(), Vec::new());
         for (i, op) in task.ops.iter().enumerate() {
@@ -133,7 +149,7 @@ impl Heuristic {
                 }
                 relaxed.push(Relaxed {
                     op: OpId(i as u32),
-                    cost: op.cost as u64,
+                    cost: if unit { 1 } else { op.cost as u64 },
                     pre_start: pre_data.len() as u32,
                     pre_len: pre.len() as u32,
                     eff_start: eff_data.len() as u32,
@@ -171,7 +187,7 @@ impl Heuristic {
                 fill[f.index()] += 1;
             }
         }
-        let min_cost = task.ops.iter().map(|o| o.cost as u64).min().unwrap_or(0);
+        let min_cost = if unit { 1 } else { task.ops.iter().map(|o| o.cost as u64).min().unwrap_or(0) };
         let progress_init: Vec<(u32, u64)> = relaxed.iter().map(|r| (r.pre_len, 0)).collect();
         Heuristic {
             kind,

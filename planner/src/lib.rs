@@ -19,7 +19,7 @@ mod type_buckets;
 pub mod validate;
 
 pub use ground::{ground, GroundError, GroundOptions, Grounded};
-pub use heuristic::HeuristicKind;
+pub use heuristic::{HeuristicCosts, HeuristicKind};
 pub use search::{Algorithm, Limits, Stats, Status};
 pub use task::{FactId, OpId, Task};
 
@@ -30,13 +30,14 @@ use std::time::{Duration, Instant};
 pub struct Config {
     pub algorithm: Algorithm,
     pub heuristic: HeuristicKind,
+    pub heuristic_costs: HeuristicCosts,
     pub ground: GroundOptions,
     pub limits: Limits,
 }
 
 impl Default for Config {
     fn default() -> Self {
-        Config { algorithm: Algorithm::Ff, heuristic: HeuristicKind::Ff, ground: GroundOptions::default(), limits: Limits { time: None, memory: None } }
+        Config { algorithm: Algorithm::Ff, heuristic: HeuristicKind::Ff, heuristic_costs: HeuristicCosts::Auto, ground: GroundOptions::default(), limits: Limits { time: None, memory: None } }
     }
 }
 
@@ -75,7 +76,7 @@ pub fn plan(domain: &Domain, problem: &Problem, config: &Config) -> Result<Outco
     } else {
         let mut limits = config.limits.clone();
         limits.time = limits.time.map(|t| t.saturating_sub(ground_time));
-        search::search(&grounded.task, config.algorithm, config.heuristic, limits)
+        search::search_with_costs(&grounded.task, config.algorithm, config.heuristic, config.heuristic_costs, limits)
     };
     Ok(Outcome { status, task: grounded.task, ground_stats: grounded.stats, search_stats, ground_time, search_time: t1.elapsed() })
 }

@@ -11,7 +11,7 @@
 //! (states from which the relaxed goal is unreachable) are pruned, which is
 //! safe: the delete relaxation never loses a solution.
 
-use crate::heuristic::{Heuristic, HeuristicKind};
+use crate::heuristic::{Heuristic, HeuristicCosts, HeuristicKind};
 use crate::state::{StateId, StateRegistry};
 use crate::successors::{apply, satisfies, Successors};
 use crate::task::{OpId, Task};
@@ -108,11 +108,11 @@ const TYPE_SEED: u64 = 0x5eed_b1ade;
 const EHC_PLATEAU_LIMIT: usize = 5_000;
 
 impl<'t> Ctx<'t> {
-    fn new(task: &'t Task, kind: HeuristicKind, limits: Limits) -> Self {
+    fn new(task: &'t Task, kind: HeuristicKind, unit: bool, limits: Limits) -> Self {
         Ctx {
             task,
             succ: Successors::new(task),
-            heur: Heuristic::new(task, kind),
+            heur: Heuristic::new(task, kind, unit),
             reg: StateRegistry::new(task.num_facts()),
             nodes: Vec::new(),
             stats: Stats::default(),
@@ -375,9 +375,20 @@ impl<'t> Ctx<'t> {
     }
 }
 
-/// Runs `algorithm` with `heuristic` on `task`.
+/// Runs `algorithm` with `heuristic` on `task`, the heuristic counting
+/// costs as [`HeuristicCosts::Auto`] says.
 pub fn search(task: &Task, algorithm: Algorithm, heuristic: HeuristicKind, limits: Limits) -> (Status, Stats) {
-    let mut cx = Ctx::new(task, heuristic, limits.clone());
+    search_with_costs(task, algorithm, heuristic, HeuristicCosts::Auto, limits)
+}
+
+/// [`search`] with an explicit choice of the costs the heuristic counts.
+pub fn search_with_costs(task: &Task, algorithm: Algorithm, heuristic: HeuristicKind, costs: HeuristicCosts, limits: Limits) -> (Status, Stats) {
+    let unit = match costs {
+        HeuristicCosts::Auto => algorithm != Algorithm::Astar,
+        HeuristicCosts::Action => false,
+        HeuristicCosts::Unit => true,
+    };
+    let mut cx = Ctx::new(task, heuristic, unit, limits.clone());
     let status = match algorithm {
         Algorithm::Ehc | Algorithm::Ff => match cx.ehc() {
             Ok(Some(plan)) => Status::Solved(plan),
@@ -387,7 +398,7 @@ pub fn search(task: &Task, algorithm: Algorithm, heuristic: HeuristicKind, limit
                 // FF's fallback: a complete search from scratch.
                 let expansions = cx.stats.expansions;
                 let evaluations = cx.stats.evaluations;
-                let mut fresh = Ctx::new(task, heuristic, limits);
+                let mut fresh = Ctx::new(task, heuristic, unit, limits);
                 fresh.start = cx.start;
                 fresh.stats.expansions = expansions;
                 fresh.stats.evaluations = evaluations;

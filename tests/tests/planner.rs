@@ -311,6 +311,30 @@ fn action_costs_cheapest_plan_is_longer_than_shortest() {
 }
 
 #[test]
+fn heuristic_costs_choose_what_greedy_search_follows() {
+    // s -> a -> g costs 1 + 100 in two steps; s -> b -> c -> g costs 3 in three.
+    // Counting steps (FF's unit costs, the greedy default) heads for a;
+    // counting action costs heads for b.
+    let problem = "(define (problem roads-2) (:domain roads)
+  (:objects s a b c g - loc)
+  (:init (at s) (= (total-cost) 0)
+    (road s a) (= (len s a) 1)
+    (road a g) (= (len a g) 100)
+    (road s b) (= (len s b) 1)
+    (road b c) (= (len b c) 1)
+    (road c g) (= (len c g) 1))
+  (:goal (at g))
+  (:metric minimize (total-cost)))";
+    let (d, p) = write_task("roads-costs", ROADS, problem, "pddl");
+    let cost_of = |extra: &[&str]| solve_files(&d, &p, "gbfs", "ff", extra).cost;
+    assert_eq!(cost_of(&[]), Some(101));
+    assert_eq!(cost_of(&["--heuristic-costs", "unit"]), Some(101));
+    assert_eq!(cost_of(&["--heuristic-costs", "action"]), Some(3));
+    // A* counts action costs by default, so it stays optimal.
+    assert_eq!(solve_files(&d, &p, "astar", "max", &[]).cost, Some(3));
+}
+
+#[test]
 fn zero_cost_actions_are_optimal_for_astar() {
     // A free teleport s -> g beats everything: optimal cost 0.
     let problem = "(define (problem roads-0) (:domain roads)

@@ -10,7 +10,7 @@ use crate::{Format, Io};
 use bladec_compiler::ir::{Domain, Problem};
 use bladec_planner::state::has;
 use bladec_planner::task::{Fact, GroundLiteral, Task};
-use bladec_planner::{op_text, Algorithm, Config, GroundError, GroundOptions, HeuristicKind, Limits, OpId, Outcome, Status};
+use bladec_planner::{op_text, Algorithm, Config, GroundError, GroundOptions, HeuristicCosts, HeuristicKind, Limits, OpId, Outcome, Status};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -25,6 +25,7 @@ pub struct PlanOptions {
     pub problem: PathBuf,
     pub algorithm: Algorithm,
     pub heuristic: HeuristicKind,
+    pub heuristic_costs: HeuristicCosts,
     pub time_limit: Option<f64>,
     pub memory_limit_mb: Option<u64>,
     pub out: Option<PathBuf>,
@@ -183,6 +184,7 @@ pub fn run(opts: &PlanOptions, io: &mut Io) -> u8 {
     let config = Config {
         algorithm: opts.algorithm,
         heuristic: opts.heuristic,
+        heuristic_costs: opts.heuristic_costs,
         ground: GroundOptions { all_levels: opts.all_levels },
         limits: Limits { time: opts.time_limit.map(Duration::from_secs_f64), memory: opts.memory_limit_mb.map(|m| (m as usize) << 20) },
     };
