@@ -7,10 +7,12 @@
 //! Entry point: [`check`] on in-memory texts. Modules, in pipeline order:
 //! `stdlib` (the primitive library), `types` (hierarchy), `resolve` (terms,
 //! atoms, formulas, effects), `body` (primitive sequences), `domain` and
-//! `problem` (lowering), `lints` (whole-domain checks), `ir` (the output).
+//! `problem` (lowering), `lints` (whole-domain checks), `ir` (the output);
+//! `demo` (demonstrations: formats, verification, annotation, segmentation).
 
 mod analysis;
 mod body;
+pub mod demo;
 mod domain;
 pub mod deps;
 pub mod fmt;

@@ -1,0 +1,217 @@
+//! Unrolling a demo's behaviors over the partial map atom -> value, the
+//! state shared by abstract verification (Algorithm 1) and predicate
+//! annotation (Algorithm 2).
+//!
+//! Per segment: each precondition literal whose atom is unseen sets it, one
+//! that is seen is compared; the other (non-literal) conjuncts are evaluated
+//! three-valued after the literals; then the effects overwrite the map.
+//! Effect conditions are evaluated in the state before the effects (with the
+//! segment's preconditions assumed); an effect whose condition is unknown
+//! makes its atom unknown unless every outcome gives the atom its current
+//! value. An add wins over a delete of the same atom, as in PDDL.
+
+use super::ground::{Cond, Grounder, Lookup, Tri, Update};
+use super::world::{Call, DomainIndex, Resolved, World};
+use serde::Serialize;
+
+/// Who set an atom's value in the map.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(tag = "by", content = "segment", rename_all = "lowercase")]
+pub enum Origin {
+    /// The demo's `init`.
+    Init,
+    /// A precondition of that segment assumed it.
+    Precondition(u32),
+    /// An effect of that segment set it.
+    Effect(u32),
+}
+
+impl Origin {
+    pub fn segment(self) -> Option<u32> {
+        match self {
+            Origin::Init => None,
+            Origin::Precondition(s) | Origin::Effect(s) => Some(s),
+        }
+    }
+
+    pub fn kind(self) -> &'static str {
+        match self {
+            Origin::Init => "init",
+            Origin::Precondition(_) => "precondition",
+            Origin::Effect(_) => "effect",
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug)]
+struct Known {
+    value: bool,
+    origin: Origin,
+}
+
+#[derive(Default)]
+pub struct State {
+    map: Vec<Option<Known>>,
+}
+
+impl State {
+    fn get(&self, atom: u32) -> Option<Known> {
+        self.map.get(atom as usize).copied().flatten()
+    }
+
+    fn set(&mut self, atom: u32, k: Option<Known>) {
+        let i = atom as usize;
+        if i >= self.map.len() {
+            self.map.resize(i + 1, None);
+        }
+        self.map[i] = k;
+    }
+
+    pub fn origin(&self, atom: u32) -> Option<Origin> {
+        self.get(atom).map(|k| k.origin)
+    }
+}
+
+impl Lookup for State {
+    fn value(&self, atom: u32) -> Option<bool> {
+        self.get(atom).map(|k| k.value)
+    }
+}
+
+/// What checking one precondition literal against the map gave.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Check {
+    /// The atom was unseen: the literal set it.
+    Set,
+    Agrees,
+    /// The map held `found`, set by `origin`.
+    Disagrees { found: bool, origin: Origin },
+}
+
+#[derive(Clone, Debug)]
+pub struct Literal {
+    pub level: u32,
+    pub atom: u32,
+    pub value: bool,
+    pub check: Check,
+}
+
+/// A non-literal conjunct of a precondition and its three-valued value.
+#[derive(Clone, Debug)]
+pub struct Complex {
+    pub level: u32,
+    pub cond: Cond,
+    pub value: Tri,
+}
+
+/// One segment unrolled.
+#[derive(Clone, Debug, Default)]
+pub struct Step {
+    pub literals: Vec<Literal>,
+    pub complex: Vec<Complex>,
+    /// Each atom the effects may change: `Some(v)` when it surely ends as
+    /// `v`, `None` when the outcome is unknown (an effect condition is).
+    pub effects: Vec<(u32, Option<bool>)>,
+}
+
+/// A demo being unrolled.
+pub struct Episode<'a, 'd> {
+    pub ix: &'a DomainIndex<'d>,
+    pub world: World,
+    pub state: State,
+    conds: Vec<(u32, Cond)>,
+    updates: Vec<Update>,
+}
+
+impl<'a, 'd> Episode<'a, 'd> {
+    pub fn new(ix: &'a DomainIndex<'d>, resolved: Resolved) -> (Self, Vec<Call>) {
+        let mut state = State::default();
+        for &(atom, value) in &resolved.init {
+            state.set(atom, Some(Known { value, origin: Origin::Init }));
+        }
+        (Episode { ix, world: resolved.world, state, conds: Vec::new(), updates: Vec::new() }, resolved.calls)
+    }
+
+    /// Unrolls segment `index`, a call of its behavior.
+    pub fn step(&mut self, index: u32, call: &Call) -> Step {
+        let action = &self.ix.domain.actions[call.action.index()];
+        let mut g = Grounder::new(self.ix, action, &call.args);
+        let mut step = Step::default();
+
+        self.conds.clear();
+        g.preconditions(&mut self.world, &mut self.conds);
+        for (level, cond) in self.conds.drain(..) {
+            match cond {
+                Cond::Lit { atom, value } => {
+                    let check = match self.state.get(atom) {
+                        None => {
+                            self.state.set(atom, Some(Known { value, origin: Origin::Precondition(index) }));
+                            Check::Set
+                        }
+                        Some(k) if k.value == value => Check::Agrees,
+                        Some(k) => Check::Disagrees { found: k.value, origin: k.origin },
+                    };
+                    step.literals.push(Literal { level, atom, value, check });
+                }
+                other => step.complex.push(Complex { level, cond: other, value: Tri::Unknown }),
+            }
+        }
+        for c in &mut step.complex {
+            c.value = c.cond.eval(&self.state);
+        }
+
+        self.updates.clear();
+        g.effects(&mut self.world, &mut self.updates);
+        self.apply(index, &mut step);
+        step
+    }
+
+    fn apply(&mut self, index: u32, step: &mut Step) {
+        // Per atom: (surely added, maybe added, surely deleted, maybe deleted).
+        let mut outcome: Vec<(u32, [bool; 4])> = Vec::with_capacity(self.updates.len());
+        for u in &self.updates {
+            let sure = match &u.condition {
+                None => true,
+                Some(c) => match c.eval(&self.state) {
+                    Tri::True => true,
+                    Tri::False => continue,
+                    Tri::Unknown => false,
+                },
+            };
+            let slot = if u.value { if sure { 0 } else { 1 } } else if sure { 2 } else { 3 };
+            match outcome.iter_mut().find(|(a, _)| *a == u.atom) {
+                Some((_, flags)) => flags[slot] = true,
+                None => {
+                    let mut flags = [false; 4];
+                    flags[slot] = true;
+                    outcome.push((u.atom, flags));
+                }
+            }
+        }
+        for (atom, [add, maybe_add, del, maybe_del]) in outcome {
+            let current = self.state.value(atom);
+            let result = if add {
+                Some(true)
+            } else if del {
+                if maybe_add {
+                    None
+                } else {
+                    Some(false)
+                }
+            } else {
+                // Only conditional changes: when none of them could change
+                // the value, the atom is not altered at all.
+                let stays = |v: bool| current == Some(v);
+                if (!maybe_add || stays(true)) && (!maybe_del || stays(false)) {
+                    continue;
+                }
+                None
+            };
+            match result {
+                Some(value) => self.state.set(atom, Some(Known { value, origin: Origin::Effect(index) })),
+                None => self.state.set(atom, None),
+            }
+            step.effects.push((atom, result));
+        }
+    }
+}

@@ -1,0 +1,302 @@
+//! The demonstration trace format (serde types, public so that the runtime
+//! can write its execution traces in it) and its parsing from JSON text with
+//! located errors. Documented in `docs/demos.md` and
+//! `docs/demo-trace.schema.json`.
+
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+/// One demonstration: `frames` observations `0..frames-1`, cut into
+/// behavior segments.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DemoTrace {
+    pub id: String,
+    pub frames: u32,
+    /// Object name -> type name. When absent, objects come from a problem
+    /// file or are inferred from the segments' arguments.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub objects: Option<BTreeMap<String, String>>,
+    /// Atoms known at frame 0: `"(is-on red-block table)"`, or
+    /// `"(not (lifted red-block))"` for one known to be false. Everything
+    /// else starts unknown (open world).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub init: Vec<String>,
+    pub segments: Vec<Segment>,
+    /// The demo's whole primitive stream (as `bladec segment` writes it),
+    /// when it is not (or not only) split over the segments.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub primitives: Vec<PrimitiveCall>,
+}
+
+/// A segment covers frames `start..=end` and is one occurrence of `behavior`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Segment {
+    pub behavior: String,
+    #[serde(default)]
+    pub args: Vec<String>,
+    pub start: u32,
+    pub end: u32,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub language: Option<String>,
+    /// The contact primitives observed in this segment, in order.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub primitives: Option<Vec<PrimitiveCall>>,
+}
+
+/// One contact primitive over frames `start..=end`; arguments may be left
+/// out (trailing ones), as in the paper.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PrimitiveCall {
+    pub name: String,
+    #[serde(default)]
+    pub args: Vec<String>,
+    pub start: u32,
+    pub end: u32,
+}
+
+impl PrimitiveCall {
+    /// `(grasp red-block table)`, lowercase.
+    pub fn text(&self) -> String {
+        call_text(&self.name, &self.args)
+    }
+}
+
+impl Segment {
+    /// `(lift-block-table red-block table)`, lowercase.
+    pub fn text(&self) -> String {
+        call_text(&self.behavior, &self.args)
+    }
+}
+
+pub(crate) fn call_text(name: &str, args: &[String]) -> String {
+    let mut s = String::with_capacity(name.len() + 2 + args.iter().map(|a| a.len() + 1).sum::<usize>());
+    s.push('(');
+    s.push_str(&name.to_ascii_lowercase());
+    for a in args {
+        s.push(' ');
+        s.push_str(&a.to_ascii_lowercase());
+    }
+    s.push(')');
+    s
+}
+
+/// A problem in a demo file: where (a line and column inside the text given
+/// to the parser, when known), which field, what was expected, and a hint.
+/// The caller adds the file name and, for JSONL, the line offset.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+pub struct DemoError {
+    /// A path into the document such as `segments[2].start`; empty when the
+    /// text is not JSON at all.
+    pub field: String,
+    pub message: String,
+    pub expected: Option<String>,
+    pub hint: Option<String>,
+    /// 1-based, relative to the parsed text.
+    pub line: Option<u32>,
+    pub column: Option<u32>,
+}
+
+impl DemoError {
+    pub fn new(field: impl Into<String>, message: impl Into<String>) -> Self {
+        DemoError { field: field.into(), message: message.into(), expected: None, hint: None, line: None, column: None }
+    }
+
+    pub fn expected(mut self, e: impl Into<String>) -> Self {
+        self.expected = Some(e.into());
+        self
+    }
+
+    pub fn hint(mut self, h: impl Into<String>) -> Self {
+        self.hint = Some(h.into());
+        self
+    }
+}
+
+impl std::fmt::Display for DemoError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        if !self.field.is_empty() {
+            write!(f, "field `{}`: ", self.field)?;
+        }
+        write!(f, "{}", self.message)?;
+        if let Some(e) = &self.expected {
+            write!(f, " (expected {e})")?;
+        }
+        Ok(())
+    }
+}
+
+/// Parses one demo from JSON text and checks its frame ranges.
+pub fn parse_demo(text: &str) -> Result<DemoTrace, DemoError> {
+    let de = &mut serde_json::Deserializer::from_str(text);
+    let demo: DemoTrace = serde_path_to_error::deserialize(de).map_err(|e| {
+        let path = e.path().to_string();
+        let inner = e.into_inner();
+        let field = if path == "." { String::new() } else { path };
+        let (message, expected) = split_serde_message(&inner.to_string());
+        let mut err = DemoError::new(field, message);
+        err.expected = expected;
+        err.line = Some(inner.line() as u32);
+        err.column = Some(inner.column() as u32);
+        if inner.is_eof() {
+            err.hint = Some("the JSON ends early: a demo must be one complete object (in JSONL, one per line)".into());
+        } else if inner.is_syntax() {
+            err.hint = Some("this is not valid JSON here".into());
+        }
+        err
+    })?;
+    check_frames(&demo)?;
+    Ok(demo)
+}
+
+/// serde says `invalid type: string "x", expected u32 at line 1 column 9`:
+/// keep the message without the position, and the expectation apart.
+fn split_serde_message(msg: &str) -> (String, Option<String>) {
+    let msg = match msg.rfind(" at line ") {
+        Some(i) => &msg[..i],
+        None => msg,
+    };
+    match msg.split_once(", expected ") {
+        Some((m, e)) => (m.to_string(), Some(e.to_string())),
+        None => (msg.to_string(), None),
+    }
+}
+
+/// Every range lies inside `0..frames` with `start <= end`.
+pub fn check_frames(demo: &DemoTrace) -> Result<(), DemoError> {
+    if demo.frames == 0 {
+        return Err(DemoError::new("frames", "a demo needs at least one frame").expected("a positive number of observations"));
+    }
+    let last = demo.frames - 1;
+    let range = |field: String, start: u32, end: u32| -> Result<(), DemoError> {
+        if start > end {
+            return Err(DemoError::new(field, format!("the range {start}..={end} is reversed")).expected("start <= end").hint("a segment covers frames start..=end, both inclusive"));
+        }
+        if end > last {
+            return Err(DemoError::new(field, format!("frame {end} is past the last frame {last}")).expected(format!("frames in 0..={last}")).hint(format!("the demo has `\"frames\": {}`; frames are numbered from 0", demo.frames)));
+        }
+        Ok(())
+    };
+    for (i, s) in demo.segments.iter().enumerate() {
+        range(format!("segments[{i}]"), s.start, s.end)?;
+        for (j, p) in s.primitives.iter().flatten().enumerate() {
+            range(format!("segments[{i}].primitives[{j}]"), p.start, p.end)?;
+        }
+    }
+    for (j, p) in demo.primitives.iter().enumerate() {
+        range(format!("primitives[{j}]"), p.start, p.end)?;
+    }
+    Ok(())
+}
+
+/// Segments follow each other in time (a segment may start on the frame
+/// where the previous one ends). Verification and annotation need this;
+/// rough segments given to re-segmentation need not satisfy it.
+pub fn check_order(demo: &DemoTrace) -> Result<(), DemoError> {
+    for (i, w) in demo.segments.windows(2).enumerate() {
+        if w[1].start < w[0].end {
+            return Err(DemoError::new(format!("segments[{}].start", i + 1), format!("segment {} starts at frame {} before segment {i} ends at frame {}", i + 1, w[1].start, w[0].end))
+                .expected(format!("a start frame >= {}", w[0].end))
+                .hint("segments must be in time order and may share only their boundary frame; re-segment rough annotations with `bladec segment --domain`"));
+        }
+    }
+    Ok(())
+}
+
+/// An atom written as text: `(pred a b)` or `(not (pred a b))`.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct AtomText {
+    pub positive: bool,
+    pub predicate: String,
+    pub args: Vec<String>,
+}
+
+/// Parses `(pred a b)` / `(not (pred a b))`; the error says what is wrong.
+pub fn parse_atom_text(text: &str) -> Result<AtomText, String> {
+    let mut tokens = Vec::new();
+    let mut cur = String::new();
+    for c in text.chars() {
+        match c {
+            '(' | ')' => {
+                if !cur.is_empty() {
+                    tokens.push(std::mem::take(&mut cur));
+                }
+                tokens.push(c.to_string());
+            }
+            c if c.is_whitespace() => {
+                if !cur.is_empty() {
+                    tokens.push(std::mem::take(&mut cur));
+                }
+            }
+            c => cur.push(c),
+        }
+    }
+    if !cur.is_empty() {
+        tokens.push(cur);
+    }
+    let t: Vec<&str> = tokens.iter().map(String::as_str).collect();
+    let bad = || format!("`{text}` is not an atom; write `(predicate arg ...)` or `(not (predicate arg ...))`");
+    let inner: &[&str];
+    let positive;
+    if t.len() >= 5 && t[0] == "(" && t[1].eq_ignore_ascii_case("not") && t[2] == "(" && t[t.len() - 2] == ")" && t[t.len() - 1] == ")" {
+        positive = false;
+        inner = &t[3..t.len() - 2];
+    } else if t.len() >= 3 && t[0] == "(" && t[t.len() - 1] == ")" {
+        positive = true;
+        inner = &t[1..t.len() - 1];
+    } else {
+        return Err(bad());
+    }
+    if inner.is_empty() || inner.iter().any(|s| *s == "(" || *s == ")") {
+        return Err(bad());
+    }
+    Ok(AtomText { positive, predicate: inner[0].to_ascii_lowercase(), args: inner[1..].iter().map(|s| s.to_ascii_lowercase()).collect() })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parses_a_minimal_demo_and_keeps_optional_fields_out_of_the_output() {
+        let d = parse_demo(r#"{"id":"d1","frames":10,"segments":[{"behavior":"open-drawer","args":["drawer"],"start":0,"end":9}]}"#).expect("valid");
+        assert_eq!(d.segments[0].text(), "(open-drawer drawer)");
+        let back = serde_json::to_string(&d).expect("serializes");
+        assert_eq!(back, r#"{"id":"d1","frames":10,"segments":[{"behavior":"open-drawer","args":["drawer"],"start":0,"end":9}]}"#);
+    }
+
+    #[test]
+    fn type_errors_name_the_field_and_the_expectation() {
+        let e = parse_demo(r#"{"id":"d1","frames":10,"segments":[{"behavior":"b","args":[],"start":"zero","end":9}]}"#).expect_err("bad start");
+        assert_eq!(e.field, "segments[0].start");
+        assert_eq!(e.message, "invalid type: string \"zero\"");
+        assert_eq!(e.expected.as_deref(), Some("u32"));
+        assert_eq!(e.line, Some(1));
+    }
+
+    #[test]
+    fn missing_fields_and_bad_ranges_are_located() {
+        let e = parse_demo(r#"{"id":"d1","segments":[]}"#).expect_err("no frames");
+        assert_eq!(e.message, "missing field `frames`");
+        let e = parse_demo(r#"{"id":"d1","frames":5,"segments":[{"behavior":"b","start":3,"end":5}]}"#).expect_err("past the end");
+        assert_eq!(e.field, "segments[0]");
+        assert!(e.message.contains("past the last frame 4"), "{}", e.message);
+        let e = parse_demo(r#"{"id":"d1","frames":5,"segments":[{"behavior":"b","start":3,"end":2}]}"#).expect_err("reversed");
+        assert!(e.message.contains("reversed"));
+    }
+
+    #[test]
+    fn overlapping_segments_are_out_of_order() {
+        let d = parse_demo(r#"{"id":"d","frames":9,"segments":[{"behavior":"a","start":0,"end":4},{"behavior":"b","start":4,"end":6},{"behavior":"c","start":5,"end":8}]}"#).expect("ranges fine");
+        let e = check_order(&d).expect_err("segment 2 overlaps segment 1");
+        assert_eq!(e.field, "segments[2].start");
+    }
+
+    #[test]
+    fn atom_texts() {
+        assert_eq!(parse_atom_text("(is-on Red-Block  table)"), Ok(AtomText { positive: true, predicate: "is-on".into(), args: vec!["red-block".into(), "table".into()] }));
+        assert_eq!(parse_atom_text("(not (lifted b))"), Ok(AtomText { positive: false, predicate: "lifted".into(), args: vec!["b".into()] }));
+        assert!(parse_atom_text("lifted b").is_err());
+        assert!(parse_atom_text("(and (p) (q))").is_err());
+        assert!(parse_atom_text("()").is_err());
+    }
+}

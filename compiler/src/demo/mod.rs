@@ -1,0 +1,31 @@
+//! The demo side of BLADE (paper, Sec. 4.1-4.2 and appendix): the
+//! demonstration formats, abstract verification (Algorithm 1), automatic
+//! predicate annotation (Algorithm 2), and temporal segmentation with
+//! re-segmentation by body. Like the rest of the compiler it does no IO:
+//! functions take texts or parsed values and return values or located
+//! [`DemoError`]s; the CLI walks files, runs demos in parallel and writes.
+//!
+//! Modules: `format` (serde types of a demo trace), `proprio` (the
+//! proprioception stream), `world` (a demo's objects and interned atoms),
+//! `ground` (grounding to negation normal form, three-valued evaluation),
+//! `episode` (the partial map atom -> value, unrolled segment by segment),
+//! `verify`, `annotate`, `segment` (stream -> primitives) and `resegment`
+//! (segment boundaries moved onto the body's primitives).
+
+pub mod annotate;
+pub mod episode;
+pub mod format;
+pub mod ground;
+pub mod proprio;
+pub mod resegment;
+pub mod segment;
+pub mod verify;
+pub mod world;
+
+pub use annotate::{annotate_demo, Annotation, Conflict, Label, Mode};
+pub use format::{parse_demo, DemoError, DemoTrace, PrimitiveCall, Segment};
+pub use verify::{verify_demo, BehaviorStat, DemoReport, Finding, FindingKind, Tally};
+pub use world::{DomainIndex, ObjectSource};
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,240 @@
+//! Temporal segmentation (paper, appendix "Temporal Segmentation"):
+//! proprioception rows -> contact primitives.
+//!
+//! Each row is classified by its gripper width: *open* at the maximum
+//! width, *closed* at the minimum, *holding* in between with an object in
+//! contact, and *moving* in between without contact (the fingers are
+//! travelling). Runs of the three stable states are separated by moving
+//! rows; a change of stable state is a gripper event over those rows:
+//! open->closed is `close`, closed->open `open`, open->holding
+//! `grasp(x, y)`, holding->open `place(x, y)` (x the contacted object, y
+//! its support, read at the moment of contact or release). Within a stable
+//! run the arm moves: `move-to(x)` with the gripper open (x the object of
+//! the next event), `push(x)` closed (x the object most in contact),
+//! `move(x)` holding.
+
+use super::format::{DemoError, PrimitiveCall};
+use super::proprio::ProprioRow;
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Thresholds {
+    /// The fully open width; default: the largest width in the stream.
+    pub open_width: Option<f64>,
+    /// The fully closed width; default: the smallest width in the stream.
+    pub closed_width: Option<f64>,
+    /// How near a width must be to count as fully open or closed; default
+    /// 5% of the range between the two.
+    pub tolerance: Option<f64>,
+    /// A stable run shorter than this many rows is treated as moving (noise).
+    pub min_rows: usize,
+}
+
+impl Default for Thresholds {
+    fn default() -> Self {
+        Thresholds { open_width: None, closed_width: None, tolerance: None, min_rows: 1 }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Grip {
+    Open,
+    Closed,
+    Holding,
+    Moving,
+}
+
+/// A maximal run of one stable state over rows `from..=to`.
+#[derive(Clone, Copy, Debug)]
+struct Run {
+    grip: Grip,
+    from: usize,
+    to: usize,
+}
+
+pub fn segment(rows: &[ProprioRow], th: &Thresholds) -> Result<Vec<PrimitiveCall>, DemoError> {
+    if rows.is_empty() {
+        return Ok(Vec::new());
+    }
+    let max = th.open_width.unwrap_or_else(|| rows.iter().map(|r| r.gripper_width).fold(f64::MIN, f64::max));
+    let min = th.closed_width.unwrap_or_else(|| rows.iter().map(|r| r.gripper_width).fold(f64::MAX, f64::min));
+    if min > max {
+        return Err(DemoError::new("closed_width", format!("the closed width {min} is above the open width {max}")).expected("closed width <= open width"));
+    }
+    let tol = th.tolerance.unwrap_or((max - min) * 0.05);
+    let grips: Vec<Grip> = rows
+        .iter()
+        .map(|r| {
+            if r.gripper_width >= max - tol {
+                Grip::Open
+            } else if r.gripper_width <= min + tol {
+                Grip::Closed
+            } else if !r.contact.is_empty() {
+                Grip::Holding
+            } else {
+                Grip::Moving
+            }
+        })
+        .collect();
+
+    // Stable runs, noise dropped, neighbours of the same state merged.
+    let mut runs: Vec<Run> = Vec::new();
+    let mut i = 0;
+    while i < grips.len() {
+        let mut j = i;
+        while j + 1 < grips.len() && grips[j + 1] == grips[i] {
+            j += 1;
+        }
+        if grips[i] != Grip::Moving && j + 1 - i >= th.min_rows.max(1) {
+            match runs.last_mut() {
+                Some(last) if last.grip == grips[i] => last.to = j,
+                _ => runs.push(Run { grip: grips[i], from: i, to: j }),
+            }
+        }
+        i = j + 1;
+    }
+
+    let t = |k: usize| rows[k].t;
+    let mut out: Vec<PrimitiveCall> = Vec::new();
+    let call = |name: &str, args: Vec<String>, from: usize, to: usize| PrimitiveCall { name: name.into(), args, start: t(from), end: t(to) };
+    // Events: between runs k and k+1, over the moving rows between them, or
+    // on the first row of run k+1 when there are none.
+    let mut events: Vec<Vec<PrimitiveCall>> = Vec::new();
+    let mut starts: Vec<usize> = runs.iter().map(|r| r.from).collect();
+    for k in 0..runs.len().saturating_sub(1) {
+        let (a, b) = (runs[k], runs[k + 1]);
+        let (from, to) = if b.from > a.to + 1 { (a.to + 1, b.from - 1) } else { (b.from, b.from) };
+        if from == b.from {
+            starts[k + 1] = b.from + 1;
+        }
+        let contact_in = |lo: usize, hi: usize| rows[lo..=hi].iter().find(|r| !r.contact.is_empty()).map(|r| r.contact.clone());
+        let support_of = |x: &str, lo: usize, hi: usize, last: bool| {
+            let mut it = rows[lo..=hi].iter().filter(|r| r.contact == x && !r.support.is_empty());
+            let r = if last { it.next_back() } else { it.next() };
+            r.map(|r| r.support.clone())
+        };
+        let grasp = |from: usize, to: usize| {
+            let x = contact_in(from, b.to.min(to.max(b.from))).or_else(|| contact_in(b.from, b.to)).unwrap_or_default();
+            let y = support_of(&x, from, b.to, false).unwrap_or_default();
+            call("grasp", args(&[x, y]), from, to)
+        };
+        let place = |from: usize, to: usize| {
+            let x = rows[a.from..=a.to].iter().rev().find(|r| !r.contact.is_empty()).map(|r| r.contact.clone()).unwrap_or_default();
+            let y = support_of(&x, a.from, to, true).unwrap_or_default();
+            call("place", args(&[x, y]), from, to)
+        };
+        let ev = match (a.grip, b.grip) {
+            (Grip::Open, Grip::Closed) => vec![call("close", vec![], from, to)],
+            (Grip::Closed, Grip::Open) => vec![call("open", vec![], from, to)],
+            (Grip::Open, Grip::Holding) => vec![grasp(from, to)],
+            (Grip::Holding, Grip::Open) => vec![place(from, to)],
+            // The object slipped and the fingers closed on nothing.
+            (Grip::Holding, Grip::Closed) => vec![place(from, to), call("close", vec![], to, to)],
+            // Re-grasp without a visible opening.
+            (Grip::Closed, Grip::Holding) => vec![call("open", vec![], from, from), grasp(to, to)],
+            _ => vec![],
+        };
+        events.push(ev);
+    }
+    for (k, run) in runs.iter().enumerate() {
+        let from = starts[k];
+        if from <= run.to {
+            let prim = match run.grip {
+                Grip::Open => {
+                    // Towards the object of the next event: what is grasped, or pushed next.
+                    let next = events.get(k).and_then(|ev| ev.first()).and_then(|p| match p.name.as_str() {
+                        "grasp" => p.args.first().cloned(),
+                        "close" => runs.get(k + 1).and_then(|r| most_contacted(&rows[r.from..=r.to])),
+                        _ => None,
+                    });
+                    call("move-to", next.into_iter().collect(), from, run.to)
+                }
+                Grip::Closed => call("push", most_contacted(&rows[from..=run.to]).into_iter().collect(), from, run.to),
+                Grip::Holding => call("move", most_contacted(&rows[from..=run.to]).into_iter().collect(), from, run.to),
+                Grip::Moving => continue,
+            };
+            out.push(prim);
+        }
+        if let Some(ev) = events.get(k) {
+            out.extend(ev.iter().cloned());
+        }
+    }
+    Ok(out)
+}
+
+/// Leaves out trailing unknown (empty) arguments.
+fn args(a: &[String]) -> Vec<String> {
+    let n = a.iter().rposition(|s| !s.is_empty()).map_or(0, |i| i + 1);
+    a[..n].to_vec()
+}
+
+fn most_contacted(rows: &[ProprioRow]) -> Option<String> {
+    let mut counts: Vec<(&str, usize)> = Vec::new();
+    for r in rows.iter().filter(|r| !r.contact.is_empty()) {
+        match counts.iter_mut().find(|(c, _)| *c == r.contact) {
+            Some((_, n)) => *n += 1,
+            None => counts.push((&r.contact, 1)),
+        }
+    }
+    // The first most frequent, for a deterministic answer.
+    let best = counts.iter().map(|(_, n)| *n).max()?;
+    counts.iter().find(|(_, n)| *n == best).map(|(c, _)| c.to_string())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(t: u32, w: f64, contact: &str, support: &str) -> ProprioRow {
+        ProprioRow { t, gripper_width: w, contact: contact.into(), support: support.into() }
+    }
+
+    fn names(p: &[PrimitiveCall]) -> Vec<String> {
+        p.iter().map(|p| format!("{}@{}-{}", p.text(), p.start, p.end)).collect()
+    }
+
+    #[test]
+    fn pick_and_place_then_push() {
+        let mut rows = Vec::new();
+        let mut t = 0;
+        let mut add = |n: usize, w: f64, c: &str, s: &str| {
+            for _ in 0..n {
+                rows.push(row(t, w, c, s));
+                t += 1;
+            }
+        };
+        add(3, 0.08, "", ""); // 0-2 move-to
+        add(2, 0.05, "", ""); // 3-4 closing: grasp
+        add(4, 0.04, "red-block", "table"); // 5-8 holding, move
+        add(1, 0.06, "", ""); // 9 opening: place
+        add(2, 0.08, "", ""); // 10-11 move-to
+        add(1, 0.03, "", ""); // 12 closing: close
+        add(3, 0.0, "drawer", ""); // 13-15 push
+        add(1, 0.04, "", ""); // 16 open
+        add(2, 0.08, "", ""); // 17-18 move-to
+        let p = segment(&rows, &Thresholds::default()).expect("segments");
+        assert_eq!(
+            names(&p),
+            [
+                "(move-to red-block)@0-2",
+                "(grasp red-block table)@3-4",
+                "(move red-block)@5-8",
+                "(place red-block table)@9-9",
+                "(move-to drawer)@10-11",
+                "(close)@12-12",
+                "(push drawer)@13-15",
+                "(open)@16-16",
+                "(move-to)@17-18"
+            ]
+        );
+    }
+
+    #[test]
+    fn events_without_transition_rows_take_the_first_frame_and_noise_is_dropped() {
+        let rows = vec![row(0, 1.0, "", ""), row(1, 1.0, "", ""), row(2, 0.0, "", ""), row(3, 1.0, "", ""), row(4, 0.0, "", ""), row(5, 0.0, "lightbulb", ""), row(6, 1.0, "", "")];
+        let th = Thresholds { min_rows: 2, ..Thresholds::default() };
+        let p = segment(&rows, &th).expect("segments");
+        // The closed row 2, the open row 3 and the final open row are
+        // single-row noise: rows 2-3 become the closing movement.
+        assert_eq!(names(&p), ["(move-to lightbulb)@0-1", "(close)@2-3", "(push lightbulb)@4-5"]);
+    }
+}

@@ -1,0 +1,332 @@
+//! Abstract verification (the paper's Algorithm 1) and the primitive-level
+//! checks: a segment's primitives must match its behavior's `:body`, and a
+//! demo's primitive stream must be runnable by the gripper automaton.
+
+use super::episode::{Check, Episode, Origin};
+use super::format::{check_order, DemoError, DemoTrace, PrimitiveCall};
+use super::ground::{Grounder, Tri};
+use super::world::{resolve, DomainIndex, ObjectSource, World};
+use crate::ir::{ActionDef, Term};
+use serde::Serialize;
+
+/// What kind of check a finding comes from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum FindingKind {
+    /// A precondition literal disagrees with the map (Algorithm 1).
+    Precondition,
+    /// A non-literal precondition conjunct (or, exists, equality, ...) is
+    /// false under three-valued evaluation.
+    Condition,
+    /// The segment's primitives do not match the behavior's body.
+    Body,
+    /// The primitive stream breaks the gripper automaton.
+    Gripper,
+}
+
+/// `true`/`false` for literals, text for primitive-level findings.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+#[serde(untagged)]
+pub enum Value {
+    Bool(bool),
+    Text(String),
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Finding {
+    pub demo: String,
+    /// 0-based index into the demo's `segments`.
+    pub segment: u32,
+    pub behavior: String,
+    /// The ground literal (`(not (lifted red-block))`), condition, or primitives.
+    pub literal: String,
+    pub expected: Value,
+    pub found: Value,
+    /// The earlier segment whose precondition or effect set the conflicting
+    /// value; `null` when it came from `init` or does not apply.
+    pub set_by_segment: Option<u32>,
+    pub kind: FindingKind,
+    /// `init`, `precondition` or `effect`, for literal findings.
+    pub set_by: Option<&'static str>,
+    /// The precondition level of the literal.
+    pub level: Option<u32>,
+    /// The segment's first frame.
+    pub frame: u32,
+    pub message: String,
+}
+
+#[derive(Clone, Copy, Debug)]
+pub struct Options {
+    /// Also check segment primitives against bodies and the gripper automaton.
+    pub primitives: bool,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options { primitives: true }
+    }
+}
+
+/// One demo verified.
+#[derive(Clone, Debug)]
+pub struct DemoReport {
+    pub id: String,
+    pub objects: ObjectSource,
+    /// Per segment: its behavior (index into the domain's actions) and
+    /// whether the occurrence is erroneous.
+    pub occurrences: Vec<(u32, bool)>,
+    pub findings: Vec<Finding>,
+}
+
+/// Runs Algorithm 1 (and the primitive checks) on one demo.
+pub fn verify_demo(ix: &DomainIndex, demo: &DemoTrace, opts: &Options) -> Result<DemoReport, DemoError> {
+    check_order(demo)?;
+    let resolved = resolve(ix, demo)?;
+    let (mut ep, calls) = Episode::new(ix, resolved);
+    let mut findings = Vec::new();
+    for (i, call) in calls.iter().enumerate() {
+        let index = i as u32;
+        let seg = &demo.segments[i];
+        let behavior = ix.action_name(call.action);
+        let step = ep.step(index, call);
+        for lit in &step.literals {
+            if let Check::Disagrees { found, origin } = lit.check {
+                let atom = ep.world.atom_text(ix, lit.atom);
+                let literal = if lit.value { atom.clone() } else { format!("(not {atom})") };
+                let by = match origin {
+                    Origin::Init => "the demo's init".to_string(),
+                    Origin::Precondition(s) => format!("a precondition of segment {s} ({})", demo.segments[s as usize].text()),
+                    Origin::Effect(s) => format!("an effect of segment {s} ({})", demo.segments[s as usize].text()),
+                };
+                findings.push(Finding {
+                    demo: demo.id.clone(),
+                    segment: index,
+                    behavior: behavior.clone(),
+                    message: format!("{} needs {literal}, but {atom} is {found}, set by {by}", seg.text()),
+                    literal,
+                    expected: Value::Bool(lit.value),
+                    found: Value::Bool(found),
+                    set_by_segment: origin.segment(),
+                    kind: FindingKind::Precondition,
+                    set_by: Some(origin.kind()),
+                    level: Some(lit.level),
+                    frame: seg.start,
+                });
+            }
+        }
+        for c in &step.complex {
+            if c.value == Tri::False {
+                let literal = c.cond.text(ix, &ep.world);
+                // The most recent segment that decided one of its atoms.
+                let mut atoms = Vec::new();
+                c.cond.atoms(&mut atoms);
+                let by = atoms.iter().filter_map(|&a| ep.state.origin(a)).filter_map(|o| o.segment()).filter(|&s| s != index).max();
+                findings.push(Finding {
+                    demo: demo.id.clone(),
+                    segment: index,
+                    behavior: behavior.clone(),
+                    message: format!("{} needs {literal}, which is false here", seg.text()),
+                    literal,
+                    expected: Value::Bool(true),
+                    found: Value::Bool(false),
+                    set_by_segment: by,
+                    kind: FindingKind::Condition,
+                    set_by: None,
+                    level: Some(c.level),
+                    frame: seg.start,
+                });
+            }
+        }
+        if opts.primitives {
+            if let Some(prims) = &seg.primitives {
+                let action = &ix.domain.actions[call.action.index()];
+                if let Some(f) = check_body(ix, &ep.world, action, &call.args, prims) {
+                    findings.push(Finding { demo: demo.id.clone(), segment: index, behavior: behavior.clone(), frame: seg.start, ..f });
+                }
+            }
+        }
+    }
+    if opts.primitives {
+        gripper(ix, demo, &mut findings);
+    }
+    findings.sort_by_key(|f| f.segment);
+    let mut occurrences: Vec<(u32, bool)> = calls.iter().map(|c| (c.action.0, false)).collect();
+    for f in &findings {
+        if let Some(o) = occurrences.get_mut(f.segment as usize) {
+            o.1 = true;
+        }
+    }
+    Ok(DemoReport { id: demo.id.clone(), objects: ep.world.source, occurrences, findings })
+}
+
+fn steps_text(prims: &[PrimitiveCall]) -> String {
+    let parts: Vec<String> = prims.iter().map(PrimitiveCall::text).collect();
+    format!("(then {})", parts.join(" "))
+}
+
+/// The segment's primitives must be the body's, with the arguments it
+/// names (a primitive may leave trailing arguments out).
+fn check_body(ix: &DomainIndex, world: &World, action: &ActionDef, args: &[u32], prims: &[PrimitiveCall]) -> Option<Finding> {
+    let body = action.body.as_ref()?;
+    let g = Grounder::new(ix, action, args);
+    let lib = &ix.domain.primitives;
+    let mut expected_parts = Vec::new();
+    let mut ok = body.steps.len() == prims.len();
+    for (k, step) in body.steps.iter().enumerate() {
+        let name = ix.domain.name_of(lib.primitives[step.primitive.index()].name).to_ascii_lowercase();
+        let ground: Vec<String> = g.terms(world, &step.args).iter().zip(&step.args).map(|(&o, t)| match t {
+            Term::Var(v) if (v.index()) >= args.len() => "?".to_string(),
+            _ => world.names.get(o as usize).cloned().unwrap_or_else(|| "?".into()),
+        }).collect();
+        if let Some(p) = prims.get(k) {
+            if !p.name.eq_ignore_ascii_case(&name) || p.args.iter().zip(&ground).any(|(a, b)| !a.eq_ignore_ascii_case(b)) {
+                ok = false;
+            }
+        }
+        expected_parts.push(super::format::call_text(&name, &ground));
+    }
+    if ok {
+        return None;
+    }
+    let expected = format!("(then {})", expected_parts.join(" "));
+    let found = steps_text(prims);
+    Some(Finding {
+        demo: String::new(),
+        segment: 0,
+        behavior: String::new(),
+        message: format!("the primitives {found} do not match the body {expected}"),
+        literal: found.clone(),
+        expected: Value::Text(expected),
+        found: Value::Text(found),
+        set_by_segment: None,
+        kind: FindingKind::Body,
+        set_by: None,
+        level: None,
+        frame: 0,
+    })
+}
+
+/// Runs the gripper automaton over the demo's primitive stream: the
+/// top-level `primitives` when given, else the segments' in order.
+fn gripper(ix: &DomainIndex, demo: &DemoTrace, findings: &mut Vec<Finding>) {
+    let lib = &ix.domain.primitives;
+    let stream: Vec<(&PrimitiveCall, Option<usize>)> = if demo.primitives.is_empty() {
+        demo.segments.iter().enumerate().flat_map(|(i, s)| s.primitives.iter().flatten().map(move |p| (p, Some(i)))).collect()
+    } else {
+        demo.primitives.iter().map(|p| (p, None)).collect()
+    };
+    if demo.segments.is_empty() {
+        return;
+    }
+    let owner = |p: &PrimitiveCall, seg: Option<usize>| -> usize {
+        seg.or_else(|| demo.segments.iter().position(|s| s.start <= p.start && p.start <= s.end))
+            .or_else(|| demo.segments.iter().position(|s| s.start > p.start))
+            .unwrap_or(demo.segments.len() - 1)
+    };
+    let all: u64 = if lib.states.len() >= 64 { u64::MAX } else { (1u64 << lib.states.len()) - 1 };
+    let mut current = all;
+    let mut prev: Option<&PrimitiveCall> = None;
+    let state_name = |s: usize| ix.domain.name_of(lib.states[s]).to_string();
+    for (p, seg) in stream {
+        let Some(def) = lib.primitives.iter().find(|d| ix.domain.name_of(d.name).eq_ignore_ascii_case(&p.name)) else {
+            let i = owner(p, seg);
+            let names: Vec<&str> = lib.primitives.iter().map(|d| ix.domain.name_of(d.name)).collect();
+            findings.push(gripper_finding(demo, i, p, Value::Text(format!("one of the primitives {}", names.join(", "))), Value::Text(p.name.to_ascii_lowercase()), format!("`{}` is not a contact primitive", p.name)));
+            current = all;
+            prev = Some(p);
+            continue;
+        };
+        let from = def.from.iter().fold(0u64, |m, s| m | (1 << s.index()));
+        if current & from == 0 {
+            let i = owner(p, seg);
+            let needs: Vec<String> = def.from.iter().map(|s| state_name(s.index())).collect();
+            let now: Vec<String> = (0..lib.states.len()).filter(|s| current & (1 << s) != 0).map(state_name).collect();
+            let after = prev.map(|q| format!(" after {}", q.text())).unwrap_or_default();
+            findings.push(gripper_finding(
+                demo,
+                i,
+                p,
+                Value::Text(format!("gripper {}", needs.join(" or "))),
+                Value::Text(format!("gripper {}{after}", now.join(" or "))),
+                format!("{} cannot come here: it needs the gripper {}, but it is {}{after}", p.text(), needs.join(" or "), now.join(" or ")),
+            ));
+        }
+        current = 1 << def.to.index();
+        prev = Some(p);
+    }
+}
+
+fn gripper_finding(demo: &DemoTrace, i: usize, p: &PrimitiveCall, expected: Value, found: Value, message: String) -> Finding {
+    let seg = &demo.segments[i];
+    Finding {
+        demo: demo.id.clone(),
+        segment: i as u32,
+        behavior: seg.behavior.to_ascii_lowercase(),
+        literal: p.text(),
+        expected,
+        found,
+        set_by_segment: None,
+        kind: FindingKind::Gripper,
+        set_by: None,
+        level: None,
+        frame: p.start,
+        message,
+    }
+}
+
+/// Occurrence counts per behavior, summed over demos.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct Tally {
+    pub demos: u64,
+    pub occurrences: Vec<u64>,
+    pub erroneous: Vec<u64>,
+}
+
+/// One row of the per-behavior table.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct BehaviorStat {
+    pub name: String,
+    pub occurrences: u64,
+    pub erroneous: u64,
+    pub error_rate: f64,
+    pub regenerate: bool,
+}
+
+impl Tally {
+    pub fn new(ix: &DomainIndex) -> Self {
+        let n = ix.domain.actions.len();
+        Tally { demos: 0, occurrences: vec![0; n], erroneous: vec![0; n] }
+    }
+
+    pub fn add(&mut self, report: &DemoReport) {
+        self.demos += 1;
+        for &(a, bad) in &report.occurrences {
+            self.occurrences[a as usize] += 1;
+            if bad {
+                self.erroneous[a as usize] += 1;
+            }
+        }
+    }
+
+    pub fn merge(&mut self, other: &Tally) {
+        self.demos += other.demos;
+        for (a, b) in self.occurrences.iter_mut().zip(&other.occurrences) {
+            *a += b;
+        }
+        for (a, b) in self.erroneous.iter_mut().zip(&other.erroneous) {
+            *a += b;
+        }
+    }
+
+    /// Every behavior of the domain, in declaration order; `regenerate`
+    /// when the error rate exceeds `threshold` (Algorithm 1, last loop).
+    pub fn behaviors(&self, ix: &DomainIndex, threshold: f64) -> Vec<BehaviorStat> {
+        (0..self.occurrences.len())
+            .map(|i| {
+                let (occ, err) = (self.occurrences[i], self.erroneous[i]);
+                let rate = if occ == 0 { 0.0 } else { err as f64 / occ as f64 };
+                BehaviorStat { name: ix.action_name(crate::ir::ActionId(i as u32)), occurrences: occ, erroneous: err, error_rate: rate, regenerate: rate > threshold }
+            })
+            .collect()
+    }
+}

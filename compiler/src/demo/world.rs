@@ -1,0 +1,309 @@
+//! What a demo talks about: the domain's lookup tables (built once, shared
+//! by every demo and thread), the demo's objects, and its ground atoms
+//! interned to dense ids.
+
+use super::format::{parse_atom_text, DemoError, DemoTrace};
+use crate::ir::{ActionId, Domain, PredId, Problem, TypeId};
+use crate::types::TypeTable;
+use bladec_grammar::suggest::closest;
+use std::collections::HashMap;
+use std::hash::{BuildHasherDefault, Hasher};
+
+/// A small multiplicative hasher: atom keys are short integer slices, and
+/// SipHash would dominate verification time.
+#[derive(Default)]
+pub struct FxHasher(u64);
+
+impl Hasher for FxHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.write_u64(b as u64);
+        }
+    }
+    fn write_u32(&mut self, n: u32) {
+        self.write_u64(n as u64);
+    }
+    fn write_usize(&mut self, n: usize) {
+        self.write_u64(n as u64);
+    }
+    fn write_u64(&mut self, n: u64) {
+        self.0 = (self.0.rotate_left(5) ^ n).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
+    }
+}
+
+pub type FxMap<K, V> = HashMap<K, V, BuildHasherDefault<FxHasher>>;
+
+/// Where a demo's objects came from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ObjectSource {
+    /// The demo's own `objects` field.
+    Demo,
+    /// The problem file given with `--problem`.
+    Problem,
+    /// Collected from the arguments of the segments and `init` atoms, each
+    /// typed by the parameters it fills.
+    Inferred,
+}
+
+/// The domain's by-name tables, built once per run.
+pub struct DomainIndex<'d> {
+    pub domain: &'d Domain,
+    pub types: TypeTable,
+    actions: HashMap<String, ActionId>,
+    predicates: HashMap<String, PredId>,
+    type_names: HashMap<String, TypeId>,
+    problem_objects: Option<Vec<(String, Vec<TypeId>)>>,
+}
+
+impl<'d> DomainIndex<'d> {
+    /// `problem`, when given, supplies the objects of demos that list none.
+    pub fn new(domain: &'d Domain, problem: Option<&Problem>) -> Self {
+        let name = |s| domain.name_of(s).to_ascii_lowercase();
+        DomainIndex {
+            domain,
+            types: TypeTable::new(&domain.types),
+            actions: domain.actions.iter().enumerate().map(|(i, a)| (name(a.name), ActionId(i as u32))).collect(),
+            predicates: domain.predicates.iter().enumerate().map(|(i, p)| (name(p.name), PredId(i as u32))).collect(),
+            type_names: domain.types.iter().enumerate().map(|(i, t)| (name(t.name), TypeId(i as u32))).collect(),
+            problem_objects: problem.map(|p| p.objects.iter().map(|o| (p.symbols.resolve(o.name).to_ascii_lowercase(), o.types.clone())).collect()),
+        }
+    }
+
+    pub fn action(&self, name: &str) -> Option<ActionId> {
+        match self.actions.get(name) {
+            Some(a) => Some(*a),
+            None => self.actions.get(&name.to_ascii_lowercase()).copied(),
+        }
+    }
+
+    pub fn predicate(&self, name: &str) -> Option<PredId> {
+        self.predicates.get(&name.to_ascii_lowercase()).copied()
+    }
+
+    pub fn action_name(&self, a: ActionId) -> String {
+        self.domain.name_of(self.domain.actions[a.index()].name).to_ascii_lowercase()
+    }
+
+    pub fn predicate_name(&self, p: PredId) -> String {
+        self.domain.name_of(self.domain.predicates[p.index()].name).to_ascii_lowercase()
+    }
+
+    fn unknown_action(&self, field: String, name: &str) -> DemoError {
+        let names: Vec<&str> = self.actions.keys().map(String::as_str).collect();
+        let mut e = DemoError::new(field, format!("the domain has no behavior `{name}`")).expected("the name of a behavior of the domain");
+        if let Some(c) = closest(name, names.iter().copied()) {
+            e = e.hint(format!("did you mean `{c}`?"));
+        }
+        e
+    }
+
+    fn unknown_predicate(&self, field: String, name: &str) -> DemoError {
+        let names: Vec<&str> = self.predicates.keys().map(String::as_str).collect();
+        let mut e = DemoError::new(field, format!("the domain has no predicate `{name}`")).expected("an atom over a predicate of the domain");
+        if let Some(c) = closest(name, names.iter().copied()) {
+            e = e.hint(format!("did you mean `{c}`?"));
+        }
+        e
+    }
+}
+
+/// A resolved segment: the behavior and its arguments as object ids.
+#[derive(Clone, Debug)]
+pub struct Call {
+    pub action: ActionId,
+    pub args: Vec<u32>,
+}
+
+/// A demo's objects (index = object id) and its interned ground atoms.
+pub struct World {
+    pub names: Vec<String>,
+    pub types: Vec<Vec<TypeId>>,
+    pub source: ObjectSource,
+    index: FxMap<String, u32>,
+    /// Domain constant (by `ObjectId`) -> object id here.
+    pub constants: Vec<u32>,
+    /// `[predicate, args...]` of each atom.
+    keys: Vec<Box<[u32]>>,
+    atoms: FxMap<Box<[u32]>, u32>,
+}
+
+/// The demo resolved against the domain.
+pub struct Resolved {
+    pub world: World,
+    pub calls: Vec<Call>,
+    /// `(atom, value)` known at frame 0.
+    pub init: Vec<(u32, bool)>,
+}
+
+impl World {
+    fn new(source: ObjectSource) -> Self {
+        World { names: Vec::new(), types: Vec::new(), source, index: FxMap::default(), constants: Vec::new(), keys: Vec::new(), atoms: FxMap::default() }
+    }
+
+    fn add(&mut self, name: &str, types: &[TypeId]) -> u32 {
+        let key = name.to_ascii_lowercase();
+        if let Some(&i) = self.index.get(&key) {
+            for t in types {
+                if !self.types[i as usize].contains(t) {
+                    self.types[i as usize].push(*t);
+                }
+            }
+            return i;
+        }
+        let i = self.names.len() as u32;
+        self.names.push(key.clone());
+        self.types.push(types.to_vec());
+        self.index.insert(key, i);
+        i
+    }
+
+    pub fn object(&self, name: &str) -> Option<u32> {
+        match self.index.get(name) {
+            Some(i) => Some(*i),
+            None => self.index.get(&name.to_ascii_lowercase()).copied(),
+        }
+    }
+
+    /// Objects whose types lie within the union `of`.
+    pub fn objects_of<'a>(&'a self, table: &'a TypeTable, of: &'a [TypeId]) -> impl Iterator<Item = u32> + 'a {
+        (0..self.names.len() as u32).filter(move |&o| self.types[o as usize].iter().any(|&t| of.iter().any(|&u| table.is_subtype(t, u))))
+    }
+
+    /// The id of the ground atom `key` = `[predicate, args...]`.
+    pub fn atom(&mut self, key: &[u32]) -> u32 {
+        if let Some(&a) = self.atoms.get(key) {
+            return a;
+        }
+        let a = self.keys.len() as u32;
+        self.keys.push(key.into());
+        self.atoms.insert(key.into(), a);
+        a
+    }
+
+    pub fn atom_count(&self) -> usize {
+        self.keys.len()
+    }
+
+    /// `(pred a b)`, lowercase, single spaces.
+    pub fn atom_text(&self, ix: &DomainIndex, atom: u32) -> String {
+        let key = &self.keys[atom as usize];
+        let mut s = String::from("(");
+        s.push_str(&ix.predicate_name(PredId(key[0])));
+        for &o in &key[1..] {
+            s.push(' ');
+            s.push_str(&self.names[o as usize]);
+        }
+        s.push(')');
+        s
+    }
+
+    pub fn object_name(&self, o: u32) -> &str {
+        &self.names[o as usize]
+    }
+}
+
+/// Resolves a demo's objects, segments and init atoms against the domain.
+pub fn resolve(ix: &DomainIndex, demo: &DemoTrace) -> Result<Resolved, DemoError> {
+    let domain = ix.domain;
+    let mut world = match (&demo.objects, &ix.problem_objects) {
+        (Some(objects), _) => {
+            let mut w = World::new(ObjectSource::Demo);
+            for (name, ty) in objects {
+                let Some(&t) = ix.type_names.get(&ty.to_ascii_lowercase()) else {
+                    let names: Vec<&str> = ix.type_names.keys().map(String::as_str).collect();
+                    let mut e = DemoError::new(format!("objects.{name}"), format!("the domain has no type `{ty}`")).expected("a type of the domain");
+                    if let Some(c) = closest(ty, names.iter().copied()) {
+                        e = e.hint(format!("did you mean `{c}`?"));
+                    }
+                    return Err(e);
+                };
+                w.add(name, &[t]);
+            }
+            w
+        }
+        (None, Some(objects)) => {
+            let mut w = World::new(ObjectSource::Problem);
+            for (name, types) in objects {
+                w.add(name, types);
+            }
+            w
+        }
+        (None, None) => World::new(ObjectSource::Inferred),
+    };
+    let closed = world.source != ObjectSource::Inferred;
+    world.constants = domain.constants.iter().map(|c| world.add(domain.name_of(c.name), &c.types)).collect();
+
+    let mut calls = Vec::with_capacity(demo.segments.len());
+    for (i, seg) in demo.segments.iter().enumerate() {
+        let Some(action) = ix.action(&seg.behavior) else { return Err(ix.unknown_action(format!("segments[{i}].behavior"), &seg.behavior)) };
+        let def = &domain.actions[action.index()];
+        let params = def.params();
+        if seg.args.len() != params.len() {
+            let sig: Vec<String> = params.iter().map(|p| domain.name_of(p.name).to_string()).collect();
+            return Err(DemoError::new(format!("segments[{i}].args"), format!("`{}` takes {} argument{} but {} {} given", ix.action_name(action), params.len(), if params.len() == 1 { "" } else { "s" }, seg.args.len(), if seg.args.len() == 1 { "was" } else { "were" }))
+                .expected(format!("{} object names", params.len()))
+                .hint(format!("the behavior is declared as `({} {})`", ix.action_name(action), sig.join(" "))));
+        }
+        let mut args = Vec::with_capacity(params.len());
+        for (k, (name, p)) in seg.args.iter().zip(params).enumerate() {
+            let field = format!("segments[{i}].args[{k}]");
+            let o = if closed {
+                match world.object(name) {
+                    Some(o) => o,
+                    None => return Err(unknown_object(&world, field, name)),
+                }
+            } else {
+                world.add(name, &p.types)
+            };
+            if !world.types[o as usize].iter().any(|&t| p.types.iter().any(|&u| ix.types.is_subtype(t, u))) {
+                let want: Vec<&str> = p.types.iter().map(|t| domain.name_of(domain.types[t.index()].name)).collect();
+                return Err(DemoError::new(field, format!("`{name}` is not of the type of parameter `{}`", domain.name_of(p.name))).expected(format!("an object of type {}", want.join(" or "))));
+            }
+            args.push(o);
+        }
+        calls.push(Call { action, args });
+    }
+
+    let mut init = Vec::with_capacity(demo.init.len());
+    let mut key = Vec::new();
+    for (i, text) in demo.init.iter().enumerate() {
+        let field = format!("init[{i}]");
+        let atom = parse_atom_text(text).map_err(|m| DemoError::new(field.clone(), m).expected("an atom such as \"(is-on red-block table)\""))?;
+        let Some(pred) = ix.predicate(&atom.predicate) else { return Err(ix.unknown_predicate(field, &atom.predicate)) };
+        let def = &domain.predicates[pred.index()];
+        if def.params.len() != atom.args.len() {
+            return Err(DemoError::new(field, format!("`{}` takes {} arguments but {} were given", atom.predicate, def.params.len(), atom.args.len())));
+        }
+        key.clear();
+        key.push(pred.0);
+        for (name, p) in atom.args.iter().zip(&def.params) {
+            let o = if closed {
+                match world.object(name) {
+                    Some(o) => o,
+                    None => return Err(unknown_object(&world, field, name)),
+                }
+            } else {
+                world.add(name, &p.types)
+            };
+            key.push(o);
+        }
+        let a = world.atom(&key);
+        init.push((a, atom.positive));
+    }
+    Ok(Resolved { world, calls, init })
+}
+
+fn unknown_object(world: &World, field: String, name: &str) -> DemoError {
+    let mut e = DemoError::new(field, format!("`{name}` is not an object of this demo")).expected(match world.source {
+        ObjectSource::Demo => "one of the names in the demo's `objects`",
+        _ => "an object of the problem given with --problem",
+    });
+    if let Some(c) = closest(name, world.names.iter().map(String::as_str)) {
+        e = e.hint(format!("did you mean `{c}`?"));
+    }
+    e
+}
