@@ -159,6 +159,86 @@ enum Command {
         #[arg(long)]
         all_levels: bool,
     },
+    /// Abstract verification of demonstrations (the paper's Algorithm 1).
+    ///
+    /// Exit codes: 0 no behavior needs regenerating, 1 some behavior does (or
+    /// a demo is malformed, without --keep-going), 2 usage or IO.
+    Verify {
+        domain: PathBuf,
+        /// Demo files (.json), JSONL files (one demo per line), or directories of them.
+        #[arg(required = true)]
+        demos: Vec<PathBuf>,
+        /// Take the objects of demos that list none from this problem.
+        #[arg(long)]
+        problem: Option<PathBuf>,
+        /// Regenerate a behavior when its error rate exceeds this.
+        #[arg(long, default_value_t = 0.2)]
+        threshold: f64,
+        #[arg(long, value_enum, default_value = "human")]
+        format: Format,
+        /// Report malformed demos and skip them instead of stopping.
+        #[arg(long)]
+        keep_going: bool,
+        /// Skip the primitive-level checks (bodies, gripper automaton).
+        #[arg(long)]
+        no_primitives: bool,
+        /// Findings shown in human output.
+        #[arg(long, default_value_t = 50)]
+        max_findings: usize,
+        /// Never draw a progress bar.
+        #[arg(long)]
+        no_progress: bool,
+    },
+    /// Label atoms on frames from the behaviors (the paper's Algorithm 2).
+    Annotate {
+        domain: PathBuf,
+        #[arg(required = true)]
+        demos: Vec<PathBuf>,
+        /// Write here (atomically); the format follows the extension (.jsonl, .csv).
+        #[arg(long, short)]
+        out: Option<PathBuf>,
+        #[arg(long, value_enum)]
+        format: Option<commands::annotate::LabelFormat>,
+        /// One row per atom and frame instead of frame ranges.
+        #[arg(long)]
+        per_frame: bool,
+        /// The ablation baseline: labels only on each segment's first and last frame.
+        #[arg(long)]
+        first_last_only: bool,
+        #[arg(long)]
+        problem: Option<PathBuf>,
+        #[arg(long)]
+        keep_going: bool,
+        #[arg(long)]
+        no_progress: bool,
+    },
+    /// Segment a proprioception stream into contact primitives, or re-segment a demo by body.
+    Segment {
+        /// Rows `t,gripper_width,contact[,support]` as CSV (with a header) or JSONL.
+        stream: Option<PathBuf>,
+        /// With --demo: move each segment onto the primitives matching its behavior's body.
+        #[arg(long)]
+        domain: Option<PathBuf>,
+        #[arg(long)]
+        demo: Option<PathBuf>,
+        #[arg(long, short)]
+        out: Option<PathBuf>,
+        /// The id of the demo written for a stream (default: the file's stem).
+        #[arg(long)]
+        id: Option<String>,
+        /// Fully open width (default: the stream's largest).
+        #[arg(long)]
+        open_width: Option<f64>,
+        /// Fully closed width (default: the stream's smallest).
+        #[arg(long)]
+        closed_width: Option<f64>,
+        /// How near open/closed a width must be (default: 5% of the range).
+        #[arg(long)]
+        tolerance: Option<f64>,
+        /// Stable gripper states shorter than this many rows are noise.
+        #[arg(long, default_value_t = 1)]
+        min_rows: usize,
+    },
     /// Explain a diagnostic code, or list all codes.
     Explain {
         /// A code such as E0101.
@@ -210,5 +290,17 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>, io: &mut
         Command::Ground { domain, problem, verbose, all_levels } => commands::plan::ground_cmd(&domain, &problem, verbose, all_levels, io),
         Command::Validate { domain, problem, plan, format, all_levels } => commands::validate::run(&domain, &problem, &plan, format, all_levels, io),
         Command::Explain { code } => commands::explain::run(code.as_deref(), io),
+        Command::Verify { domain, demos, problem, threshold, format, keep_going, no_primitives, max_findings, no_progress } => {
+            let progress = !no_progress && io.err_is_terminal;
+            commands::verify::run(&commands::verify::VerifyOptions { domain, demos, problem, threshold, format, keep_going, no_primitives, max_findings, progress }, io)
+        }
+        Command::Annotate { domain, demos, out, format, per_frame, first_last_only, problem, keep_going, no_progress } => {
+            let progress = !no_progress && io.err_is_terminal;
+            commands::annotate::run(&commands::annotate::AnnotateOptions { domain, demos, problem, out, format, per_frame, first_last_only, keep_going, progress }, io)
+        }
+        Command::Segment { stream, domain, demo, out, id, open_width, closed_width, tolerance, min_rows } => {
+            let thresholds = bladec_compiler::demo::segment::Thresholds { open_width, closed_width, tolerance, min_rows };
+            commands::segment::run(&commands::segment::SegmentOptions { stream, domain, demo, out, id, thresholds }, io)
+        }
     }
 }

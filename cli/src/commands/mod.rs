@@ -1,12 +1,17 @@
 //! One module per subcommand.
 
+pub mod annotate;
 pub mod check;
+pub mod demos;
 pub mod explain;
 pub mod fmt;
 pub mod graph;
 pub mod load;
 pub mod plan;
+pub mod progress;
+pub mod segment;
 pub mod validate;
+pub mod verify;
 
 use crate::{ColorChoice, Io};
 

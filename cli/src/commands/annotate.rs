@@ -1,0 +1,210 @@
+//! `bladec annotate DOMAIN DEMOS... [-o labels.jsonl|.csv] [--per-frame]
+//! [--first-last-only]`: predicate annotation (Algorithm 2), in parallel
+//! batches, written in input order through an atomic streaming writer.
+//! Conflicting labels are reported on standard error and left out.
+//!
+//! Exit codes: 0 written; 1 a malformed demo (without `--keep-going`) or
+//! domain errors; 2 an unreadable or unwritable file.
+
+use super::demos::{self, AtomicFile, Bad, Item};
+use super::{EXIT_ERRORS, EXIT_OK, EXIT_USAGE};
+use crate::Io;
+use bladec_compiler::demo::{annotate_demo, parse_demo, Annotation, DomainIndex, Mode};
+use rayon::prelude::*;
+use std::io::Write;
+use std::path::PathBuf;
+
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum LabelFormat {
+    /// One JSON object per line: {"demo", "atom", "value", "start", "end"}.
+    Jsonl,
+    /// A header `demo,atom,value,start,end`, then one row per label.
+    Csv,
+}
+
+pub struct AnnotateOptions {
+    pub domain: PathBuf,
+    pub demos: Vec<PathBuf>,
+    pub problem: Option<PathBuf>,
+    pub out: Option<PathBuf>,
+    pub format: Option<LabelFormat>,
+    pub per_frame: bool,
+    pub first_last_only: bool,
+    pub keep_going: bool,
+    pub progress: bool,
+}
+
+/// Conflicts printed one by one before only their count is given.
+const SHOWN_CONFLICTS: usize = 20;
+
+pub fn run(o: &AnnotateOptions, io: &mut Io) -> u8 {
+    let format = match (o.format, &o.out) {
+        (Some(f), _) => f,
+        (None, Some(p)) => match p.extension().and_then(|x| x.to_str()) {
+            Some("csv") => LabelFormat::Csv,
+            Some("jsonl") | Some("json") | None => LabelFormat::Jsonl,
+            Some("parquet") => {
+                let _ = writeln!(io.err, "error: Parquet output is not built into this bladec; write `-o labels.jsonl` or `-o labels.csv`");
+                return EXIT_USAGE;
+            }
+            Some(other) => {
+                let _ = writeln!(io.err, "error: cannot tell the label format from `.{other}`; use `--format jsonl` or `--format csv`");
+                return EXIT_USAGE;
+            }
+        },
+        (None, None) => LabelFormat::Jsonl,
+    };
+    let loaded = match demos::load(&o.domain, o.problem.as_deref(), io) {
+        Ok(l) => l,
+        Err(code) => return code,
+    };
+    let ix = DomainIndex::new(&loaded.domain, loaded.problem.as_ref());
+    let files = match demos::collect(&o.demos, io) {
+        Ok(f) => f,
+        Err(code) => return code,
+    };
+    let mode = if o.first_last_only { Mode::FirstLastOnly } else { Mode::Propagate };
+    let mut file = match &o.out {
+        Some(p) => match AtomicFile::create(p) {
+            Ok(f) => Some(f),
+            Err(e) => {
+                let _ = writeln!(io.err, "error: cannot write `{}`: {e}", p.display());
+                return EXIT_USAGE;
+            }
+        },
+        None => None,
+    };
+    let mut buf: Vec<u8> = Vec::with_capacity(1 << 20);
+    if format == LabelFormat::Csv {
+        buf.extend_from_slice(b"demo,atom,value,start,end\n");
+    }
+    let (mut demos_done, mut rows, mut conflicts, mut skipped) = (0u64, 0u64, 0u64, 0u64);
+    let progress = super::progress::Bar::new(o.progress, &files, "annotating");
+    let per_frame = o.per_frame;
+    let result = demos::batches(&files, io, |batch: Vec<Item>, io| {
+        let results: Vec<_> = batch
+            .par_iter()
+            .map(|it| {
+                parse_demo(&it.text).and_then(|d| {
+                    let ann = annotate_demo(&ix, &d, mode)?;
+                    let mut text = Vec::new();
+                    let n = write_rows(&mut text, &d.id, &ann, format, per_frame);
+                    Ok((d.id, ann, text, n))
+                })
+            })
+            .collect();
+        for (item, r) in batch.iter().zip(results) {
+            match r {
+                Ok((id, ann, text, n)) => {
+                    demos_done += 1;
+                    rows += n;
+                    for c in &ann.conflicts {
+                        if conflicts < SHOWN_CONFLICTS as u64 {
+                            let segs: Vec<String> = c.segments.iter().map(u32::to_string).collect();
+                            let _ = writeln!(io.err, "warning: demo {id}: labels of {} disagree on frames {}..={} (segments {}); left out", c.atom, c.start, c.end, segs.join(", "));
+                        }
+                        conflicts += 1;
+                    }
+                    buf.extend_from_slice(&text);
+                }
+                Err(e) => {
+                    let bad = Bad::new(item, e);
+                    bad.print(io);
+                    if !o.keep_going {
+                        let _ = writeln!(io.err, "error: stopping at the first malformed demo (nothing written); `--keep-going` reports and skips such demos");
+                        return Err(EXIT_ERRORS);
+                    }
+                    skipped += 1;
+                }
+            }
+        }
+        flush(&mut buf, file.as_mut(), io)?;
+        progress.advance(batch.len() as u64, batch.iter().map(|i| i.text.len() as u64 + 1).sum());
+        Ok(())
+    });
+    progress.finish();
+    if let Err(code) = result {
+        return code;
+    }
+    if let Err(code) = flush(&mut buf, file.as_mut(), io) {
+        return code;
+    }
+    if let (Some(f), Some(p)) = (file, &o.out) {
+        if let Err(e) = f.commit() {
+            let _ = writeln!(io.err, "error: cannot write `{}`: {e}", p.display());
+            return EXIT_USAGE;
+        }
+    }
+    if conflicts > SHOWN_CONFLICTS as u64 {
+        let _ = writeln!(io.err, "warning: ... {} more conflicts", conflicts - SHOWN_CONFLICTS as u64);
+    }
+    let target = o.out.as_ref().map_or("standard output".to_string(), |p| format!("`{}`", p.display()));
+    let _ = writeln!(
+        io.err,
+        "Annotated {demos_done} demo{} ({}): {rows} label row{} to {target}, {conflicts} conflict{} left out{}",
+        if demos_done == 1 { "" } else { "s" },
+        if o.first_last_only { "first and last frames only" } else { "with propagation" },
+        if rows == 1 { "" } else { "s" },
+        if conflicts == 1 { "" } else { "s" },
+        if skipped > 0 { format!(", {skipped} malformed demo(s) skipped") } else { String::new() }
+    );
+    EXIT_OK
+}
+
+fn flush(buf: &mut Vec<u8>, file: Option<&mut AtomicFile>, io: &mut Io) -> Result<(), u8> {
+    let r = match file {
+        Some(f) => f.write_all(buf),
+        None => io.out.write_all(buf),
+    };
+    buf.clear();
+    r.map_err(|e| {
+        let _ = writeln!(io.err, "error: cannot write the labels: {e}");
+        EXIT_USAGE
+    })
+}
+
+/// Appends the demo's label rows; returns how many.
+fn write_rows(out: &mut Vec<u8>, demo: &str, ann: &Annotation, format: LabelFormat, per_frame: bool) -> u64 {
+    let demo_field = match format {
+        LabelFormat::Jsonl => serde_json::to_string(demo).unwrap_or_default(),
+        LabelFormat::Csv => csv_field(demo),
+    };
+    let mut n = 0;
+    let mut row = |atom: &str, value: bool, start: u32, end: u32| {
+        n += 1;
+        let _ = match format {
+            LabelFormat::Jsonl => writeln!(out, "{{\"demo\":{demo_field},\"atom\":{},\"value\":{value},\"start\":{start},\"end\":{end}}}", json_str(atom)),
+            LabelFormat::Csv => writeln!(out, "{demo_field},{},{value},{start},{end}", csv_field(atom)),
+        };
+    };
+    if per_frame {
+        // Frame by frame, atoms in order within a frame.
+        let mut frames: Vec<(u32, &str, bool)> = ann.labels.iter().flat_map(|l| (l.start..=l.end).map(move |f| (f, l.atom.as_str(), l.value))).collect();
+        frames.sort_unstable();
+        for (f, atom, value) in frames {
+            row(atom, value, f, f);
+        }
+    } else {
+        for l in &ann.labels {
+            row(&l.atom, l.value, l.start, l.end);
+        }
+    }
+    n
+}
+
+/// A JSON string; atoms are almost always plain names, so skip serde then.
+fn json_str(s: &str) -> String {
+    if s.bytes().any(|b| b == b'"' || b == b'\\' || b < 0x20) {
+        serde_json::to_string(s).unwrap_or_default()
+    } else {
+        format!("\"{s}\"")
+    }
+}
+
+fn csv_field(s: &str) -> String {
+    if s.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
+}

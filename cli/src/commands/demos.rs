@@ -1,0 +1,205 @@
+//! What `verify`, `annotate` and `segment` share: loading the domain (and
+//! an optional problem for objects), walking demo files, directories and
+//! JSONL in fixed-size batches (so memory stays flat however many demos a
+//! JSONL file holds), reporting bad demos with file, line and field, and an
+//! atomic streaming writer.
+
+use super::{EXIT_ERRORS, EXIT_USAGE};
+use crate::files::Files;
+use crate::{render, Io};
+use bladec_compiler::demo::DemoError;
+use bladec_compiler::ir::{Domain, Problem};
+use bladec_compiler::{check, Input};
+use std::io::{BufRead, BufReader, Write};
+use std::path::{Path, PathBuf};
+
+/// Demos handled per parallel batch.
+pub const BATCH: usize = 4096;
+
+pub struct Loaded {
+    pub domain: Domain,
+    pub problem: Option<Problem>,
+}
+
+/// Reads and checks the domain (and the problem, if any); errors are
+/// rendered and become the exit code.
+pub fn load(domain: &Path, problem: Option<&Path>, io: &mut Io) -> Result<Loaded, u8> {
+    let mut files = Files::new();
+    let d = super::read(&mut files, domain, io)?;
+    let p = match problem {
+        Some(p) => Some(super::read(&mut files, p, io)?),
+        None => None,
+    };
+    let inputs: Vec<Input> = p.iter().map(|&id| Input { file: id, text: &files.get(id).text }).collect();
+    let analysis = check(Input { file: d, text: &files.get(d).text }, &inputs);
+    if analysis.error_count() > 0 {
+        for diag in analysis.diagnostics.iter().filter(|d| d.is_error()) {
+            let _ = render::human(&files, diag, io.err_is_terminal, io.err);
+        }
+        let _ = writeln!(io.err, "error: the domain or problem has errors (see `bladec check`)");
+        return Err(EXIT_ERRORS);
+    }
+    let Some(domain) = analysis.domain else {
+        let _ = writeln!(io.err, "error: `{}` defines no domain", domain.display());
+        return Err(EXIT_USAGE);
+    };
+    let problem = analysis.problems.into_iter().next();
+    if p.is_some() && problem.is_none() {
+        let _ = writeln!(io.err, "error: the problem file defines no problem");
+        return Err(EXIT_USAGE);
+    }
+    Ok(Loaded { domain, problem })
+}
+
+/// One demo's text and where it came from.
+pub struct Item {
+    pub file: String,
+    /// The 1-based line of a JSONL record; `None` for a whole `.json` file.
+    pub line: Option<u32>,
+    pub text: String,
+}
+
+/// A demo that failed, located.
+#[derive(serde::Serialize)]
+pub struct Bad {
+    pub file: String,
+    pub line: Option<u32>,
+    #[serde(flatten)]
+    pub error: DemoError,
+}
+
+impl Bad {
+    pub fn new(item: &Item, error: DemoError) -> Self {
+        let line = match (item.line, error.line) {
+            (Some(l), Some(inner)) => Some(l + inner - 1),
+            (Some(l), None) => Some(l),
+            (None, inner) => inner,
+        };
+        Bad { file: item.file.clone(), line, error }
+    }
+
+    pub fn print(&self, io: &mut Io) {
+        let at = match self.line {
+            Some(l) => format!("{}:{l}", self.file),
+            None => self.file.clone(),
+        };
+        let _ = writeln!(io.err, "error: {at}: {}", self.error);
+        if let Some(h) = &self.error.hint {
+            let _ = writeln!(io.err, "  = help: {h}");
+        }
+    }
+}
+
+/// Expands directories into their `.json` and `.jsonl` files (sorted);
+/// files are taken as given.
+pub fn collect(paths: &[PathBuf], io: &mut Io) -> Result<Vec<PathBuf>, u8> {
+    let mut out = Vec::new();
+    for p in paths {
+        if p.is_dir() {
+            let entries = std::fs::read_dir(p).map_err(|e| {
+                let _ = writeln!(io.err, "error: cannot read directory `{}`: {e}", p.display());
+                EXIT_USAGE
+            })?;
+            let mut found: Vec<PathBuf> = entries.filter_map(|e| e.ok().map(|e| e.path())).filter(|f| f.is_file() && f.extension().is_some_and(|x| x == "json" || x == "jsonl")).collect();
+            found.sort();
+            if found.is_empty() {
+                let _ = writeln!(io.err, "warning: `{}` holds no .json or .jsonl demo files", p.display());
+            }
+            out.extend(found);
+        } else {
+            out.push(p.clone());
+        }
+    }
+    Ok(out)
+}
+
+/// Calls `f` on batches of at most [`BATCH`] demos, in file and line order.
+pub fn batches(files: &[PathBuf], io: &mut Io, mut f: impl FnMut(Vec<Item>, &mut Io) -> Result<(), u8>) -> Result<(), u8> {
+    let mut batch: Vec<Item> = Vec::with_capacity(BATCH);
+    for path in files {
+        let name = path.display().to_string();
+        let file = std::fs::File::open(path).map_err(|e| {
+            let _ = writeln!(io.err, "error: cannot read `{name}`: {e}");
+            EXIT_USAGE
+        })?;
+        if path.extension().is_some_and(|x| x == "jsonl") {
+            let reader = BufReader::with_capacity(1 << 20, file);
+            for (i, line) in reader.lines().enumerate() {
+                let text = line.map_err(|e| {
+                    let _ = writeln!(io.err, "error: cannot read `{name}` at line {}: {e}", i + 1);
+                    EXIT_USAGE
+                })?;
+                if text.trim().is_empty() {
+                    continue;
+                }
+                batch.push(Item { file: name.clone(), line: Some(i as u32 + 1), text });
+                if batch.len() == BATCH {
+                    f(std::mem::replace(&mut batch, Vec::with_capacity(BATCH)), io)?;
+                }
+            }
+        } else {
+            let mut text = String::new();
+            std::io::Read::read_to_string(&mut BufReader::new(file), &mut text).map_err(|e| {
+                let _ = writeln!(io.err, "error: cannot read `{name}`: {e}");
+                EXIT_USAGE
+            })?;
+            batch.push(Item { file: name, line: None, text });
+            if batch.len() == BATCH {
+                f(std::mem::replace(&mut batch, Vec::with_capacity(BATCH)), io)?;
+            }
+        }
+    }
+    if !batch.is_empty() {
+        f(batch, io)?;
+    }
+    Ok(())
+}
+
+/// A file written through a sibling temporary and renamed into place on
+/// [`AtomicFile::commit`]; dropped uncommitted, the temporary is removed
+/// and the target left untouched.
+pub struct AtomicFile {
+    target: PathBuf,
+    tmp: PathBuf,
+    out: Option<std::io::BufWriter<std::fs::File>>,
+}
+
+impl AtomicFile {
+    pub fn create(target: &Path) -> std::io::Result<Self> {
+        let dir = target.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+        let name = target.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "out".into());
+        let tmp = dir.join(format!(".{name}.bladec-{}.tmp", std::process::id()));
+        let f = std::fs::File::create(&tmp)?;
+        Ok(AtomicFile { target: target.to_owned(), tmp, out: Some(std::io::BufWriter::with_capacity(1 << 20, f)) })
+    }
+
+    pub fn commit(mut self) -> std::io::Result<()> {
+        let Some(out) = self.out.take() else { return Ok(()) };
+        let f = out.into_inner().map_err(|e| e.into_error())?;
+        f.sync_all()?;
+        std::fs::rename(&self.tmp, &self.target)
+    }
+}
+
+impl Write for AtomicFile {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        match &mut self.out {
+            Some(o) => o.write(buf),
+            None => Err(std::io::Error::other("already committed")),
+        }
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        match &mut self.out {
+            Some(o) => o.flush(),
+            None => Ok(()),
+        }
+    }
+}
+
+impl Drop for AtomicFile {
+    fn drop(&mut self) {
+        if self.out.take().is_some() {
+            let _ = std::fs::remove_file(&self.tmp);
+        }
+    }
+}

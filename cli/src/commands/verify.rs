@@ -1,0 +1,129 @@
+//! `bladec verify DOMAIN DEMOS... [--problem P] [--threshold T] [--format json]`:
+//! abstract verification (Algorithm 1) of the demos, in parallel batches,
+//! with findings in input order.
+//!
+//! Exit codes: 0 no behavior needs regenerating; 1 some behavior does, a
+//! demo is malformed (without `--keep-going`), or the domain has errors;
+//! 2 an unreadable file.
+
+use super::demos::{self, Bad, Item};
+use super::{EXIT_ERRORS, EXIT_OK};
+use crate::{Format, Io};
+use bladec_compiler::demo::verify::Options;
+use bladec_compiler::demo::{parse_demo, verify_demo, DomainIndex, Finding, ObjectSource, Tally};
+use rayon::prelude::*;
+use std::path::PathBuf;
+
+pub struct VerifyOptions {
+    pub domain: PathBuf,
+    pub demos: Vec<PathBuf>,
+    pub problem: Option<PathBuf>,
+    pub threshold: f64,
+    pub format: Format,
+    pub keep_going: bool,
+    pub no_primitives: bool,
+    /// Findings printed in human output (all are in JSON).
+    pub max_findings: usize,
+    pub progress: bool,
+}
+
+pub fn run(o: &VerifyOptions, io: &mut Io) -> u8 {
+    if !(0.0..=1.0).contains(&o.threshold) {
+        let _ = writeln!(io.err, "error: --threshold must lie in 0..=1 (an error rate), not {}", o.threshold);
+        return super::EXIT_USAGE;
+    }
+    let loaded = match demos::load(&o.domain, o.problem.as_deref(), io) {
+        Ok(l) => l,
+        Err(code) => return code,
+    };
+    let ix = DomainIndex::new(&loaded.domain, loaded.problem.as_ref());
+    let files = match demos::collect(&o.demos, io) {
+        Ok(f) => f,
+        Err(code) => return code,
+    };
+    let opts = Options { primitives: !o.no_primitives };
+    let mut tally = Tally::new(&ix);
+    let mut findings: Vec<Finding> = Vec::new();
+    let mut skipped: Vec<Bad> = Vec::new();
+    let mut sources = [0u64; 3];
+    let progress = super::progress::Bar::new(o.progress, &files, "verifying");
+    let result = demos::batches(&files, io, |batch: Vec<Item>, io| {
+        let results: Vec<_> = batch.par_iter().map(|it| parse_demo(&it.text).and_then(|d| verify_demo(&ix, &d, &opts))).collect();
+        for (item, r) in batch.iter().zip(results) {
+            match r {
+                Ok(report) => {
+                    tally.add(&report);
+                    sources[match report.objects {
+                        ObjectSource::Demo => 0,
+                        ObjectSource::Problem => 1,
+                        ObjectSource::Inferred => 2,
+                    }] += 1;
+                    findings.extend(report.findings);
+                }
+                Err(e) => {
+                    let bad = Bad::new(item, e);
+                    bad.print(io);
+                    if !o.keep_going {
+                        let _ = writeln!(io.err, "error: stopping at the first malformed demo; `--keep-going` reports and skips such demos");
+                        return Err(EXIT_ERRORS);
+                    }
+                    skipped.push(bad);
+                }
+            }
+        }
+        progress.advance(batch.len() as u64, batch.iter().map(|i| i.text.len() as u64 + 1).sum());
+        Ok(())
+    });
+    progress.finish();
+    if let Err(code) = result {
+        return code;
+    }
+    let behaviors = tally.behaviors(&ix, o.threshold);
+    let regenerate = behaviors.iter().any(|b| b.regenerate);
+    match o.format {
+        Format::Json => {
+            let doc = serde_json::json!({
+                "threshold": o.threshold,
+                "demos": tally.demos,
+                "behaviors": behaviors,
+                "findings": findings,
+                "skipped": skipped,
+                "objects": {"demo": sources[0], "problem": sources[1], "inferred": sources[2]},
+            });
+            let _ = writeln!(io.out, "{}", serde_json::to_string_pretty(&doc).unwrap_or_default());
+        }
+        Format::Human => {
+            let from: Vec<String> = [("the demos", sources[0]), ("the problem", sources[1]), ("inferred from arguments", sources[2])].iter().filter(|(_, n)| *n > 0).map(|(w, n)| format!("{n} {w}")).collect();
+            let _ = writeln!(io.out, "Verified {} demo{} against {} (objects: {}; threshold {})", tally.demos, if tally.demos == 1 { "" } else { "s" }, o.domain.display(), if from.is_empty() { "none".into() } else { from.join(", ") }, o.threshold);
+            let width = behaviors.iter().map(|b| b.name.len()).max().unwrap_or(8).max(8);
+            let _ = writeln!(io.out, "{:<width$}  {:>11}  {:>9}  {:>10}", "behavior", "occurrences", "erroneous", "error rate");
+            for b in &behaviors {
+                let mark = if b.regenerate { "  regenerate" } else { "" };
+                let _ = writeln!(io.out, "{:<width$}  {:>11}  {:>9}  {:>10.3}{mark}", b.name, b.occurrences, b.erroneous, b.error_rate);
+            }
+            if !findings.is_empty() {
+                let _ = writeln!(io.out, "\n{} finding{}:", findings.len(), if findings.len() == 1 { "" } else { "s" });
+                for f in findings.iter().take(o.max_findings) {
+                    let _ = writeln!(io.out, "  {} segment {} (frame {}): {}", f.demo, f.segment, f.frame, f.message);
+                }
+                if findings.len() > o.max_findings {
+                    let _ = writeln!(io.out, "  ... and {} more (`--format json` lists all, `--max-findings` shows more)", findings.len() - o.max_findings);
+                }
+            }
+            if !skipped.is_empty() {
+                let _ = writeln!(io.out, "\nSkipped {} malformed demo{} (reported above)", skipped.len(), if skipped.len() == 1 { "" } else { "s" });
+            }
+            let regen: Vec<&str> = behaviors.iter().filter(|b| b.regenerate).map(|b| b.name.as_str()).collect();
+            if regen.is_empty() {
+                let _ = writeln!(io.out, "\nNo behavior needs regenerating.");
+            } else {
+                let _ = writeln!(io.out, "\nRegenerate {} behavior{} (error rate above {}): {}", regen.len(), if regen.len() == 1 { "" } else { "s" }, o.threshold, regen.join(", "));
+            }
+        }
+    }
+    if regenerate {
+        EXIT_ERRORS
+    } else {
+        EXIT_OK
+    }
+}
