@@ -229,7 +229,7 @@ enum Command {
         /// Fully open width (default: the stream's largest).
         #[arg(long)]
         open_width: Option<f64>,
-        /// Fully closed width (default: the stream's smallest).
+        /// Fully closed width (default: 0).
         #[arg(long)]
         closed_width: Option<f64>,
         /// How near open/closed a width must be (default: 5% of the range).

@@ -59,11 +59,10 @@ pub struct Item {
     pub text: String,
 }
 
-/// A demo that failed, located.
+/// A demo that failed, located: `error.line` is the line in the file.
 #[derive(serde::Serialize)]
 pub struct Bad {
     pub file: String,
-    pub line: Option<u32>,
     #[serde(flatten)]
     pub error: DemoError,
 }
@@ -75,11 +74,11 @@ impl Bad {
             (Some(l), None) => Some(l),
             (None, inner) => inner,
         };
-        Bad { file: item.file.clone(), line, error }
+        Bad { file: item.file.clone(), error: DemoError { line, ..error } }
     }
 
     pub fn print(&self, io: &mut Io) {
-        let at = match self.line {
+        let at = match self.error.line {
             Some(l) => format!("{}:{l}", self.file),
             None => self.file.clone(),
         };

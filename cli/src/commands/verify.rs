@@ -93,7 +93,7 @@ pub fn run(o: &VerifyOptions, io: &mut Io) -> u8 {
             let _ = writeln!(io.out, "{}", serde_json::to_string_pretty(&doc).unwrap_or_default());
         }
         Format::Human => {
-            let from: Vec<String> = [("the demos", sources[0]), ("the problem", sources[1]), ("inferred from arguments", sources[2])].iter().filter(|(_, n)| *n > 0).map(|(w, n)| format!("{n} {w}")).collect();
+            let from: Vec<String> = [("from the demos", sources[0]), ("from the problem", sources[1]), ("inferred from arguments", sources[2])].iter().filter(|(_, n)| *n > 0).map(|(w, n)| format!("{n} {w}")).collect();
             let _ = writeln!(io.out, "Verified {} demo{} against {} (objects: {}; threshold {})", tally.demos, if tally.demos == 1 { "" } else { "s" }, o.domain.display(), if from.is_empty() { "none".into() } else { from.join(", ") }, o.threshold);
             let width = behaviors.iter().map(|b| b.name.len()).max().unwrap_or(8).max(8);
             let _ = writeln!(io.out, "{:<width$}  {:>11}  {:>9}  {:>10}", "behavior", "occurrences", "erroneous", "error rate");

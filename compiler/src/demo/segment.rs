@@ -20,7 +20,10 @@ use super::proprio::ProprioRow;
 pub struct Thresholds {
     /// The fully open width; default: the largest width in the stream.
     pub open_width: Option<f64>,
-    /// The fully closed width; default: the smallest width in the stream.
+    /// The fully closed width; default 0 (a parallel gripper closed on
+    /// nothing), or the smallest width if the stream goes below 0. It is
+    /// not taken from the stream's minimum: a stream that never closes
+    /// empty would then read every grasp as a push.
     pub closed_width: Option<f64>,
     /// How near a width must be to count as fully open or closed; default
     /// 5% of the range between the two.
@@ -56,7 +59,7 @@ pub fn segment(rows: &[ProprioRow], th: &Thresholds) -> Result<Vec<PrimitiveCall
         return Ok(Vec::new());
     }
     let max = th.open_width.unwrap_or_else(|| rows.iter().map(|r| r.gripper_width).fold(f64::MIN, f64::max));
-    let min = th.closed_width.unwrap_or_else(|| rows.iter().map(|r| r.gripper_width).fold(f64::MAX, f64::min));
+    let min = th.closed_width.unwrap_or_else(|| rows.iter().map(|r| r.gripper_width).fold(0.0, f64::min));
     if min > max {
         return Err(DemoError::new("closed_width", format!("the closed width {min} is above the open width {max}")).expected("closed width <= open width"));
     }

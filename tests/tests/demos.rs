@@ -1,0 +1,331 @@
+//! Demonstrations end to end: the shipped CALVIN demos verify; mutated
+//! domains are flagged exactly where Algorithm 1 says; annotation and
+//! segmentation through the CLI; malformed demos are located.
+
+use bladec_tests::{bladec, repo_root, scratch_dir};
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+
+const DOMAIN: &str = "domains/calvin/domain.bpddl";
+const DEMOS: &str = "domains/calvin/demos";
+
+fn write(dir: &Path, name: &str, text: &str) -> String {
+    let p = dir.join(name);
+    std::fs::write(&p, text).expect("scratch is writable");
+    p.display().to_string()
+}
+
+/// The shipped domain with the first `from` after `(:behavior NAME`
+/// replaced by `to`.
+fn mutated(dir: &Path, behavior: &str, from: &str, to: &str) -> String {
+    let text = std::fs::read_to_string(repo_root().join(DOMAIN)).expect("shipped domain");
+    let head = text.find(&format!("(:behavior {behavior}\n")).expect("behavior exists");
+    let at = head + text[head..].find(from).expect("text to mutate exists");
+    let out = format!("{}{to}{}", &text[..at], &text[at + from.len()..]);
+    write(dir, "domain.bpddl", &out)
+}
+
+fn snapshot(name: &str, text: String) {
+    insta::with_settings!({ snapshot_path => repo_root().join("tests/snapshots"), prepend_module_to_snapshot => false, omit_expression => true }, {
+        insta::assert_snapshot!(name, text);
+    });
+}
+
+fn json(args: &[&str]) -> (u8, Value) {
+    let r = bladec(args);
+    let v: Value = serde_json::from_str(&r.stdout).unwrap_or_else(|e| panic!("not JSON ({e}): {}\n{}", r.stdout, r.stderr));
+    (r.code, v)
+}
+
+fn stats(v: &Value) -> Vec<(String, u64, u64, bool)> {
+    v["behaviors"].as_array().expect("behaviors").iter().map(|b| (b["name"].as_str().unwrap_or("").to_string(), b["occurrences"].as_u64().unwrap_or(0), b["erroneous"].as_u64().unwrap_or(0), b["regenerate"].as_bool().unwrap_or(false))).collect()
+}
+
+/// The shipped demos, in file order, as (id, behaviors of its segments).
+fn shipped() -> Vec<(String, Vec<String>)> {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(repo_root().join(DEMOS)).expect("demos dir").filter_map(|e| e.ok().map(|e| e.path())).collect();
+    files.sort();
+    files
+        .iter()
+        .map(|f| {
+            let v: Value = serde_json::from_str(&std::fs::read_to_string(f).expect("readable")).expect("JSON");
+            let segs = v["segments"].as_array().expect("segments").iter().map(|s| s["behavior"].as_str().unwrap_or("").to_string()).collect();
+            (v["id"].as_str().unwrap_or("").to_string(), segs)
+        })
+        .collect()
+}
+
+#[test]
+fn shipped_demos_cover_every_behavior_and_verify() {
+    let (code, v) = json(&["verify", DOMAIN, DEMOS, "--format", "json"]);
+    assert_eq!(code, 0);
+    assert_eq!(v["demos"], 24);
+    assert_eq!(v["threshold"], 0.2);
+    assert_eq!(v["findings"], Value::Array(vec![]));
+    let s = stats(&v);
+    assert_eq!(s.len(), 21);
+    for (name, occ, err, regen) in &s {
+        assert!(*occ > 0, "{name} is never demonstrated");
+        assert_eq!((*err, *regen), (0, false), "{name}");
+    }
+    // The counts agree with the files.
+    let total: u64 = s.iter().map(|b| b.1).sum();
+    assert_eq!(total as usize, shipped().iter().map(|d| d.1.len()).sum::<usize>());
+    let human = bladec(&["verify", DOMAIN, DEMOS]);
+    assert_eq!(human.code, 0);
+    assert!(human.stdout.contains("No behavior needs regenerating."), "{}", human.stdout);
+}
+
+#[test]
+fn a_flipped_precondition_is_flagged_at_every_occurrence_of_its_behavior() {
+    // `(not (is-on ?block ?table))` in lift-block-table: every shipped demo
+    // starts from a problem's complete initial state, so `is-on` of a block
+    // about to be lifted from the table is always known true (from init, or
+    // set by the place-on-table before). All 15 occurrences are erroneous,
+    // nothing else is.
+    let dir = scratch_dir("flip");
+    let domain = mutated(&dir, "lift-block-table", "(is-on ?block ?table)", "(not (is-on ?block ?table))");
+    let (code, v) = json(&["verify", &domain, DEMOS, "--format", "json"]);
+    assert_eq!(code, 1, "a behavior must be regenerated");
+    for (name, occ, err, regen) in stats(&v) {
+        if name == "lift-block-table" {
+            assert_eq!((occ, err, regen), (15, 15, true));
+        } else {
+            assert_eq!((err, regen), (0, false), "{name}");
+        }
+    }
+    let findings = v["findings"].as_array().expect("findings");
+    assert_eq!(findings.len(), 15);
+    for f in findings {
+        assert_eq!(f["behavior"], "lift-block-table");
+        assert_eq!(f["kind"], "precondition");
+        assert_eq!(f["expected"], false);
+        assert_eq!(f["found"], true);
+        let lit = f["literal"].as_str().expect("literal");
+        assert!(lit.starts_with("(not (is-on ") && lit.ends_with(" table))"), "{lit}");
+    }
+}
+
+#[test]
+fn a_flipped_precondition_on_a_hand_written_demo() {
+    // Worked by hand: segment 0 disagrees with init, segment 2 with the
+    // effect of segment 1; segment 4 lifts the blue block, whose `is-on` is
+    // unseen, so its precondition just sets it (no finding).
+    let dir = scratch_dir("flip-hand");
+    let domain = mutated(&dir, "lift-block-table", "(is-on ?block ?table)", "(not (is-on ?block ?table))");
+    let demo = r#"{"id": "hand", "frames": 60,
+      "objects": {"table": "item", "red-block": "item", "blue-block": "item"},
+      "init": ["(is-table table)", "(is-block red-block)", "(is-block blue-block)", "(is-on red-block table)", "(is-visible red-block)", "(is-visible blue-block)"],
+      "segments": [
+        {"behavior": "lift-block-table", "args": ["red-block", "table"], "start": 0, "end": 9},
+        {"behavior": "place-on-table", "args": ["red-block", "table"], "start": 10, "end": 19},
+        {"behavior": "lift-block-table", "args": ["red-block", "table"], "start": 20, "end": 29},
+        {"behavior": "place-on-table", "args": ["red-block", "table"], "start": 30, "end": 39},
+        {"behavior": "lift-block-table", "args": ["blue-block", "table"], "start": 40, "end": 49},
+        {"behavior": "stack-block", "args": ["blue-block", "red-block"], "start": 50, "end": 59}]}"#;
+    let demo = write(&dir, "hand.json", demo);
+    let (code, v) = json(&["verify", &domain, &demo, "--format", "json"]);
+    assert_eq!(code, 1);
+    let s: Vec<_> = stats(&v).into_iter().filter(|b| b.1 > 0).collect();
+    assert_eq!(s, [("lift-block-table".into(), 3, 2, true), ("place-on-table".into(), 2, 0, false), ("stack-block".into(), 1, 0, false)]);
+    let lift = &v["behaviors"].as_array().expect("rows")[0];
+    assert!((lift["error_rate"].as_f64().unwrap_or(0.0) - 2.0 / 3.0).abs() < 1e-9);
+    type Row<'a> = (u64, &'a str, &'a str, bool, bool, Option<u64>, &'a str);
+    let f: Vec<Row> = v["findings"]
+        .as_array()
+        .expect("findings")
+        .iter()
+        .map(|f| (f["segment"].as_u64().unwrap_or(99), f["demo"].as_str().unwrap_or(""), f["literal"].as_str().unwrap_or(""), f["expected"].as_bool().unwrap_or(true), f["found"].as_bool().unwrap_or(false), f["set_by_segment"].as_u64(), f["set_by"].as_str().unwrap_or("")))
+        .collect();
+    assert_eq!(f, [(0, "hand", "(not (is-on red-block table))", false, true, None, "init"), (2, "hand", "(not (is-on red-block table))", false, true, Some(1), "effect")]);
+    // A higher threshold lets it pass.
+    assert_eq!(bladec(&["verify", &domain, &demo, "--threshold", "0.7"]).code, 0);
+}
+
+#[test]
+fn a_dropped_effect_is_flagged_at_the_later_behaviors_that_needed_it() {
+    // Without `(lifted ?block)` among lift-block-table's effects, the map
+    // keeps `lifted` false from the behavior's own precondition, so the
+    // behavior right after each lift (the place or stack that needs the
+    // block lifted) disagrees, and the lift itself is fine.
+    let dir = scratch_dir("drop");
+    let domain = mutated(&dir, "lift-block-table", "(and\n      (lifted ?block)\n", "(and\n");
+    let (code, v) = json(&["verify", &domain, DEMOS, "--format", "json"]);
+    // Independently of Algorithm 1: the segment after each lift-block-table.
+    let mut want: Vec<(String, u64, String)> = Vec::new();
+    for (id, segs) in shipped() {
+        for i in 1..segs.len() {
+            if segs[i - 1] == "lift-block-table" {
+                want.push((id.clone(), i as u64, segs[i].clone()));
+            }
+        }
+    }
+    let findings = v["findings"].as_array().expect("findings");
+    let got: Vec<(String, u64, String)> = findings.iter().map(|f| (f["demo"].as_str().unwrap_or("").into(), f["segment"].as_u64().unwrap_or(0), f["behavior"].as_str().unwrap_or("").into())).collect();
+    assert_eq!(got, want);
+    // Counted by hand in the shipped demos: 13 of the 15 lifts are followed
+    // by another segment (task3-000 and task5-002 end with a lift).
+    assert_eq!(want.len(), 13);
+    for f in findings {
+        assert!(f["literal"].as_str().unwrap_or("").starts_with("(lifted "), "{f}");
+        assert_eq!((f["expected"].as_bool(), f["found"].as_bool()), (Some(true), Some(false)));
+        // Set false by the first precondition that mentioned it (the lift's
+        // own, or an earlier `(not (exists (?o) (lifted ?o)))`); agreeing
+        // later does not re-set it.
+        assert_eq!(f["set_by"], "precondition");
+        assert!(f["set_by_segment"].as_u64().unwrap_or(99) < f["segment"].as_u64().unwrap_or(0), "{f}");
+    }
+    let lift = stats(&v).into_iter().find(|b| b.0 == "lift-block-table").expect("row");
+    assert_eq!((lift.1, lift.2), (15, 0));
+    let regen = stats(&v).iter().any(|b| b.3);
+    assert_eq!(code, if regen { 1 } else { 0 });
+}
+
+fn first_shipped_demo() -> (String, Value) {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(repo_root().join(DEMOS)).expect("demos").filter_map(|e| e.ok().map(|e| e.path())).collect();
+    files.sort();
+    let text = std::fs::read_to_string(&files[0]).expect("readable");
+    (files[0].display().to_string(), serde_json::from_str(&text).expect("JSON"))
+}
+
+#[test]
+fn primitive_level_checks_find_body_mismatches_and_grasp_after_grasp() {
+    let dir = scratch_dir("prims");
+    let demo = r#"{"id": "p", "frames": 20, "segments": [
+      {"behavior": "lift-block-table", "args": ["red-block", "table"], "start": 0, "end": 9,
+       "primitives": [{"name": "grasp", "args": ["red-block", "table"], "start": 0, "end": 4}, {"name": "grasp", "args": ["red-block"], "start": 5, "end": 9}]},
+      {"behavior": "place-on-table", "args": ["red-block", "table"], "start": 10, "end": 19,
+       "primitives": [{"name": "place", "args": ["red-block", "table"], "start": 10, "end": 19}]}]}"#;
+    let demo = write(&dir, "p.json", demo);
+    let (code, v) = json(&["verify", DOMAIN, &demo, "--format", "json"]);
+    assert_eq!(code, 1);
+    let f: Vec<(&str, u64, &str)> = v["findings"].as_array().expect("findings").iter().map(|f| (f["kind"].as_str().unwrap_or(""), f["segment"].as_u64().unwrap_or(9), f["literal"].as_str().unwrap_or(""))).collect();
+    assert_eq!(f, [("body", 0, "(then (grasp red-block table) (grasp red-block))"), ("gripper", 0, "(grasp red-block)")]);
+    let body = &v["findings"][0];
+    assert_eq!(body["expected"], "(then (grasp red-block table) (move red-block))");
+    assert_eq!(v["findings"][1]["found"], "gripper holding after (grasp red-block table)");
+    // The checks can be turned off.
+    assert_eq!(bladec(&["verify", DOMAIN, &demo, "--no-primitives"]).code, 0);
+}
+
+#[test]
+fn malformed_demos_are_located_and_skipped_only_with_keep_going() {
+    let dir = scratch_dir("bad");
+    let good = r#"{"id":"g","frames":5,"objects":{"led":"item"},"segments":[{"behavior":"turn-on-led","args":["led"],"start":0,"end":4}]}"#;
+    let bad_type = r#"{"id":"b1","frames":5,"segments":[{"behavior":"turn-on-led","args":["led"],"start":"0","end":4}]}"#;
+    let bad_name = r#"{"id":"b2","frames":5,"segments":[{"behavior":"turn-on-leds","args":["led"],"start":0,"end":4}]}"#;
+    let jsonl = write(&dir, "set.jsonl", &format!("{good}\n\n{bad_type}\n{bad_name}\n"));
+    let r = bladec(&["verify", DOMAIN, &jsonl]);
+    assert_eq!(r.code, 1);
+    assert!(r.stderr.contains(&format!("error: {jsonl}:3: field `segments[0].start`: invalid type: string \"0\" (expected u32)")), "{}", r.stderr);
+    assert!(!r.stdout.contains("Verified"), "no report after a malformed demo");
+    let (code, v) = json(&["verify", DOMAIN, &jsonl, "--keep-going", "--format", "json"]);
+    assert_eq!(code, 0);
+    assert_eq!(v["demos"], 1);
+    let skipped = v["skipped"].as_array().expect("skipped");
+    assert_eq!(skipped.len(), 2);
+    assert_eq!((skipped[1]["line"].as_u64(), skipped[1]["field"].as_str()), (Some(4), Some("segments[0].behavior")));
+    assert_eq!(skipped[1]["hint"], "did you mean `turn-on-led`?");
+    let r = bladec(&["verify", DOMAIN, &jsonl, "--keep-going"]);
+    snapshot("demos-verify-keep-going", r.stderr.replace(&jsonl, "set.jsonl"));
+    // Unknown objects when the demo lists them, and arity.
+    let e = write(&dir, "obj.json", r#"{"id":"o","frames":5,"objects":{"led":"item"},"segments":[{"behavior":"turn-on-lightbulb","args":["lightbulb"],"start":0,"end":4}]}"#);
+    let r = bladec(&["verify", DOMAIN, &e]);
+    assert!(r.stderr.contains("field `segments[0].args[0]`: `lightbulb` is not an object of this demo"), "{}", r.stderr);
+    let e = write(&dir, "arity.json", r#"{"id":"a","frames":5,"segments":[{"behavior":"turn-on-led","args":[],"start":0,"end":4}]}"#);
+    let r = bladec(&["verify", DOMAIN, &e]);
+    assert!(r.stderr.contains("`turn-on-led` takes 1 argument but 0 were given"), "{}", r.stderr);
+    // IO errors are usage errors.
+    assert_eq!(bladec(&["verify", DOMAIN, "no/such/demo.json"]).code, 2);
+}
+
+#[test]
+fn verify_human_output_on_a_mutated_domain() {
+    let dir = scratch_dir("human");
+    let domain = mutated(&dir, "lift-block-table", "(is-on ?block ?table)", "(not (is-on ?block ?table))");
+    let (path, demo) = first_shipped_demo();
+    let _ = path;
+    let demo = write(&dir, "d.json", &demo.to_string());
+    let r = bladec(&["verify", &domain, &demo]);
+    snapshot("demos-verify-human", r.stdout.replace(&domain, "domain.bpddl"));
+}
+
+const FOUR: &str = r#"{"id": "four", "frames": 40, "objects": {"table": "item", "drawer": "item", "red-block": "item"}, "segments": [{"behavior": "open-drawer", "args": ["drawer"], "start": 0, "end": 9}, {"behavior": "lift-block-table", "args": ["red-block", "table"], "start": 10, "end": 19}, {"behavior": "place-in-drawer", "args": ["red-block", "drawer"], "start": 20, "end": 29}, {"behavior": "close-drawer", "args": ["drawer"], "start": 30, "end": 39}]}"#;
+
+#[test]
+fn annotate_writes_jsonl_csv_and_per_frame_rows() {
+    let dir = scratch_dir("annotate");
+    let demos = write(&dir, "four.jsonl", &format!("{FOUR}\n"));
+    let out = dir.join("labels.jsonl");
+    let r = bladec(&["annotate", DOMAIN, &demos, "-o", out.to_str().unwrap_or("")]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    assert!(r.stderr.contains("Annotated 1 demo (with propagation): 35 label rows"), "{}", r.stderr);
+    let text = std::fs::read_to_string(&out).expect("written");
+    let rows: Vec<Value> = text.lines().map(|l| serde_json::from_str(l).expect("JSON row")).collect();
+    assert_eq!(rows.len(), 35);
+    assert_eq!(rows[0], serde_json::json!({"demo": "four", "atom": "(is-close drawer)", "value": true, "start": 0, "end": 0}));
+    assert!(rows.contains(&serde_json::json!({"demo": "four", "atom": "(is-open drawer)", "value": true, "start": 9, "end": 30})));
+    // Per frame: one row per labelled (atom, frame).
+    let per = bladec(&["annotate", DOMAIN, &demos, "--per-frame"]);
+    let frames: u64 = rows.iter().map(|r| r["end"].as_u64().unwrap_or(0) - r["start"].as_u64().unwrap_or(0) + 1).sum();
+    assert_eq!(per.stdout.lines().count() as u64, frames);
+    // CSV.
+    let csv = dir.join("labels.csv");
+    assert_eq!(bladec(&["annotate", DOMAIN, &demos, "-o", csv.to_str().unwrap_or("")]).code, 0);
+    let csv = std::fs::read_to_string(&csv).expect("csv");
+    assert_eq!(csv.lines().next(), Some("demo,atom,value,start,end"));
+    assert!(csv.contains("\nfour,(is-open drawer),true,9,30\n"), "{csv}");
+    // The baseline labels fewer frames.
+    let base = bladec(&["annotate", DOMAIN, &demos, "--first-last-only", "--per-frame"]);
+    assert!(base.stdout.lines().count() < per.stdout.lines().count());
+    // Parquet is refused clearly.
+    let pq = bladec(&["annotate", DOMAIN, &demos, "-o", dir.join("l.parquet").to_str().unwrap_or("")]);
+    assert_eq!(pq.code, 2);
+}
+
+#[test]
+fn annotate_fails_without_writing_on_a_malformed_demo() {
+    let dir = scratch_dir("annotate-bad");
+    let demos = write(&dir, "d.jsonl", &format!("{FOUR}\n{{\"id\": \"x\"\n"));
+    let out = dir.join("labels.jsonl");
+    let r = bladec(&["annotate", DOMAIN, &demos, "-o", out.to_str().unwrap_or("")]);
+    assert_eq!(r.code, 1);
+    assert!(r.stderr.contains("d.jsonl:2:"), "{}", r.stderr);
+    assert!(!out.exists(), "no partial output");
+    assert_eq!(std::fs::read_dir(&dir).expect("dir").count(), 1, "no temporary left behind");
+}
+
+#[test]
+fn segment_a_stream_then_resegment_a_rough_demo() {
+    let dir = scratch_dir("segment");
+    let mut csv = String::from("t,gripper_width,contact,support\n");
+    let rows: &[(usize, f64, &str, &str)] = &[(4, 0.08, "", ""), (2, 0.05, "", ""), (6, 0.04, "red-block", "table"), (2, 0.06, "", ""), (3, 0.08, "", "")];
+    let mut t = 0;
+    for &(n, w, c, s) in rows {
+        for _ in 0..n {
+            csv.push_str(&format!("{t},{w},{c},{s}\n"));
+            t += 1;
+        }
+    }
+    let stream = write(&dir, "stream.csv", &csv);
+    let r = bladec(&["segment", &stream]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let v: Value = serde_json::from_str(&r.stdout).expect("a demo");
+    assert_eq!(v["id"], "stream");
+    assert_eq!(v["frames"], 17);
+    let prims: Vec<String> = v["primitives"].as_array().expect("primitives").iter().map(|p| format!("{}{:?}@{}-{}", p["name"].as_str().unwrap_or(""), p["args"].as_array().map(|a| a.len()).unwrap_or(0), p["start"], p["end"])).collect();
+    assert_eq!(prims, ["move-to1@0-3", "grasp2@4-5", "move1@6-11", "place2@12-13", "move-to0@14-16"]);
+    // A rough annotation spanning everything is moved onto grasp+move.
+    let rough = write(&dir, "rough.json", r#"{"id": "rough", "frames": 17, "segments": [{"behavior": "lift-block-table", "args": ["red-block", "table"], "start": 0, "end": 16, "language": "lift the red block"}]}"#);
+    let out = dir.join("fixed.json");
+    let r = bladec(&["segment", &stream, "--domain", DOMAIN, "--demo", &rough, "-o", out.to_str().unwrap_or("")]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let fixed: Value = serde_json::from_str(&std::fs::read_to_string(&out).expect("written")).expect("JSON");
+    assert_eq!((fixed["segments"][0]["start"].as_u64(), fixed["segments"][0]["end"].as_u64()), (Some(4), Some(11)));
+    assert_eq!(bladec(&["verify", DOMAIN, out.to_str().unwrap_or("")]).code, 0);
+    // A stream error names the line and the field.
+    let bad = write(&dir, "bad.csv", "t,gripper_width,contact\n0,0.08,\n1,oops,\n");
+    let r = bladec(&["segment", &bad]);
+    assert_eq!(r.code, 1);
+    assert!(r.stderr.contains(&format!("error: {bad}:3: field `gripper_width`: `oops` is not a width")), "{}", r.stderr);
+}
