@@ -1,6 +1,12 @@
 //! The `bladec` binary: real standard streams wired to [`bladec::run`].
 
 use std::io::IsTerminal;
+
+// Demo verification and annotation allocate many small strings and
+// vectors per demo; mimalloc makes that markedly cheaper than glibc's
+// allocator, across threads too (see README, Performance).
+#[global_allocator]
+static ALLOC: mimalloc::MiMalloc = mimalloc::MiMalloc;
 use std::process::ExitCode;
 
 fn main() -> ExitCode {

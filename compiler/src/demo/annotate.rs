@@ -68,7 +68,8 @@ pub fn annotate_demo(ix: &DomainIndex, demo: &DemoTrace, mode: Mode) -> Result<A
     let mut carried: FxMap<u32, (bool, u32, u32)> = FxMap::default();
     for (i, call) in calls.iter().enumerate() {
         let (index, seg) = (i as u32, &demo.segments[i]);
-        let step = ep.step(index, call);
+        ep.step(index, call);
+        let step = &ep.last;
         for lit in &step.literals {
             raw.push(Raw { atom: lit.atom, value: lit.value, start: seg.start, end: seg.start, segment: index });
         }

@@ -119,8 +119,11 @@ pub struct Episode<'a, 'd> {
     pub ix: &'a DomainIndex<'d>,
     pub world: World,
     pub state: State,
+    /// The segment last unrolled by [`Episode::step`] (buffers reused).
+    pub last: Step,
     conds: Vec<(u32, Cond)>,
     updates: Vec<Update>,
+    outcome: Vec<(u32, [bool; 4])>,
 }
 
 impl<'a, 'd> Episode<'a, 'd> {
@@ -129,14 +132,17 @@ impl<'a, 'd> Episode<'a, 'd> {
         for &(atom, value) in &resolved.init {
             state.set(atom, Some(Known { value, origin: Origin::Init }));
         }
-        (Episode { ix, world: resolved.world, state, conds: Vec::new(), updates: Vec::new() }, resolved.calls)
+        (Episode { ix, world: resolved.world, state, last: Step::default(), conds: Vec::new(), updates: Vec::new(), outcome: Vec::new() }, resolved.calls)
     }
 
-    /// Unrolls segment `index`, a call of its behavior.
-    pub fn step(&mut self, index: u32, call: &Call) -> Step {
+    /// Unrolls segment `index`, a call of its behavior, into [`Episode::last`].
+    pub fn step(&mut self, index: u32, call: &Call) {
         let action = &self.ix.domain.actions[call.action.index()];
         let mut g = Grounder::new(self.ix, action, &call.args);
-        let mut step = Step::default();
+        let mut step = std::mem::take(&mut self.last);
+        step.literals.clear();
+        step.complex.clear();
+        step.effects.clear();
 
         self.conds.clear();
         g.preconditions(&mut self.world, &mut self.conds);
@@ -163,12 +169,13 @@ impl<'a, 'd> Episode<'a, 'd> {
         self.updates.clear();
         g.effects(&mut self.world, &mut self.updates);
         self.apply(index, &mut step);
-        step
+        self.last = step;
     }
 
     fn apply(&mut self, index: u32, step: &mut Step) {
         // Per atom: (surely added, maybe added, surely deleted, maybe deleted).
-        let mut outcome: Vec<(u32, [bool; 4])> = Vec::with_capacity(self.updates.len());
+        let mut outcome = std::mem::take(&mut self.outcome);
+        outcome.clear();
         for u in &self.updates {
             let sure = match &u.condition {
                 None => true,
@@ -188,7 +195,7 @@ impl<'a, 'd> Episode<'a, 'd> {
                 }
             }
         }
-        for (atom, [add, maybe_add, del, maybe_del]) in outcome {
+        for &(atom, [add, maybe_add, del, maybe_del]) in &outcome {
             let current = self.state.value(atom);
             let result = if add {
                 Some(true)
@@ -213,5 +220,6 @@ impl<'a, 'd> Episode<'a, 'd> {
             }
             step.effects.push((atom, result));
         }
+        self.outcome = outcome;
     }
 }

@@ -127,6 +127,11 @@ impl std::fmt::Display for DemoError {
 
 /// Parses one demo from JSON text and checks its frame ranges.
 pub fn parse_demo(text: &str) -> Result<DemoTrace, DemoError> {
+    // The fast path; on failure parse again, tracking the path to the field.
+    if let Ok(demo) = serde_json::from_str::<DemoTrace>(text) {
+        check_frames(&demo)?;
+        return Ok(demo);
+    }
     let de = &mut serde_json::Deserializer::from_str(text);
     let demo: DemoTrace = serde_path_to_error::deserialize(de).map_err(|e| {
         let path = e.path().to_string();
@@ -167,7 +172,11 @@ pub fn check_frames(demo: &DemoTrace) -> Result<(), DemoError> {
         return Err(DemoError::new("frames", "a demo needs at least one frame").expected("a positive number of observations"));
     }
     let last = demo.frames - 1;
-    let range = |field: String, start: u32, end: u32| -> Result<(), DemoError> {
+    let range = |field: &dyn Fn() -> String, start: u32, end: u32| -> Result<(), DemoError> {
+        if start <= end && end <= last {
+            return Ok(());
+        }
+        let field = field();
         if start > end {
             return Err(DemoError::new(field, format!("the range {start}..={end} is reversed")).expected("start <= end").hint("a segment covers frames start..=end, both inclusive"));
         }
@@ -177,13 +186,13 @@ pub fn check_frames(demo: &DemoTrace) -> Result<(), DemoError> {
         Ok(())
     };
     for (i, s) in demo.segments.iter().enumerate() {
-        range(format!("segments[{i}]"), s.start, s.end)?;
+        range(&|| format!("segments[{i}]"), s.start, s.end)?;
         for (j, p) in s.primitives.iter().flatten().enumerate() {
-            range(format!("segments[{i}].primitives[{j}]"), p.start, p.end)?;
+            range(&|| format!("segments[{i}].primitives[{j}]"), p.start, p.end)?;
         }
     }
     for (j, p) in demo.primitives.iter().enumerate() {
-        range(format!("primitives[{j}]"), p.start, p.end)?;
+        range(&|| format!("primitives[{j}]"), p.start, p.end)?;
     }
     Ok(())
 }
@@ -202,54 +211,35 @@ pub fn check_order(demo: &DemoTrace) -> Result<(), DemoError> {
     Ok(())
 }
 
-/// An atom written as text: `(pred a b)` or `(not (pred a b))`.
+/// An atom written as text, borrowing its names (compare them
+/// case-insensitively).
 #[derive(Clone, Debug, PartialEq, Eq)]
-pub struct AtomText {
+pub struct AtomText<'a> {
     pub positive: bool,
-    pub predicate: String,
-    pub args: Vec<String>,
+    pub predicate: &'a str,
+    pub args: Vec<&'a str>,
+}
+
+fn peel(s: &str) -> Option<&str> {
+    s.trim().strip_prefix('(')?.strip_suffix(')')
 }
 
 /// Parses `(pred a b)` / `(not (pred a b))`; the error says what is wrong.
-pub fn parse_atom_text(text: &str) -> Result<AtomText, String> {
-    let mut tokens = Vec::new();
-    let mut cur = String::new();
-    for c in text.chars() {
-        match c {
-            '(' | ')' => {
-                if !cur.is_empty() {
-                    tokens.push(std::mem::take(&mut cur));
-                }
-                tokens.push(c.to_string());
-            }
-            c if c.is_whitespace() => {
-                if !cur.is_empty() {
-                    tokens.push(std::mem::take(&mut cur));
-                }
-            }
-            c => cur.push(c),
-        }
-    }
-    if !cur.is_empty() {
-        tokens.push(cur);
-    }
-    let t: Vec<&str> = tokens.iter().map(String::as_str).collect();
+pub fn parse_atom_text(text: &str) -> Result<AtomText<'_>, String> {
     let bad = || format!("`{text}` is not an atom; write `(predicate arg ...)` or `(not (predicate arg ...))`");
-    let inner: &[&str];
-    let positive;
-    if t.len() >= 5 && t[0] == "(" && t[1].eq_ignore_ascii_case("not") && t[2] == "(" && t[t.len() - 2] == ")" && t[t.len() - 1] == ")" {
-        positive = false;
-        inner = &t[3..t.len() - 2];
-    } else if t.len() >= 3 && t[0] == "(" && t[t.len() - 1] == ")" {
-        positive = true;
-        inner = &t[1..t.len() - 1];
-    } else {
+    // Peel `(` ... `)` once (twice for `not`), then split on whitespace.
+    let inner = peel(text).ok_or_else(bad)?;
+    let trimmed = inner.trim_start();
+    let (positive, inner) = match trimmed.split_once(|c: char| c.is_whitespace() || c == '(') {
+        Some((head, _)) if head.eq_ignore_ascii_case("not") => (false, peel(&trimmed[3..]).ok_or_else(bad)?),
+        _ => (true, inner),
+    };
+    if inner.contains(['(', ')']) {
         return Err(bad());
     }
-    if inner.is_empty() || inner.iter().any(|s| *s == "(" || *s == ")") {
-        return Err(bad());
-    }
-    Ok(AtomText { positive, predicate: inner[0].to_ascii_lowercase(), args: inner[1..].iter().map(|s| s.to_ascii_lowercase()).collect() })
+    let mut words = inner.split_whitespace();
+    let predicate = words.next().ok_or_else(bad)?;
+    Ok(AtomText { positive, predicate, args: words.collect() })
 }
 
 #[cfg(test)]
@@ -293,8 +283,9 @@ mod tests {
 
     #[test]
     fn atom_texts() {
-        assert_eq!(parse_atom_text("(is-on Red-Block  table)"), Ok(AtomText { positive: true, predicate: "is-on".into(), args: vec!["red-block".into(), "table".into()] }));
-        assert_eq!(parse_atom_text("(not (lifted b))"), Ok(AtomText { positive: false, predicate: "lifted".into(), args: vec!["b".into()] }));
+        assert_eq!(parse_atom_text("(is-on Red-Block  table)"), Ok(AtomText { positive: true, predicate: "is-on", args: vec!["Red-Block", "table"] }));
+        assert_eq!(parse_atom_text(" ( not (lifted b) ) "), Ok(AtomText { positive: false, predicate: "lifted", args: vec!["b"] }));
+        assert_eq!(parse_atom_text("(nothing b)"), Ok(AtomText { positive: true, predicate: "nothing", args: vec!["b"] }));
         assert!(parse_atom_text("lifted b").is_err());
         assert!(parse_atom_text("(and (p) (q))").is_err());
         assert!(parse_atom_text("()").is_err());

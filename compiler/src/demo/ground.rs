@@ -145,8 +145,28 @@ impl<'a, 'd> Grounder<'a, 'd> {
     pub fn preconditions(&mut self, world: &mut World, out: &mut Vec<(u32, Cond)>) {
         let action = self.action;
         for lc in &action.preconditions {
-            let c = self.formula(world, &lc.formula, false);
-            flatten_and(c, lc.level, out);
+            self.conjuncts(world, &lc.formula, false, lc.level, out);
+        }
+    }
+
+    /// Pushes the conjuncts of `f` (negated when `neg`) without building the
+    /// conjunction itself: most preconditions are conjunctions of literals,
+    /// some under `forall` or `(not (exists ...))`.
+    fn conjuncts(&mut self, world: &mut World, f: &Formula, neg: bool, level: u32, out: &mut Vec<(u32, Cond)>) {
+        match &f.kind {
+            FormulaKind::And { args } if !neg => args.iter().for_each(|a| self.conjuncts(world, a, neg, level, out)),
+            FormulaKind::Or { args } if neg => args.iter().for_each(|a| self.conjuncts(world, a, neg, level, out)),
+            FormulaKind::Not { arg } => self.conjuncts(world, arg, !neg, level, out),
+            FormulaKind::Imply { premise, conclusion } if neg => {
+                self.conjuncts(world, premise, false, level, out);
+                self.conjuncts(world, conclusion, true, level, out);
+            }
+            FormulaKind::Forall { vars, body } if !neg => self.each_binding(world, vars, &mut |g, w| g.conjuncts(w, body, neg, level, out)),
+            FormulaKind::Exists { vars, body } if neg => self.each_binding(world, vars, &mut |g, w| g.conjuncts(w, body, neg, level, out)),
+            _ => {
+                let c = self.formula(world, f, neg);
+                flatten_and(c, level, out);
+            }
         }
     }
 
@@ -202,10 +222,12 @@ impl<'a, 'd> Grounder<'a, 'd> {
             return;
         };
         let types = &self.action.vars[first.index()].types;
-        let objects: Vec<u32> = world.objects_of(&self.ix.types, types).collect();
-        for o in objects {
+        let entry = world.objects_of(&self.ix.types, types);
+        let mut k = 0;
+        while let Some(o) = world.typed_object(entry, k) {
             self.binding[first.index()] = o;
             self.each_binding(world, rest, f);
+            k += 1;
         }
         self.binding[first.index()] = UNBOUND;
     }

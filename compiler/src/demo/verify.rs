@@ -87,8 +87,9 @@ pub fn verify_demo(ix: &DomainIndex, demo: &DemoTrace, opts: &Options) -> Result
     for (i, call) in calls.iter().enumerate() {
         let index = i as u32;
         let seg = &demo.segments[i];
-        let behavior = ix.action_name(call.action);
-        let step = ep.step(index, call);
+        let behavior = || ix.action_name(call.action);
+        ep.step(index, call);
+        let step = &ep.last;
         for lit in &step.literals {
             if let Check::Disagrees { found, origin } = lit.check {
                 let atom = ep.world.atom_text(ix, lit.atom);
@@ -101,7 +102,7 @@ pub fn verify_demo(ix: &DomainIndex, demo: &DemoTrace, opts: &Options) -> Result
                 findings.push(Finding {
                     demo: demo.id.clone(),
                     segment: index,
-                    behavior: behavior.clone(),
+                    behavior: behavior(),
                     message: format!("{} needs {literal}, but {atom} is {found}, set by {by}", seg.text()),
                     literal,
                     expected: Value::Bool(lit.value),
@@ -124,7 +125,7 @@ pub fn verify_demo(ix: &DomainIndex, demo: &DemoTrace, opts: &Options) -> Result
                 findings.push(Finding {
                     demo: demo.id.clone(),
                     segment: index,
-                    behavior: behavior.clone(),
+                    behavior: behavior(),
                     message: format!("{} needs {literal}, which is false here", seg.text()),
                     literal,
                     expected: Value::Bool(true),
@@ -141,7 +142,7 @@ pub fn verify_demo(ix: &DomainIndex, demo: &DemoTrace, opts: &Options) -> Result
             if let Some(prims) = &seg.primitives {
                 let action = &ix.domain.actions[call.action.index()];
                 if let Some(f) = check_body(ix, &ep.world, action, &call.args, prims) {
-                    findings.push(Finding { demo: demo.id.clone(), segment: index, behavior: behavior.clone(), frame: seg.start, ..f });
+                    findings.push(Finding { demo: demo.id.clone(), segment: index, behavior: behavior(), frame: seg.start, ..f });
                 }
             }
         }

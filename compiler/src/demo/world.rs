@@ -32,6 +32,10 @@ impl Hasher for FxHasher {
     fn write_u64(&mut self, n: u64) {
         self.0 = (self.0.rotate_left(5) ^ n).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
     }
+    fn write_u128(&mut self, n: u128) {
+        self.write_u64(n as u64);
+        self.write_u64((n >> 64) as u64);
+    }
 }
 
 pub type FxMap<K, V> = HashMap<K, V, BuildHasherDefault<FxHasher>>;
@@ -81,7 +85,10 @@ impl<'d> DomainIndex<'d> {
     }
 
     pub fn predicate(&self, name: &str) -> Option<PredId> {
-        self.predicates.get(&name.to_ascii_lowercase()).copied()
+        match self.predicates.get(name) {
+            Some(p) => Some(*p),
+            None => self.predicates.get(&name.to_ascii_lowercase()).copied(),
+        }
     }
 
     pub fn action_name(&self, a: ActionId) -> String {
@@ -126,9 +133,16 @@ pub struct World {
     index: FxMap<String, u32>,
     /// Domain constant (by `ObjectId`) -> object id here.
     pub constants: Vec<u32>,
-    /// `[predicate, args...]` of each atom.
-    keys: Vec<Box<[u32]>>,
-    atoms: FxMap<Box<[u32]>, u32>,
+    /// `[predicate, args...]` of every atom, back to back; atom `a` is
+    /// `arena[offsets[a]..offsets[a + 1]]`.
+    arena: Vec<u32>,
+    offsets: Vec<u32>,
+    /// Keys of up to four words packed into one integer (no allocation
+    /// per lookup); longer ones in `long`.
+    packed: FxMap<u128, u32>,
+    long: FxMap<Box<[u32]>, u32>,
+    /// Objects per quantified type union, computed once per demo.
+    by_type: Vec<(Vec<TypeId>, Vec<u32>)>,
 }
 
 /// The demo resolved against the domain.
@@ -141,7 +155,9 @@ pub struct Resolved {
 
 impl World {
     fn new(source: ObjectSource) -> Self {
-        World { names: Vec::new(), types: Vec::new(), source, index: FxMap::default(), constants: Vec::new(), keys: Vec::new(), atoms: FxMap::default() }
+        let mut w = World { names: Vec::new(), types: Vec::new(), source, index: FxMap::default(), constants: Vec::new(), arena: Vec::with_capacity(512), offsets: Vec::with_capacity(160), packed: FxMap::with_capacity_and_hasher(128, Default::default()), long: FxMap::default(), by_type: Vec::new() };
+        w.offsets.push(0);
+        w
     }
 
     fn add(&mut self, name: &str, types: &[TypeId]) -> u32 {
@@ -168,29 +184,54 @@ impl World {
         }
     }
 
-    /// Objects whose types lie within the union `of`.
-    pub fn objects_of<'a>(&'a self, table: &'a TypeTable, of: &'a [TypeId]) -> impl Iterator<Item = u32> + 'a {
-        (0..self.names.len() as u32).filter(move |&o| self.types[o as usize].iter().any(|&t| of.iter().any(|&u| table.is_subtype(t, u))))
+    /// Which entry of the by-type cache lists the objects within the union
+    /// `of` (computed on first use).
+    pub fn objects_of(&mut self, table: &TypeTable, of: &[TypeId]) -> usize {
+        if let Some(i) = self.by_type.iter().position(|(t, _)| t == of) {
+            return i;
+        }
+        let objects = (0..self.names.len() as u32).filter(|&o| self.types[o as usize].iter().any(|&t| of.iter().any(|&u| table.is_subtype(t, u)))).collect();
+        self.by_type.push((of.to_vec(), objects));
+        self.by_type.len() - 1
+    }
+
+    /// The `k`-th object of by-type cache entry `entry`.
+    pub fn typed_object(&self, entry: usize, k: usize) -> Option<u32> {
+        self.by_type[entry].1.get(k).copied()
     }
 
     /// The id of the ground atom `key` = `[predicate, args...]`.
     pub fn atom(&mut self, key: &[u32]) -> u32 {
-        if let Some(&a) = self.atoms.get(key) {
+        let packed = pack(key);
+        let found = match packed {
+            Some(p) => self.packed.get(&p).copied(),
+            None => self.long.get(key).copied(),
+        };
+        if let Some(a) = found {
             return a;
         }
-        let a = self.keys.len() as u32;
-        self.keys.push(key.into());
-        self.atoms.insert(key.into(), a);
+        let a = self.offsets.len() as u32 - 1;
+        self.arena.extend_from_slice(key);
+        self.offsets.push(self.arena.len() as u32);
+        match packed {
+            Some(p) => self.packed.insert(p, a),
+            None => self.long.insert(key.into(), a),
+        };
         a
     }
 
+    fn key(&self, atom: u32) -> &[u32] {
+        let a = atom as usize;
+        &self.arena[self.offsets[a] as usize..self.offsets[a + 1] as usize]
+    }
+
     pub fn atom_count(&self) -> usize {
-        self.keys.len()
+        self.offsets.len() - 1
     }
 
     /// `(pred a b)`, lowercase, single spaces.
     pub fn atom_text(&self, ix: &DomainIndex, atom: u32) -> String {
-        let key = &self.keys[atom as usize];
+        let key = self.key(atom);
         let mut s = String::from("(");
         s.push_str(&ix.predicate_name(PredId(key[0])));
         for &o in &key[1..] {
@@ -204,6 +245,19 @@ impl World {
     pub fn object_name(&self, o: u32) -> &str {
         &self.names[o as usize]
     }
+}
+
+/// Up to four words, each below 2^31, in one integer; the length goes in
+/// the top bits so that keys of different lengths differ.
+fn pack(key: &[u32]) -> Option<u128> {
+    if key.len() > 4 || key.iter().any(|&w| w >= 1 << 31) {
+        return None;
+    }
+    let mut p = (key.len() as u128) << 124;
+    for (i, &w) in key.iter().enumerate() {
+        p |= (w as u128) << (31 * i);
+    }
+    Some(p)
 }
 
 /// Resolves a demo's objects, segments and init atoms against the domain.
