@@ -24,18 +24,19 @@ run() {
   local label=$1 n=$2 file=$3
   shift 3
   /usr/bin/time -v "$@" >/dev/null 2>"$tmp/time" || { cat "$tmp/time"; exit 1; }
-  local secs rss
+  local secs rss cpu
   secs=$(awk -F': ' '/Elapsed \(wall clock\)/ {n=split($2,a,":"); s=0; for(i=1;i<=n;i++) s=s*60+a[i]; print s}' "$tmp/time")
+  cpu=$(awk -F': ' '/User time/ {u=$2} /System time/ {s=$2} END {print u+s}' "$tmp/time")
   rss=$(awk -F': ' '/Maximum resident set size/ {printf "%.1f", $2/1024}' "$tmp/time")
   local mb
   mb=$(awk -v b="$(stat -c %s "$file")" 'BEGIN {printf "%.0f", b/1048576}')
-  awk -v l="$label" -v n="$n" -v s="$secs" -v r="$rss" -v mb="$mb" 'BEGIN {printf "| %s | %d | %d | %.2f | %.0f | %s |\n", l, n, mb, s, n/s, r}'
+  awk -v l="$label" -v n="$n" -v s="$secs" -v c="$cpu" -v r="$rss" -v mb="$mb" 'BEGIN {printf "| %s | %d | %d | %.2f | %.0f | %.2f | %.0f | %s |\n", l, n, mb, s, n/s, c, n/c, r}'
 }
 
-echo "## bladec demos ($(nproc) cores, $K segments per demo)"
+echo "## bladec demos ($(nproc) cores, $K segments per demo; load average before: $(cut -d' ' -f1 /proc/loadavg))"
 echo
-echo "| command | demos | input MiB | seconds | demos/s | peak RSS MiB |"
-echo "|---|---:|---:|---:|---:|---:|"
+echo "| command | demos | input MiB | wall s | demos/s | CPU s | demos per CPU-s | peak RSS MiB |"
+echo "|---|---:|---:|---:|---:|---:|---:|---:|"
 run "verify" "$N" "$tmp/big.jsonl" ./target/release/bladec verify $DOMAIN "$tmp/big.jsonl" --format json
 run "verify (N/10)" $((N / 10)) "$tmp/small.jsonl" ./target/release/bladec verify $DOMAIN "$tmp/small.jsonl" --format json
 run "annotate -o labels.jsonl" "$N" "$tmp/big.jsonl" ./target/release/bladec annotate $DOMAIN "$tmp/big.jsonl" -o "$tmp/labels.jsonl"

@@ -329,3 +329,41 @@ fn segment_a_stream_then_resegment_a_rough_demo() {
     assert_eq!(r.code, 1);
     assert!(r.stderr.contains(&format!("error: {bad}:3: field `gripper_width`: `oops` is not a width")), "{}", r.stderr);
 }
+
+#[test]
+fn objects_come_from_the_demo_the_problem_or_the_arguments() {
+    // `(not (exists (?o) (lifted ?o)))` ranges over the objects, so where
+    // they come from decides which atoms a precondition sets.
+    let dir = scratch_dir("objects");
+    let demo = r#"{"id": "o", "frames": 5, "init": ["(lifted pink-block)"], "segments": [{"behavior": "turn-off-led", "args": ["led"], "start": 0, "end": 4}]}"#;
+    let demo = write(&dir, "o.json", demo);
+    // From the problem: pink-block is an object, lifted, so turn-off-led's
+    // "nothing is lifted" disagrees with init.
+    let (code, v) = json(&["verify", DOMAIN, &demo, "--problem", "domains/calvin/problems/task1.bpddl", "--format", "json"]);
+    assert_eq!(code, 1);
+    assert_eq!(v["objects"]["problem"], 1);
+    assert_eq!(v["findings"][0]["literal"], "(not (lifted pink-block))");
+    assert_eq!(v["findings"][0]["set_by"], "init");
+    // Inferred: pink-block is typed by `lifted`'s parameter (item), so the
+    // same holds without a problem.
+    let (code, v) = json(&["verify", DOMAIN, &demo, "--format", "json"]);
+    assert_eq!((code, v["objects"]["inferred"].as_u64()), (1, Some(1)));
+    // A demo's own objects win: without pink-block its init atom is an error.
+    let own = write(&dir, "own.json", r#"{"id": "own", "frames": 5, "objects": {"led": "item"}, "init": ["(lifted pink-block)"], "segments": [{"behavior": "turn-off-led", "args": ["led"], "start": 0, "end": 4}]}"#);
+    let r = bladec(&["verify", DOMAIN, &own, "--problem", "domains/calvin/problems/task1.bpddl"]);
+    assert_eq!(r.code, 1);
+    assert!(r.stderr.contains("field `init[0]`: `pink-block` is not an object of this demo"), "{}", r.stderr);
+}
+
+#[test]
+fn the_json_schema_matches_the_format() {
+    let schema: Value = serde_json::from_str(&std::fs::read_to_string(repo_root().join("docs/demo-trace.schema.json")).expect("schema")).expect("JSON");
+    assert_eq!(schema["required"], serde_json::json!(["id", "frames", "segments"]));
+    let (_, demo) = first_shipped_demo();
+    for key in demo.as_object().expect("object").keys() {
+        assert!(schema["properties"].get(key).is_some(), "the schema lacks `{key}`");
+    }
+    for key in demo["segments"][0].as_object().expect("object").keys() {
+        assert!(schema["$defs"]["segment"]["properties"].get(key).is_some(), "the schema lacks segments' `{key}`");
+    }
+}

@@ -6,7 +6,7 @@
 //! Exit codes: 0 written; 1 a malformed demo (without `--keep-going`) or
 //! domain errors; 2 an unreadable or unwritable file.
 
-use super::demos::{self, AtomicFile, Bad, Item};
+use super::demos::{self, AtomicFile, Bad, Batch};
 use super::{EXIT_ERRORS, EXIT_OK, EXIT_USAGE};
 use crate::Io;
 use bladec_compiler::demo::{annotate_demo, parse_demo, Annotation, DomainIndex, Mode};
@@ -81,11 +81,12 @@ pub fn run(o: &AnnotateOptions, io: &mut Io) -> u8 {
     let (mut demos_done, mut rows, mut conflicts, mut skipped) = (0u64, 0u64, 0u64, 0u64);
     let progress = super::progress::Bar::new(o.progress, &files, "annotating");
     let per_frame = o.per_frame;
-    let result = demos::batches(&files, io, |batch: Vec<Item>, io| {
-        let results: Vec<_> = batch
+    let result = demos::batches(&files, io, |batch: &Batch, io| {
+        let items = batch.items();
+        let results: Vec<_> = items
             .par_iter()
             .map(|it| {
-                parse_demo(&it.text).and_then(|d| {
+                parse_demo(it.text).and_then(|d| {
                     let ann = annotate_demo(&ix, &d, mode)?;
                     let mut text = Vec::new();
                     let n = write_rows(&mut text, &d.id, &ann, format, per_frame);
@@ -93,7 +94,7 @@ pub fn run(o: &AnnotateOptions, io: &mut Io) -> u8 {
                 })
             })
             .collect();
-        for (item, r) in batch.iter().zip(results) {
+        for (item, r) in items.iter().zip(results) {
             match r {
                 Ok((id, ann, text, n)) => {
                     demos_done += 1;
@@ -119,7 +120,7 @@ pub fn run(o: &AnnotateOptions, io: &mut Io) -> u8 {
             }
         }
         flush(&mut buf, file.as_mut(), io)?;
-        progress.advance(batch.len() as u64, batch.iter().map(|i| i.text.len() as u64 + 1).sum());
+        progress.advance(batch.len() as u64, batch.bytes());
         Ok(())
     });
     progress.finish();

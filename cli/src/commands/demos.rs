@@ -52,11 +52,45 @@ pub fn load(domain: &Path, problem: Option<&Path>, io: &mut Io) -> Result<Loaded
 }
 
 /// One demo's text and where it came from.
-pub struct Item {
-    pub file: String,
+#[derive(Clone, Copy)]
+pub struct Item<'a> {
+    pub file: &'a str,
     /// The 1-based line of a JSONL record; `None` for a whole `.json` file.
     pub line: Option<u32>,
-    pub text: String,
+    pub text: &'a str,
+}
+
+/// Up to [`BATCH`] demos in one reused text buffer, so that reading a
+/// large JSONL file allocates nothing per line.
+#[derive(Default)]
+pub struct Batch {
+    files: Vec<String>,
+    buf: String,
+    /// (file, line, start, end) into `buf`.
+    spans: Vec<(usize, Option<u32>, usize, usize)>,
+}
+
+impl Batch {
+    pub fn items(&self) -> Vec<Item<'_>> {
+        self.spans.iter().map(|&(f, line, a, b)| Item { file: &self.files[f], line, text: &self.buf[a..b] }).collect()
+    }
+
+    pub fn len(&self) -> usize {
+        self.spans.len()
+    }
+
+    pub fn bytes(&self) -> u64 {
+        self.buf.len() as u64
+    }
+
+    fn full(&self) -> bool {
+        self.spans.len() >= BATCH || self.buf.len() >= 64 << 20
+    }
+
+    fn clear(&mut self) {
+        self.buf.clear();
+        self.spans.clear();
+    }
 }
 
 /// A demo that failed, located: `error.line` is the line in the file.
@@ -68,13 +102,13 @@ pub struct Bad {
 }
 
 impl Bad {
-    pub fn new(item: &Item, error: DemoError) -> Self {
+    pub fn new(item: &Item<'_>, error: DemoError) -> Self {
         let line = match (item.line, error.line) {
             (Some(l), Some(inner)) => Some(l + inner - 1),
             (Some(l), None) => Some(l),
             (None, inner) => inner,
         };
-        Bad { file: item.file.clone(), error: DemoError { line, ..error } }
+        Bad { file: item.file.to_string(), error: DemoError { line, ..error } }
     }
 
     pub fn print(&self, io: &mut Io) {
@@ -113,43 +147,55 @@ pub fn collect(paths: &[PathBuf], io: &mut Io) -> Result<Vec<PathBuf>, u8> {
 }
 
 /// Calls `f` on batches of at most [`BATCH`] demos, in file and line order.
-pub fn batches(files: &[PathBuf], io: &mut Io, mut f: impl FnMut(Vec<Item>, &mut Io) -> Result<(), u8>) -> Result<(), u8> {
-    let mut batch: Vec<Item> = Vec::with_capacity(BATCH);
+pub fn batches(files: &[PathBuf], io: &mut Io, mut f: impl FnMut(&Batch, &mut Io) -> Result<(), u8>) -> Result<(), u8> {
+    // Room for a typical batch up front: growing the buffer by doubling
+    // costs fresh, zeroed pages each time.
+    let mut batch = Batch { buf: String::with_capacity(16 << 20), ..Batch::default() };
     for path in files {
         let name = path.display().to_string();
-        let file = std::fs::File::open(path).map_err(|e| {
-            let _ = writeln!(io.err, "error: cannot read `{name}`: {e}");
+        let cannot = |e: std::io::Error, line: Option<usize>, io: &mut Io| {
+            let at = line.map(|l| format!(" at line {l}")).unwrap_or_default();
+            let why = if e.kind() == std::io::ErrorKind::InvalidData { "not UTF-8 text".to_string() } else { e.to_string() };
+            let _ = writeln!(io.err, "error: cannot read `{name}`{at}: {why}");
             EXIT_USAGE
-        })?;
+        };
+        let file = std::fs::File::open(path).map_err(|e| cannot(e, None, io))?;
+        batch.files.push(name.clone());
+        let fi = batch.files.len() - 1;
+        let mut reader = BufReader::with_capacity(1 << 20, file);
         if path.extension().is_some_and(|x| x == "jsonl") {
-            let reader = BufReader::with_capacity(1 << 20, file);
-            for (i, line) in reader.lines().enumerate() {
-                let text = line.map_err(|e| {
-                    let _ = writeln!(io.err, "error: cannot read `{name}` at line {}: {e}", i + 1);
-                    EXIT_USAGE
-                })?;
+            let mut line = 0usize;
+            loop {
+                line += 1;
+                let start = batch.buf.len();
+                let n = reader.read_line(&mut batch.buf).map_err(|e| cannot(e, Some(line), io))?;
+                if n == 0 {
+                    break;
+                }
+                let text = batch.buf[start..].trim_end_matches(['\n', '\r']);
                 if text.trim().is_empty() {
+                    batch.buf.truncate(start);
                     continue;
                 }
-                batch.push(Item { file: name.clone(), line: Some(i as u32 + 1), text });
-                if batch.len() == BATCH {
-                    f(std::mem::replace(&mut batch, Vec::with_capacity(BATCH)), io)?;
+                let end = start + text.len();
+                batch.spans.push((fi, Some(line as u32), start, end));
+                if batch.full() {
+                    f(&batch, io)?;
+                    batch.clear();
                 }
             }
         } else {
-            let mut text = String::new();
-            std::io::Read::read_to_string(&mut BufReader::new(file), &mut text).map_err(|e| {
-                let _ = writeln!(io.err, "error: cannot read `{name}`: {e}");
-                EXIT_USAGE
-            })?;
-            batch.push(Item { file: name, line: None, text });
-            if batch.len() == BATCH {
-                f(std::mem::replace(&mut batch, Vec::with_capacity(BATCH)), io)?;
+            let start = batch.buf.len();
+            std::io::Read::read_to_string(&mut reader, &mut batch.buf).map_err(|e| cannot(e, None, io))?;
+            batch.spans.push((fi, None, start, batch.buf.len()));
+            if batch.full() {
+                f(&batch, io)?;
+                batch.clear();
             }
         }
     }
-    if !batch.is_empty() {
-        f(batch, io)?;
+    if batch.len() > 0 {
+        f(&batch, io)?;
     }
     Ok(())
 }

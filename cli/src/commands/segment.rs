@@ -51,7 +51,8 @@ pub fn run(o: &SegmentOptions, io: &mut Io) -> u8 {
             Err(c) => return c,
         };
         let parsed = if path.extension().is_some_and(|x| x == "jsonl" || x == "json") { parse_jsonl(&text) } else { parse_csv(&text) };
-        let item = Item { file: path.display().to_string(), line: Some(1), text: String::new() };
+        let name = path.display().to_string();
+        let item = Item { file: &name, line: Some(1), text: "" };
         let rows = match parsed.and_then(|rows| segment(&rows, &o.thresholds).map(|p| (rows, p))) {
             Ok((rows, p)) => {
                 frames = rows.last().map_or(0, |r| r.t + 1);
@@ -75,8 +76,9 @@ pub fn run(o: &SegmentOptions, io: &mut Io) -> u8 {
                 Ok(t) => t,
                 Err(c) => return c,
             };
-            let item = Item { file: demo_path.display().to_string(), line: None, text };
-            let result = parse_demo(&item.text).and_then(|d| resegment(&ix, &d, &primitives));
+            let name = demo_path.display().to_string();
+            let item = Item { file: &name, line: None, text: &text };
+            let result = parse_demo(item.text).and_then(|d| resegment(&ix, &d, &primitives));
             let r = match result {
                 Ok(r) => r,
                 Err(e) => {

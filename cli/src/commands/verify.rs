@@ -6,7 +6,7 @@
 //! demo is malformed (without `--keep-going`), or the domain has errors;
 //! 2 an unreadable file.
 
-use super::demos::{self, Bad, Item};
+use super::demos::{self, Bad, Batch};
 use super::{EXIT_ERRORS, EXIT_OK};
 use crate::{Format, Io};
 use bladec_compiler::demo::verify::Options;
@@ -47,9 +47,10 @@ pub fn run(o: &VerifyOptions, io: &mut Io) -> u8 {
     let mut skipped: Vec<Bad> = Vec::new();
     let mut sources = [0u64; 3];
     let progress = super::progress::Bar::new(o.progress, &files, "verifying");
-    let result = demos::batches(&files, io, |batch: Vec<Item>, io| {
-        let results: Vec<_> = batch.par_iter().map(|it| parse_demo(&it.text).and_then(|d| verify_demo(&ix, &d, &opts))).collect();
-        for (item, r) in batch.iter().zip(results) {
+    let result = demos::batches(&files, io, |batch: &Batch, io| {
+        let items = batch.items();
+        let results: Vec<_> = items.par_iter().map(|it| parse_demo(it.text).and_then(|d| verify_demo(&ix, &d, &opts))).collect();
+        for (item, r) in items.iter().zip(results) {
             match r {
                 Ok(report) => {
                     tally.add(&report);
@@ -71,7 +72,7 @@ pub fn run(o: &VerifyOptions, io: &mut Io) -> u8 {
                 }
             }
         }
-        progress.advance(batch.len() as u64, batch.iter().map(|i| i.text.len() as u64 + 1).sum());
+        progress.advance(batch.len() as u64, batch.bytes());
         Ok(())
     });
     progress.finish();

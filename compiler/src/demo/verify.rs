@@ -4,7 +4,7 @@
 
 use super::episode::{Check, Episode, Origin};
 use super::format::{check_order, DemoError, DemoTrace, PrimitiveCall};
-use super::ground::{Grounder, Tri};
+use super::ground::Tri;
 use super::world::{resolve, DomainIndex, ObjectSource, World};
 use crate::ir::{ActionDef, Term};
 use serde::Serialize;
@@ -169,26 +169,31 @@ fn steps_text(prims: &[PrimitiveCall]) -> String {
 /// names (a primitive may leave trailing arguments out).
 fn check_body(ix: &DomainIndex, world: &World, action: &ActionDef, args: &[u32], prims: &[PrimitiveCall]) -> Option<Finding> {
     let body = action.body.as_ref()?;
-    let g = Grounder::new(ix, action, args);
     let lib = &ix.domain.primitives;
-    let mut expected_parts = Vec::new();
-    let mut ok = body.steps.len() == prims.len();
-    for (k, step) in body.steps.iter().enumerate() {
-        let name = ix.domain.name_of(lib.primitives[step.primitive.index()].name).to_ascii_lowercase();
-        let ground: Vec<String> = g.terms(world, &step.args).iter().zip(&step.args).map(|(&o, t)| match t {
-            Term::Var(v) if (v.index()) >= args.len() => "?".to_string(),
-            _ => world.names.get(o as usize).cloned().unwrap_or_else(|| "?".into()),
-        }).collect();
-        if let Some(p) = prims.get(k) {
-            if !p.name.eq_ignore_ascii_case(&name) || p.args.iter().zip(&ground).any(|(a, b)| !a.eq_ignore_ascii_case(b)) {
-                ok = false;
-            }
-        }
-        expected_parts.push(super::format::call_text(&name, &ground));
-    }
-    if ok {
+    // The object a body argument must be, if the body names one.
+    let object = |t: &Term| -> Option<&str> {
+        let o = match *t {
+            Term::Var(v) => *args.get(v.index())?,
+            Term::Object(c) => *world.constants.get(c.index())?,
+        };
+        world.names.get(o as usize).map(String::as_str)
+    };
+    let matches = body.steps.len() == prims.len()
+        && body.steps.iter().zip(prims).all(|(step, p)| {
+            ix.domain.name_of(lib.primitives[step.primitive.index()].name).eq_ignore_ascii_case(&p.name) && step.args.iter().zip(&p.args).all(|(t, a)| object(t).is_none_or(|o| o.eq_ignore_ascii_case(a)))
+        });
+    if matches {
         return None;
     }
+    let expected_parts: Vec<String> = body
+        .steps
+        .iter()
+        .map(|step| {
+            let name = ix.domain.name_of(lib.primitives[step.primitive.index()].name);
+            let ground: Vec<String> = step.args.iter().map(|t| object(t).unwrap_or("?").to_string()).collect();
+            super::format::call_text(name, &ground)
+        })
+        .collect();
     let expected = format!("(then {})", expected_parts.join(" "));
     let found = steps_text(prims);
     Some(Finding {
@@ -211,14 +216,12 @@ fn check_body(ix: &DomainIndex, world: &World, action: &ActionDef, args: &[u32],
 /// top-level `primitives` when given, else the segments' in order.
 fn gripper(ix: &DomainIndex, demo: &DemoTrace, findings: &mut Vec<Finding>) {
     let lib = &ix.domain.primitives;
-    let stream: Vec<(&PrimitiveCall, Option<usize>)> = if demo.primitives.is_empty() {
-        demo.segments.iter().enumerate().flat_map(|(i, s)| s.primitives.iter().flatten().map(move |p| (p, Some(i)))).collect()
-    } else {
-        demo.primitives.iter().map(|p| (p, None)).collect()
-    };
     if demo.segments.is_empty() {
         return;
     }
+    let own = demo.segments.iter().enumerate().flat_map(|(i, s)| s.primitives.iter().flatten().map(move |p| (p, Some(i))));
+    let top = demo.primitives.iter().map(|p| (p, None));
+    let stream: Box<dyn Iterator<Item = (&PrimitiveCall, Option<usize>)>> = if demo.primitives.is_empty() { Box::new(own) } else { Box::new(top) };
     let owner = |p: &PrimitiveCall, seg: Option<usize>| -> usize {
         seg.or_else(|| demo.segments.iter().position(|s| s.start <= p.start && p.start <= s.end))
             .or_else(|| demo.segments.iter().position(|s| s.start > p.start))
@@ -229,7 +232,7 @@ fn gripper(ix: &DomainIndex, demo: &DemoTrace, findings: &mut Vec<Finding>) {
     let mut prev: Option<&PrimitiveCall> = None;
     let state_name = |s: usize| ix.domain.name_of(lib.states[s]).to_string();
     for (p, seg) in stream {
-        let Some(def) = lib.primitives.iter().find(|d| ix.domain.name_of(d.name).eq_ignore_ascii_case(&p.name)) else {
+        let Some(def) = ix.primitive(&p.name).map(|i| &lib.primitives[i]) else {
             let i = owner(p, seg);
             let names: Vec<&str> = lib.primitives.iter().map(|d| ix.domain.name_of(d.name)).collect();
             findings.push(gripper_finding(demo, i, p, Value::Text(format!("one of the primitives {}", names.join(", "))), Value::Text(p.name.to_ascii_lowercase()), format!("`{}` is not a contact primitive", p.name)));

@@ -57,9 +57,10 @@ pub enum ObjectSource {
 pub struct DomainIndex<'d> {
     pub domain: &'d Domain,
     pub types: TypeTable,
-    actions: HashMap<String, ActionId>,
-    predicates: HashMap<String, PredId>,
-    type_names: HashMap<String, TypeId>,
+    actions: FxMap<String, ActionId>,
+    predicates: FxMap<String, PredId>,
+    type_names: FxMap<String, TypeId>,
+    primitives: FxMap<String, usize>,
     problem_objects: Option<Vec<(String, Vec<TypeId>)>>,
 }
 
@@ -73,6 +74,7 @@ impl<'d> DomainIndex<'d> {
             actions: domain.actions.iter().enumerate().map(|(i, a)| (name(a.name), ActionId(i as u32))).collect(),
             predicates: domain.predicates.iter().enumerate().map(|(i, p)| (name(p.name), PredId(i as u32))).collect(),
             type_names: domain.types.iter().enumerate().map(|(i, t)| (name(t.name), TypeId(i as u32))).collect(),
+            primitives: domain.primitives.primitives.iter().enumerate().map(|(i, p)| (name(p.name), i)).collect(),
             problem_objects: problem.map(|p| p.objects.iter().map(|o| (p.symbols.resolve(o.name).to_ascii_lowercase(), o.types.clone())).collect()),
         }
     }
@@ -81,6 +83,14 @@ impl<'d> DomainIndex<'d> {
         match self.actions.get(name) {
             Some(a) => Some(*a),
             None => self.actions.get(&name.to_ascii_lowercase()).copied(),
+        }
+    }
+
+    /// The index of a contact primitive in the domain's primitive library.
+    pub fn primitive(&self, name: &str) -> Option<usize> {
+        match self.primitives.get(name) {
+            Some(p) => Some(*p),
+            None => self.primitives.get(&name.to_ascii_lowercase()).copied(),
         }
     }
 
@@ -267,7 +277,7 @@ pub fn resolve(ix: &DomainIndex, demo: &DemoTrace) -> Result<Resolved, DemoError
         (Some(objects), _) => {
             let mut w = World::new(ObjectSource::Demo);
             for (name, ty) in objects {
-                let Some(&t) = ix.type_names.get(&ty.to_ascii_lowercase()) else {
+                let Some(&t) = ix.type_names.get(ty.as_str()).or_else(|| ix.type_names.get(&ty.to_ascii_lowercase())) else {
                     let names: Vec<&str> = ix.type_names.keys().map(String::as_str).collect();
                     let mut e = DemoError::new(format!("objects.{name}"), format!("the domain has no type `{ty}`")).expected("a type of the domain");
                     if let Some(c) = closest(ty, names.iter().copied()) {
