@@ -337,7 +337,7 @@ pub fn resolve(ix: &DomainIndex, demo: &DemoTrace) -> Result<Resolved, DemoError
     for (i, text) in demo.init.iter().enumerate() {
         let field = format!("init[{i}]");
         let atom = parse_atom_text(text).map_err(|m| DemoError::new(field.clone(), m).expected("an atom such as \"(is-on red-block table)\""))?;
-        let Some(pred) = ix.predicate(&atom.predicate) else { return Err(ix.unknown_predicate(field, &atom.predicate)) };
+        let Some(pred) = ix.predicate(atom.predicate) else { return Err(ix.unknown_predicate(field, atom.predicate)) };
         let def = &domain.predicates[pred.index()];
         if def.params.len() != atom.args.len() {
             return Err(DemoError::new(field, format!("`{}` takes {} arguments but {} were given", atom.predicate, def.params.len(), atom.args.len())));
