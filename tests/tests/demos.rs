@@ -367,3 +367,30 @@ fn the_json_schema_matches_the_format() {
         assert!(schema["$defs"]["segment"]["properties"].get(key).is_some(), "the schema lacks segments' `{key}`");
     }
 }
+
+#[test]
+fn reusing_worlds_across_demos_changes_no_result() {
+    use bladec_compiler::demo::verify::Options;
+    use bladec_compiler::demo::{annotate_demo, annotate_demo_with, parse_demo, verify_demo, verify_demo_with, DomainIndex, Mode, Reuse};
+    use bladec_compiler::{check, FileId, Input};
+    let text = std::fs::read_to_string(repo_root().join(DOMAIN)).expect("domain");
+    // A dropped effect, so that there are findings to compare.
+    let text = text.replacen("(and\n      (lifted ?block)\n      (not (is-on ?block ?table))", "(and\n      (not (is-on ?block ?table))", 1);
+    let a = check(Input { file: FileId(1), text: &text }, &[]);
+    let domain = a.domain.expect("domain");
+    let ix = DomainIndex::new(&domain, None);
+    let mut files: Vec<PathBuf> = std::fs::read_dir(repo_root().join(DEMOS)).expect("demos").filter_map(|e| e.ok().map(|e| e.path())).collect();
+    files.sort();
+    let demos: Vec<_> = files.iter().map(|f| parse_demo(&std::fs::read_to_string(f).expect("readable")).expect("valid")).collect();
+    let (mut reuse, mut findings) = (Reuse::default(), 0);
+    // Twice over, so that every demo also meets a world built by another.
+    for d in demos.iter().chain(demos.iter().rev()) {
+        let fresh = verify_demo(&ix, d, &Options::default()).expect("verifies");
+        let reused = verify_demo_with(&ix, d, &Options::default(), &mut reuse).expect("verifies");
+        assert_eq!(fresh.findings, reused.findings, "{}", d.id);
+        assert_eq!(fresh.occurrences, reused.occurrences);
+        findings += fresh.findings.len();
+        assert_eq!(annotate_demo(&ix, d, Mode::Propagate), annotate_demo_with(&ix, d, Mode::Propagate, &mut reuse), "{}", d.id);
+    }
+    assert_eq!(findings, 2 * 13);
+}

@@ -9,7 +9,7 @@
 use super::demos::{self, AtomicFile, Bad, Batch};
 use super::{EXIT_ERRORS, EXIT_OK, EXIT_USAGE};
 use crate::Io;
-use bladec_compiler::demo::{annotate_demo, parse_demo, Annotation, DomainIndex, Mode};
+use bladec_compiler::demo::{annotate_demo_with, parse_demo, Annotation, DomainIndex, Mode, Reuse};
 use rayon::prelude::*;
 use std::io::Write;
 use std::path::PathBuf;
@@ -85,9 +85,9 @@ pub fn run(o: &AnnotateOptions, io: &mut Io) -> u8 {
         let items = batch.items();
         let results: Vec<_> = items
             .par_iter()
-            .map(|it| {
+            .map_init(Reuse::default, |reuse, it| {
                 parse_demo(it.text).and_then(|d| {
-                    let ann = annotate_demo(&ix, &d, mode)?;
+                    let ann = annotate_demo_with(&ix, &d, mode, reuse)?;
                     let mut text = Vec::new();
                     let n = write_rows(&mut text, &d.id, &ann, format, per_frame);
                     Ok((d.id, ann, text, n))

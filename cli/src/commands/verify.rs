@@ -10,7 +10,7 @@ use super::demos::{self, Bad, Batch};
 use super::{EXIT_ERRORS, EXIT_OK};
 use crate::{Format, Io};
 use bladec_compiler::demo::verify::Options;
-use bladec_compiler::demo::{parse_demo, verify_demo, DomainIndex, Finding, ObjectSource, Tally};
+use bladec_compiler::demo::{parse_demo, verify_demo_with, DomainIndex, Finding, ObjectSource, Reuse, Tally};
 use rayon::prelude::*;
 use std::path::PathBuf;
 
@@ -49,7 +49,8 @@ pub fn run(o: &VerifyOptions, io: &mut Io) -> u8 {
     let progress = super::progress::Bar::new(o.progress, &files, "verifying");
     let result = demos::batches(&files, io, |batch: &Batch, io| {
         let items = batch.items();
-        let results: Vec<_> = items.par_iter().map(|it| parse_demo(it.text).and_then(|d| verify_demo(&ix, &d, &opts))).collect();
+        // One `Reuse` per worker: demos with the same objects share groundings.
+        let results: Vec<_> = items.par_iter().map_init(Reuse::default, |reuse, it| parse_demo(it.text).and_then(|d| verify_demo_with(&ix, &d, &opts, reuse))).collect();
         for (item, r) in items.iter().zip(results) {
             match r {
                 Ok(report) => {

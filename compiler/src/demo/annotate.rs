@@ -13,7 +13,7 @@
 
 use super::episode::Episode;
 use super::format::{check_order, DemoError, DemoTrace};
-use super::world::{resolve, DomainIndex, FxMap};
+use super::world::{resolve_with, DomainIndex, FxMap, Reuse};
 use serde::Serialize;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -60,8 +60,14 @@ struct Raw {
 }
 
 pub fn annotate_demo(ix: &DomainIndex, demo: &DemoTrace, mode: Mode) -> Result<Annotation, DemoError> {
+    annotate_demo_with(ix, demo, mode, &mut Reuse::default())
+}
+
+/// [`annotate_demo`], reusing the previous demo's world when the objects
+/// are the same (one [`Reuse`] per thread).
+pub fn annotate_demo_with(ix: &DomainIndex, demo: &DemoTrace, mode: Mode, reuse: &mut Reuse) -> Result<Annotation, DemoError> {
     check_order(demo)?;
-    let resolved = resolve(ix, demo)?;
+    let resolved = resolve_with(ix, demo, reuse)?;
     let (mut ep, calls) = Episode::new(ix, resolved);
     let mut raw: Vec<Raw> = Vec::new();
     // atom -> (value, first frame, segment) of an effect label being carried.
@@ -102,6 +108,7 @@ pub fn annotate_demo(ix: &DomainIndex, demo: &DemoTrace, mode: Mode) -> Result<A
     }
     out.labels.sort_by(|a, b| (a.start, &a.atom, a.end).cmp(&(b.start, &b.atom, b.end)));
     out.conflicts.sort_by(|a, b| (a.start, &a.atom).cmp(&(b.start, &b.atom)));
+    reuse.recycle(ep.into_world());
     Ok(out)
 }
 

@@ -10,8 +10,8 @@
 //! makes its atom unknown unless every outcome gives the atom its current
 //! value. An add wins over a delete of the same atom, as in PDDL.
 
-use super::ground::{Cond, Grounder, Lookup, Tri, Update};
-use super::world::{Call, DomainIndex, Resolved, World};
+use super::ground::{Cond, Grounder, Lookup, Tri};
+use super::world::{Call, DomainIndex, Grounded, Resolved, World};
 use serde::Serialize;
 
 /// Who set an atom's value in the map.
@@ -121,33 +121,34 @@ pub struct Episode<'a, 'd> {
     pub state: State,
     /// The segment last unrolled by [`Episode::step`] (buffers reused).
     pub last: Step,
-    conds: Vec<(u32, Cond)>,
-    updates: Vec<Update>,
+    key: Vec<u32>,
     outcome: Vec<(u32, [bool; 4])>,
 }
 
 impl<'a, 'd> Episode<'a, 'd> {
+    /// Ends the episode, giving back its world for the next demo.
+    pub fn into_world(self) -> World {
+        self.world
+    }
+
     pub fn new(ix: &'a DomainIndex<'d>, resolved: Resolved) -> (Self, Vec<Call>) {
         let mut state = State::default();
         for &(atom, value) in &resolved.init {
             state.set(atom, Some(Known { value, origin: Origin::Init }));
         }
-        (Episode { ix, world: resolved.world, state, last: Step::default(), conds: Vec::new(), updates: Vec::new(), outcome: Vec::new() }, resolved.calls)
+        (Episode { ix, world: resolved.world, state, last: Step::default(), key: Vec::new(), outcome: Vec::new() }, resolved.calls)
     }
 
     /// Unrolls segment `index`, a call of its behavior, into [`Episode::last`].
     pub fn step(&mut self, index: u32, call: &Call) {
-        let action = &self.ix.domain.actions[call.action.index()];
-        let mut g = Grounder::new(self.ix, action, &call.args);
+        let g = self.grounded(call);
         let mut step = std::mem::take(&mut self.last);
         step.literals.clear();
         step.complex.clear();
         step.effects.clear();
-
-        self.conds.clear();
-        g.preconditions(&mut self.world, &mut self.conds);
-        for (level, cond) in self.conds.drain(..) {
-            match cond {
+        let grounded = &self.world.groundings[g];
+        for (level, cond) in &grounded.conds {
+            match *cond {
                 Cond::Lit { atom, value } => {
                     let check = match self.state.get(atom) {
                         None => {
@@ -157,26 +158,42 @@ impl<'a, 'd> Episode<'a, 'd> {
                         Some(k) if k.value == value => Check::Agrees,
                         Some(k) => Check::Disagrees { found: k.value, origin: k.origin },
                     };
-                    step.literals.push(Literal { level, atom, value, check });
+                    step.literals.push(Literal { level: *level, atom, value, check });
                 }
-                other => step.complex.push(Complex { level, cond: other, value: Tri::Unknown }),
+                ref other => step.complex.push(Complex { level: *level, cond: other.clone(), value: Tri::Unknown }),
             }
         }
         for c in &mut step.complex {
             c.value = c.cond.eval(&self.state);
         }
-
-        self.updates.clear();
-        g.effects(&mut self.world, &mut self.updates);
-        self.apply(index, &mut step);
+        self.apply(g, index, &mut step);
         self.last = step;
     }
 
-    fn apply(&mut self, index: u32, step: &mut Step) {
+    /// The call's grounding in [`World::groundings`], made on first use.
+    fn grounded(&mut self, call: &Call) -> usize {
+        self.key.clear();
+        self.key.push(call.action.0);
+        self.key.extend_from_slice(&call.args);
+        if let Some(g) = self.world.grounding(&self.key) {
+            return g;
+        }
+        let action = &self.ix.domain.actions[call.action.index()];
+        let mut g = Grounder::new(self.ix, action, &call.args);
+        let mut grounded = Grounded::default();
+        g.preconditions(&mut self.world, &mut grounded.conds);
+        g.effects(&mut self.world, &mut grounded.updates);
+        let key = std::mem::take(&mut self.key);
+        let i = self.world.store_grounding(&key, grounded);
+        self.key = key;
+        i
+    }
+
+    fn apply(&mut self, grounding: usize, index: u32, step: &mut Step) {
         // Per atom: (surely added, maybe added, surely deleted, maybe deleted).
         let mut outcome = std::mem::take(&mut self.outcome);
         outcome.clear();
-        for u in &self.updates {
+        for u in &self.world.groundings[grounding].updates {
             let sure = match &u.condition {
                 None => true,
                 Some(c) => match c.eval(&self.state) {

@@ -22,10 +22,10 @@ pub mod segment;
 pub mod verify;
 pub mod world;
 
-pub use annotate::{annotate_demo, Annotation, Conflict, Label, Mode};
+pub use annotate::{annotate_demo, annotate_demo_with, Annotation, Conflict, Label, Mode};
 pub use format::{parse_demo, DemoError, DemoTrace, PrimitiveCall, Segment};
-pub use verify::{verify_demo, BehaviorStat, DemoReport, Finding, FindingKind, Tally};
-pub use world::{DomainIndex, ObjectSource};
+pub use verify::{verify_demo, verify_demo_with, BehaviorStat, DemoReport, Finding, FindingKind, Tally};
+pub use world::{DomainIndex, ObjectSource, Reuse};
 
 #[cfg(test)]
 mod tests;

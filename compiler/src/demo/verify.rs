@@ -5,7 +5,7 @@
 use super::episode::{Check, Episode, Origin};
 use super::format::{check_order, DemoError, DemoTrace, PrimitiveCall};
 use super::ground::Tri;
-use super::world::{resolve, DomainIndex, ObjectSource, World};
+use super::world::{resolve_with, DomainIndex, ObjectSource, Reuse, World};
 use crate::ir::{ActionDef, Term};
 use serde::Serialize;
 
@@ -80,8 +80,14 @@ pub struct DemoReport {
 
 /// Runs Algorithm 1 (and the primitive checks) on one demo.
 pub fn verify_demo(ix: &DomainIndex, demo: &DemoTrace, opts: &Options) -> Result<DemoReport, DemoError> {
+    verify_demo_with(ix, demo, opts, &mut Reuse::default())
+}
+
+/// [`verify_demo`], reusing the previous demo's world when the objects are
+/// the same (one [`Reuse`] per thread).
+pub fn verify_demo_with(ix: &DomainIndex, demo: &DemoTrace, opts: &Options, reuse: &mut Reuse) -> Result<DemoReport, DemoError> {
     check_order(demo)?;
-    let resolved = resolve(ix, demo)?;
+    let resolved = resolve_with(ix, demo, reuse)?;
     let (mut ep, calls) = Episode::new(ix, resolved);
     let mut findings = Vec::new();
     for (i, call) in calls.iter().enumerate() {
@@ -157,7 +163,9 @@ pub fn verify_demo(ix: &DomainIndex, demo: &DemoTrace, opts: &Options) -> Result
             o.1 = true;
         }
     }
-    Ok(DemoReport { id: demo.id.clone(), objects: ep.world.source, occurrences, findings })
+    let objects = ep.world.source;
+    reuse.recycle(ep.into_world());
+    Ok(DemoReport { id: demo.id.clone(), objects, occurrences, findings })
 }
 
 fn steps_text(prims: &[PrimitiveCall]) -> String {

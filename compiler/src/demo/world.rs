@@ -153,6 +153,45 @@ pub struct World {
     long: FxMap<Box<[u32]>, u32>,
     /// Objects per quantified type union, computed once per demo.
     by_type: Vec<(Vec<TypeId>, Vec<u32>)>,
+    /// Behaviors grounded with given arguments, by `[action, args...]`:
+    /// a world is reused across demos with the same objects (see
+    /// [`Reuse`]), and so are its groundings.
+    grounded: FxMap<u128, usize>,
+    grounded_long: FxMap<Box<[u32]>, usize>,
+    pub groundings: Vec<Grounded>,
+}
+
+/// A behavior grounded with one list of arguments: its precondition
+/// conjuncts (with levels) and its effects.
+#[derive(Clone, Debug, Default)]
+pub struct Grounded {
+    pub conds: Vec<(u32, super::ground::Cond)>,
+    pub updates: Vec<super::ground::Update>,
+}
+
+/// Groundings kept per world before the cache is emptied (bounds memory on
+/// huge object sets).
+const MAX_GROUNDINGS: usize = 1 << 16;
+
+/// What one thread keeps from one demo to the next: the last world (its
+/// objects, atoms and groundings) and its init atoms, reused when the next
+/// demo has the same objects (and init). Results do not depend on it.
+#[derive(Default)]
+pub struct Reuse {
+    world: Option<World>,
+    /// The `objects` the world was built from (`None`: from the problem).
+    objects: Option<Vec<(String, String)>>,
+    init_texts: Vec<String>,
+    init: Vec<(u32, bool)>,
+}
+
+impl Reuse {
+    /// Hands a world back after its demo, for the next one.
+    pub fn recycle(&mut self, world: World) {
+        if world.source != ObjectSource::Inferred {
+            self.world = Some(world);
+        }
+    }
 }
 
 /// The demo resolved against the domain.
@@ -165,7 +204,7 @@ pub struct Resolved {
 
 impl World {
     fn new(source: ObjectSource) -> Self {
-        let mut w = World { names: Vec::new(), types: Vec::new(), source, index: FxMap::default(), constants: Vec::new(), arena: Vec::with_capacity(512), offsets: Vec::with_capacity(160), packed: FxMap::with_capacity_and_hasher(128, Default::default()), long: FxMap::default(), by_type: Vec::new() };
+        let mut w = World { names: Vec::new(), types: Vec::new(), source, index: FxMap::default(), constants: Vec::new(), arena: Vec::with_capacity(512), offsets: Vec::with_capacity(160), packed: FxMap::with_capacity_and_hasher(128, Default::default()), long: FxMap::default(), by_type: Vec::new(), grounded: FxMap::default(), grounded_long: FxMap::default(), groundings: Vec::new() };
         w.offsets.push(0);
         w
     }
@@ -230,6 +269,29 @@ impl World {
         a
     }
 
+    /// The index in [`World::groundings`] of `action` with `args`, if grounded.
+    pub fn grounding(&self, key: &[u32]) -> Option<usize> {
+        match pack(key) {
+            Some(p) => self.grounded.get(&p).copied(),
+            None => self.grounded_long.get(key).copied(),
+        }
+    }
+
+    pub fn store_grounding(&mut self, key: &[u32], g: Grounded) -> usize {
+        if self.groundings.len() >= MAX_GROUNDINGS {
+            self.groundings.clear();
+            self.grounded.clear();
+            self.grounded_long.clear();
+        }
+        let i = self.groundings.len();
+        self.groundings.push(g);
+        match pack(key) {
+            Some(p) => self.grounded.insert(p, i),
+            None => self.grounded_long.insert(key.into(), i),
+        };
+        i
+    }
+
     fn key(&self, atom: u32) -> &[u32] {
         let a = atom as usize;
         &self.arena[self.offsets[a] as usize..self.offsets[a + 1] as usize]
@@ -272,9 +334,29 @@ fn pack(key: &[u32]) -> Option<u128> {
 
 /// Resolves a demo's objects, segments and init atoms against the domain.
 pub fn resolve(ix: &DomainIndex, demo: &DemoTrace) -> Result<Resolved, DemoError> {
+    resolve_with(ix, demo, &mut Reuse::default())
+}
+
+/// [`resolve`], starting from the world of the previous demo when it has
+/// the same objects.
+pub fn resolve_with(ix: &DomainIndex, demo: &DemoTrace, reuse: &mut Reuse) -> Result<Resolved, DemoError> {
     let domain = ix.domain;
-    let mut world = match (&demo.objects, &ix.problem_objects) {
-        (Some(objects), _) => {
+    let same = match (&demo.objects, &reuse.objects, &reuse.world) {
+        (_, _, None) => false,
+        (Some(objects), Some(prev), Some(_)) => objects.len() == prev.len() && objects.iter().zip(prev).all(|((a, b), (c, d))| a == c && b == d),
+        (None, None, Some(w)) => w.source == ObjectSource::Problem && ix.problem_objects.is_some(),
+        _ => false,
+    };
+    let reused = if same { reuse.world.take() } else { None };
+    let fresh = reused.is_none();
+    if fresh {
+        reuse.world = None;
+        reuse.init_texts.clear();
+        reuse.objects = demo.objects.as_ref().map(|o| o.iter().map(|(a, b)| (a.clone(), b.clone())).collect());
+    }
+    let mut world = match (reused, &demo.objects, &ix.problem_objects) {
+        (Some(w), _, _) => w,
+        (None, Some(objects), _) => {
             let mut w = World::new(ObjectSource::Demo);
             for (name, ty) in objects {
                 let Some(&t) = ix.type_names.get(ty.as_str()).or_else(|| ix.type_names.get(&ty.to_ascii_lowercase())) else {
@@ -289,17 +371,19 @@ pub fn resolve(ix: &DomainIndex, demo: &DemoTrace) -> Result<Resolved, DemoError
             }
             w
         }
-        (None, Some(objects)) => {
+        (None, None, Some(objects)) => {
             let mut w = World::new(ObjectSource::Problem);
             for (name, types) in objects {
                 w.add(name, types);
             }
             w
         }
-        (None, None) => World::new(ObjectSource::Inferred),
+        (None, None, None) => World::new(ObjectSource::Inferred),
     };
     let closed = world.source != ObjectSource::Inferred;
-    world.constants = domain.constants.iter().map(|c| world.add(domain.name_of(c.name), &c.types)).collect();
+    if fresh {
+        world.constants = domain.constants.iter().map(|c| world.add(domain.name_of(c.name), &c.types)).collect();
+    }
 
     let mut calls = Vec::with_capacity(demo.segments.len());
     for (i, seg) in demo.segments.iter().enumerate() {
@@ -332,6 +416,9 @@ pub fn resolve(ix: &DomainIndex, demo: &DemoTrace) -> Result<Resolved, DemoError
         calls.push(Call { action, args });
     }
 
+    if !fresh && reuse.init_texts == demo.init {
+        return Ok(Resolved { world, calls, init: reuse.init.clone() });
+    }
     let mut init = Vec::with_capacity(demo.init.len());
     let mut key = Vec::new();
     for (i, text) in demo.init.iter().enumerate() {
@@ -357,6 +444,10 @@ pub fn resolve(ix: &DomainIndex, demo: &DemoTrace) -> Result<Resolved, DemoError
         }
         let a = world.atom(&key);
         init.push((a, atom.positive));
+    }
+    if closed {
+        reuse.init_texts.clone_from(&demo.init);
+        reuse.init.clone_from(&init);
     }
     Ok(Resolved { world, calls, init })
 }
