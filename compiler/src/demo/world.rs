@@ -398,18 +398,18 @@ pub fn resolve_with(ix: &DomainIndex, demo: &DemoTrace, reuse: &mut Reuse) -> Re
         }
         let mut args = Vec::with_capacity(params.len());
         for (k, (name, p)) in seg.args.iter().zip(params).enumerate() {
-            let field = format!("segments[{i}].args[{k}]");
+            let field = || format!("segments[{i}].args[{k}]");
             let o = if closed {
                 match world.object(name) {
                     Some(o) => o,
-                    None => return Err(unknown_object(&world, field, name)),
+                    None => return Err(unknown_object(&world, field(), name)),
                 }
             } else {
                 world.add(name, &p.types)
             };
             if !world.types[o as usize].iter().any(|&t| p.types.iter().any(|&u| ix.types.is_subtype(t, u))) {
                 let want: Vec<&str> = p.types.iter().map(|t| domain.name_of(domain.types[t.index()].name)).collect();
-                return Err(DemoError::new(field, format!("`{name}` is not of the type of parameter `{}`", domain.name_of(p.name))).expected(format!("an object of type {}", want.join(" or "))));
+                return Err(DemoError::new(field(), format!("`{name}` is not of the type of parameter `{}`", domain.name_of(p.name))).expected(format!("an object of type {}", want.join(" or "))));
             }
             args.push(o);
         }
@@ -422,12 +422,12 @@ pub fn resolve_with(ix: &DomainIndex, demo: &DemoTrace, reuse: &mut Reuse) -> Re
     let mut init = Vec::with_capacity(demo.init.len());
     let mut key = Vec::new();
     for (i, text) in demo.init.iter().enumerate() {
-        let field = format!("init[{i}]");
-        let atom = parse_atom_text(text).map_err(|m| DemoError::new(field.clone(), m).expected("an atom such as \"(is-on red-block table)\""))?;
-        let Some(pred) = ix.predicate(atom.predicate) else { return Err(ix.unknown_predicate(field, atom.predicate)) };
+        let field = || format!("init[{i}]");
+        let atom = parse_atom_text(text).map_err(|m| DemoError::new(field(), m).expected("an atom such as \"(is-on red-block table)\""))?;
+        let Some(pred) = ix.predicate(atom.predicate) else { return Err(ix.unknown_predicate(field(), atom.predicate)) };
         let def = &domain.predicates[pred.index()];
         if def.params.len() != atom.args.len() {
-            return Err(DemoError::new(field, format!("`{}` takes {} arguments but {} were given", atom.predicate, def.params.len(), atom.args.len())));
+            return Err(DemoError::new(field(), format!("`{}` takes {} arguments but {} were given", atom.predicate, def.params.len(), atom.args.len())));
         }
         key.clear();
         key.push(pred.0);
@@ -435,7 +435,7 @@ pub fn resolve_with(ix: &DomainIndex, demo: &DemoTrace, reuse: &mut Reuse) -> Re
             let o = if closed {
                 match world.object(name) {
                     Some(o) => o,
-                    None => return Err(unknown_object(&world, field, name)),
+                    None => return Err(unknown_object(&world, field(), name)),
                 }
             } else {
                 world.add(name, &p.types)
