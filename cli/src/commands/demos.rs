@@ -17,6 +17,8 @@ use std::path::{Path, PathBuf};
 pub const BATCH: usize = 4096;
 
 pub struct Loaded {
+    /// The domain's text, for source context in messages.
+    pub files: Files,
     pub domain: Domain,
     pub problem: Option<Problem>,
 }
@@ -48,7 +50,7 @@ pub fn load(domain: &Path, problem: Option<&Path>, io: &mut Io) -> Result<Loaded
         let _ = writeln!(io.err, "error: the problem file defines no problem");
         return Err(EXIT_USAGE);
     }
-    Ok(Loaded { domain, problem })
+    Ok(Loaded { files, domain, problem })
 }
 
 /// One demo's text and where it came from.

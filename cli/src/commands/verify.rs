@@ -10,7 +10,7 @@ use super::demos::{self, Bad, Batch};
 use super::{EXIT_ERRORS, EXIT_OK};
 use crate::{Format, Io};
 use bladec_compiler::demo::verify::Options;
-use bladec_compiler::demo::{parse_demo, verify_demo_with, DomainIndex, Finding, ObjectSource, Reuse, Tally};
+use bladec_compiler::demo::{parse_demo, verify_demo_with, BehaviorStat, DomainIndex, Finding, ObjectSource, Reuse, Tally};
 use rayon::prelude::*;
 use std::path::PathBuf;
 
@@ -25,6 +25,43 @@ pub struct VerifyOptions {
     /// Findings printed in human output (all are in JSON).
     pub max_findings: usize,
     pub progress: bool,
+}
+
+/// Shows, with ariadne, the precondition literal of a behavior to
+/// regenerate that its first finding is about (found by predicate).
+fn context(files: &crate::files::Files, ix: &DomainIndex, b: &BehaviorStat, f: &Finding, io: &mut Io) {
+    use ariadne::{Config, IndexType, Label, Report, ReportKind};
+    use bladec_compiler::ir::{Formula, FormulaKind};
+    let Some(action) = ix.action(&b.name).map(|a| &ix.domain.actions[a.index()]) else { return };
+    let Some(formula) = f.level.and_then(|l| action.precondition(l)) else { return };
+    let pred = f.literal.trim_start_matches("(not ").trim_start_matches('(').split([' ', ')']).next().unwrap_or("");
+    fn find(f: &Formula, pred: Option<bladec_compiler::ir::PredId>) -> Option<bladec_compiler::Span> {
+        match &f.kind {
+            FormulaKind::Atom { atom } if Some(atom.predicate) == pred => Some(atom.span),
+            FormulaKind::And { args } | FormulaKind::Or { args } => args.iter().find_map(|a| find(a, pred)),
+            FormulaKind::Not { arg } => find(arg, pred),
+            FormulaKind::Imply { premise, conclusion } => find(premise, pred).or_else(|| find(conclusion, pred)),
+            FormulaKind::Exists { body, .. } | FormulaKind::Forall { body, .. } => find(body, pred),
+            _ => None,
+        }
+    }
+    let span = find(formula, ix.predicate(pred)).unwrap_or(formula.span);
+    let file = files.get(span.file);
+    let range = (span.start as usize).min(file.text.len())..(span.end as usize).min(file.text.len());
+    let by = match f.set_by_segment {
+        Some(s) => format!(", set by segment {s}"),
+        None if f.set_by == Some("init") => ", set by the demo's init".to_string(),
+        None => String::new(),
+    };
+    let label = format!("{} of {} occurrences fail; e.g. demo {} segment {} needs {}, which is false there{by}", b.erroneous, b.occurrences, f.demo, f.segment, f.literal);
+    let report = Report::build(ReportKind::Warning, (file.path.clone(), range.clone()))
+        .with_config(Config::default().with_color(false).with_index_type(IndexType::Byte))
+        .with_message(format!("`{}` disagrees with the demos (error rate {:.3})", b.name, b.error_rate))
+        .with_label(Label::new((file.path.clone(), range)).with_message(label))
+        .with_help("regenerate this behavior's description, or fix the literal")
+        .finish();
+    let _ = writeln!(io.out);
+    let _ = report.write(ariadne::sources(files.iter().map(|(_, f)| (f.path.clone(), f.text.clone()))), &mut *io.out);
 }
 
 pub fn run(o: &VerifyOptions, io: &mut Io) -> u8 {
@@ -116,6 +153,11 @@ pub fn run(o: &VerifyOptions, io: &mut Io) -> u8 {
                 let _ = writeln!(io.out, "\nSkipped {} malformed demo{} (reported above)", skipped.len(), if skipped.len() == 1 { "" } else { "s" });
             }
             let regen: Vec<&str> = behaviors.iter().filter(|b| b.regenerate).map(|b| b.name.as_str()).collect();
+            for b in behaviors.iter().filter(|b| b.regenerate) {
+                if let Some(f) = findings.iter().find(|f| f.behavior == b.name && f.level.is_some()) {
+                    context(&loaded.files, &ix, b, f, io);
+                }
+            }
             if regen.is_empty() {
                 let _ = writeln!(io.out, "\nNo behavior needs regenerating.");
             } else {
