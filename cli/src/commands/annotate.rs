@@ -171,12 +171,38 @@ fn write_rows(out: &mut Vec<u8>, demo: &str, ann: &Annotation, format: LabelForm
         LabelFormat::Csv => csv_field(demo),
     };
     let mut n = 0;
+    let mut digits = Digits([0; 10]);
     let mut row = |atom: &str, value: bool, start: u32, end: u32| {
         n += 1;
-        let _ = match format {
-            LabelFormat::Jsonl => writeln!(out, "{{\"demo\":{demo_field},\"atom\":{},\"value\":{value},\"start\":{start},\"end\":{end}}}", json_str(atom)),
-            LabelFormat::Csv => writeln!(out, "{demo_field},{},{value},{start},{end}", csv_field(atom)),
-        };
+        // Built by hand: `write!` per row dominated annotation time.
+        let v: &[u8] = if value { b"true" } else { b"false" };
+        match format {
+            LabelFormat::Jsonl => {
+                out.extend_from_slice(b"{\"demo\":");
+                out.extend_from_slice(demo_field.as_bytes());
+                out.extend_from_slice(b",\"atom\":");
+                out.extend_from_slice(json_str(atom).as_bytes());
+                out.extend_from_slice(b",\"value\":");
+                out.extend_from_slice(v);
+                out.extend_from_slice(b",\"start\":");
+                out.extend_from_slice(digits.of(start));
+                out.extend_from_slice(b",\"end\":");
+                out.extend_from_slice(digits.of(end));
+                out.extend_from_slice(b"}\n");
+            }
+            LabelFormat::Csv => {
+                out.extend_from_slice(demo_field.as_bytes());
+                out.push(b',');
+                out.extend_from_slice(csv_field(atom).as_bytes());
+                out.push(b',');
+                out.extend_from_slice(v);
+                out.push(b',');
+                out.extend_from_slice(digits.of(start));
+                out.push(b',');
+                out.extend_from_slice(digits.of(end));
+                out.push(b'\n');
+            }
+        }
     };
     if per_frame {
         // Frame by frame, atoms in order within a frame.
@@ -193,6 +219,23 @@ fn write_rows(out: &mut Vec<u8>, demo: &str, ann: &Annotation, format: LabelForm
     n
 }
 
+/// Decimal digits of a frame number, without allocating.
+struct Digits([u8; 10]);
+
+impl Digits {
+    fn of(&mut self, mut n: u32) -> &[u8] {
+        let mut i = self.0.len();
+        loop {
+            i -= 1;
+            self.0[i] = b'0' + (n % 10) as u8;
+            n /= 10;
+            if n == 0 {
+                return &self.0[i..];
+            }
+        }
+    }
+}
+
 /// A JSON string; atoms are almost always plain names, so skip serde then.
 fn json_str(s: &str) -> String {
     if s.bytes().any(|b| b == b'"' || b == b'\\' || b < 0x20) {
@@ -207,5 +250,22 @@ fn csv_field(s: &str) -> String {
         format!("\"{}\"", s.replace('"', "\"\""))
     } else {
         s.to_string()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn digits_and_escaping() {
+        let mut d = Digits([0; 10]);
+        for n in [0u32, 7, 10, 123, u32::MAX] {
+            assert_eq!(d.of(n), n.to_string().as_bytes());
+        }
+        assert_eq!(json_str("(p a)"), "\"(p a)\"");
+        assert_eq!(json_str("(p \"a\")"), "\"(p \\\"a\\\")\"");
+        assert_eq!(csv_field("(p a,b)"), "\"(p a,b)\"");
+        assert_eq!(csv_field("x"), "x");
     }
 }

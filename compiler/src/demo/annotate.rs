@@ -115,6 +115,21 @@ pub fn annotate_demo_with(ix: &DomainIndex, demo: &DemoTrace, mode: Mode, reuse:
 /// Splits one atom's intervals at every boundary, drops the pieces labelled
 /// both ways, and merges what remains into maximal runs.
 fn resolve_atom(atom: &str, group: &[Raw], out: &mut Annotation) {
+    // The common case: one value throughout; merge the (sorted) intervals.
+    if group.iter().all(|r| r.value == group[0].value) {
+        let value = group[0].value;
+        let (mut start, mut end) = (group[0].start, group[0].end);
+        for r in &group[1..] {
+            if r.start <= end + 1 {
+                end = end.max(r.end);
+            } else {
+                out.labels.push(Label { atom: atom.to_string(), value, start, end });
+                (start, end) = (r.start, r.end);
+            }
+        }
+        out.labels.push(Label { atom: atom.to_string(), value, start, end });
+        return;
+    }
     let mut cuts: Vec<u32> = group.iter().flat_map(|r| [r.start, r.end + 1]).collect();
     cuts.sort_unstable();
     cuts.dedup();
@@ -122,14 +137,18 @@ fn resolve_atom(atom: &str, group: &[Raw], out: &mut Annotation) {
     let mut pieces: Vec<(u32, u32, Option<bool>, Vec<u32>)> = Vec::new();
     for w in cuts.windows(2) {
         let (lo, hi) = (w[0], w[1] - 1);
-        let covering: Vec<&Raw> = group.iter().filter(|r| r.start <= lo && hi <= r.end).collect();
-        if covering.is_empty() {
+        let covers = |r: &&Raw| r.start <= lo && hi <= r.end;
+        let (mut t, mut f, mut any) = (false, false, false);
+        for r in group.iter().filter(covers) {
+            any = true;
+            t |= r.value;
+            f |= !r.value;
+        }
+        if !any {
             continue;
         }
-        let t = covering.iter().any(|r| r.value);
-        let f = covering.iter().any(|r| !r.value);
         let value = if t && f { None } else { Some(t) };
-        let mut segs: Vec<u32> = if value.is_none() { covering.iter().map(|r| r.segment).collect() } else { Vec::new() };
+        let mut segs: Vec<u32> = if value.is_none() { group.iter().filter(covers).map(|r| r.segment).collect() } else { Vec::new() };
         segs.sort_unstable();
         segs.dedup();
         match pieces.last_mut() {
