@@ -110,7 +110,8 @@ impl<'d> DomainIndex<'d> {
     }
 
     fn unknown_action(&self, field: String, name: &str) -> DemoError {
-        let names: Vec<&str> = self.actions.keys().map(String::as_str).collect();
+        let mut names: Vec<&str> = self.actions.keys().map(String::as_str).collect();
+        names.sort_unstable(); // a deterministic choice among equally close names
         let mut e = DemoError::new(field, format!("the domain has no behavior `{name}`")).expected("the name of a behavior of the domain");
         if let Some(c) = closest(name, names.iter().copied()) {
             e = e.hint(format!("did you mean `{c}`?"));
@@ -119,7 +120,8 @@ impl<'d> DomainIndex<'d> {
     }
 
     fn unknown_predicate(&self, field: String, name: &str) -> DemoError {
-        let names: Vec<&str> = self.predicates.keys().map(String::as_str).collect();
+        let mut names: Vec<&str> = self.predicates.keys().map(String::as_str).collect();
+        names.sort_unstable();
         let mut e = DemoError::new(field, format!("the domain has no predicate `{name}`")).expected("an atom over a predicate of the domain");
         if let Some(c) = closest(name, names.iter().copied()) {
             e = e.hint(format!("did you mean `{c}`?"));
@@ -360,7 +362,8 @@ pub fn resolve_with(ix: &DomainIndex, demo: &DemoTrace, reuse: &mut Reuse) -> Re
             let mut w = World::new(ObjectSource::Demo);
             for (name, ty) in objects {
                 let Some(&t) = ix.type_names.get(ty.as_str()).or_else(|| ix.type_names.get(&ty.to_ascii_lowercase())) else {
-                    let names: Vec<&str> = ix.type_names.keys().map(String::as_str).collect();
+                    let mut names: Vec<&str> = ix.type_names.keys().map(String::as_str).collect();
+                    names.sort_unstable();
                     let mut e = DemoError::new(format!("objects.{name}"), format!("the domain has no type `{ty}`")).expected("a type of the domain");
                     if let Some(c) = closest(ty, names.iter().copied()) {
                         e = e.hint(format!("did you mean `{c}`?"));
