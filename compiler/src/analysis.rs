@@ -13,7 +13,7 @@ pub struct Input<'a> {
     pub text: &'a str,
 }
 
-#[derive(Debug, Default)]
+#[derive(Debug, Default, PartialEq)]
 pub struct Analysis {
     pub domain: Option<Domain>,
     pub problems: Vec<Problem>,
@@ -34,12 +34,31 @@ impl Analysis {
 /// Checks `domain` (a file whose first definition is a domain; problems in
 /// the same file are checked too) and every problem file against it.
 pub fn check(domain_input: Input, problems: &[Input]) -> Analysis {
+    let domain_parsed = parse(domain_input.file, domain_input.text);
+    let problems_parsed: Vec<_> = problems.iter().map(|i| (i.file, parse(i.file, i.text))).collect();
+    let problem_inputs: Vec<ParsedInput> =
+        problems_parsed.iter().map(|(file, p)| ParsedInput { file: *file, documents: &p.documents, diagnostics: &p.diagnostics }).collect();
+    check_parsed(ParsedInput { file: domain_input.file, documents: &domain_parsed.documents, diagnostics: &domain_parsed.diagnostics }, &problem_inputs)
+}
+
+/// One file already parsed: what [`check_parsed`] takes, so that a caller
+/// that caches parses (the incremental database of the LSP) checks exactly
+/// as `bladec check` does without parsing again.
+#[derive(Clone, Copy, Debug)]
+pub struct ParsedInput<'a> {
+    pub file: FileId,
+    pub documents: &'a [Document],
+    /// The parser's diagnostics for this file (copied into the result).
+    pub diagnostics: &'a [Diagnostic],
+}
+
+/// [`check`] on parsed files.
+pub fn check_parsed(domain_input: ParsedInput, problems: &[ParsedInput]) -> Analysis {
     let mut diags = Vec::new();
-    let parsed = parse(domain_input.file, domain_input.text);
-    diags.extend(parsed.diagnostics);
+    diags.extend_from_slice(domain_input.diagnostics);
     let mut domain_ast = None;
     let mut problem_asts = Vec::new();
-    for doc in parsed.documents {
+    for doc in domain_input.documents {
         match doc {
             Document::Domain(d) if domain_ast.is_none() => domain_ast = Some(d),
             Document::Domain(d) => diags.push(
@@ -62,14 +81,13 @@ pub fn check(domain_input: Input, problems: &[Input]) -> Analysis {
         }
         return finish(None, vec![], diags);
     };
-    let lowered = domain::lower(&domain_ast, stdlib::builtin_ast(), &mut diags);
+    let lowered = domain::lower(domain_ast, stdlib::builtin_ast(), &mut diags);
     let mut uses = lowered.pred_uses;
     let domain = lowered.domain;
     for input in problems {
-        let parsed = parse(input.file, input.text);
-        diags.extend(parsed.diagnostics);
+        diags.extend_from_slice(input.diagnostics);
         let mut found = false;
-        for doc in parsed.documents {
+        for doc in input.documents {
             match doc {
                 Document::Problem(p) => {
                     found = true;

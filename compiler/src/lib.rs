@@ -8,9 +8,13 @@
 //! `stdlib` (the primitive library), `types` (hierarchy), `resolve` (terms,
 //! atoms, formulas, effects), `body` (primitive sequences), `domain` and
 //! `problem` (lowering), `lints` (whole-domain checks), `ir` (the output).
+//! `db` holds the same pipeline as incremental salsa queries keyed by file
+//! (what the language server runs; `bladec check` runs [`check`] directly,
+//! and both end in [`check_parsed`], so they agree).
 
 mod analysis;
 mod body;
+pub mod db;
 mod domain;
 pub mod deps;
 pub mod fmt;
@@ -22,7 +26,7 @@ mod resolve;
 pub mod stdlib;
 pub mod types;
 
-pub use analysis::{check, Analysis, Input};
+pub use analysis::{check, check_parsed, Analysis, Input, ParsedInput};
 pub use bladec_grammar::{Code, Diagnostic, FileId, Severity, Span};
 pub use body::shape_text;
 pub use domain::KNOWN_REQUIREMENTS;
