@@ -159,6 +159,12 @@ enum Command {
         #[arg(long)]
         all_levels: bool,
     },
+    /// Run the language server on standard input and output (for editors).
+    Lsp {
+        /// Accepted for clients that pass it; stdio is the only transport.
+        #[arg(long)]
+        stdio: bool,
+    },
     /// Explain a diagnostic code, or list all codes.
     Explain {
         /// A code such as E0101.
@@ -210,5 +216,12 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>, io: &mut
         Command::Ground { domain, problem, verbose, all_levels } => commands::plan::ground_cmd(&domain, &problem, verbose, all_levels, io),
         Command::Validate { domain, problem, plan, format, all_levels } => commands::validate::run(&domain, &problem, &plan, format, all_levels, io),
         Command::Explain { code } => commands::explain::run(code.as_deref(), io),
+        Command::Lsp { stdio: _ } => match bladec_lsp::run_stdio(io.out) {
+            Ok(()) => commands::EXIT_OK,
+            Err(e) => {
+                let _ = writeln!(io.err, "error: the language server stopped: {e}");
+                commands::EXIT_USAGE
+            }
+        },
     }
 }

@@ -1,0 +1,30 @@
+//! `bladec-lsp`: the language server behind `bladec lsp`. It is the only
+//! crate that knows LSP and JSON-RPC; everything it shows comes from the
+//! compiler's incremental database (`bladec_compiler::db`), so the editor
+//! and `bladec check` agree. It depends on `bladec-grammar` and
+//! `bladec-compiler` (never on the CLI or the planner).
+//!
+//! The server is synchronous (`lsp-server`, as rust-analyzer): one loop
+//! reads a message, answers it from the database and goes on; every request
+//! runs under `catch_unwind`, so a bug in one answer is logged and answered
+//! with an error instead of killing the session.
+//!
+//! Modules: `server` (state, loop, dispatch), `world` (the files and the
+//! database queries the features read), `lines` (UTF-16 positions),
+//! `symbols` (name occurrences), then one module per feature: `diagnostics`,
+//! `nav` (definition, references, rename), `hover`, `complete`, `outline`,
+//! `tokens` (semantic highlighting), `actions` (quick fixes).
+
+mod actions;
+mod complete;
+mod diagnostics;
+mod hover;
+pub mod lines;
+mod nav;
+mod outline;
+mod server;
+pub mod symbols;
+mod tokens;
+mod world;
+
+pub use server::{run_stdio, serve};

@@ -1,0 +1,525 @@
+//! The server: initialization, the message loop, document sync and the
+//! dispatch of requests to the feature modules.
+
+use crate::world::{Idx, World};
+use crate::{actions, complete, diagnostics, hover, nav, outline, tokens};
+use bladec_compiler::fmt::{format_file, FormatOptions};
+use lsp_server::{ErrorCode, Message, Notification, Request, Response};
+use lsp_types::notification::Notification as _;
+use lsp_types::request::Request as _;
+use lsp_types::*;
+use serde_json::Value;
+use std::collections::HashMap;
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::io::{BufRead, Write};
+use std::path::Path;
+
+/// Files bigger than this on disk are not loaded from the workspace scan.
+const MAX_FILE_BYTES: u64 = 8 << 20;
+/// At most this many files are loaded from the workspace folders.
+const MAX_FILES: usize = 5000;
+
+struct Failure {
+    code: i32,
+    message: String,
+}
+
+impl Failure {
+    fn invalid(message: impl Into<String>) -> Self {
+        Failure {
+            code: ErrorCode::InvalidParams as i32,
+            message: message.into(),
+        }
+    }
+}
+
+type Answer = Result<Value, Failure>;
+
+pub struct Server {
+    world: World,
+    /// Messages to send once the current one is handled.
+    outbox: Vec<Message>,
+    /// The diagnostics last sent for each open file.
+    published: HashMap<Idx, Vec<Diagnostic>>,
+    snippets: bool,
+    /// Lets tests trigger a panic inside a request (`bladec/crash`).
+    allow_crash: bool,
+}
+
+fn capabilities() -> ServerCapabilities {
+    ServerCapabilities {
+        text_document_sync: Some(TextDocumentSyncCapability::Options(
+            TextDocumentSyncOptions {
+                open_close: Some(true),
+                change: Some(TextDocumentSyncKind::INCREMENTAL),
+                save: Some(TextDocumentSyncSaveOptions::Supported(true)),
+                ..TextDocumentSyncOptions::default()
+            },
+        )),
+        hover_provider: Some(HoverProviderCapability::Simple(true)),
+        definition_provider: Some(OneOf::Left(true)),
+        references_provider: Some(OneOf::Left(true)),
+        rename_provider: Some(OneOf::Right(RenameOptions {
+            prepare_provider: Some(true),
+            work_done_progress_options: WorkDoneProgressOptions::default(),
+        })),
+        completion_provider: Some(CompletionOptions {
+            trigger_characters: Some(vec!["(".into(), ":".into(), "?".into(), "-".into()]),
+            ..CompletionOptions::default()
+        }),
+        document_symbol_provider: Some(OneOf::Left(true)),
+        document_formatting_provider: Some(OneOf::Left(true)),
+        code_action_provider: Some(CodeActionProviderCapability::Simple(true)),
+        semantic_tokens_provider: Some(SemanticTokensServerCapabilities::SemanticTokensOptions(
+            SemanticTokensOptions {
+                legend: tokens::legend(),
+                full: Some(SemanticTokensFullOptions::Bool(true)),
+                range: None,
+                work_done_progress_options: WorkDoneProgressOptions::default(),
+            },
+        )),
+        ..ServerCapabilities::default()
+    }
+}
+
+/// Serves one client over standard input, writing to `output` (the
+/// caller's standard output) until `exit`.
+pub fn run_stdio(output: &mut dyn Write) -> Result<(), String> {
+    let stdin = std::io::stdin();
+    let mut input = stdin.lock();
+    serve(&mut input, output)
+}
+
+/// Serves one client: reads JSON-RPC messages (Content-Length framing)
+/// from `input` and answers on `output`, on the calling thread. Returns at
+/// `exit` or at the end of the input.
+pub fn serve(input: &mut dyn BufRead, output: &mut dyn Write) -> Result<(), String> {
+    let mut server: Option<Server> = None;
+    let mut shut_down = false;
+    loop {
+        let msg = match Message::read(&mut &mut *input) {
+            Ok(Some(m)) => m,
+            Ok(None) => return Ok(()),
+            Err(e) => return Err(format!("cannot read a message: {e}")),
+        };
+        let mut outbox = Vec::new();
+        match (msg, server.as_mut()) {
+            (Message::Notification(n), _) if n.method == notification::Exit::METHOD => return Ok(()),
+            (Message::Request(req), None) if req.method == request::Initialize::METHOD => match serde_json::from_value::<InitializeParams>(req.params) {
+                Ok(init) => {
+                    let result = InitializeResult {
+                        capabilities: capabilities(),
+                        server_info: Some(ServerInfo { name: "bladec".to_string(), version: Some(env!("CARGO_PKG_VERSION").to_string()) }),
+                    };
+                    outbox.push(Response::new_ok(req.id, result).into());
+                    let mut s = Server::new(&init);
+                    s.scan(&init);
+                    outbox.append(&mut s.outbox);
+                    server = Some(s);
+                }
+                Err(e) => outbox.push(Response::new_err(req.id, ErrorCode::InvalidParams as i32, format!("bad initialize parameters: {e}")).into()),
+            },
+            (Message::Request(req), None) => {
+                outbox.push(Response::new_err(req.id, ErrorCode::ServerNotInitialized as i32, "the server is not initialized yet".to_string()).into())
+            }
+            (Message::Request(req), Some(_)) if shut_down => {
+                outbox.push(Response::new_err(req.id, ErrorCode::InvalidRequest as i32, "the server is shutting down".to_string()).into())
+            }
+            (Message::Request(req), Some(_)) if req.method == request::Shutdown::METHOD => {
+                shut_down = true;
+                outbox.push(Response::new_ok(req.id, ()).into());
+            }
+            (Message::Request(req), Some(s)) => {
+                s.request(req);
+                outbox.append(&mut s.outbox);
+            }
+            (Message::Notification(n), Some(s)) if !shut_down => {
+                s.notification(n);
+                outbox.append(&mut s.outbox);
+            }
+            (Message::Notification(_) | Message::Response(_), _) => {}
+        }
+        for m in outbox {
+            m.write(&mut &mut *output).map_err(|e| format!("cannot write a message: {e}"))?;
+        }
+        output.flush().map_err(|e| format!("cannot write a message: {e}"))?;
+    }
+}
+
+fn panic_text(p: &(dyn std::any::Any + Send)) -> String {
+    p.downcast_ref::<&str>()
+        .map(|s| s.to_string())
+        .or_else(|| p.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "panic".to_string())
+}
+
+fn params<P: serde::de::DeserializeOwned>(v: Value) -> Result<P, Failure> {
+    serde_json::from_value(v).map_err(|e| Failure::invalid(format!("bad parameters: {e}")))
+}
+
+fn to_value(v: impl serde::Serialize) -> Answer {
+    serde_json::to_value(v).map_err(|e| Failure {
+        code: ErrorCode::InternalError as i32,
+        message: e.to_string(),
+    })
+}
+
+/// `.bpddl` and `.pddl` files under `dir`, depth-first, skipping hidden and build folders.
+fn collect(dir: &Path, out: &mut Vec<std::path::PathBuf>, depth: usize) {
+    if depth > 12 || out.len() >= MAX_FILES {
+        return;
+    }
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    let mut entries: Vec<_> = entries.flatten().map(|e| e.path()).collect();
+    entries.sort();
+    for p in entries {
+        let name = p.file_name().and_then(|n| n.to_str()).unwrap_or("");
+        if name.starts_with('.') || name == "target" || name == "node_modules" {
+            continue;
+        }
+        if p.is_dir() {
+            collect(&p, out, depth + 1);
+        } else if matches!(
+            p.extension().and_then(|e| e.to_str()),
+            Some("bpddl" | "pddl")
+        ) && out.len() < MAX_FILES
+        {
+            out.push(p);
+        }
+    }
+}
+
+fn read_small(path: &Path) -> Option<String> {
+    let meta = std::fs::metadata(path).ok()?;
+    if meta.len() > MAX_FILE_BYTES {
+        return None;
+    }
+    String::from_utf8(std::fs::read(path).ok()?).ok()
+}
+
+impl Server {
+    fn new(init: &InitializeParams) -> Self {
+        let snippets = init
+            .capabilities
+            .text_document
+            .as_ref()
+            .and_then(|t| t.completion.as_ref())
+            .and_then(|c| c.completion_item.as_ref())
+            .and_then(|i| i.snippet_support)
+            .unwrap_or(false);
+        Server {
+            world: World::new(),
+            outbox: Vec::new(),
+            published: HashMap::new(),
+            snippets,
+            allow_crash: std::env::var_os("BLADEC_LSP_ALLOW_CRASH").is_some(),
+        }
+    }
+
+    /// Loads the domain and problem files of the workspace folders, so a
+    /// problem finds its domain without the domain being open.
+    #[allow(deprecated)] // root_uri: older clients send only that
+    fn scan(&mut self, init: &InitializeParams) {
+        let mut roots: Vec<Url> = init
+            .workspace_folders
+            .iter()
+            .flatten()
+            .map(|f| f.uri.clone())
+            .collect();
+        if roots.is_empty() {
+            roots.extend(init.root_uri.clone());
+        }
+        let mut paths = Vec::new();
+        for root in roots {
+            if let Ok(dir) = root.to_file_path() {
+                collect(&dir, &mut paths, 0);
+            }
+        }
+        for p in paths {
+            if let (Some(text), Ok(uri)) = (read_small(&p), Url::from_file_path(&p)) {
+                self.world.set(&uri, text);
+            }
+        }
+        self.log(
+            MessageType::INFO,
+            format!(
+                "bladec: {} BPDDL/PDDL files in the workspace",
+                self.world.files.len()
+            ),
+        );
+    }
+
+    fn send(&mut self, msg: impl Into<Message>) {
+        self.outbox.push(msg.into());
+    }
+
+    fn log(&mut self, typ: MessageType, message: String) {
+        self.send(Notification::new(
+            notification::LogMessage::METHOD.to_string(),
+            LogMessageParams { typ, message },
+        ));
+    }
+
+    fn request(&mut self, req: Request) {
+        let (id, method) = (req.id.clone(), req.method.clone());
+        let answer = catch_unwind(AssertUnwindSafe(|| self.handle(req)));
+        let response = match answer {
+            Ok(Ok(value)) => Response::new_ok(id, value),
+            Ok(Err(f)) => Response::new_err(id, f.code, f.message),
+            Err(p) => {
+                let message = format!("internal error in `{method}`: {}", panic_text(&*p));
+                self.log(MessageType::ERROR, message.clone());
+                Response::new_err(id, ErrorCode::InternalError as i32, message)
+            }
+        };
+        self.send(response);
+    }
+
+    fn notification(&mut self, n: Notification) {
+        let method = n.method.clone();
+        if let Err(p) = catch_unwind(AssertUnwindSafe(|| self.notify(n))) {
+            self.log(
+                MessageType::ERROR,
+                format!("internal error in `{method}`: {}", panic_text(&*p)),
+            );
+        }
+    }
+
+    fn file(&self, doc: &TextDocumentIdentifier) -> Result<Idx, Failure> {
+        self.world
+            .lookup(&doc.uri)
+            .ok_or_else(|| Failure::invalid(format!("unknown document {}", doc.uri)))
+    }
+
+    fn at(&self, p: &TextDocumentPositionParams) -> Result<(Idx, u32), Failure> {
+        let i = self.file(&p.text_document)?;
+        Ok((i, self.world.offset(i, p.position)))
+    }
+
+    fn handle(&mut self, req: Request) -> Answer {
+        let w = &self.world;
+        match req.method.as_str() {
+            request::HoverRequest::METHOD => {
+                let p: HoverParams = params(req.params)?;
+                let (i, off) = self.at(&p.text_document_position_params)?;
+                let answer = hover::hover(w, i, off).map(|(span, text)| Hover {
+                    contents: HoverContents::Markup(MarkupContent {
+                        kind: MarkupKind::Markdown,
+                        value: text,
+                    }),
+                    range: Some(w.lines(i).range(w.text(i), span.start, span.end)),
+                });
+                to_value(answer)
+            }
+            request::GotoDefinition::METHOD => {
+                let p: GotoDefinitionParams = params(req.params)?;
+                let (i, off) = self.at(&p.text_document_position_params)?;
+                to_value(GotoDefinitionResponse::Array(nav::definition(w, i, off)))
+            }
+            request::References::METHOD => {
+                let p: ReferenceParams = params(req.params)?;
+                let (i, off) = self.at(&p.text_document_position)?;
+                to_value(nav::references(w, i, off, p.context.include_declaration))
+            }
+            request::PrepareRenameRequest::METHOD => {
+                let p: TextDocumentPositionParams = params(req.params)?;
+                let (i, off) = self.at(&p)?;
+                nav::prepare(w, i, off)
+                    .map_err(Failure::invalid)
+                    .and_then(|r| to_value(PrepareRenameResponse::Range(r)))
+            }
+            request::Rename::METHOD => {
+                let p: RenameParams = params(req.params)?;
+                let (i, off) = self.at(&p.text_document_position)?;
+                nav::rename(w, i, off, &p.new_name)
+                    .map_err(Failure::invalid)
+                    .and_then(to_value)
+            }
+            request::Completion::METHOD => {
+                let p: CompletionParams = params(req.params)?;
+                let (i, off) = self.at(&p.text_document_position)?;
+                to_value(CompletionResponse::Array(complete::complete(
+                    w,
+                    i,
+                    off,
+                    self.snippets,
+                )))
+            }
+            request::DocumentSymbolRequest::METHOD => {
+                let p: DocumentSymbolParams = params(req.params)?;
+                let i = self.file(&p.text_document)?;
+                to_value(DocumentSymbolResponse::Nested(outline::outline(w, i)))
+            }
+            request::Formatting::METHOD => {
+                let p: DocumentFormattingParams = params(req.params)?;
+                let i = self.file(&p.text_document)?;
+                let text = w.text(i);
+                let opts = FormatOptions {
+                    indent: (p.options.tab_size as usize).clamp(1, 8),
+                    ..FormatOptions::default()
+                };
+                match format_file(w.files[i].source.file(&w.db), text, &opts) {
+                    Ok(formatted) if formatted == text => to_value(Vec::<TextEdit>::new()),
+                    Ok(formatted) => {
+                        let range = w.lines(i).range(text, 0, text.len() as u32);
+                        to_value(vec![TextEdit {
+                            range,
+                            new_text: formatted,
+                        }])
+                    }
+                    Err(e) => {
+                        // Never rewrite a file that does not parse (as `bladec fmt`).
+                        self.log(MessageType::WARNING, format!("{}: {e}", w.files[i].uri));
+                        to_value(Vec::<TextEdit>::new())
+                    }
+                }
+            }
+            request::SemanticTokensFullRequest::METHOD => {
+                let p: SemanticTokensParams = params(req.params)?;
+                let i = self.file(&p.text_document)?;
+                to_value(SemanticTokensResult::Tokens(SemanticTokens {
+                    result_id: None,
+                    data: tokens::tokens(w, i),
+                }))
+            }
+            request::CodeActionRequest::METHOD => {
+                let p: CodeActionParams = params(req.params)?;
+                let i = self.file(&p.text_document)?;
+                to_value(actions::actions(w, i, p.range))
+            }
+            "bladec/crash" if self.allow_crash => {
+                panic!("crash requested by the client (BLADEC_LSP_ALLOW_CRASH is set)")
+            }
+            m => Err(Failure {
+                code: ErrorCode::MethodNotFound as i32,
+                message: format!("unsupported request `{m}`"),
+            }),
+        }
+    }
+
+    fn notify(&mut self, n: Notification) {
+        match n.method.as_str() {
+            notification::DidOpenTextDocument::METHOD => {
+                let Ok(p) = serde_json::from_value::<DidOpenTextDocumentParams>(n.params) else {
+                    return;
+                };
+                let i = self.world.set(&p.text_document.uri, p.text_document.text);
+                self.world.files[i].open = true;
+                self.publish(Some(i));
+            }
+            notification::DidChangeTextDocument::METHOD => {
+                let Ok(p) = serde_json::from_value::<DidChangeTextDocumentParams>(n.params) else {
+                    return;
+                };
+                let Some(i) = self.world.lookup(&p.text_document.uri) else {
+                    return;
+                };
+                let mut text = self.world.text(i).to_string();
+                for change in p.content_changes {
+                    match change.range {
+                        Some(r) => {
+                            let lines = crate::lines::Lines::new(&text);
+                            let (a, b) = (lines.offset(&text, r.start), lines.offset(&text, r.end));
+                            text.replace_range(a.min(b)..b.max(a), &change.text);
+                        }
+                        None => text = change.text,
+                    }
+                }
+                self.world.set(&p.text_document.uri, text);
+                self.publish(Some(i));
+            }
+            notification::DidCloseTextDocument::METHOD => {
+                let Ok(p) = serde_json::from_value::<DidCloseTextDocumentParams>(n.params) else {
+                    return;
+                };
+                let Some(i) = self.world.lookup(&p.text_document.uri) else {
+                    return;
+                };
+                self.world.files[i].open = false;
+                // Back to what is on disk (or out of the workspace when nothing is).
+                match p
+                    .text_document
+                    .uri
+                    .to_file_path()
+                    .ok()
+                    .and_then(|path| read_small(&path))
+                {
+                    Some(text) => {
+                        self.world.set(&p.text_document.uri, text);
+                    }
+                    None => self.world.remove(i),
+                }
+                self.published.remove(&i);
+                self.send(Notification::new(
+                    notification::PublishDiagnostics::METHOD.to_string(),
+                    PublishDiagnosticsParams {
+                        uri: p.text_document.uri,
+                        diagnostics: vec![],
+                        version: None,
+                    },
+                ));
+                self.publish(None);
+            }
+            notification::DidChangeWatchedFiles::METHOD => {
+                let Ok(p) = serde_json::from_value::<DidChangeWatchedFilesParams>(n.params) else {
+                    return;
+                };
+                for change in p.changes {
+                    let open = self
+                        .world
+                        .lookup(&change.uri)
+                        .is_some_and(|i| self.world.files[i].open);
+                    if open {
+                        continue;
+                    }
+                    match change
+                        .uri
+                        .to_file_path()
+                        .ok()
+                        .and_then(|path| read_small(&path))
+                    {
+                        Some(text) => {
+                            self.world.set(&change.uri, text);
+                        }
+                        None => {
+                            if let Some(i) = self.world.lookup(&change.uri) {
+                                self.world.remove(i);
+                            }
+                        }
+                    }
+                }
+                self.publish(None);
+            }
+            _ => {}
+        }
+    }
+
+    /// Sends the diagnostics of `changed` and of every other open file
+    /// whose diagnostics changed with it.
+    fn publish(&mut self, changed: Option<Idx>) {
+        let open: Vec<Idx> = (0..self.world.files.len())
+            .filter(|&i| self.world.files[i].open)
+            .collect();
+        for i in changed
+            .into_iter()
+            .chain(open.into_iter().filter(|&i| Some(i) != changed))
+        {
+            let diags = diagnostics::for_file(&self.world, i);
+            if Some(i) != changed && self.published.get(&i) == Some(&diags) {
+                continue;
+            }
+            self.published.insert(i, diags.clone());
+            let uri = self.world.files[i].uri.clone();
+            self.send(Notification::new(
+                notification::PublishDiagnostics::METHOD.to_string(),
+                PublishDiagnosticsParams {
+                    uri,
+                    diagnostics: diags,
+                    version: None,
+                },
+            ));
+        }
+    }
+}
