@@ -1,0 +1,8 @@
+#!/usr/bin/env bash
+# Language-server latency on a generated 5,000-line domain (release build):
+# didChange of one line -> publishDiagnostics, median/p90/p99, and memory.
+#   bench/lsp.sh [LINES] [EDITS]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+cargo build --release -q -p bladec -p bladec-bench
+./target/release/lsp-bench target/release/bladec --lines "${1:-5000}" --edits "${2:-300}"
