@@ -1,7 +1,7 @@
 -- A new user's session in a real editor, scripted: Neovim (headless, the
 -- version Debian ships: 0.7, so `vim.lsp.start_client` rather than the
--- newer `vim.lsp.start`) opens the shipped CALVIN domain through
--- `bladec lsp`, sees no errors, types a typo, sees the diagnostic
+-- newer `vim.lsp.start`), set up with the documented bladec.lua, opens the
+-- shipped CALVIN domain through `bladec lsp`, sees no errors, types a typo, sees the diagnostic
 -- `bladec check` would print, hovers a predicate, undoes the typo and sees
 -- the error go away. Run by e2e.sh; exits non-zero on any failure.
 
@@ -24,19 +24,24 @@ local ok, err = pcall(function()
     return default(e, result, ctx, config)
   end
 
+  local here = assert(os.getenv('E2E_DIR'), 'set E2E_DIR to the folder of bladec.lua')
+  vim.cmd('filetype on')
+  dofile(here .. '/bladec.lua').setup({ cmd = { bladec, 'lsp' } })
   vim.cmd('edit domain.bpddl')
   local buf = vim.api.nvim_get_current_buf()
-  local root = vim.fn.getcwd()
-  local client = vim.lsp.start_client({
-    name = 'bladec',
-    cmd = { bladec, 'lsp' },
-    root_dir = root,
-    workspace_folders = { { uri = vim.uri_from_fname(root), name = 'calvin' } },
-  })
+  if vim.bo[buf].filetype ~= 'bpddl' then
+    return fail('the filetype is ' .. vim.bo[buf].filetype .. ', not bpddl')
+  end
+  local client
+  vim.wait(20000, function()
+    for id, _ in pairs(vim.lsp.buf_get_clients(buf)) do
+      client = id
+    end
+    return client ~= nil
+  end, 20)
   if not client then
     return fail('the client did not start')
   end
-  vim.lsp.buf_attach_client(buf, client)
 
   if not vim.wait(20000, function() return published > 0 end, 20) then
     return fail('no diagnostics were published for the opened domain')

@@ -9,4 +9,4 @@ work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 cp -r "$repo/domains/calvin" "$work/calvin"
 cd "$work/calvin"
-BLADEC="$bladec" timeout 180 nvim --headless --clean -u NONE -c "luafile $here/e2e.lua"
+E2E_DIR="$here" BLADEC="$bladec" timeout 180 nvim --headless --clean -u NONE -c "luafile $here/e2e.lua"
