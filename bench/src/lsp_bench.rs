@@ -8,6 +8,9 @@
 //!
 //! usage: lsp-bench [PATH/TO/bladec] [--lines N] [--edits N]
 
+use bladec_compiler::db;
+use bladec_compiler::FileId;
+use salsa::Setter;
 use serde_json::{json, Value};
 use std::io::{BufRead, BufReader, Write};
 use std::process::{Command, Stdio};
@@ -180,4 +183,24 @@ fn main() {
     if let (Some(rss), Some(hwm)) = (kib(&status, "VmRSS:"), kib(&status, "VmHWM:")) {
         println!("| server memory, resident (peak) | {:.1} MiB ({:.1} MiB) |", rss as f64 / 1024.0, hwm as f64 / 1024.0);
     }
+    // Where an edit's time goes: the same edits on the database in-process.
+    let edited = text.replacen(&original, &typo, 1);
+    let (mut parse_t, mut check_t) = (Vec::new(), Vec::new());
+    let mut db = db::Database::default();
+    let file = db::SourceFile::new(&db, FileId(1), "domain.bpddl".into(), text.clone());
+    let ws = db::Workspace::new(&db, vec![file]);
+    let _ = db::file_diagnostics(&db, ws, file);
+    for k in 0..edits.min(100) {
+        file.set_text(&mut db).to(if k % 2 == 0 { edited.clone() } else { text.clone() });
+        let t = Instant::now();
+        let _ = db::parse_file(&db, file);
+        parse_t.push(t.elapsed());
+        let t = Instant::now();
+        let _ = db::file_diagnostics(&db, ws, file);
+        check_t.push(t.elapsed());
+    }
+    parse_t.sort();
+    check_t.sort();
+    println!("| of which parse (in-process median) | {} |", ms(percentile(&parse_t, 0.5)));
+    println!("| of which resolve + check (in-process median) | {} |", ms(percentile(&check_t, 0.5)));
 }

@@ -203,7 +203,11 @@ fn rename_edits_every_file_and_refuses_invalid_names() {
     let edit = c.ok("textDocument/rename", vp.clone());
     assert!(edit["changes"][&du].as_array().is_some_and(|a| a.len() >= 3));
     vp["newName"] = json!("b");
-    assert!(c.request("textDocument/rename", vp).get("error").is_some());
+    assert!(c.request("textDocument/rename", vp.clone()).get("error").is_some());
+    // Two variables of one behavior must not merge.
+    vp["newName"] = json!("?table");
+    let r = c.request("textDocument/rename", vp);
+    assert!(r["error"]["message"].as_str().unwrap_or("").contains("already bound"), "{r}");
     // Primitives belong to the stdlib.
     let g = pos(&dtext, "(grasp ", 0, 2);
     assert!(c.request("textDocument/prepareRename", at(&du, g)).get("error").is_some());

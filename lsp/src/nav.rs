@@ -156,6 +156,11 @@ pub fn rename(world: &World, i: Idx, offset: u32, new_name: &str) -> Result<Work
             what(&occ.key)
         ));
     }
+    if let Key::Variable(binder) = occ.key {
+        if variable_taken(world, i, binder, &new_name.to_ascii_lowercase()) {
+            return Err(format!("a variable `{new_name}` is already bound in this definition; renaming would merge the two"));
+        }
+    }
     let mut changes: HashMap<lsp_types::Url, Vec<TextEdit>> = HashMap::new();
     for (f, span, _) in world.occurrences(i, &occ.key) {
         let range = world.lines(f).range(world.text(f), span.start, span.end);
@@ -170,5 +175,29 @@ pub fn rename(world: &World, i: Idx, offset: u32, new_name: &str) -> Result<Work
     Ok(WorkspaceEdit {
         changes: Some(changes),
         ..WorkspaceEdit::default()
+    })
+}
+
+/// Whether another variable named `new_name` is bound in the definition
+/// (behavior, derived rule, declaration, problem) that binds `binder`.
+fn variable_taken(world: &World, i: Idx, binder: bladec_grammar::Span, new_name: &str) -> bool {
+    use bladec_grammar::ast::Document;
+    let parsed = world.documents(i);
+    let mut owners = Vec::new();
+    for doc in &parsed.documents {
+        match doc {
+            Document::Domain(d) => {
+                owners.extend(d.actions.iter().map(|a| a.span));
+                owners.extend(d.derived.iter().map(|r| r.span));
+                owners.extend(d.predicates.iter().map(|p| p.span));
+                owners.extend(d.functions.iter().map(|f| f.span));
+            }
+            Document::Problem(p) => owners.push(p.span),
+            Document::Primitives(_) => {}
+        }
+    }
+    let Some(owner) = owners.into_iter().find(|o| o.start <= binder.start && binder.end <= o.end) else { return false };
+    world.symbols(i).occurrences.iter().any(|o| {
+        o.def && matches!(o.key, Key::Variable(_)) && o.span != binder && owner.start <= o.span.start && o.span.end <= owner.end && world.source_of(o.span).is_some_and(|t| t.eq_ignore_ascii_case(new_name))
     })
 }

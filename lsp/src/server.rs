@@ -164,15 +164,20 @@ fn to_value(v: impl serde::Serialize) -> Answer {
     })
 }
 
+/// At most this many directory entries are looked at (a workspace opened
+/// at `/` or `$HOME` must not stall the start-up).
+const MAX_ENTRIES: usize = 200_000;
+
 /// `.bpddl` and `.pddl` files under `dir`, depth-first, skipping hidden and build folders.
-fn collect(dir: &Path, out: &mut Vec<std::path::PathBuf>, depth: usize) {
-    if depth > 12 || out.len() >= MAX_FILES {
+fn collect(dir: &Path, out: &mut Vec<std::path::PathBuf>, depth: usize, budget: &mut usize) {
+    if depth > 12 || out.len() >= MAX_FILES || *budget == 0 {
         return;
     }
     let Ok(entries) = std::fs::read_dir(dir) else {
         return;
     };
-    let mut entries: Vec<_> = entries.flatten().map(|e| e.path()).collect();
+    let mut entries: Vec<_> = entries.flatten().take(*budget).map(|e| e.path()).collect();
+    *budget -= entries.len();
     entries.sort();
     for p in entries {
         let name = p.file_name().and_then(|n| n.to_str()).unwrap_or("");
@@ -180,7 +185,7 @@ fn collect(dir: &Path, out: &mut Vec<std::path::PathBuf>, depth: usize) {
             continue;
         }
         if p.is_dir() {
-            collect(&p, out, depth + 1);
+            collect(&p, out, depth + 1, budget);
         } else if matches!(
             p.extension().and_then(|e| e.to_str()),
             Some("bpddl" | "pddl")
@@ -232,9 +237,10 @@ impl Server {
             roots.extend(init.root_uri.clone());
         }
         let mut paths = Vec::new();
+        let mut budget = MAX_ENTRIES;
         for root in roots {
             if let Ok(dir) = root.to_file_path() {
-                collect(&dir, &mut paths, 0);
+                collect(&dir, &mut paths, 0, &mut budget);
             }
         }
         for p in paths {
