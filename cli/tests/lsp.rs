@@ -65,6 +65,22 @@ fn diagnostics_agree_with_the_cli_through_incremental_edits() {
     // Undo the typo: deleting the inserted character clears the error.
     let diags = c.change(&u, 3, p, (p.0, p.1 + 1), "");
     assert!(diags.iter().all(|d| d["code"] != "E0101"), "{diags:?}");
+
+    // Several changes in one notification apply in order: insert a line
+    // with a typo above, then fix the typo on the line that moved down.
+    let top = (line, 0);
+    let changes = json!([
+        {"range": {"start": {"line": top.0, "character": 0}, "end": {"line": top.0, "character": 0}}, "text": "      (is-blokc ?block)\n"},
+        {"range": {"start": {"line": top.0 + 1, "character": col - 6}, "end": {"line": top.0 + 1, "character": col + 1}}, "text": "(is-red"}
+    ]);
+    c.notify("textDocument/didChange", json!({"textDocument": {"uri": u, "version": 4}, "contentChanges": changes}));
+    let diags = c.diagnostics(&u);
+    let errors: Vec<_> = diags.iter().filter(|d| d["severity"] == 1).map(summary_lsp).collect();
+    assert_eq!(errors.len(), 1, "{errors:?}");
+    assert_eq!(errors[0].1, "undeclared predicate `is-blokc`");
+    assert_eq!(errors[0].2, line as u64 + 1, "on the inserted line");
+    let h = c.ok("textDocument/hover", at(&u, (line + 1, col - 4)));
+    assert!(h["contents"]["value"].as_str().unwrap_or("").contains("(is-red ?x - item)"), "the second change replaced `(lifted` with `(is-red`: {h}");
     c.shutdown();
 }
 
