@@ -107,6 +107,28 @@ fn problems_link_to_their_domain_on_disk() {
 }
 
 #[test]
+fn a_domain_edit_updates_its_open_problems() {
+    let dir = workspace("cascade", "calvin");
+    let domain = dir.join("domain.bpddl");
+    let task = dir.join("problems").join("task1.bpddl");
+    let dtext = std::fs::read_to_string(&domain).expect("domain");
+    let ttext = std::fs::read_to_string(&task).expect("task");
+    let (du, tu) = (uri(&domain), uri(&task));
+    let mut c = Client::start(&dir);
+    c.open(&du, &dtext);
+    assert!(c.open(&tu, &ttext).is_empty());
+    // Renaming the declaration of `is-led` by hand breaks the problem's uses.
+    let p = pos(&dtext, "(is-led ?x - item)", 0, 1);
+    c.change(&du, 2, p, (p.0, p.1 + "is-led".len() as u32), "is-diode");
+    let diags = c.diagnostics(&tu);
+    assert!(diags.iter().any(|d| d["message"] == "undeclared predicate `is-led`"), "{diags:?}");
+    // And back: the problem is clean again.
+    c.change(&du, 3, p, (p.0, p.1 + "is-diode".len() as u32), "is-led");
+    assert!(c.diagnostics(&tu).is_empty());
+    c.shutdown();
+}
+
+#[test]
 fn hover_shows_signatures_kinds_docs_levels_bodies_and_types() {
     let dir = workspace("hover", "calvin");
     let domain = dir.join("domain.bpddl");
