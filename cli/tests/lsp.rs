@@ -299,6 +299,10 @@ fn completion_in_context() {
     let p = pos(&ttext, "(is-led led)", 0, 1);
     let l = labels(&c.ok("textDocument/completion", at(&tu, p)));
     assert!(l.contains(&"is-led".to_string()), "{l:?}");
+    // The domain a problem names: the workspace's domains.
+    let p = pos(&ttext, "(:domain calvin)", 0, "(:domain ".len());
+    let l = labels(&c.ok("textDocument/completion", at(&tu, p)));
+    assert_eq!(l, vec!["calvin".to_string()]);
     c.shutdown();
 }
 
@@ -352,6 +356,42 @@ fn code_actions_fix_near_misses_and_declare_predicates() {
     let at_col = e["range"]["start"]["character"].as_u64().unwrap_or(0) as u32;
     let diags = c.change(&u, 4, (at_line, at_col), (at_line, at_col), e["newText"].as_str().unwrap_or(""));
     assert!(diags.iter().all(|d| d["code"] != "E0101"), "{diags:?}");
+    c.shutdown();
+}
+
+/// The first code action whose title starts with `prefix`, for the whole line `line`.
+fn action(c: &mut Client, u: &str, line: u32, prefix: &str) -> Value {
+    let range = json!({"start": {"line": line, "character": 0}, "end": {"line": line, "character": 200}});
+    let acts = c.ok("textDocument/codeAction", json!({"textDocument": {"uri": u}, "range": range, "context": {"diagnostics": []}}));
+    acts.as_array().and_then(|a| a.iter().find(|x| x["title"].as_str().is_some_and(|t| t.starts_with(prefix)))).cloned().unwrap_or_else(|| panic!("no `{prefix}` action: {acts}"))
+}
+
+#[test]
+fn declaring_a_predicate_works_without_a_predicates_section_and_from_a_problem() {
+    let dir = workspace("declare", "boil-water");
+    let dpath = dir.join("tiny.pddl");
+    let dtext = "(define (domain tiny)\n  (:requirements :strips)\n  (:action a :parameters (?x) :precondition (p ?x) :effect (and)))\n";
+    let ppath = dir.join("tiny-problem.pddl");
+    let ptext = "(define (problem t) (:domain tiny)\n  (:objects o)\n  (:init (q o o))\n  (:goal (and)))\n";
+    std::fs::write(&dpath, dtext).expect("write");
+    let (du, pu) = (uri(&dpath), uri(&ppath));
+    let mut c = Client::start(&dir);
+    c.open(&du, dtext);
+    let a = action(&mut c, &du, 2, "declare");
+    assert_eq!(a["title"], "declare predicate `(p ?x1)`");
+    let e = a["edit"]["changes"][&du][0].clone();
+    assert_eq!(e["newText"], "\n  (:predicates (p ?x1))");
+    let (l, ch) = (e["range"]["start"]["line"].as_u64().unwrap_or(0) as u32, e["range"]["start"]["character"].as_u64().unwrap_or(0) as u32);
+    let diags = c.change(&du, 2, (l, ch), (l, ch), e["newText"].as_str().unwrap_or(""));
+    assert!(diags.iter().all(|d| d["code"] != "E0101"), "{diags:?}");
+
+    // From the problem: the edit goes to the domain's file.
+    let diags = c.open(&pu, ptext);
+    assert!(diags.iter().any(|d| d["message"] == "undeclared predicate `q`"), "{diags:?}");
+    let a = action(&mut c, &pu, 2, "declare");
+    assert_eq!(a["title"], "declare predicate `(q ?x1 ?x2)`");
+    let e = &a["edit"]["changes"][&du][0];
+    assert_eq!(e["newText"], "\n    (q ?x1 ?x2)", "indented inside the section");
     c.shutdown();
 }
 

@@ -334,6 +334,15 @@ pub fn complete(world: &World, i: Idx, offset: u32, snippets: bool) -> Vec<Compl
                 for t in d.map(|d| d.types.as_slice()).unwrap_or_default() {
                     out.add(&t.name.text, CompletionItemKind::CLASS, None, None);
                 }
+            } else if head == ":domain" {
+                for f in 0..world.files.len() {
+                    if world.lookup(&world.files[f].uri).is_none() {
+                        continue;
+                    }
+                    if let Some(dom) = first_domain(&world.documents(f)) {
+                        out.add(&dom.name.text, CompletionItemKind::MODULE, Some(world.files[f].uri.to_string()), None);
+                    }
+                }
             } else if head.starts_with(':') || head == "(" || head == "define" {
                 // A section's own elements (declarations), or a list head: nothing to offer.
             } else if let Some(c) = ctx.filter(|c| is_formula_ctx(c) || c == ":body") {
