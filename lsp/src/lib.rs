@@ -22,6 +22,8 @@ mod hover;
 pub mod lines;
 mod nav;
 mod outline;
+#[cfg(test)]
+mod robustness;
 mod server;
 pub mod symbols;
 mod tokens;
