@@ -470,8 +470,6 @@ fn broken_documents_still_get_answers() {
     // Half-typed text: the shipped domain cut at many points, plus garbage.
     let mut version = 2;
     let cuts: Vec<usize> = (1..12).map(|k| full.len() * k / 12).collect();
-    let old_len_lines = 0;
-    let _ = old_len_lines;
     let mut current = String::new();
     for cut in cuts {
         let cut = (0..=cut).rev().find(|&o| full.is_char_boundary(o)).unwrap_or(0);

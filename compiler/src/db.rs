@@ -16,9 +16,12 @@
 //! - [`file_diagnostics`]: what an editor shows for one file.
 //!
 //! An edit to one file re-parses only that file; only the analysis of the
-//! domain it belongs to re-runs. Findings of further checks (for instance
-//! the verification of a domain against recorded demos) belong here as one
-//! more query per domain file, read by [`file_diagnostics`].
+//! domain it belongs to re-runs. Findings of further checks belong here as
+//! one more query per domain file, read by [`file_diagnostics`]: the
+//! verification of a domain against recorded demos would be a `Demos`
+//! input (the demo files found beside the domain or named in `bladec.toml`)
+//! and a tracked `demo_findings(db, ws, domain)` over `analysis(..).domain`
+//! and those demos, so editing a behavior re-verifies only that domain.
 
 use crate::analysis::{check_parsed, Analysis, ParsedInput};
 use bladec_grammar::ast::Document;
@@ -193,7 +196,7 @@ mod tests {
     #[test]
     fn a_problem_edit_does_not_reparse_the_domain() {
         let mut db = Database::with_log();
-        let (ws, d, p) = setup(&db);
+        let (ws, _d, p) = setup(&db);
         assert!(file_diagnostics(&db, ws, p).is_empty());
         db.take_log();
         p.set_text(&mut db).to(PROBLEM.replace("(p o)", "(p o) (q o)"));
@@ -201,13 +204,12 @@ mod tests {
         let log = db.take_log().join("\n");
         assert!(log.contains("analysis"), "{log}");
         assert_eq!(log.matches("parse_file").count(), 1, "only the problem is parsed again:\n{log}");
-        let _ = d;
     }
 
     #[test]
     fn a_body_edit_keeps_the_links() {
         let mut db = Database::with_log();
-        let (ws, d, p) = setup(&db);
+        let (ws, d, _p) = setup(&db);
         let _ = file_diagnostics(&db, ws, d);
         db.take_log();
         d.set_text(&mut db).to(DOMAIN.replace(":effect (q ?x)", ":effect (and (q ?x) (not (p ?x)))"));
@@ -215,7 +217,6 @@ mod tests {
         let log = db.take_log().join("\n");
         assert!(!log.contains("problems_of"), "the header was backdated:\n{log}");
         assert!(log.contains("analysis"), "{log}");
-        let _ = p;
     }
 
     #[test]

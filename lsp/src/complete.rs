@@ -345,7 +345,7 @@ pub fn complete(world: &World, i: Idx, offset: u32, snippets: bool) -> Vec<Compl
                 }
             } else if head.starts_with(':') || head == "(" || head == "define" {
                 // A section's own elements (declarations), or a list head: nothing to offer.
-            } else if let Some(c) = ctx.filter(|c| is_formula_ctx(c) || c == ":body") {
+            } else if ctx.as_deref().is_some_and(|c| is_formula_ctx(c) || c == ":body") {
                 if in_problem {
                     for doc in &own.documents {
                         if let Document::Problem(p) = doc {
@@ -380,7 +380,6 @@ pub fn complete(world: &World, i: Idx, offset: u32, snippets: bool) -> Vec<Compl
                         }
                     }
                 }
-                let _ = c;
                 for k in d.map(|d| d.constants.as_slice()).unwrap_or_default() {
                     out.add(
                         &k.name.text,
