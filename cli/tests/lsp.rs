@@ -129,6 +129,35 @@ fn a_domain_edit_updates_its_open_problems() {
 }
 
 #[test]
+fn closing_a_document_falls_back_to_the_disk() {
+    let dir = workspace("close", "calvin");
+    let domain = dir.join("domain.bpddl");
+    let task = dir.join("problems").join("task1.bpddl");
+    let dtext = std::fs::read_to_string(&domain).expect("domain");
+    let ttext = std::fs::read_to_string(&task).expect("task");
+    let (du, tu) = (uri(&domain), uri(&task));
+    let mut c = Client::start(&dir);
+    c.open(&du, &dtext);
+    c.open(&tu, &ttext);
+    let p = pos(&dtext, "(is-led ?x - item)", 0, 1);
+    c.change(&du, 2, p, (p.0, p.1 + "is-led".len() as u32), "is-diode");
+    assert!(!c.diagnostics(&tu).is_empty(), "the unsaved edit breaks the problem");
+    // Closing the domain without saving: the problem is checked against the disk again.
+    c.notify("textDocument/didClose", json!({"textDocument": {"uri": du}}));
+    assert!(c.diagnostics(&du).is_empty(), "a closed document's diagnostics are cleared");
+    assert!(c.diagnostics(&tu).is_empty(), "the problem is clean against the domain on disk");
+    // A document that exists only in the editor leaves the workspace when closed.
+    let scratch = uri(&dir.join("scratch.bpddl"));
+    let copy = dtext.replace("(domain calvin)", "(domain calvin-copy)");
+    c.open(&scratch, &copy);
+    c.notify("textDocument/didClose", json!({"textDocument": {"uri": scratch}}));
+    assert!(c.diagnostics(&scratch).is_empty());
+    let r = c.request("textDocument/hover", at(&scratch, (0, 0)));
+    assert!(r.get("error").is_some(), "no longer known: {r}");
+    c.shutdown();
+}
+
+#[test]
 fn hover_shows_signatures_kinds_docs_levels_bodies_and_types() {
     let dir = workspace("hover", "calvin");
     let domain = dir.join("domain.bpddl");

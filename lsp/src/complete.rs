@@ -340,12 +340,20 @@ pub fn complete(world: &World, i: Idx, offset: u32, snippets: bool) -> Vec<Compl
                         continue;
                     }
                     if let Some(dom) = first_domain(&world.documents(f)) {
-                        out.add(&dom.name.text, CompletionItemKind::MODULE, Some(world.files[f].uri.to_string()), None);
+                        out.add(
+                            &dom.name.text,
+                            CompletionItemKind::MODULE,
+                            Some(world.files[f].uri.to_string()),
+                            None,
+                        );
                     }
                 }
             } else if head.starts_with(':') || head == "(" || head == "define" {
                 // A section's own elements (declarations), or a list head: nothing to offer.
-            } else if ctx.as_deref().is_some_and(|c| is_formula_ctx(c) || c == ":body") {
+            } else if ctx
+                .as_deref()
+                .is_some_and(|c| is_formula_ctx(c) || c == ":body")
+            {
                 if in_problem {
                     for doc in &own.documents {
                         if let Document::Problem(p) = doc {

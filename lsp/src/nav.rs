@@ -196,8 +196,20 @@ fn variable_taken(world: &World, i: Idx, binder: bladec_grammar::Span, new_name:
             Document::Primitives(_) => {}
         }
     }
-    let Some(owner) = owners.into_iter().find(|o| o.start <= binder.start && binder.end <= o.end) else { return false };
+    let Some(owner) = owners
+        .into_iter()
+        .find(|o| o.start <= binder.start && binder.end <= o.end)
+    else {
+        return false;
+    };
     world.symbols(i).occurrences.iter().any(|o| {
-        o.def && matches!(o.key, Key::Variable(_)) && o.span != binder && owner.start <= o.span.start && o.span.end <= owner.end && world.source_of(o.span).is_some_and(|t| t.eq_ignore_ascii_case(new_name))
+        o.def
+            && matches!(o.key, Key::Variable(_))
+            && o.span != binder
+            && owner.start <= o.span.start
+            && o.span.end <= owner.end
+            && world
+                .source_of(o.span)
+                .is_some_and(|t| t.eq_ignore_ascii_case(new_name))
     })
 }

@@ -11,14 +11,22 @@ const TASK: &str = include_str!("../../domains/calvin/problems/task4.bpddl");
 
 fn exercise(domain: &str, problem: &str, offsets: &[usize]) {
     let mut w = World::new();
-    let (Ok(du), Ok(pu)) = (Url::parse("file:///ws/domain.bpddl"), Url::parse("file:///ws/problems/p.bpddl")) else { return };
+    let (Ok(du), Ok(pu)) = (
+        Url::parse("file:///ws/domain.bpddl"),
+        Url::parse("file:///ws/problems/p.bpddl"),
+    ) else {
+        return;
+    };
     let d = w.set(&du, domain.to_string());
     let p = w.set(&pu, problem.to_string());
     for i in [d, p] {
         let _ = diagnostics::for_file(&w, i);
         let _ = outline::outline(&w, i);
         let _ = tokens::tokens(&w, i);
-        let whole = Range { start: Position::new(0, 0), end: Position::new(u32::MAX, 0) };
+        let whole = Range {
+            start: Position::new(0, 0),
+            end: Position::new(u32::MAX, 0),
+        };
         let _ = actions::actions(&w, i, whole);
         let len = w.text(i).len();
         for &o in offsets {

@@ -10,8 +10,8 @@ use lsp_types::request::Request as _;
 use lsp_types::*;
 use serde_json::Value;
 use std::collections::HashMap;
-use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::io::{BufRead, Write};
+use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::Path;
 
 /// Files bigger than this on disk are not loaded from the workspace scan.
@@ -104,27 +104,51 @@ pub fn serve(input: &mut dyn BufRead, output: &mut dyn Write) -> Result<(), Stri
         };
         let mut outbox = Vec::new();
         match (msg, server.as_mut()) {
-            (Message::Notification(n), _) if n.method == notification::Exit::METHOD => return Ok(()),
-            (Message::Request(req), None) if req.method == request::Initialize::METHOD => match serde_json::from_value::<InitializeParams>(req.params) {
-                Ok(init) => {
-                    let result = InitializeResult {
-                        capabilities: capabilities(),
-                        server_info: Some(ServerInfo { name: "bladec".to_string(), version: Some(env!("CARGO_PKG_VERSION").to_string()) }),
-                    };
-                    outbox.push(Response::new_ok(req.id, result).into());
-                    let mut s = Server::new(&init);
-                    s.scan(&init);
-                    outbox.append(&mut s.outbox);
-                    server = Some(s);
+            (Message::Notification(n), _) if n.method == notification::Exit::METHOD => {
+                return Ok(())
+            }
+            (Message::Request(req), None) if req.method == request::Initialize::METHOD => {
+                match serde_json::from_value::<InitializeParams>(req.params) {
+                    Ok(init) => {
+                        let result = InitializeResult {
+                            capabilities: capabilities(),
+                            server_info: Some(ServerInfo {
+                                name: "bladec".to_string(),
+                                version: Some(env!("CARGO_PKG_VERSION").to_string()),
+                            }),
+                        };
+                        outbox.push(Response::new_ok(req.id, result).into());
+                        let mut s = Server::new(&init);
+                        s.scan(&init);
+                        outbox.append(&mut s.outbox);
+                        server = Some(s);
+                    }
+                    Err(e) => outbox.push(
+                        Response::new_err(
+                            req.id,
+                            ErrorCode::InvalidParams as i32,
+                            format!("bad initialize parameters: {e}"),
+                        )
+                        .into(),
+                    ),
                 }
-                Err(e) => outbox.push(Response::new_err(req.id, ErrorCode::InvalidParams as i32, format!("bad initialize parameters: {e}")).into()),
-            },
-            (Message::Request(req), None) => {
-                outbox.push(Response::new_err(req.id, ErrorCode::ServerNotInitialized as i32, "the server is not initialized yet".to_string()).into())
             }
-            (Message::Request(req), Some(_)) if shut_down => {
-                outbox.push(Response::new_err(req.id, ErrorCode::InvalidRequest as i32, "the server is shutting down".to_string()).into())
-            }
+            (Message::Request(req), None) => outbox.push(
+                Response::new_err(
+                    req.id,
+                    ErrorCode::ServerNotInitialized as i32,
+                    "the server is not initialized yet".to_string(),
+                )
+                .into(),
+            ),
+            (Message::Request(req), Some(_)) if shut_down => outbox.push(
+                Response::new_err(
+                    req.id,
+                    ErrorCode::InvalidRequest as i32,
+                    "the server is shutting down".to_string(),
+                )
+                .into(),
+            ),
             (Message::Request(req), Some(_)) if req.method == request::Shutdown::METHOD => {
                 shut_down = true;
                 outbox.push(Response::new_ok(req.id, ()).into());
@@ -140,9 +164,12 @@ pub fn serve(input: &mut dyn BufRead, output: &mut dyn Write) -> Result<(), Stri
             (Message::Notification(_) | Message::Response(_), _) => {}
         }
         for m in outbox {
-            m.write(&mut &mut *output).map_err(|e| format!("cannot write a message: {e}"))?;
+            m.write(&mut &mut *output)
+                .map_err(|e| format!("cannot write a message: {e}"))?;
         }
-        output.flush().map_err(|e| format!("cannot write a message: {e}"))?;
+        output
+            .flush()
+            .map_err(|e| format!("cannot write a message: {e}"))?;
     }
 }
 

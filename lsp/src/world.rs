@@ -27,6 +27,8 @@ pub struct Entry {
     pub source: SourceFile,
     /// Open in the editor (its text comes from the editor, not the disk).
     pub open: bool,
+    /// Closed and gone from disk: out of the workspace (ids are never reused).
+    pub removed: bool,
 }
 
 pub struct World {
@@ -71,28 +73,32 @@ impl World {
             uri: uri.clone(),
             source,
             open: false,
+            removed: false,
         });
         self.by_uri.insert(uri.clone(), i);
-        let list: Vec<SourceFile> = self.files.iter().map(|e| e.source).collect();
-        self.ws.set_files(&mut self.db).to(list);
+        self.update_workspace();
         i
     }
 
-    /// Takes `uri` out of the workspace (a closed document that is not on disk).
-    pub fn remove(&mut self, i: Idx) {
-        // Ids stay stable: the entry keeps its slot but leaves the workspace.
+    fn update_workspace(&mut self) {
         let list: Vec<SourceFile> = self
             .files
             .iter()
-            .enumerate()
-            .filter(|&(j, _)| j != i)
-            .map(|(_, e)| e.source)
+            .filter(|e| !e.removed)
+            .map(|e| e.source)
             .collect();
+        self.ws.set_files(&mut self.db).to(list);
+    }
+
+    /// Takes file `i` out of the workspace (a closed document that is not on disk).
+    pub fn remove(&mut self, i: Idx) {
+        // Ids stay stable: the entry keeps its slot but leaves the workspace.
+        self.files[i].removed = true;
         self.files[i]
             .source
             .set_text(&mut self.db)
             .to(String::new());
-        self.ws.set_files(&mut self.db).to(list);
+        self.update_workspace();
         self.by_uri.remove(&self.files[i].uri);
     }
 
