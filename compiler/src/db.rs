@@ -86,7 +86,10 @@ pub struct ParsedFile {
     pub diagnostics: Vec<Diagnostic>,
 }
 
-#[salsa::tracked]
+// `no_eq`: after a text change the tree almost never compares equal (its
+// spans move), so comparing it with the old one would only cost time;
+// `header` below is where unchanged results stop the re-computation.
+#[salsa::tracked(no_eq)]
 pub fn parse_file(db: &dyn salsa::Database, file: SourceFile) -> Arc<ParsedFile> {
     let parsed = parse(file.file(db), file.text(db));
     Arc::new(ParsedFile { documents: parsed.documents, diagnostics: parsed.diagnostics })
@@ -143,8 +146,9 @@ pub fn problems_of(db: &dyn salsa::Database, ws: Workspace, domain: SourceFile) 
     ws.files(db).iter().copied().filter(|&f| f != domain && header(db, f).domain.is_none() && domain_for(db, ws, f) == Some(domain)).collect()
 }
 
-/// `bladec check` on a domain file and its linked problems.
-#[salsa::tracked]
+/// `bladec check` on a domain file and its linked problems (`no_eq` for
+/// the same reason as `parse_file`).
+#[salsa::tracked(no_eq)]
 pub fn analysis(db: &dyn salsa::Database, ws: Workspace, domain: SourceFile) -> Arc<Analysis> {
     let parsed_domain = parse_file(db, domain);
     let problems = problems_of(db, ws, domain);
