@@ -450,10 +450,13 @@ impl Server {
                     return;
                 };
                 let mut text = self.world.text(i).to_string();
+                // The first change applies to the text the database has indexed.
+                let mut cached = Some(self.world.lines(i));
                 for change in p.content_changes {
+                    let known = cached.take();
                     match change.range {
                         Some(r) => {
-                            let lines = crate::lines::Lines::new(&text);
+                            let lines = known.unwrap_or_else(|| std::sync::Arc::new(crate::lines::Lines::new(&text)));
                             let (a, b) = (lines.offset(&text, r.start), lines.offset(&text, r.end));
                             text.replace_range(a.min(b)..b.max(a), &change.text);
                         }
