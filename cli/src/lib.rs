@@ -254,6 +254,12 @@ enum Command {
         #[arg(long, default_value_t = 1)]
         min_rows: usize,
     },
+    /// Run the language server on standard input and output (for editors).
+    Lsp {
+        /// Accepted for clients that pass it; stdio is the only transport.
+        #[arg(long)]
+        stdio: bool,
+    },
     /// Explain a diagnostic code, or list all codes.
     Explain {
         /// A code such as E0101.
@@ -323,5 +329,12 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>, io: &mut
             let thresholds = bladec_compiler::demo::segment::Thresholds { open_width, closed_width, tolerance, min_rows };
             commands::segment::run(&commands::segment::SegmentOptions { stream, domain, demo, out, id, thresholds }, io)
         }
+        Command::Lsp { stdio: _ } => match bladec_lsp::run_stdio(io.out) {
+            Ok(()) => commands::EXIT_OK,
+            Err(e) => {
+                let _ = writeln!(io.err, "error: the language server stopped: {e}");
+                commands::EXIT_USAGE
+            }
+        },
     }
 }

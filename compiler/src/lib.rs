@@ -9,9 +9,13 @@
 //! atoms, formulas, effects), `body` (primitive sequences), `domain` and
 //! `problem` (lowering), `lints` (whole-domain checks), `ir` (the output);
 //! `demo` (demonstrations: formats, verification, annotation, segmentation).
+//! `db` holds the same pipeline as incremental salsa queries keyed by file
+//! (what the language server runs; `bladec check` runs [`check`] directly,
+//! and both end in [`check_parsed`], so they agree).
 
 mod analysis;
 mod body;
+pub mod db;
 pub mod demo;
 mod domain;
 pub mod deps;
@@ -24,7 +28,7 @@ mod resolve;
 pub mod stdlib;
 pub mod types;
 
-pub use analysis::{check, Analysis, Input};
+pub use analysis::{check, check_parsed, Analysis, Input, ParsedInput};
 pub use bladec_grammar::{Code, Diagnostic, FileId, Severity, Span};
 pub use body::shape_text;
 pub use domain::KNOWN_REQUIREMENTS;
