@@ -1,0 +1,131 @@
+//! The simulator as the runtime's `Environment`: low-level commands in,
+//! observations out. Each observation carries the features a learned stack
+//! would see (gripper proprioception, object poses, joint and switch
+//! states) and the ground-truth atom readings the scene's rules compute.
+
+use crate::truth::{aabb_array, truth, Grounding, Truth};
+use crate::world::World;
+use bladec_runtime::rng::SplitMix64;
+use bladec_runtime::{Action, AtomReading, Environment, Observation, Perception, RuntimeError, Tensor, Vocabulary};
+use serde::Serialize;
+use std::collections::BTreeMap;
+
+/// One recorded frame: the gripper `[x, y, z, yaw, width]` and each
+/// body's `[x, y, z, yaw]`, in scene body order.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct RecordedFrame {
+    pub frame: u64,
+    pub gripper: [f32; 5],
+    pub bodies: Vec<[f32; 4]>,
+}
+
+pub struct SimEnv {
+    pub world: World,
+    pub grounding: Grounding,
+    pub frame: u64,
+    /// Frame-by-frame log, when recording.
+    pub recording: Option<Vec<RecordedFrame>>,
+}
+
+impl std::fmt::Debug for SimEnv {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("SimEnv").field("world", &self.world).field("frame", &self.frame).finish()
+    }
+}
+
+impl SimEnv {
+    pub fn new(world: World, grounding: Grounding) -> SimEnv {
+        SimEnv { world, grounding, frame: 0, recording: None }
+    }
+
+    pub fn truth(&self, vocab: &Vocabulary) -> Truth {
+        truth(&self.world, vocab, &self.grounding)
+    }
+
+    fn record(&mut self) {
+        let w = &self.world;
+        let Some(rec) = self.recording.as_mut() else { return };
+        let g = &w.gripper;
+        let bodies = (0..w.bodies.len()).map(|i| {
+            let p = w.position(i);
+            [p.x, p.y, p.z, w.yaw(i)]
+        }).collect();
+        rec.push(RecordedFrame { frame: self.frame, gripper: [g.position.x, g.position.y, g.position.z, g.yaw, g.width], bodies });
+    }
+
+    /// The observation of the current state.
+    pub fn observation(&self, vocab: &Vocabulary) -> Observation {
+        let w = &self.world;
+        let mut features = BTreeMap::new();
+        let g = &w.gripper;
+        features.insert("gripper".to_string(), Tensor::vector(vec![g.position.x, g.position.y, g.position.z, g.yaw, g.width, if g.held.is_some() { 1.0 } else { 0.0 }]));
+        for (i, b) in w.spec.bodies.iter().enumerate() {
+            let p = w.position(i);
+            features.insert(format!("pose/{}", b.name), Tensor::vector(vec![p.x, p.y, p.z, w.yaw(i)]));
+            let (r, ry) = w.reference[i];
+            features.insert(format!("start/{}", b.name), Tensor::vector(vec![r.x, r.y, r.z, ry]));
+            if let Some(a) = w.aabb(i) {
+                features.insert(format!("aabb/{}", b.name), Tensor::vector(aabb_array(&a).to_vec()));
+            }
+            if let Some(q) = w.joint(i) {
+                features.insert(format!("joint/{}", b.name), Tensor::vector(vec![q]));
+            }
+            if let Some(s) = w.switches[i] {
+                features.insert(format!("switch/{}", b.name), Tensor::vector(vec![if s { 1.0 } else { 0.0 }]));
+            }
+        }
+        let atoms = self.truth(vocab).readings(&self.grounding);
+        Observation { frame: self.frame, features, atoms }
+    }
+}
+
+impl Environment for SimEnv {
+    fn observe(&mut self, vocab: &Vocabulary) -> Result<Observation, RuntimeError> {
+        if self.recording.as_ref().is_some_and(|r| r.is_empty()) {
+            self.record();
+        }
+        Ok(self.observation(vocab))
+    }
+
+    fn step(&mut self, action: &Action, vocab: &Vocabulary) -> Result<Observation, RuntimeError> {
+        match action {
+            Action::Command(c) => self.world.command(c),
+            Action::Behavior(b) => return Err(RuntimeError::new(format!("the simulator acts through low-level commands [dx, dy, dz, dyaw, width], not symbolic behaviors such as {}", b.text(vocab)))),
+        }
+        self.frame += 1;
+        self.record();
+        Ok(self.observation(vocab))
+    }
+}
+
+/// Ground-truth perception: the observation's atom readings, each flipped
+/// with probability `noise` (the perception-noise experiment). Static
+/// atoms (type tags) are never flipped: noise models a state classifier.
+#[derive(Clone, Debug)]
+pub struct TruthPerception {
+    pub noise: f64,
+    pub rng: SplitMix64,
+    /// Per `PredId`: whether the predicate is a fluent that noise may flip.
+    pub fluent: Vec<bool>,
+}
+
+impl TruthPerception {
+    pub fn new(grounding: &Grounding, noise: f64, seed: u64) -> Self {
+        let fluent = grounding.rules.iter().map(|r| *r != crate::scene::Rule::Tag).collect();
+        TruthPerception { noise, rng: SplitMix64::new(seed ^ 0x6E6F_6973_65), fluent }
+    }
+}
+
+impl Perception for TruthPerception {
+    fn perceive(&mut self, observation: &Observation, _vocab: &Vocabulary) -> Result<Vec<AtomReading>, RuntimeError> {
+        let mut out = observation.atoms.clone();
+        if self.noise > 0.0 {
+            for r in &mut out {
+                if self.fluent[r.atom.predicate.index()] && self.rng.chance(self.noise) {
+                    r.value = !r.value;
+                }
+            }
+        }
+        Ok(out)
+    }
+}

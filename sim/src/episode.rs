@@ -1,0 +1,101 @@
+//! One task episode in the simulator through the runtime's executor, and
+//! the evaluation over initial states x seeds (`bladec sim eval`).
+
+use crate::controllers::ScriptedPolicies;
+use crate::env::{RecordedFrame, SimEnv, TruthPerception};
+use crate::sampler::{init_atoms, realise};
+use crate::scene::SceneSpec;
+use crate::truth::Grounding;
+use crate::world::{v, World};
+use bladec_runtime::rng::SplitMix64;
+use bladec_runtime::{Budgets, Executor, ExecutorConfig, Parts, RunReport, Vocabulary};
+use serde::Serialize;
+use std::time::{Duration, Instant};
+
+/// What varies between episodes.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EpisodeSpec {
+    /// Which initial state (object poses) to sample.
+    pub state: u64,
+    /// Seed of the gripper's start pose and of perception noise.
+    pub seed: u64,
+    /// Probability that a perceived fluent atom is flipped.
+    pub noise: f64,
+    pub record: bool,
+}
+
+#[derive(Debug)]
+pub struct SimEpisode {
+    pub report: RunReport,
+    /// The goal holds in the true final state.
+    pub success: bool,
+    pub physics_steps: u64,
+    pub physics_time: Duration,
+    pub recording: Option<Vec<RecordedFrame>>,
+    /// Body names, in recording order.
+    pub bodies: Vec<String>,
+}
+
+/// Budgets sized for low-level control (a behavior is hundreds of steps).
+pub fn sim_executor_config() -> ExecutorConfig {
+    let mut c = ExecutorConfig { budgets: Budgets { max_replans: 20, max_steps: 8000, max_behavior_steps: 900, time: Duration::from_secs(120), max_depth: 3 }, ..ExecutorConfig::default() };
+    c.planner.limits.time = Some(Duration::from_secs(10));
+    c
+}
+
+pub fn run_episode(scene: &SceneSpec, vocab: &Vocabulary, ep: &EpisodeSpec, config: &ExecutorConfig) -> Result<SimEpisode, String> {
+    let grounding = Grounding::new(scene, vocab)?;
+    let mut world = World::new(scene.clone());
+    realise(&mut world, vocab, &grounding, &init_atoms(vocab), ep.state)?;
+    let mut rng = SplitMix64::new(ep.seed.wrapping_add(0xA5A5));
+    let home = v(scene.gripper.home);
+    let jitter = |r: &mut SplitMix64| (r.next_f64() as f32 - 0.5) * 0.04;
+    let start = home + rapier3d::prelude::Vector::new(jitter(&mut rng), jitter(&mut rng), jitter(&mut rng) * 0.5);
+    world.gripper.position = start;
+    if let Some(b) = world.physics.bodies.get_mut(world.gripper.handle) {
+        b.set_translation(start, true);
+    }
+    let steps0 = world.physics_steps;
+    let mut env = SimEnv::new(world, grounding.clone());
+    if ep.record {
+        env.recording = Some(Vec::new());
+    }
+    let mut perception = TruthPerception::new(&grounding, ep.noise, ep.seed);
+    let mut policies = ScriptedPolicies::new(scene.clone(), grounding.body_of.clone(), grounding.rules.clone());
+    let mut exec = Executor::new(vocab, config.clone());
+    let t0 = Instant::now();
+    let report = exec
+        .run(Parts { environment: &mut env, perception: &mut perception, policies: &mut policies, geometry: None }, &format!("{}-state{}-seed{}", scene.name, ep.state, ep.seed))
+        .map_err(|e| e.message)?;
+    let physics_time = t0.elapsed();
+    let truth = env.truth(vocab);
+    let success = bladec_runtime::formula::eval(&vocab.problem.goal, &vocab.problem.goal_vars, vocab, &truth.atoms).unwrap_or(false);
+    Ok(SimEpisode { report, success, physics_steps: env.world.physics_steps - steps0, physics_time, recording: env.recording.take(), bodies: scene.bodies.iter().map(|b| b.name.clone()).collect() })
+}
+
+/// One task's row of the evaluation (`--format json` fields).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct TaskResult {
+    pub task: String,
+    pub category: String,
+    pub episodes: usize,
+    pub successes: usize,
+    pub success_rate: f64,
+    pub mean_replans: f64,
+    pub mean_steps: f64,
+    /// Why each failed episode failed (`state`, `seed`: the stop and the last behavior).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub failures: Vec<String>,
+}
+
+/// The category line of a problem file (`;; Task category: Abstract Goal`).
+pub fn category_of(problem_text: &str) -> String {
+    problem_text.lines().find_map(|l| l.trim_start_matches(';').trim().strip_prefix("Task category:").map(|c| c.trim().to_string())).unwrap_or_else(|| "Uncategorised".into())
+}
+
+/// Explains a failed episode: how it stopped and the last behavior run.
+pub fn explain_failure(e: &SimEpisode) -> String {
+    let t = &e.report.trace;
+    let last = t.segments.last().map(|s| format!("last behavior ({} {}){}", s.behavior, s.args.join(" "), if s.finished { "" } else { " did not finish" })).unwrap_or_else(|| "no behavior ran".into());
+    format!("{}: {}; {}", t.outcome.stop, t.outcome.detail, last)
+}

@@ -1,0 +1,24 @@
+//! `bladec-sim`: a rapier3d tabletop that runs BLADE behavior libraries end
+//! to end through the runtime. Floor 4, beside the runtime: it depends on
+//! `bladec-runtime` (and the compiler, planner and grammar below it); the
+//! runtime never depends on it, so a real robot executor does not link a
+//! physics engine.
+//!
+//! - [`scene`]: scene files (bodies, shapes, joints, camera, predicate rules).
+//! - [`world`]: the rapier3d world and the kinematic gripper.
+//! - [`truth`]: ground-truth atoms from the physics state.
+//! - [`controllers`]: scripted contact primitives composed by `:body`.
+//! - [`env`]: the runtime's `Environment` and a noisy ground-truth `Perception`.
+//! - [`sampler`]: initial states realised from a problem's `:init`.
+//! - [`episode`]: episodes through the executor and their evaluation.
+
+pub mod controllers;
+pub mod env;
+pub mod episode;
+pub mod sampler;
+pub mod scene;
+pub mod truth;
+pub mod world;
+
+pub use episode::{run_episode, EpisodeSpec, SimEpisode, TaskResult};
+pub use scene::{SceneError, SceneSpec};

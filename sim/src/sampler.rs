@@ -1,0 +1,152 @@
+//! Initial-state samplers: a problem's `:init` realised as a physical
+//! scene, with random poses. Each location atom is inverted through its
+//! rule: `(is-open d)` (joint above t) sets the joint to its upper limit,
+//! `(is-in b d)` puts `b` at a random spot of `d`'s place region,
+//! `(is-blocking b s)` puts `b` in the region `s`'s joint sweeps, `(is-on
+//! b t)` at a random free spot of `t`, switches as stated. The result is
+//! checked against ground truth, so a state the scene cannot realise is an
+//! error rather than a silently different task.
+
+use crate::scene::{BodyKind, Rule};
+use crate::truth::{blocking, truth, Grounding};
+use crate::world::{v, World};
+use bladec_planner::task::AtomKey;
+use bladec_runtime::behavior::AtomSet;
+use bladec_runtime::rng::SplitMix64;
+use bladec_runtime::Vocabulary;
+use rapier3d::prelude::*;
+
+/// Minimum distance between two placed bodies' centres along x (so that
+/// straight pushes do not hit a neighbour) or along y.
+const SEPARATION: f32 = 0.075;
+
+fn uniform(rng: &mut SplitMix64, lo: f32, hi: f32) -> f32 {
+    lo + (hi - lo) * rng.next_f64() as f32
+}
+
+/// The problem's initial atoms.
+pub fn init_atoms(vocab: &Vocabulary) -> AtomSet {
+    vocab.problem.init.iter().map(|a| AtomKey { predicate: a.predicate, args: a.args.clone().into_boxed_slice() }).collect()
+}
+
+/// Realises `init` in `world` with poses drawn from `seed`.
+pub fn realise(world: &mut World, vocab: &Vocabulary, g: &Grounding, init: &AtomSet, seed: u64) -> Result<(), String> {
+    let mut last = String::new();
+    for attempt in 0..20u64 {
+        let mut rng = SplitMix64::new(seed.wrapping_mul(0x9E37_79B9).wrapping_add(attempt));
+        match try_realise(world, vocab, g, init, &mut rng) {
+            Ok(()) => return Ok(()),
+            Err(e) => last = e,
+        }
+    }
+    Err(format!("cannot realise the initial state in scene `{}`: {last}", world.spec.name))
+}
+
+fn try_realise(world: &mut World, vocab: &Vocabulary, g: &Grounding, init: &AtomSet, rng: &mut SplitMix64) -> Result<(), String> {
+    let spec = world.spec.clone();
+    let n = spec.bodies.len();
+    let owner = |x: usize| if spec.bodies[x].joint.is_some() { Some(x) } else { spec.bodies[x].articulation.as_ref().and_then(|a| spec.body_index(a)) };
+    for (i, b) in spec.bodies.iter().enumerate() {
+        world.set_pose(i, v(b.position), b.yaw);
+        if let Some(s) = &b.switch {
+            world.switches[i] = Some(s.on);
+        }
+    }
+    let mut support: Vec<Option<usize>> = vec![None; n];
+    let mut blocks: Vec<Option<usize>> = vec![None; n];
+    let mut inside: Vec<Option<usize>> = vec![None; n];
+    for atom in init {
+        let rule = &g.rules[atom.predicate.index()];
+        let b: Vec<usize> = atom.args.iter().map(|o| g.body_of[o.index()]).collect();
+        match (rule, b.as_slice()) {
+            (Rule::JointAbove(_), [x]) => {
+                if let Some(j) = owner(*x) {
+                    let hi = spec.bodies[j].joint.as_ref().map_or(0.0, |js| js.limits[1]);
+                    world.set_joint(j, hi);
+                }
+            }
+            (Rule::JointBelow(_), [x]) => {
+                if let Some(j) = owner(*x) {
+                    let lo = spec.bodies[j].joint.as_ref().map_or(0.0, |js| js.limits[0]);
+                    world.set_joint(j, lo);
+                }
+            }
+            (Rule::SwitchOn, [x]) => world.switches[*x] = Some(true),
+            (Rule::SwitchOff, [x]) => world.switches[*x] = Some(false),
+            (Rule::On | Rule::OnTagged(_), [x, y]) => support[*x] = Some(*y),
+            (Rule::Inside, [x, y]) => inside[*x] = Some(*y),
+            (Rule::Blocking, [x, y]) => blocks[*x] = Some(*y),
+            _ => {}
+        }
+    }
+    // Bodies on other movable bodies (stacks) go after their supports.
+    let mut order: Vec<usize> = (0..n).filter(|&i| spec.bodies[i].kind == BodyKind::Dynamic && spec.bodies[i].joint.is_none()).collect();
+    order.sort_by_key(|&i| support[i].is_some_and(|s| spec.bodies[s].kind == BodyKind::Dynamic));
+    let mut placed: Vec<Vector> = Vec::new();
+    for &x in &order {
+        let container = inside[x].or(support[x]);
+        let Some(y) = container else { continue };
+        let half = world.aabb(x).map(|a| a.half_extents()).unwrap_or(Vector::splat(0.025));
+        let yaw = uniform(rng, -0.4, 0.4);
+        let yb = &spec.bodies[y];
+        let pos = if let Some(target) = blocks[x] {
+            let j = owner(target).ok_or_else(|| format!("`{}` blocks `{}`, which has no joint", spec.bodies[x].name, yb.name))?;
+            let (s, now) = (world.swept(j).ok_or("no sweep")?, world.aabb(j).ok_or("no box")?);
+            // In the sweep, clear of where the moving body is now.
+            let free: Vec<(f32, f32)> = [(s.mins.x + half.x, now.mins.x - half.x - 0.01), (now.maxs.x + half.x + 0.01, s.maxs.x - half.x)].into_iter().filter(|(a, b)| b > a).collect();
+            let &(lo, hi) = free.get(rng.below(free.len().max(1))).ok_or("the sweep has no free room")?;
+            let top = world.aabb(y).map_or(0.0, |a| a.maxs.z);
+            Vector::new(uniform(rng, lo, hi), (s.mins.y + s.maxs.y) / 2.0, top + half.z + 0.002)
+        } else if yb.kind == BodyKind::Dynamic && yb.joint.is_none() && inside[x].is_none() {
+            let below = world.position(y);
+            let top = world.aabb(y).map_or(0.0, |a| a.maxs.z);
+            Vector::new(below.x, below.y, top + half.z + 0.002)
+        } else {
+            let [lo, hi] = yb.place_region.or_else(|| yb.interior.as_ref().map(|i| [[i.offset[0] - i.half_extents[0], i.offset[1] - i.half_extents[1]], [i.offset[0] + i.half_extents[0], i.offset[1] + i.half_extents[1]]])).ok_or_else(|| format!("`{}` has no place_region or interior to put `{}` in", yb.name, spec.bodies[x].name))?;
+            let pose = world.pose(y);
+            let mut found = None;
+            for _ in 0..200 {
+                let local = Vector::new(uniform(rng, lo[0] + half.x, hi[0] - half.x), uniform(rng, lo[1] + half.y, hi[1] - half.y), 0.0);
+                let p = pose.transform_point(local);
+                if placed.iter().all(|q| (q.x - p.x).abs() > SEPARATION || (q.y - p.y).abs() > SEPARATION * 1.6) {
+                    found = Some(p);
+                    break;
+                }
+            }
+            let p = found.ok_or_else(|| format!("no free spot for `{}` on `{}`", spec.bodies[x].name, yb.name))?;
+            let z = match (&yb.interior, inside[x].is_some()) {
+                (Some(int), true) => pose.transform_point(v(int.offset)).z - int.half_extents[2] + half.z + 0.004,
+                _ => world.aabb(y).map_or(0.0, |a| a.maxs.z) + half.z + 0.002,
+            };
+            Vector::new(p.x, p.y, z)
+        };
+        world.set_pose(x, pos, yaw);
+        placed.push(pos);
+    }
+    world.physics.detect_collisions(&(), &());
+    world.settle(30);
+    world.mark_reference();
+    // Check: every atom of init about a visible object holds, and no
+    // location atom holds that init does not state.
+    let t = truth(world, vocab, g);
+    for (atom, value) in &t.values {
+        let stated = init.contains(atom);
+        let rule = &g.rules[atom.predicate.index()];
+        if matches!(rule, Rule::NotOn | Rule::Turned(_) | Rule::Moved { .. }) {
+            continue;
+        }
+        // Joint and switch atoms the problem leaves out may hold of
+        // objects the domain does not use them for (a closed slider).
+        // Problems state visibility for what must be seen; an object put
+        // inside something without it must be hidden there.
+        let location = match rule {
+            Rule::Visible => atom.args.iter().all(|o| inside[g.body_of[o.index()]].is_some()),
+            _ => matches!(rule, Rule::On | Rule::OnTagged(_) | Rule::Inside | Rule::Blocking | Rule::Held),
+        };
+        if *value != stated && (stated || location) {
+            return Err(format!("{} is {} after placing, but the problem says {}", vocab.atom_text(atom), value, stated));
+        }
+    }
+    let _ = blocking;
+    Ok(())
+}

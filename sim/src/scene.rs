@@ -1,0 +1,358 @@
+//! Scene files (`domains/<name>/scene.toml`): the bodies of a tabletop,
+//! their shapes, poses and joints, the camera, where things may be placed,
+//! and one rule per predicate of the domain saying how ground truth
+//! computes it from the physics state.
+//!
+//! Everything is data: a new scene needs no code, only a file. Loading
+//! checks cross references (joint parents, buttons, articulations) and
+//! reports the file, line and column of the offending field.
+
+use serde::Deserialize;
+use std::collections::BTreeMap;
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+pub type V3 = [f32; 3];
+
+/// A whole scene file.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SceneSpec {
+    pub name: String,
+    pub camera: Camera,
+    #[serde(default)]
+    pub gripper: GripperSpec,
+    #[serde(rename = "body")]
+    pub bodies: Vec<BodySpec>,
+    /// Predicate name -> how ground truth computes it.
+    pub predicates: BTreeMap<String, Rule>,
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Camera {
+    pub position: V3,
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GripperSpec {
+    /// Where the gripper starts (and returns to between episodes).
+    #[serde(default = "home")]
+    pub home: V3,
+    /// Height at which held objects and the free gripper travel.
+    #[serde(default = "carry")]
+    pub carry_height: f32,
+    /// Fully open finger width (metres).
+    #[serde(default = "max_width")]
+    pub max_width: f32,
+    /// Half extents of the closed fingers, the part that pushes.
+    #[serde(default = "fingers")]
+    pub fingers: V3,
+    /// How far an object's grasp point may be from the fingers to be grasped.
+    #[serde(default = "reach")]
+    pub reach: f32,
+}
+
+fn home() -> V3 {
+    [0.0, -0.1, 0.3]
+}
+fn carry() -> f32 {
+    0.25
+}
+fn max_width() -> f32 {
+    0.08
+}
+fn fingers() -> V3 {
+    [0.01, 0.008, 0.02]
+}
+fn reach() -> f32 {
+    0.035
+}
+
+impl Default for GripperSpec {
+    fn default() -> Self {
+        GripperSpec { home: home(), carry_height: carry(), max_width: max_width(), fingers: fingers(), reach: reach() }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum BodyKind {
+    Fixed,
+    Dynamic,
+}
+
+/// One rigid body, named like the domain object it stands for (or any
+/// other name for scenery such as a button or a cabinet).
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BodySpec {
+    pub name: String,
+    pub kind: BodyKind,
+    pub position: V3,
+    /// Rotation about the vertical axis, radians.
+    #[serde(default)]
+    pub yaw: f32,
+    pub shapes: Vec<ShapeSpec>,
+    /// Static atoms `(tag name)`, for type-like predicates (`is-block`).
+    #[serde(default)]
+    pub tags: Vec<String>,
+    #[serde(default = "density")]
+    pub density: f32,
+    #[serde(default = "friction")]
+    pub friction: f32,
+    #[serde(default)]
+    pub joint: Option<JointSpec>,
+    /// A box, in the body's frame, that counts as "inside" this body.
+    #[serde(default)]
+    pub interior: Option<BoxSpec>,
+    /// Where, in the body's frame, things are put on or in it: an x/y
+    /// rectangle `[[x0, y0], [x1, y1]]` at the height of the support.
+    #[serde(default)]
+    pub place_region: Option<[[f32; 2]; 2]>,
+    /// Can be grasped (dynamic bodies only).
+    #[serde(default)]
+    pub graspable: bool,
+    /// The grasp point in the body's frame (default: its origin).
+    #[serde(default)]
+    pub grasp_point: V3,
+    /// The jointed body whose joint this object reports (a cabinet and its
+    /// sliding door).
+    #[serde(default)]
+    pub articulation: Option<String>,
+    /// A light switched by pressing a button body.
+    #[serde(default)]
+    pub switch: Option<SwitchSpec>,
+    /// RGB colour for recordings.
+    #[serde(default = "grey")]
+    pub color: V3,
+}
+
+fn density() -> f32 {
+    400.0
+}
+fn friction() -> f32 {
+    0.7
+}
+fn grey() -> V3 {
+    [0.6, 0.6, 0.6]
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ShapeSpec {
+    pub cuboid: V3,
+    #[serde(default)]
+    pub offset: V3,
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BoxSpec {
+    pub half_extents: V3,
+    #[serde(default)]
+    pub offset: V3,
+}
+
+/// A prismatic joint to the world: `q = 0` at the body's `position`,
+/// moving along `axis` within `limits`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct JointSpec {
+    pub axis: V3,
+    pub limits: [f32; 2],
+    /// Where the fingers go to drive the joint towards its upper limit,
+    /// in the body's frame (a gap behind a handle, or a knob to grasp).
+    pub handle_up: V3,
+    /// Where the fingers go to drive it towards its lower limit.
+    pub handle_down: V3,
+    /// Driven by grasping `handle_up`/`handle_down` (a sliding door) rather
+    /// than by pushing against it (a drawer).
+    #[serde(default)]
+    pub grasped: bool,
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SwitchSpec {
+    pub button: String,
+    #[serde(default)]
+    pub on: bool,
+}
+
+/// How ground truth computes one predicate.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields)]
+pub enum Rule {
+    /// `(p x)` iff `x` carries tag `p`.
+    Tag,
+    /// `(p x)` iff `x` is held by the gripper.
+    Held,
+    /// `(p x y)` iff `x` rests on the top of `y` and is inside nothing.
+    On,
+    /// `(p x y)` iff `On` and `y` carries the tag (`is-on` a table, `stacked` on a block).
+    OnTagged(String),
+    /// `(p x y)` iff not `On`.
+    NotOn,
+    /// `(p x y)` iff the centre of `x` is in the interior of `y`.
+    Inside,
+    /// `(p x)` iff a ray from the camera reaches `x`.
+    Visible,
+    /// `(p x y)` iff `x` intersects the region `y`'s joint sweeps.
+    Blocking,
+    /// `(p x)` iff `x`'s switch is on.
+    SwitchOn,
+    SwitchOff,
+    /// `(p x)` iff `x`'s joint (or its articulation's) is above the value.
+    JointAbove(f32),
+    JointBelow(f32),
+    /// `(p x)` iff `x` turned by more than the angle (radians, signed:
+    /// positive is counter-clockwise seen from above) since the episode began.
+    Turned(f32),
+    /// `(p x)` iff `x` moved along `direction` by more than `distance` since the episode began.
+    Moved { direction: V3, distance: f32 },
+}
+
+impl Rule {
+    /// How many arguments a predicate with this rule takes.
+    pub fn arity(&self) -> usize {
+        match self {
+            Rule::On | Rule::OnTagged(_) | Rule::NotOn | Rule::Inside | Rule::Blocking => 2,
+            _ => 1,
+        }
+    }
+}
+
+/// A scene file error with its location.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SceneError {
+    pub file: PathBuf,
+    /// 1-based line and column, when known.
+    pub line: Option<(usize, usize)>,
+    pub message: String,
+    pub help: Option<String>,
+}
+
+impl fmt::Display for SceneError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}", self.file.display())?;
+        if let Some((l, c)) = self.line {
+            write!(f, ":{l}:{c}")?;
+        }
+        write!(f, ": {}", self.message)?;
+        if let Some(h) = &self.help {
+            write!(f, "\n  help: {h}")?;
+        }
+        Ok(())
+    }
+}
+
+impl std::error::Error for SceneError {}
+
+fn line_col(text: &str, offset: usize) -> (usize, usize) {
+    let before = &text[..offset.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let col = before.rfind('\n').map_or(before.len(), |i| before.len() - i - 1) + 1;
+    (line, col)
+}
+
+/// Finds where `needle` (a quoted name) first appears, for errors about
+/// cross references that the TOML parser cannot locate.
+fn locate(text: &str, needle: &str) -> Option<(usize, usize)> {
+    text.find(&format!("\"{needle}\"")).map(|o| line_col(text, o))
+}
+
+impl SceneSpec {
+    /// Parses and checks a scene; `file` names it in errors.
+    pub fn parse(text: &str, file: &Path) -> Result<SceneSpec, SceneError> {
+        let spec: SceneSpec = toml::from_str(text).map_err(|e| SceneError {
+            file: file.to_path_buf(),
+            line: e.span().map(|s| line_col(text, s.start)),
+            message: e.message().trim().to_string(),
+            help: Some("see docs/sim.md for the scene format".into()),
+        })?;
+        spec.check(text, file)?;
+        Ok(spec)
+    }
+
+    pub fn load(path: &Path) -> Result<SceneSpec, SceneError> {
+        let text = std::fs::read_to_string(path).map_err(|e| SceneError { file: path.to_path_buf(), line: None, message: format!("cannot read the scene: {e}"), help: None })?;
+        Self::parse(&text, path)
+    }
+
+    fn check(&self, text: &str, file: &Path) -> Result<(), SceneError> {
+        let err = |name: &str, message: String, help: &str| SceneError { file: file.to_path_buf(), line: locate(text, name), message, help: Some(help.into()) };
+        let mut seen = BTreeMap::new();
+        for (i, b) in self.bodies.iter().enumerate() {
+            if seen.insert(b.name.as_str(), i).is_some() {
+                return Err(err(&b.name, format!("body `{}` is declared twice", b.name), "body names must be unique"));
+            }
+            if b.shapes.is_empty() {
+                return Err(err(&b.name, format!("body `{}` has no shapes", b.name), "add `shapes = [{ cuboid = [hx, hy, hz] }]`"));
+            }
+            if b.shapes.iter().any(|s| s.cuboid.iter().any(|&h| !(h > 0.0))) {
+                return Err(err(&b.name, format!("body `{}` has a cuboid with a half extent that is not positive", b.name), "half extents are metres, > 0"));
+            }
+            if let Some(j) = &b.joint {
+                if b.kind != BodyKind::Dynamic {
+                    return Err(err(&b.name, format!("body `{}` has a joint but is not dynamic", b.name), "jointed bodies need `kind = \"dynamic\"`"));
+                }
+                if j.limits[0] > j.limits[1] || norm(j.axis) < 1e-6 {
+                    return Err(err(&b.name, format!("body `{}`: the joint needs a non-zero axis and limits [low, high] with low <= high", b.name), "e.g. `joint = { axis = [0, -1, 0], limits = [0, 0.2], ... }`"));
+                }
+            }
+            if b.graspable && b.kind != BodyKind::Dynamic {
+                return Err(err(&b.name, format!("body `{}` is graspable but fixed", b.name), "only dynamic bodies can be grasped"));
+            }
+        }
+        for b in &self.bodies {
+            if let Some(a) = &b.articulation {
+                match seen.get(a.as_str()) {
+                    Some(&i) if self.bodies[i].joint.is_some() => {}
+                    Some(_) => return Err(err(a, format!("body `{}` names `{a}` as its articulation, but `{a}` has no joint", b.name), "the articulation must be a body with a `joint`")),
+                    None => return Err(err(a, format!("body `{}` names an unknown articulation `{a}`", b.name), "declare that body, or remove `articulation`")),
+                }
+            }
+            if let Some(s) = &b.switch {
+                if !seen.contains_key(s.button.as_str()) {
+                    return Err(err(&s.button, format!("the switch of `{}` names an unknown button `{}`", b.name, s.button), "declare the button as a body"));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    pub fn body(&self, name: &str) -> Option<&BodySpec> {
+        self.bodies.iter().find(|b| b.name == name)
+    }
+
+    pub fn body_index(&self, name: &str) -> Option<usize> {
+        self.bodies.iter().position(|b| b.name == name)
+    }
+}
+
+pub fn norm(v: V3) -> f32 {
+    (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn errors_are_located() {
+        let text = "name = \"x\"\ncamera = { position = [0, 0, 1] }\n[predicates]\n\n[[body]]\nname = \"a\"\nkind = \"wobbly\"\nposition = [0, 0, 0]\nshapes = [{ cuboid = [1, 1, 1] }]\n";
+        let e = SceneSpec::parse(text, Path::new("s.toml")).err().expect("bad kind");
+        assert_eq!(e.line.map(|l| l.0), Some(7), "{e}");
+        assert!(e.message.contains("wobbly") || e.message.contains("variant"), "{e}");
+    }
+
+    #[test]
+    fn unknown_button_is_reported_where_named() {
+        let text = "name = \"x\"\ncamera = { position = [0, 0, 1] }\n[predicates]\n\n[[body]]\nname = \"led\"\nkind = \"fixed\"\nposition = [0, 0, 0]\nshapes = [{ cuboid = [1, 1, 1] }]\nswitch = { button = \"nope\" }\n";
+        let e = SceneSpec::parse(text, Path::new("s.toml")).err().expect("unknown button");
+        assert_eq!(e.line, Some((10, 21)), "{e}");
+        assert!(e.to_string().contains("unknown button `nope`"), "{e}");
+    }
+}

@@ -1,0 +1,177 @@
+//! Ground truth: every predicate of a domain computed from the physics
+//! state through the scene's rules. Atoms about objects the camera cannot
+//! see are not reported (unknown), except their visibility atom, which is
+//! reported false: partial observability as a real camera gives it.
+
+use crate::scene::{Rule, SceneSpec};
+use crate::world::{v, wrap, World};
+use bladec_compiler::ir::{ObjectId, PredId};
+use bladec_grammar::ast::PredicateKind;
+use bladec_planner::task::AtomKey;
+use bladec_runtime::behavior::AtomSet;
+use bladec_runtime::{AtomReading, Vocabulary};
+use rapier3d::prelude::*;
+
+/// Which body stands for each object and which rule computes each predicate.
+#[derive(Clone, Debug)]
+pub struct Grounding {
+    /// Body index per `ObjectId`.
+    pub body_of: Vec<usize>,
+    /// Rule per `PredId`.
+    pub rules: Vec<Rule>,
+    pub visibility: Vec<bool>,
+}
+
+impl Grounding {
+    /// Matches a problem's objects to bodies by name and the domain's
+    /// predicates to the scene's rules; the error says what is missing.
+    pub fn new(spec: &SceneSpec, vocab: &Vocabulary) -> Result<Grounding, String> {
+        let mut body_of = Vec::new();
+        for o in 0..vocab.num_objects() {
+            let name = vocab.object_name(ObjectId(o as u32));
+            match spec.body_index(&name) {
+                Some(i) => body_of.push(i),
+                None => return Err(format!("object `{name}` of the problem has no body in scene `{}` (add a [[body]] named \"{name}\")", spec.name)),
+            }
+        }
+        let mut rules = Vec::new();
+        let mut visibility = Vec::new();
+        for p in 0..vocab.domain.predicates.len() {
+            let name = vocab.predicate_name(PredId(p as u32));
+            let arity = vocab.domain.predicates[p].params.len();
+            let Some(rule) = spec.predicates.get(&name) else {
+                return Err(format!("predicate `{name}` has no rule in scene `{}` (add it under [predicates])", spec.name));
+            };
+            if rule.arity() != arity {
+                return Err(format!("predicate `{name}` takes {arity} argument(s) but its rule {rule:?} in scene `{}` takes {}", spec.name, rule.arity()));
+            }
+            visibility.push(vocab.kind(PredId(p as u32)) == PredicateKind::Visibility);
+            rules.push(rule.clone());
+        }
+        Ok(Grounding { body_of, rules, visibility })
+    }
+}
+
+/// The true state: all true atoms, and which objects the camera sees.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Truth {
+    pub atoms: AtomSet,
+    pub visible: Vec<bool>,
+    /// Every atom evaluated, true or false, in `vocab.atoms_of` order.
+    pub values: Vec<(AtomKey, bool)>,
+}
+
+impl Truth {
+    /// What a perfect camera-bound sensor reports: atoms about visible
+    /// objects, and visibility atoms for all.
+    pub fn readings(&self, g: &Grounding) -> Vec<AtomReading> {
+        self.values
+            .iter()
+            .filter(|(a, _)| g.visibility[a.predicate.index()] || a.args.iter().all(|o| self.visible[o.index()]))
+            .map(|(a, val)| AtomReading { atom: a.clone(), value: *val, confidence: 1.0 })
+            .collect()
+    }
+}
+
+fn inside(w: &World, x: usize, y: usize) -> bool {
+    let Some(int) = &w.spec.bodies[y].interior else { return false };
+    let local = w.pose(y).inverse_transform_point(w.position(x)) - v(int.offset);
+    let h = int.half_extents;
+    local.x.abs() <= h[0] && local.y.abs() <= h[1] && local.z.abs() <= h[2]
+}
+
+fn inside_anything(w: &World, x: usize) -> bool {
+    (0..w.bodies.len()).any(|y| y != x && inside(w, x, y))
+}
+
+fn on(w: &World, x: usize, y: usize) -> bool {
+    // Only free bodies rest on things; fixed and jointed ones are held in place.
+    let free = w.spec.bodies[x].kind == crate::scene::BodyKind::Dynamic && w.spec.bodies[x].joint.is_none();
+    if x == y || !free || w.holding() == Some(x) || inside_anything(w, x) {
+        return false;
+    }
+    let (Some(a), Some(b)) = (w.aabb(x), w.aabb(y)) else { return false };
+    let c = w.position(x);
+    let gap = a.mins.z - b.maxs.z;
+    (-0.015..=0.02).contains(&gap) && c.x >= b.mins.x && c.x <= b.maxs.x && c.y >= b.mins.y && c.y <= b.maxs.y
+}
+
+fn articulation(w: &World, x: usize) -> Option<usize> {
+    if w.spec.bodies[x].joint.is_some() {
+        return Some(x);
+    }
+    w.spec.bodies[x].articulation.as_ref().and_then(|a| w.spec.body_index(a))
+}
+
+pub fn blocking(w: &World, x: usize, y: usize) -> bool {
+    let Some(j) = articulation(w, y) else { return false };
+    if x == y || x == j {
+        return false;
+    }
+    let (Some(s), Some(a)) = (w.swept(j), w.aabb(x)) else { return false };
+    let m = 0.003;
+    a.mins.x + m < s.maxs.x && a.maxs.x - m > s.mins.x && a.mins.y + m < s.maxs.y && a.maxs.y - m > s.mins.y && a.mins.z + m < s.maxs.z && a.maxs.z - m > s.mins.z
+}
+
+fn unary(w: &World, rule: &Rule, name: &str, x: usize, visible: &[bool]) -> bool {
+    match rule {
+        Rule::Tag => w.spec.bodies[x].tags.iter().any(|t| t == name),
+        Rule::Held => w.holding() == Some(x),
+        Rule::Visible => visible[x],
+        Rule::SwitchOn => w.switches[x] == Some(true),
+        Rule::SwitchOff => w.switches[x] == Some(false),
+        Rule::JointAbove(t) => articulation(w, x).and_then(|j| w.joint(j)).is_some_and(|q| q > *t),
+        Rule::JointBelow(t) => articulation(w, x).and_then(|j| w.joint(j)).is_some_and(|q| q < *t),
+        Rule::Turned(a) => {
+            let d = wrap(w.yaw(x) - w.reference[x].1);
+            if *a >= 0.0 {
+                d > *a
+            } else {
+                d < *a
+            }
+        }
+        Rule::Moved { direction, distance } => {
+            let dir = v(*direction).normalize_or_zero();
+            (w.position(x) - w.reference[x].0).dot(dir) > *distance
+        }
+        Rule::On | Rule::OnTagged(_) | Rule::NotOn | Rule::Inside | Rule::Blocking => false,
+    }
+}
+
+fn binary(w: &World, rule: &Rule, x: usize, y: usize) -> bool {
+    match rule {
+        Rule::On => on(w, x, y),
+        Rule::OnTagged(tag) => w.spec.bodies[y].tags.iter().any(|t| t == tag) && on(w, x, y),
+        Rule::NotOn => x != y && !on(w, x, y),
+        Rule::Inside => x != y && inside(w, x, y),
+        Rule::Blocking => blocking(w, x, y),
+        _ => false,
+    }
+}
+
+/// Evaluates every atom of the world.
+pub fn truth(w: &World, vocab: &Vocabulary, g: &Grounding) -> Truth {
+    let body_visible: Vec<bool> = (0..w.bodies.len()).map(|i| w.visible(i)).collect();
+    let visible: Vec<bool> = g.body_of.iter().map(|&b| body_visible[b]).collect();
+    let mut values = Vec::new();
+    for (p, rule) in g.rules.iter().enumerate() {
+        let pid = PredId(p as u32);
+        let name = vocab.predicate_name(pid);
+        for atom in vocab.atoms_of(pid) {
+            let b: Vec<usize> = atom.args.iter().map(|o| g.body_of[o.index()]).collect();
+            let value = match b.as_slice() {
+                [x] => unary(w, rule, &name, *x, &body_visible),
+                [x, y] => binary(w, rule, *x, *y),
+                _ => false,
+            };
+            values.push((atom, value));
+        }
+    }
+    let atoms = values.iter().filter(|(_, v)| *v).map(|(a, _)| a.clone()).collect();
+    Truth { atoms, visible, values }
+}
+
+/// World AABB as `[minx, miny, minz, maxx, maxy, maxz]`.
+pub fn aabb_array(a: &Aabb) -> [f32; 6] {
+    [a.mins.x, a.mins.y, a.mins.z, a.maxs.x, a.maxs.y, a.maxs.z]
+}
