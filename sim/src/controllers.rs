@@ -126,7 +126,11 @@ impl Policies for ScriptedPolicies {
                     Term::Object(o) => o,
                     Term::Var(v) => *call.args.get(v.index()).ok_or_else(|| RuntimeError::new(format!("body of `{}` uses a variable that is not a parameter", vocab.action_name(call.action))))?,
                 };
-                args.push(s.body_of[o.index()]);
+                let b = s.body_of[o.index()];
+                // The manipulated object (first argument) of a cabinet is
+                // its moving part; a place target stays the cabinet.
+                let moving = if args.is_empty() { s.spec.bodies[b].articulation.as_ref().and_then(|a| s.spec.body_index(a)) } else { None };
+                args.push(moving.unwrap_or(b));
             }
             prims.push_back(PrimitiveCall { name, args });
         }
@@ -404,6 +408,9 @@ impl Policy for Scripted {
                     return Ok(PolicyStep { action: Action::Command(vec![0.0, 0.0, 0.0, 0.0, g[4]]), done: true });
                 };
                 self.wps = self.plan(&next, obs)?.into();
+                if std::env::var_os("BLADEC_SIM_DEBUG").is_some() {
+                    eprintln!("{} {:?} at {:?}: {:?}", next.name, next.args, here, self.wps);
+                }
                 self.started = obs.frame;
                 self.current = Some(next);
                 continue;

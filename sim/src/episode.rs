@@ -34,6 +34,8 @@ pub struct SimEpisode {
     pub recording: Option<Vec<RecordedFrame>>,
     /// Body names, in recording order.
     pub bodies: Vec<String>,
+    /// Every body's final `[x, y, z, yaw]`, in scene order.
+    pub final_poses: Vec<[f32; 4]>,
 }
 
 /// Budgets sized for low-level control (a behavior is hundreds of steps).
@@ -70,7 +72,12 @@ pub fn run_episode(scene: &SceneSpec, vocab: &Vocabulary, ep: &EpisodeSpec, conf
     let physics_time = t0.elapsed();
     let truth = env.truth(vocab);
     let success = bladec_runtime::formula::eval(&vocab.problem.goal, &vocab.problem.goal_vars, vocab, &truth.atoms).unwrap_or(false);
-    Ok(SimEpisode { report, success, physics_steps: env.world.physics_steps - steps0, physics_time, recording: env.recording.take(), bodies: scene.bodies.iter().map(|b| b.name.clone()).collect() })
+    let w = &env.world;
+    let final_poses = (0..w.bodies.len()).map(|i| {
+        let p = w.position(i);
+        [p.x, p.y, p.z, w.yaw(i)]
+    }).collect();
+    Ok(SimEpisode { final_poses, report, success, physics_steps: env.world.physics_steps - steps0, physics_time, recording: env.recording.take(), bodies: scene.bodies.iter().map(|b| b.name.clone()).collect() })
 }
 
 /// One task's row of the evaluation (`--format json` fields).

@@ -123,7 +123,6 @@ fn try_realise(world: &mut World, vocab: &Vocabulary, g: &Grounding, init: &Atom
         world.set_pose(x, pos, yaw);
         placed.push(pos);
     }
-    world.physics.detect_collisions(&(), &());
     world.settle(30);
     world.mark_reference();
     // Check: every atom of init about a visible object holds, and no

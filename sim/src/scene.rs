@@ -26,6 +26,11 @@ pub struct SceneSpec {
     pub bodies: Vec<BodySpec>,
     /// Predicate name -> how ground truth computes it.
     pub predicates: BTreeMap<String, Rule>,
+    /// Predicate name -> the tag each argument must carry for the atom to
+    /// hold (`""`: any), so `is-open` is about drawers only even though a
+    /// sliding door has a joint too.
+    #[serde(default)]
+    pub scope: BTreeMap<String, Vec<String>>,
 }
 
 #[derive(Clone, Debug, Deserialize)]

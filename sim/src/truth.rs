@@ -105,7 +105,8 @@ fn articulation(w: &World, x: usize) -> Option<usize> {
 
 pub fn blocking(w: &World, x: usize, y: usize) -> bool {
     let Some(j) = articulation(w, y) else { return false };
-    if x == y || x == j {
+    // What rides inside the moving body does not block it.
+    if x == y || x == j || inside(w, x, j) {
         return false;
     }
     let (Some(s), Some(a)) = (w.swept(j), w.aabb(x)) else { return false };
@@ -157,9 +158,11 @@ pub fn truth(w: &World, vocab: &Vocabulary, g: &Grounding) -> Truth {
     for (p, rule) in g.rules.iter().enumerate() {
         let pid = PredId(p as u32);
         let name = vocab.predicate_name(pid);
+        let scope = w.spec.scope.get(&name);
         for atom in vocab.atoms_of(pid) {
             let b: Vec<usize> = atom.args.iter().map(|o| g.body_of[o.index()]).collect();
-            let value = match b.as_slice() {
+            let in_scope = scope.is_none_or(|tags| b.iter().zip(tags).all(|(&x, t)| t.is_empty() || w.spec.bodies[x].tags.iter().any(|bt| bt == t)));
+            let value = in_scope && match b.as_slice() {
                 [x] => unary(w, rule, &name, *x, &body_visible),
                 [x, y] => binary(w, rule, *x, *y),
                 _ => false,

@@ -107,7 +107,7 @@ impl World {
             bodies.push(Body { handle, colliders, rest: v(b.position) });
         }
         let g = &spec.gripper;
-        let handle = physics.bodies.insert(RigidBodyBuilder::kinematic_position_based().translation(v(g.home)));
+        let handle = physics.bodies.insert(RigidBodyBuilder::kinematic_position_based().translation(v(g.home)).can_sleep(false));
         let collider = physics.colliders.insert_with_parent(ColliderBuilder::cuboid(g.fingers[0], g.fingers[1], g.fingers[2]).friction(0.5).density(1000.0), handle, &mut physics.bodies);
         if let Some(c) = physics.colliders.get_mut(collider) {
             c.set_enabled(false);
@@ -214,8 +214,11 @@ impl World {
         let (start, yaw0) = (self.gripper.position, self.gripper.yaw);
         let target = start + d;
         let closing = width < 0.3 * g.max_width;
+        // Grasps happen as the fingers close, not while they stay closed
+        // (closed fingers pushing a block must not pick it up).
+        let was_open = self.gripper.width >= 0.3 * g.max_width;
         self.gripper.width = width;
-        if closing && self.gripper.held.is_none() && self.gripper.width <= 0.3 * g.max_width {
+        if closing && was_open && self.gripper.held.is_none() {
             self.try_grasp();
         }
         if width >= 0.5 * g.max_width {
@@ -225,7 +228,12 @@ impl World {
         }
         let pushing = closing && self.gripper.held.is_none();
         if let Some(col) = self.physics.colliders.get_mut(self.gripper.collider) {
-            col.set_enabled(pushing);
+            if col.is_enabled() != pushing {
+                col.set_enabled(pushing);
+            }
+        }
+        if let Some(b) = self.physics.bodies.get_mut(self.gripper.handle) {
+            b.wake_up(true);
         }
         for k in 1..=SUBSTEPS {
             let t = k as f32 / SUBSTEPS as f32;
