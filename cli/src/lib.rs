@@ -161,6 +161,11 @@ enum Command {
     },
     /// Run episodes through the runtime's executor (symbolic environment, seeded faults).
     Eval(commands::eval::EvalArgs),
+    /// Run one task episode in the physics simulator (a line per behavior, the trace written).
+    Run(commands::sim::RunArgs),
+    /// The physics simulator: evaluation over initial states x seeds, demos.
+    #[command(subcommand)]
+    Sim(commands::sim::SimCommand),
     /// Explain a diagnostic code, or list all codes.
     Explain {
         /// A code such as E0101.
@@ -212,6 +217,8 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>, io: &mut
         Command::Ground { domain, problem, verbose, all_levels } => commands::plan::ground_cmd(&domain, &problem, verbose, all_levels, io),
         Command::Validate { domain, problem, plan, format, all_levels } => commands::validate::run(&domain, &problem, &plan, format, all_levels, io),
         Command::Eval(args) => commands::eval::run(&args, io),
+        Command::Run(args) => commands::sim::run(&args, io),
+        Command::Sim(cmd) => commands::sim::sim(&cmd, io),
         Command::Explain { code } => commands::explain::run(code.as_deref(), io),
     }
 }

@@ -8,7 +8,7 @@ use crate::scene::SceneSpec;
 use crate::truth::Grounding;
 use crate::world::{v, World};
 use bladec_runtime::rng::SplitMix64;
-use bladec_runtime::{Budgets, Executor, ExecutorConfig, Parts, RunReport, Vocabulary};
+use bladec_runtime::{BehaviorCall, Budgets, Executor, ExecutorConfig, Parts, Policies, Policy, RunReport, RuntimeError, Vocabulary};
 use serde::Serialize;
 use std::time::{Duration, Instant};
 
@@ -45,7 +45,25 @@ pub fn sim_executor_config() -> ExecutorConfig {
     c
 }
 
+/// Announces each behavior as its policy starts (progress lines).
+struct Announce<'a, 'h> {
+    inner: &'a mut ScriptedPolicies,
+    hook: &'a mut (dyn FnMut(&str) + 'h),
+}
+
+impl Policies for Announce<'_, '_> {
+    fn start(&mut self, call: &BehaviorCall, vocab: &Vocabulary) -> Result<Box<dyn Policy>, RuntimeError> {
+        (self.hook)(&call.text(vocab));
+        self.inner.start(call, vocab)
+    }
+}
+
 pub fn run_episode(scene: &SceneSpec, vocab: &Vocabulary, ep: &EpisodeSpec, config: &ExecutorConfig) -> Result<SimEpisode, String> {
+    run_episode_with(scene, vocab, ep, config, &mut |_| {})
+}
+
+/// [`run_episode`], calling `progress` with `(behavior args)` as each behavior starts.
+pub fn run_episode_with(scene: &SceneSpec, vocab: &Vocabulary, ep: &EpisodeSpec, config: &ExecutorConfig, progress: &mut dyn FnMut(&str)) -> Result<SimEpisode, String> {
     let grounding = Grounding::new(scene, vocab)?;
     let mut world = World::new(scene.clone());
     realise(&mut world, vocab, &grounding, &init_atoms(vocab), ep.state)?;
@@ -67,7 +85,7 @@ pub fn run_episode(scene: &SceneSpec, vocab: &Vocabulary, ep: &EpisodeSpec, conf
     let mut exec = Executor::new(vocab, config.clone());
     let t0 = Instant::now();
     let report = exec
-        .run(Parts { environment: &mut env, perception: &mut perception, policies: &mut policies, geometry: None }, &format!("{}-state{}-seed{}", scene.name, ep.state, ep.seed))
+        .run(Parts { environment: &mut env, perception: &mut perception, policies: &mut Announce { inner: &mut policies, hook: progress }, geometry: None }, &format!("{}-state{}-seed{}", scene.name, ep.state, ep.seed))
         .map_err(|e| e.message)?;
     let physics_time = t0.elapsed();
     let truth = env.truth(vocab);

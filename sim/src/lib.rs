@@ -10,11 +10,14 @@
 //! - [`controllers`]: scripted contact primitives composed by `:body`.
 //! - [`env`]: the runtime's `Environment` and a noisy ground-truth `Perception`.
 //! - [`sampler`]: initial states realised from a problem's `:init`.
-//! - [`episode`]: episodes through the executor and their evaluation.
+//! - [`episode`]: episodes through the executor; [`evaluate`]: tasks over
+//!   states x seeds, Table 1 and the noise plot; [`record`]: replay pages.
 
 pub mod controllers;
 pub mod env;
 pub mod episode;
+pub mod evaluate;
+pub mod record;
 pub mod sampler;
 pub mod scene;
 pub mod truth;

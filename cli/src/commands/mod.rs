@@ -7,6 +7,7 @@ pub mod fmt;
 pub mod graph;
 pub mod load;
 pub mod plan;
+pub mod sim;
 pub mod validate;
 
 use crate::{ColorChoice, Io};

@@ -1,0 +1,243 @@
+//! The simulator commands: `bladec run` (one episode, a progress line per
+//! behavior, its trace and optionally a replay page) and `bladec sim eval`
+//! (tasks over initial states x seeds in Table 1's layout, `--format json`
+//! as `{"tasks": [{"task", "category", "episodes", "successes",
+//! "success_rate", "mean_replans", "mean_steps"}]}`, and the noise plot).
+//! `bladec sim demos` writes play-like demonstrations.
+
+use super::load::domain_and_problem;
+use super::{EXIT_ERRORS, EXIT_OK, EXIT_USAGE};
+use crate::{Format, Io};
+use bladec_runtime::Vocabulary;
+use bladec_sim::episode::{category_of, explain_failure, run_episode_with, sim_executor_config};
+use bladec_sim::evaluate::{evaluate_task, noise_plot, table, EvalOptions, TaskEval, TaskSpec};
+use bladec_sim::{EpisodeSpec, SceneSpec};
+use clap::{Args, Subcommand};
+use std::path::{Path, PathBuf};
+
+#[derive(Args)]
+pub struct SceneArg {
+    /// A scene name under `domains/` (`calvin`) or a scene file; the domain
+    /// is the `domain.bpddl` beside it, the tasks its `problems/task*.bpddl`.
+    #[arg(long, default_value = "calvin")]
+    pub scene: String,
+}
+
+#[derive(Args)]
+pub struct RunArgs {
+    #[command(flatten)]
+    pub scene: SceneArg,
+    /// Task number (`problems/taskN.bpddl`).
+    #[arg(long)]
+    pub task: u32,
+    /// Seed of the gripper's start and of perception noise.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Which sampled initial state.
+    #[arg(long, default_value_t = 0)]
+    pub state: u64,
+    /// Probability that a perceived fluent atom is flipped.
+    #[arg(long, default_value_t = 0.0)]
+    pub noise: f64,
+    /// Where to write the execution trace (demo-trace JSON).
+    #[arg(long, default_value = "trace.json")]
+    pub trace: PathBuf,
+    /// Also write a frame-by-frame replay page (HTML) here.
+    #[arg(long)]
+    pub record: Option<PathBuf>,
+}
+
+#[derive(Subcommand)]
+pub enum SimCommand {
+    /// Evaluate tasks over initial states x seeds (Table 1 layout).
+    Eval(SimEvalArgs),
+}
+
+#[derive(Args)]
+pub struct SimEvalArgs {
+    #[command(flatten)]
+    pub scene: SceneArg,
+    /// Task numbers (default: every `problems/task*.bpddl`).
+    #[arg(long, value_delimiter = ',')]
+    pub tasks: Vec<u32>,
+    #[arg(long, default_value_t = 20)]
+    pub states: u64,
+    #[arg(long, default_value_t = 3)]
+    pub seeds: u64,
+    /// Probability that a perceived fluent atom is flipped.
+    #[arg(long, default_value_t = 0.0)]
+    pub noise: f64,
+    /// Write an SVG of success rate against these noise levels (runs each).
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+    #[arg(long, value_delimiter = ',', default_value = "0,0.002,0.005,0.01,0.02")]
+    pub noise_levels: Vec<f64>,
+    #[arg(long, value_enum, default_value = "human")]
+    pub format: Format,
+}
+
+struct Scene {
+    spec: SceneSpec,
+    dir: PathBuf,
+}
+
+fn scene(arg: &SceneArg, io: &mut Io) -> Result<Scene, u8> {
+    let path = if arg.scene.ends_with(".toml") || arg.scene.contains('/') { PathBuf::from(&arg.scene) } else { Path::new("domains").join(&arg.scene).join("scene.toml") };
+    let spec = SceneSpec::load(&path).map_err(|e| {
+        let _ = writeln!(io.err, "error: {e}");
+        EXIT_USAGE
+    })?;
+    let dir = path.parent().map(Path::to_path_buf).unwrap_or_else(|| PathBuf::from("."));
+    Ok(Scene { spec, dir })
+}
+
+fn task(scene: &Scene, n: u32, io: &mut Io) -> Result<TaskSpec, u8> {
+    let problem = scene.dir.join("problems").join(format!("task{n}.bpddl"));
+    if !problem.exists() {
+        let _ = writeln!(io.err, "error: task {n} of scene `{}`: {} does not exist", scene.spec.name, problem.display());
+        return Err(EXIT_USAGE);
+    }
+    let loaded = domain_and_problem(&scene.dir.join("domain.bpddl"), &problem, io)?;
+    let category = std::fs::read_to_string(&problem).map(|t| category_of(&t)).unwrap_or_default();
+    Ok(TaskSpec { name: format!("task{n}"), category, vocab: Vocabulary::new(loaded.domain, loaded.problem) })
+}
+
+fn all_tasks(scene: &Scene) -> Vec<u32> {
+    let mut out: Vec<u32> = std::fs::read_dir(scene.dir.join("problems"))
+        .map(|rd| rd.filter_map(|e| e.ok()).filter_map(|e| e.file_name().to_str().and_then(|n| n.strip_prefix("task")?.strip_suffix(".bpddl")?.parse().ok())).collect())
+        .unwrap_or_default();
+    out.sort_unstable();
+    out
+}
+
+fn write(path: &Path, text: &str, io: &mut Io) -> Result<(), u8> {
+    crate::atomic::write(path, text.as_bytes()).map_err(|e| {
+        let _ = writeln!(io.err, "error: cannot write {}: {e}", path.display());
+        EXIT_USAGE
+    })
+}
+
+fn check_noise(p: f64, io: &mut Io) -> Result<(), u8> {
+    if (0.0..=1.0).contains(&p) {
+        return Ok(());
+    }
+    let _ = writeln!(io.err, "error: --noise must be a probability in [0, 1], got {p}");
+    Err(EXIT_USAGE)
+}
+
+pub fn run(args: &RunArgs, io: &mut Io) -> u8 {
+    match run_inner(args, io) {
+        Ok(code) | Err(code) => code,
+    }
+}
+
+fn run_inner(args: &RunArgs, io: &mut Io) -> Result<u8, u8> {
+    check_noise(args.noise, io)?;
+    let scene = scene(&args.scene, io)?;
+    let t = task(&scene, args.task, io)?;
+    let ep = EpisodeSpec { state: args.state, seed: args.seed, noise: args.noise, record: args.record.is_some() };
+    let _ = writeln!(io.out, "{} {} ({}), state {}, seed {}", scene.spec.name, t.name, t.category, args.state, args.seed);
+    let mut k = 0;
+    let out = &mut *io.out;
+    let e = run_episode_with(&scene.spec, &t.vocab, &ep, &sim_executor_config(), &mut |b| {
+        k += 1;
+        let _ = writeln!(out, "[{k}] {b}");
+        let _ = out.flush();
+    });
+    let e = match e {
+        Ok(e) => e,
+        Err(m) => {
+            let _ = writeln!(io.err, "error: {m}");
+            return Err(EXIT_USAGE);
+        }
+    };
+    for s in &e.report.trace.segments {
+        if !s.finished {
+            let _ = writeln!(io.out, "  ({} {}) did not finish within its step budget (frames {}..{})", s.behavior, s.args.join(" "), s.start, s.end);
+        }
+    }
+    let verdict = if e.success { "success".to_string() } else { format!("failure: {}", explain_failure(&e)) };
+    let _ = writeln!(io.out, "{verdict}; {} replans, {} steps, {} physics steps", e.report.replans, e.report.steps, e.physics_steps);
+    let text = serde_json::to_string_pretty(&e.report.trace).unwrap_or_default() + "\n";
+    write(&args.trace, &text, io)?;
+    let _ = writeln!(io.out, "trace: {}", args.trace.display());
+    if let (Some(path), Some(frames)) = (&args.record, &e.recording) {
+        let marks: Vec<(u64, String)> = e.report.trace.segments.iter().map(|s| (s.start, format!("({} {})", s.behavior, s.args.join(" ")))).collect();
+        let page = bladec_sim::record::html(&scene.spec, frames, &marks, &format!("{} {} state {} seed {}", scene.spec.name, t.name, args.state, args.seed));
+        write(path, &page, io)?;
+        let _ = writeln!(io.out, "replay: {} ({} frames)", path.display(), frames.len());
+    }
+    Ok(if e.success { EXIT_OK } else { EXIT_ERRORS })
+}
+
+pub fn sim(cmd: &SimCommand, io: &mut Io) -> u8 {
+    let r = match cmd {
+        SimCommand::Eval(a) => eval(a, io),
+    };
+    match r {
+        Ok(code) | Err(code) => code,
+    }
+}
+
+fn evaluate_all(scene: &Scene, tasks: &[TaskSpec], opts: &EvalOptions, io: &mut Io) -> Result<Vec<TaskEval>, u8> {
+    let mut out = Vec::new();
+    for t in tasks {
+        match evaluate_task(&scene.spec, t, opts, |_, _| {}) {
+            Ok(e) => out.push(e),
+            Err(m) => {
+                let _ = writeln!(io.err, "error: {m}");
+                return Err(EXIT_USAGE);
+            }
+        }
+    }
+    Ok(out)
+}
+
+fn eval(args: &SimEvalArgs, io: &mut Io) -> Result<u8, u8> {
+    check_noise(args.noise, io)?;
+    for &p in &args.noise_levels {
+        check_noise(p, io)?;
+    }
+    let scene = scene(&args.scene, io)?;
+    let numbers = if args.tasks.is_empty() { all_tasks(&scene) } else { args.tasks.clone() };
+    let tasks = numbers.iter().map(|&n| task(&scene, n, io)).collect::<Result<Vec<_>, _>>()?;
+    let opts = EvalOptions { states: args.states, seeds: args.seeds, noise: args.noise, executor: sim_executor_config() };
+    let evals = evaluate_all(&scene, &tasks, &opts, io)?;
+    let steps: u64 = evals.iter().map(|e| e.physics_steps).sum();
+    let secs: f64 = evals.iter().map(|e| e.physics_time.as_secs_f64()).sum();
+    match args.format {
+        Format::Json => {
+            let results: Vec<_> = evals.iter().map(|e| &e.result).collect();
+            let _ = writeln!(io.out, "{}", serde_json::json!({ "tasks": results }));
+        }
+        Format::Human => {
+            let _ = writeln!(io.out, "scene {}: {} initial states x {} seeds per task, perception noise {}", scene.spec.name, args.states, args.seeds, args.noise);
+            let _ = write!(io.out, "{}", table(&evals));
+            for e in &evals {
+                for f in &e.result.failures {
+                    let _ = writeln!(io.out, "failed: {} {f}", e.result.task);
+                }
+            }
+            let _ = writeln!(io.out, "episodes ran {steps} physics steps in {secs:.1} s ({:.0} steps/s including perception and control)", steps as f64 / secs.max(1e-9));
+        }
+    }
+    if let Some(path) = &args.plot {
+        let mut series: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
+        for &p in &args.noise_levels {
+            let evals = evaluate_all(&scene, &tasks, &EvalOptions { noise: p, ..opts.clone() }, io)?;
+            for e in &evals {
+                let name = format!("{} ({})", e.result.task, e.result.category);
+                match series.iter_mut().find(|s| s.0 == name) {
+                    Some(s) => s.1.push((p, e.result.success_rate)),
+                    None => series.push((name, vec![(p, e.result.success_rate)])),
+                }
+            }
+        }
+        let svg = noise_plot(&format!("{}: success rate against perception noise ({} states x {} seeds)", scene.spec.name, args.states, args.seeds), &series);
+        write(path, &svg, io)?;
+        if args.format == Format::Human {
+            let _ = writeln!(io.out, "plot: {}", path.display());
+        }
+    }
+    Ok(EXIT_OK)
+}
