@@ -14,6 +14,7 @@
 //!   states x seeds, Table 1 and the noise plot; [`record`]: replay pages.
 
 pub mod controllers;
+pub mod demos;
 pub mod env;
 pub mod episode;
 pub mod evaluate;

@@ -51,6 +51,30 @@ pub struct RunArgs {
 pub enum SimCommand {
     /// Evaluate tasks over initial states x seeds (Table 1 layout).
     Eval(SimEvalArgs),
+    /// Write play-like demonstrations: traces, proprioception, features.
+    Demos(DemosArgs),
+}
+
+#[derive(Args)]
+pub struct DemosArgs {
+    #[command(flatten)]
+    pub scene: SceneArg,
+    /// How many demos.
+    #[arg(long, default_value_t = 100)]
+    pub n: u64,
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Output directory: DEMO.json (demo trace), DEMO.proprio.csv and
+    /// DEMO.features.jsonl per demo.
+    #[arg(short, long, default_value = "demos")]
+    pub out: PathBuf,
+    #[arg(long, default_value_t = 3)]
+    pub min_behaviors: usize,
+    #[arg(long, default_value_t = 6)]
+    pub max_behaviors: usize,
+    /// Largest shift of an annotated segment boundary, in frames.
+    #[arg(long, default_value_t = 6)]
+    pub boundary_noise: u64,
 }
 
 #[derive(Args)]
@@ -173,6 +197,7 @@ fn run_inner(args: &RunArgs, io: &mut Io) -> Result<u8, u8> {
 pub fn sim(cmd: &SimCommand, io: &mut Io) -> u8 {
     let r = match cmd {
         SimCommand::Eval(a) => eval(a, io),
+        SimCommand::Demos(a) => demos(a, io),
     };
     match r {
         Ok(code) | Err(code) => code,
@@ -239,5 +264,54 @@ fn eval(args: &SimEvalArgs, io: &mut Io) -> Result<u8, u8> {
             let _ = writeln!(io.out, "plot: {}", path.display());
         }
     }
+    Ok(EXIT_OK)
+}
+
+fn demos(args: &DemosArgs, io: &mut Io) -> Result<u8, u8> {
+    if args.min_behaviors == 0 || args.min_behaviors > args.max_behaviors {
+        let _ = writeln!(io.err, "error: need 1 <= --min-behaviors <= --max-behaviors, got {} and {}", args.min_behaviors, args.max_behaviors);
+        return Err(EXIT_USAGE);
+    }
+    let scene = scene(&args.scene, io)?;
+    let vocabs = all_tasks(&scene).into_iter().map(|n| task(&scene, n, io).map(|t| t.vocab)).collect::<Result<Vec<_>, _>>()?;
+    if vocabs.is_empty() {
+        let _ = writeln!(io.err, "error: scene `{}` has no problems/task*.bpddl to start demos from", scene.spec.name);
+        return Err(EXIT_USAGE);
+    }
+    if let Err(e) = std::fs::create_dir_all(&args.out) {
+        let _ = writeln!(io.err, "error: cannot create {}: {e}", args.out.display());
+        return Err(EXIT_USAGE);
+    }
+    let opts = bladec_sim::demos::DemoOptions { min_behaviors: args.min_behaviors, max_behaviors: args.max_behaviors, boundary_noise: args.boundary_noise, ..Default::default() };
+    let (mut segments, mut frames) = (0usize, 0u64);
+    let t0 = std::time::Instant::now();
+    for i in 0..args.n {
+        let d = match bladec_sim::demos::generate(&scene.spec, &vocabs, args.seed, i, &opts) {
+            Ok(d) => d,
+            Err(m) => {
+                let _ = writeln!(io.err, "error: demo {i}: {m}");
+                return Err(EXIT_USAGE);
+            }
+        };
+        let stem = args.out.join(&d.trace.id);
+        let mut csv = String::from("t,gripper_width,contact\n");
+        for r in &d.proprio {
+            csv.push_str(&format!("{},{:.4},{}\n", r.t, r.gripper_width, r.contact));
+        }
+        let mut jsonl = String::new();
+        for f in &d.features {
+            jsonl.push_str(&f.to_string());
+            jsonl.push('\n');
+        }
+        write(&stem.with_extension("json"), &(serde_json::to_string_pretty(&d.trace).unwrap_or_default() + "\n"), io)?;
+        write(&stem.with_extension("proprio.csv"), &csv, io)?;
+        write(&stem.with_extension("features.jsonl"), &jsonl, io)?;
+        segments += d.trace.segments.len();
+        frames += d.trace.frames;
+        if (i + 1) % 100 == 0 {
+            let _ = writeln!(io.err, "{} / {} demos", i + 1, args.n);
+        }
+    }
+    let _ = writeln!(io.out, "{} demos, {segments} segments, {frames} frames in {} ({:.1} s)", args.n, args.out.display(), t0.elapsed().as_secs_f64());
     Ok(EXIT_OK)
 }
