@@ -46,3 +46,53 @@ task_test!(task3_blocks_into_the_open_drawer, 3, 3);
 task_test!(task4_red_block_hidden_in_the_drawer, 4, 3);
 task_test!(task5_red_block_behind_the_sliding_door, 5, 3);
 task_test!(task6_block_in_the_path_of_the_door, 6, 3);
+
+#[test]
+fn demos_follow_the_domain_and_the_gripper_automaton() {
+    use bladec_runtime::behavior::{all_hold, AtomSet, GroundBehavior};
+    let (scene, _) = load(1);
+    let vocabs: Vec<Vocabulary> = (1..=6).map(|t| load(t).1).collect();
+    let opts = bladec_sim::demos::DemoOptions::default();
+    let mut behaviors = 0;
+    for i in 0..3 {
+        let d = bladec_sim::demos::generate(&scene, &vocabs, 11, i, &opts).expect("demo");
+        let v = &vocabs[0];
+        assert_eq!(d.proprio.len() as u64, d.trace.frames);
+        assert_eq!(d.features.len() as u64, d.trace.frames);
+        assert!(d.proprio.iter().enumerate().all(|(k, r)| r.t == k as u64));
+        // Replay: every segment's preconditions hold in the state predicted
+        // from `init` and the earlier segments' effects (Algorithm 1).
+        let mut state: AtomSet = d.trace.init.iter().map(|a| v.parse_atom(a).expect("init atom")).collect();
+        let task = bladec_planner::ground(&v.domain, &bladec_runtime::planning::problem_with_init(v, &state), &Default::default()).expect("grounds").task;
+        let mut gripper = "open".to_string();
+        let mut prev_end = None;
+        for s in &d.trace.segments {
+            assert!(s.start <= s.end && s.end < d.trace.frames, "{s:?}");
+            assert!(prev_end.is_none_or(|e| s.start > e), "segments overlap: {s:?}");
+            prev_end = Some(s.end);
+            let b = (0..task.ops.len() as u32)
+                .filter_map(|o| GroundBehavior::from_task(&task, bladec_planner::task::OpId(o)))
+                .find(|b| v.action_name(b.call.action) == s.behavior && b.call.args.iter().map(|&o| v.object_name(o)).collect::<Vec<_>>() == s.args)
+                .expect("segment is a ground behavior");
+            assert!(all_hold(&b.pre, &state), "{} {:?}: preconditions fail", s.behavior, s.args);
+            b.apply(&mut state);
+            // The primitives are the behavior's body, in order, and drive the
+            // gripper automaton legally.
+            let body: Vec<String> = v.domain.actions[b.call.action.index()].body.as_ref().expect("body").steps.iter().map(|st| v.domain.name_of(v.domain.primitives.primitives[st.primitive.index()].name).to_string()).collect();
+            assert_eq!(s.primitives.iter().map(|p| p.name.clone()).collect::<Vec<_>>(), body);
+            for p in &s.primitives {
+                let def = v.domain.primitives.primitives.iter().find(|d| v.domain.name_of(d.name) == p.name).expect("primitive");
+                let from: Vec<&str> = def.from.iter().map(|st| v.domain.name_of(v.domain.primitives.states[st.index()])).collect();
+                assert!(from.contains(&gripper.as_str()), "{} from {gripper}", p.name);
+                gripper = v.domain.name_of(v.domain.primitives.states[def.to.index()]).to_string();
+            }
+            behaviors += 1;
+        }
+        // Holding an object shows as contact in the proprioception stream.
+        let lifts = d.trace.segments.iter().filter(|s| s.behavior.starts_with("lift")).count();
+        if lifts > 0 {
+            assert!(d.proprio.iter().any(|r| r.contact.ends_with("block")));
+        }
+    }
+    assert!(behaviors >= 9, "{behaviors}");
+}

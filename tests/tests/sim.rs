@@ -1,0 +1,80 @@
+//! The simulator commands: `bladec run` (progress, trace, replay page),
+//! `bladec sim eval` (the exact JSON), `bladec sim demos`, and bad scenes.
+
+use bladec_tests::{bladec, repo_root, scratch_dir};
+
+#[test]
+fn run_prints_a_line_per_behavior_and_writes_the_trace() {
+    let dir = scratch_dir("sim-run");
+    let trace = dir.join("t.json");
+    let page = dir.join("r.html");
+    let run = bladec(&["run", "--scene", "calvin", "--task", "4", "--seed", "7", "--trace", trace.to_str().unwrap_or_default(), "--record", page.to_str().unwrap_or_default()]);
+    assert_eq!(run.code, 0, "{}\n{}", run.stdout, run.stderr);
+    let lines: Vec<&str> = run.stdout.lines().filter(|l| l.starts_with('[')).collect();
+    assert_eq!(lines, ["[1] (open-drawer drawer)", "[2] (lift-block-drawer red-block drawer)", "[3] (place-on-table red-block table)"], "{}", run.stdout);
+    let t: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&trace).unwrap_or_default()).expect("trace is JSON");
+    assert_eq!(t["outcome"]["stop"], "goal");
+    assert_eq!(t["segments"].as_array().map(Vec::len), Some(3));
+    let frames = t["frames"].as_u64().unwrap_or(0);
+    assert!(frames > 100, "{frames}");
+    let html = std::fs::read_to_string(&page).unwrap_or_default();
+    assert!(html.contains("<canvas") && html.contains("(lift-block-drawer red-block drawer)"));
+}
+
+#[test]
+fn sim_eval_json_has_exactly_the_documented_fields() {
+    let run = bladec(&["sim", "eval", "--tasks", "1,6", "--states", "2", "--seeds", "1", "--format", "json"]);
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    let v: serde_json::Value = serde_json::from_str(&run.stdout).expect("JSON");
+    let tasks = v["tasks"].as_array().expect("tasks");
+    assert_eq!(tasks.len(), 2);
+    for t in tasks {
+        let mut keys: Vec<&str> = t.as_object().map(|o| o.keys().map(String::as_str).collect()).unwrap_or_default();
+        keys.sort_unstable();
+        assert_eq!(keys, ["category", "episodes", "mean_replans", "mean_steps", "success_rate", "successes", "task"], "{t}");
+        assert_eq!(t["episodes"], 2);
+        assert_eq!(t["success_rate"], 1.0, "{t}");
+    }
+    assert_eq!(tasks[1]["category"], "Geometric Constraint");
+    // Task 6 replans after the level-2 subplan moved the blocking block.
+    assert!(tasks[1]["mean_replans"].as_f64().is_some_and(|r| r >= 1.0));
+}
+
+#[test]
+fn demos_are_written_as_trace_proprioception_and_features() {
+    let dir = scratch_dir("sim-demos");
+    let run = bladec(&["sim", "demos", "--n", "2", "--seed", "5", "-o", dir.to_str().unwrap_or_default()]);
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    let trace: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("calvin-demo-00001.json")).unwrap_or_default()).expect("trace");
+    let frames = trace["frames"].as_u64().unwrap_or(0) as usize;
+    let csv = std::fs::read_to_string(dir.join("calvin-demo-00001.proprio.csv")).unwrap_or_default();
+    assert_eq!(csv.lines().next(), Some("t,gripper_width,contact"));
+    assert_eq!(csv.lines().count(), frames + 1);
+    let feats = std::fs::read_to_string(dir.join("calvin-demo-00001.features.jsonl")).unwrap_or_default();
+    let first: serde_json::Value = serde_json::from_str(feats.lines().next().unwrap_or_default()).expect("features row");
+    assert!(first["pose/red-block"].is_array() && first["joint/drawer"].is_array() && first["gripper"].is_array(), "{first}");
+    // Same seed, same demos.
+    let again = scratch_dir("sim-demos-again");
+    assert_eq!(bladec(&["sim", "demos", "--n", "2", "--seed", "5", "-o", again.to_str().unwrap_or_default()]).code, 0);
+    let read = |d: &std::path::Path| std::fs::read_to_string(d.join("calvin-demo-00001.json")).unwrap_or_default();
+    assert_eq!(read(&again), read(&dir));
+}
+
+#[test]
+fn a_bad_scene_is_reported_with_file_line_and_column() {
+    let run = bladec(&["run", "--scene", "tests/data/sim/bad-scene.toml", "--task", "1"]);
+    assert_eq!(run.code, 2);
+    insta::with_settings!({ snapshot_path => repo_root().join("tests/snapshots"), prepend_module_to_snapshot => false, omit_expression => true }, {
+        insta::assert_snapshot!("sim-bad-scene", run.stderr);
+    });
+}
+
+#[test]
+fn a_missing_task_and_bad_noise_are_usage_errors() {
+    let run = bladec(&["run", "--scene", "calvin", "--task", "99"]);
+    assert_eq!(run.code, 2);
+    assert!(run.stderr.contains("task99.bpddl does not exist"), "{}", run.stderr);
+    let run = bladec(&["sim", "eval", "--noise", "1.5"]);
+    assert_eq!(run.code, 2);
+    assert!(run.stderr.contains("--noise must be a probability"), "{}", run.stderr);
+}
