@@ -296,7 +296,7 @@ impl SceneSpec {
             if b.shapes.is_empty() {
                 return Err(err(&b.name, format!("body `{}` has no shapes", b.name), "add `shapes = [{ cuboid = [hx, hy, hz] }]`"));
             }
-            if b.shapes.iter().any(|s| s.cuboid.iter().any(|&h| !(h > 0.0))) {
+            if b.shapes.iter().any(|s| s.cuboid.iter().any(|&h| !h.is_finite() || h <= 0.0)) {
                 return Err(err(&b.name, format!("body `{}` has a cuboid with a half extent that is not positive", b.name), "half extents are metres, > 0"));
             }
             if let Some(j) = &b.joint {
@@ -348,7 +348,7 @@ mod tests {
     #[test]
     fn errors_are_located() {
         let text = "name = \"x\"\ncamera = { position = [0, 0, 1] }\n[predicates]\n\n[[body]]\nname = \"a\"\nkind = \"wobbly\"\nposition = [0, 0, 0]\nshapes = [{ cuboid = [1, 1, 1] }]\n";
-        let e = SceneSpec::parse(text, Path::new("s.toml")).err().expect("bad kind");
+        let e = SceneSpec::parse(text, Path::new("s.toml")).expect_err("bad kind");
         assert_eq!(e.line.map(|l| l.0), Some(7), "{e}");
         assert!(e.message.contains("wobbly") || e.message.contains("variant"), "{e}");
     }
@@ -356,7 +356,7 @@ mod tests {
     #[test]
     fn unknown_button_is_reported_where_named() {
         let text = "name = \"x\"\ncamera = { position = [0, 0, 1] }\n[predicates]\n\n[[body]]\nname = \"led\"\nkind = \"fixed\"\nposition = [0, 0, 0]\nshapes = [{ cuboid = [1, 1, 1] }]\nswitch = { button = \"nope\" }\n";
-        let e = SceneSpec::parse(text, Path::new("s.toml")).err().expect("unknown button");
+        let e = SceneSpec::parse(text, Path::new("s.toml")).expect_err("unknown button");
         assert_eq!(e.line, Some((10, 21)), "{e}");
         assert!(e.to_string().contains("unknown button `nope`"), "{e}");
     }
