@@ -183,7 +183,7 @@ pub struct Io<'a> {
 
 /// Runs the CLI on `args` (including the program name); returns the exit code.
 pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>, io: &mut Io) -> u8 {
-    let cli = match Cli::try_parse_from(args) {
+    let cli = match Cli::try_parse_from(commands::sim::route_eval_env_sim(args.into_iter().map(Into::into).collect())) {
         Ok(cli) => cli,
         Err(e) => {
             let code = if e.use_stderr() { commands::EXIT_USAGE } else { commands::EXIT_OK };

@@ -41,6 +41,15 @@ fn sim_eval_json_has_exactly_the_documented_fields() {
 }
 
 #[test]
+fn eval_env_sim_is_the_simulator_evaluation() {
+    let a = bladec(&["eval", "--env", "sim", "--tasks", "1", "--states", "1", "--seeds", "1", "--format", "json"]);
+    let b = bladec(&["sim", "eval", "--tasks", "1", "--states", "1", "--seeds", "1", "--format", "json"]);
+    assert_eq!(a.code, 0, "{}", a.stderr);
+    assert_eq!(a.stdout, b.stdout);
+    assert!(a.stdout.starts_with("{\"tasks\":[{"), "{}", a.stdout);
+}
+
+#[test]
 fn demos_are_written_as_trace_proprioception_and_features() {
     let dir = scratch_dir("sim-demos");
     let run = bladec(&["sim", "demos", "--n", "2", "--seed", "5", "-o", dir.to_str().unwrap_or_default()]);

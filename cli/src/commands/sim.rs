@@ -94,10 +94,26 @@ pub struct SimEvalArgs {
     /// Write an SVG of success rate against these noise levels (runs each).
     #[arg(long)]
     pub plot: Option<PathBuf>,
-    #[arg(long, value_delimiter = ',', default_value = "0,0.002,0.005,0.01,0.02")]
+    #[arg(long, value_delimiter = ',', default_value = "0,0.001,0.002,0.005,0.01")]
     pub noise_levels: Vec<f64>,
     #[arg(long, value_enum, default_value = "human")]
     pub format: Format,
+}
+
+/// `bladec eval --env sim ...` is `bladec sim eval ...`: the symbolic
+/// evaluation's arguments (a domain and a problem) do not apply to the
+/// simulator, which reads its scene's tasks.
+pub fn route_eval_env_sim(args: Vec<std::ffi::OsString>) -> Vec<std::ffi::OsString> {
+    let is_sim = |k: usize| args.get(k).is_some_and(|a| a == "--env") && args.get(k + 1).is_some_and(|a| a == "sim") || args.get(k).is_some_and(|a| a == "--env=sim");
+    if args.get(1).is_none_or(|a| a != "eval") {
+        return args;
+    }
+    let Some(k) = (2..args.len()).find(|&k| is_sim(k)) else { return args };
+    let width = if args[k] == "--env=sim" { 1 } else { 2 };
+    let mut out: Vec<std::ffi::OsString> = vec![args[0].clone(), "sim".into(), "eval".into()];
+    out.extend(args[2..k].iter().cloned());
+    out.extend(args[k + width..].iter().cloned());
+    out
 }
 
 struct Scene {
