@@ -96,3 +96,39 @@ fn demos_follow_the_domain_and_the_gripper_automaton() {
     }
     assert!(behaviors >= 9, "{behaviors}");
 }
+
+#[test]
+fn sampled_states_realise_the_problems_hidden_and_blocking_facts() {
+    use bladec_sim::sampler::{init_atoms, realise};
+    use bladec_sim::truth::{truth, Grounding};
+    use bladec_sim::world::World;
+    for (task, atom, holds) in [(4, "(is-in red-block drawer)", true), (4, "(is-visible red-block)", false), (5, "(is-visible red-block)", false), (6, "(is-blocking pink-block slider)", true), (1, "(is-blocking pink-block slider)", false)] {
+        let (scene, vocab) = load(task);
+        let g = Grounding::new(&scene, &vocab).expect("grounds");
+        for state in 0..5 {
+            let mut w = World::new(scene.clone());
+            realise(&mut w, &vocab, &g, &init_atoms(&vocab), state).expect("realises");
+            let t = truth(&w, &vocab, &g);
+            let a = vocab.parse_atom(atom).expect("atom");
+            assert_eq!(t.atoms.contains(&a), holds, "task {task} state {state}: {atom}");
+            // Hidden objects' atoms are not reported to perception.
+            if atom == "(is-visible red-block)" {
+                let readings = t.readings(&g);
+                assert!(readings.iter().any(|r| r.atom == a && !r.value));
+                assert!(!readings.iter().any(|r| vocab.atom_text(&r.atom).starts_with("(is-in red-block")));
+            }
+        }
+    }
+}
+
+#[test]
+fn a_scene_must_cover_every_object_and_predicate() {
+    let (mut scene, vocab) = load(1);
+    scene.predicates.remove("is-blocking");
+    let e = bladec_sim::truth::Grounding::new(&scene, &vocab).expect_err("missing rule");
+    assert!(e.contains("predicate `is-blocking` has no rule"), "{e}");
+    let (mut scene, vocab) = load(1);
+    scene.bodies.retain(|b| b.name != "led");
+    let e = bladec_sim::truth::Grounding::new(&scene, &vocab).expect_err("missing body");
+    assert!(e.contains("object `led`"), "{e}");
+}
