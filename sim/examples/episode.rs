@@ -13,7 +13,7 @@ fn main() -> Result<(), String> {
     let d = std::fs::read_to_string(dir.join("domain.bpddl")).map_err(|e| e.to_string())?;
     let p = std::fs::read_to_string(dir.join(format!("problems/task{task}.bpddl"))).map_err(|e| e.to_string())?;
     let vocab = bladec_runtime::vocab::load(&d, &p)?;
-    let e = run_episode(&scene, &vocab, &EpisodeSpec { state, seed, noise: 0.0, record: false }, &sim_executor_config())?;
+    let e = run_episode(&scene, &vocab, &EpisodeSpec { state, seed, noise: 0.0, perturb: 0.0, record: false }, &sim_executor_config())?;
     for pl in &e.report.trace.plans {
         println!("plan@{} d{} [{}] {:?} <- {}", pl.frame, pl.depth, pl.status, pl.plan, pl.reason);
     }

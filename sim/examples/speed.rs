@@ -42,7 +42,7 @@ fn main() -> Result<(), String> {
     let t = Instant::now();
     let mut physics = 0;
     for state in 0..episodes {
-        let e = run_episode(&scene, &vocab, &EpisodeSpec { state, seed: 0, noise: 0.0, record: false }, &sim_executor_config())?;
+        let e = run_episode(&scene, &vocab, &EpisodeSpec { state, seed: 0, noise: 0.0, perturb: 0.0, record: false }, &sim_executor_config())?;
         physics += e.physics_steps;
     }
     let s = t.elapsed().as_secs_f64();

@@ -25,6 +25,10 @@ pub struct SimEnv {
     pub frame: u64,
     /// Frame-by-frame log, when recording.
     pub recording: Option<Vec<RecordedFrame>>,
+    /// When the flag is set, the next step first disturbs the scene.
+    pub disturb: Option<(std::rc::Rc<std::cell::Cell<bool>>, SplitMix64)>,
+    /// What was done to the scene, by frame.
+    pub log: Vec<String>,
 }
 
 impl std::fmt::Debug for SimEnv {
@@ -35,7 +39,7 @@ impl std::fmt::Debug for SimEnv {
 
 impl SimEnv {
     pub fn new(world: World, grounding: Grounding) -> SimEnv {
-        SimEnv { world, grounding, frame: 0, recording: None }
+        SimEnv { world, grounding, frame: 0, recording: None, disturb: None, log: Vec::new() }
     }
 
     pub fn truth(&self, vocab: &Vocabulary) -> Truth {
@@ -88,6 +92,17 @@ impl Environment for SimEnv {
     }
 
     fn step(&mut self, action: &Action, vocab: &Vocabulary) -> Result<Observation, RuntimeError> {
+        if let Some((flag, rng)) = self.disturb.as_mut() {
+            if flag.replace(false) {
+                let mut rng = rng.clone();
+                if let Some(what) = crate::perturb::disturb(&mut self.world, &mut rng) {
+                    self.log.push(format!("frame {}: a person {what}", self.frame));
+                }
+                if let Some((_, r)) = self.disturb.as_mut() {
+                    *r = rng;
+                }
+            }
+        }
         match action {
             Action::Command(c) => self.world.command(c),
             Action::Behavior(b) => return Err(RuntimeError::new(format!("the simulator acts through low-level commands [dx, dy, dz, dyaw, width], not symbolic behaviors such as {}", b.text(vocab)))),

@@ -21,6 +21,9 @@ pub struct EpisodeSpec {
     pub seed: u64,
     /// Probability that a perceived fluent atom is flipped.
     pub noise: f64,
+    /// Probability that, as a behavior starts, a person disturbs the scene
+    /// (closes an open joint or moves a free object elsewhere on its support).
+    pub perturb: f64,
     pub record: bool,
 }
 
@@ -49,11 +52,20 @@ pub fn sim_executor_config() -> ExecutorConfig {
 struct Announce<'a, 'h> {
     inner: &'a mut ScriptedPolicies,
     hook: &'a mut (dyn FnMut(&str) + 'h),
+    /// Set for the environment to disturb the scene at its next step.
+    disturb: std::rc::Rc<std::cell::Cell<bool>>,
+    rng: SplitMix64,
+    perturb: f64,
+    started: usize,
 }
 
 impl Policies for Announce<'_, '_> {
     fn start(&mut self, call: &BehaviorCall, vocab: &Vocabulary) -> Result<Box<dyn Policy>, RuntimeError> {
         (self.hook)(&call.text(vocab));
+        if self.started > 0 && self.rng.chance(self.perturb) {
+            self.disturb.set(true);
+        }
+        self.started += 1;
         self.inner.start(call, vocab)
     }
 }
@@ -82,12 +94,17 @@ pub fn run_episode_with(scene: &SceneSpec, vocab: &Vocabulary, ep: &EpisodeSpec,
     }
     let mut perception = TruthPerception::new(&grounding, ep.noise, ep.seed);
     let mut policies = ScriptedPolicies::new(scene.clone(), grounding.body_of.clone(), grounding.rules.clone());
+    let disturb = std::rc::Rc::new(std::cell::Cell::new(false));
+    env.disturb = Some((disturb.clone(), SplitMix64::new(ep.seed ^ ep.state.wrapping_mul(0x51_7CC1_B727_220A))));
+    let mut announce = Announce { inner: &mut policies, hook: progress, disturb, rng: SplitMix64::new(ep.seed.wrapping_add(ep.state << 20) ^ 0x7065_7274), perturb: ep.perturb, started: 0 };
     let mut exec = Executor::new(vocab, config.clone());
     let t0 = Instant::now();
     let report = exec
-        .run(Parts { environment: &mut env, perception: &mut perception, policies: &mut Announce { inner: &mut policies, hook: progress }, geometry: None }, &format!("{}-state{}-seed{}", scene.name, ep.state, ep.seed))
+        .run(Parts { environment: &mut env, perception: &mut perception, policies: &mut announce, geometry: None }, &format!("{}-state{}-seed{}", scene.name, ep.state, ep.seed))
         .map_err(|e| e.message)?;
     let physics_time = t0.elapsed();
+    let mut report = report;
+    report.trace.faults = std::mem::take(&mut env.log);
     let truth = env.truth(vocab);
     let success = bladec_runtime::formula::eval(&vocab.problem.goal, &vocab.problem.goal_vars, vocab, &truth.atoms).unwrap_or(false);
     let w = &env.world;

@@ -23,6 +23,7 @@ pub struct EvalOptions {
     pub states: u64,
     pub seeds: u64,
     pub noise: f64,
+    pub perturb: f64,
     pub executor: ExecutorConfig,
 }
 
@@ -45,7 +46,7 @@ pub fn evaluate_task(scene: &SceneSpec, task: &TaskSpec, opts: &EvalOptions, mut
     for seed in 0..opts.seeds {
         let mut ok = 0usize;
         for state in 0..opts.states {
-            let ep = EpisodeSpec { state, seed, noise: opts.noise, record: false };
+            let ep = EpisodeSpec { state, seed, noise: opts.noise, perturb: opts.perturb, record: false };
             let e = run_episode(scene, &task.vocab, &ep, &opts.executor).map_err(|m| format!("{} (state {state}, seed {seed}): {m}", task.name))?;
             episodes += 1;
             ok += e.success as usize;

@@ -9,6 +9,7 @@
 //! - [`truth`]: ground-truth atoms from the physics state.
 //! - [`controllers`]: scripted contact primitives composed by `:body`.
 //! - [`env`]: the runtime's `Environment` and a noisy ground-truth `Perception`.
+//! - [`perturb`]: a person's disturbances between behaviors (`--perturb`).
 //! - [`sampler`]: initial states realised from a problem's `:init`.
 //! - [`episode`]: episodes through the executor; [`evaluate`]: tasks over
 //!   states x seeds, Table 1 and the noise plot; [`record`]: replay pages.
@@ -18,6 +19,7 @@ pub mod demos;
 pub mod env;
 pub mod episode;
 pub mod evaluate;
+pub mod perturb;
 pub mod record;
 pub mod sampler;
 pub mod scene;

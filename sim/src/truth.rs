@@ -84,6 +84,16 @@ fn inside_anything(w: &World, x: usize) -> bool {
     (0..w.bodies.len()).any(|y| y != x && inside(w, x, y))
 }
 
+/// Whether the centre of `x` is in the interior of `y`.
+pub fn is_inside(w: &World, x: usize, y: usize) -> bool {
+    inside(w, x, y)
+}
+
+/// Whether free body `x` rests on top of `y` (and is inside nothing).
+pub fn rests_on(w: &World, x: usize, y: usize) -> bool {
+    on(w, x, y)
+}
+
 fn on(w: &World, x: usize, y: usize) -> bool {
     // Only free bodies rest on things; fixed and jointed ones are held in place.
     let free = w.spec.bodies[x].kind == crate::scene::BodyKind::Dynamic && w.spec.bodies[x].joint.is_none();

@@ -20,7 +20,7 @@ fn load(task: u32) -> (SceneSpec, Vocabulary) {
 
 fn episode(task: u32, state: u64) -> bladec_sim::SimEpisode {
     let (scene, vocab) = load(task);
-    let e = run_episode(&scene, &vocab, &EpisodeSpec { state, seed: 0, noise: 0.0, record: false }, &sim_executor_config()).expect("episode runs");
+    let e = run_episode(&scene, &vocab, &EpisodeSpec { state, seed: 0, noise: 0.0, perturb: 0.0, record: false }, &sim_executor_config()).expect("episode runs");
     if !e.success {
         eprintln!("{}", serde_json::to_string_pretty(&e.report.trace).unwrap_or_default());
     }
@@ -131,4 +131,16 @@ fn a_scene_must_cover_every_object_and_predicate() {
     scene.bodies.retain(|b| b.name != "led");
     let e = bladec_sim::truth::Grounding::new(&scene, &vocab).expect_err("missing body");
     assert!(e.contains("object `led`"), "{e}");
+}
+
+#[test]
+fn a_person_closing_the_drawer_makes_the_executor_open_it_again() {
+    let (scene, vocab) = load(3);
+    let e = run_episode(&scene, &vocab, &EpisodeSpec { state: 0, seed: 3, noise: 0.0, perturb: 0.6, record: false }, &sim_executor_config()).expect("runs");
+    let t = &e.report.trace;
+    assert!(t.faults.iter().any(|f| f.contains("pushed drawer back")), "{:?}", t.faults);
+    assert!(e.success, "{}", explain_failure(&e));
+    let names: Vec<&str> = t.segments.iter().map(|s| s.behavior.as_str()).collect();
+    assert!(names.contains(&"open-drawer"), "task 3 starts open; reopening shows recovery: {names:?}");
+    assert!(e.report.replans >= 1);
 }

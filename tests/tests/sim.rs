@@ -85,5 +85,5 @@ fn a_missing_task_and_bad_noise_are_usage_errors() {
     assert!(run.stderr.contains("task99.bpddl does not exist"), "{}", run.stderr);
     let run = bladec(&["sim", "eval", "--noise", "1.5"]);
     assert_eq!(run.code, 2);
-    assert!(run.stderr.contains("--noise must be a probability"), "{}", run.stderr);
+    assert!(run.stderr.contains("must be probabilities in [0, 1]"), "{}", run.stderr);
 }

@@ -39,6 +39,9 @@ pub struct RunArgs {
     /// Probability that a perceived fluent atom is flipped.
     #[arg(long, default_value_t = 0.0)]
     pub noise: f64,
+    /// Probability that a person disturbs the scene as a behavior starts.
+    #[arg(long, default_value_t = 0.0)]
+    pub perturb: f64,
     /// Where to write the execution trace (demo-trace JSON).
     #[arg(long, default_value = "trace.json")]
     pub trace: PathBuf,
@@ -91,6 +94,10 @@ pub struct SimEvalArgs {
     /// Probability that a perceived fluent atom is flipped.
     #[arg(long, default_value_t = 0.0)]
     pub noise: f64,
+    /// Probability that a person disturbs the scene as a behavior starts
+    /// (closes an open drawer or door, moves a block elsewhere).
+    #[arg(long, default_value_t = 0.0)]
+    pub perturb: f64,
     /// Write an SVG of success rate against these noise levels (runs each).
     #[arg(long)]
     pub plot: Option<PathBuf>,
@@ -161,7 +168,7 @@ fn check_noise(p: f64, io: &mut Io) -> Result<(), u8> {
     if (0.0..=1.0).contains(&p) {
         return Ok(());
     }
-    let _ = writeln!(io.err, "error: --noise must be a probability in [0, 1], got {p}");
+    let _ = writeln!(io.err, "error: --noise and --perturb must be probabilities in [0, 1], got {p}");
     Err(EXIT_USAGE)
 }
 
@@ -175,7 +182,8 @@ fn run_inner(args: &RunArgs, io: &mut Io) -> Result<u8, u8> {
     check_noise(args.noise, io)?;
     let scene = scene(&args.scene, io)?;
     let t = task(&scene, args.task, io)?;
-    let ep = EpisodeSpec { state: args.state, seed: args.seed, noise: args.noise, record: args.record.is_some() };
+    check_noise(args.perturb, io)?;
+    let ep = EpisodeSpec { state: args.state, seed: args.seed, noise: args.noise, perturb: args.perturb, record: args.record.is_some() };
     let _ = writeln!(io.out, "{} {} ({}), state {}, seed {}", scene.spec.name, t.name, t.category, args.state, args.seed);
     let mut k = 0;
     let out = &mut *io.out;
@@ -242,7 +250,8 @@ fn eval(args: &SimEvalArgs, io: &mut Io) -> Result<u8, u8> {
     let scene = scene(&args.scene, io)?;
     let numbers = if args.tasks.is_empty() { all_tasks(&scene) } else { args.tasks.clone() };
     let tasks = numbers.iter().map(|&n| task(&scene, n, io)).collect::<Result<Vec<_>, _>>()?;
-    let opts = EvalOptions { states: args.states, seeds: args.seeds, noise: args.noise, executor: sim_executor_config() };
+    check_noise(args.perturb, io)?;
+    let opts = EvalOptions { states: args.states, seeds: args.seeds, noise: args.noise, perturb: args.perturb, executor: sim_executor_config() };
     let evals = evaluate_all(&scene, &tasks, &opts, io)?;
     let steps: u64 = evals.iter().map(|e| e.physics_steps).sum();
     let secs: f64 = evals.iter().map(|e| e.physics_time.as_secs_f64()).sum();
@@ -252,7 +261,7 @@ fn eval(args: &SimEvalArgs, io: &mut Io) -> Result<u8, u8> {
             let _ = writeln!(io.out, "{}", serde_json::json!({ "tasks": results }));
         }
         Format::Human => {
-            let _ = writeln!(io.out, "scene {}: {} initial states x {} seeds per task, perception noise {}", scene.spec.name, args.states, args.seeds, args.noise);
+            let _ = writeln!(io.out, "scene {}: {} initial states x {} seeds per task, perception noise {}, perturbation rate {}", scene.spec.name, args.states, args.seeds, args.noise, args.perturb);
             let _ = write!(io.out, "{}", table(&evals));
             for e in &evals {
                 for f in &e.result.failures {
