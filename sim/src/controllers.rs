@@ -262,7 +262,9 @@ impl Scripted {
                 }
             }
         }
-        best.map(|b| b.1).ok_or_else(|| RuntimeError::new(format!("no free spot for `{}` on or in `{}`", self.name(x), self.name(target))))
+        // Nowhere free (a closed drawer believed open): aim at the middle;
+        // the behavior then fails physically and the executor replans.
+        Ok(best.map_or([(region[0][0] + region[1][0]) / 2.0, (region[0][1] + region[1][1]) / 2.0, z], |b| b.1))
     }
 
     fn swept(&self, obs: &Observation, j: usize) -> Result<[f32; 6], RuntimeError> {

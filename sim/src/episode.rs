@@ -92,7 +92,7 @@ pub fn run_episode_with(scene: &SceneSpec, vocab: &Vocabulary, ep: &EpisodeSpec,
     if ep.record {
         env.recording = Some(Vec::new());
     }
-    let mut perception = TruthPerception::new(&grounding, ep.noise, ep.seed);
+    let mut perception = TruthPerception::new(&grounding, ep.noise, ep.seed ^ ep.state.wrapping_mul(0x9E37_79B9_7F4A_7C15));
     let mut policies = ScriptedPolicies::new(scene.clone(), grounding.body_of.clone(), grounding.rules.clone());
     let disturb = std::rc::Rc::new(std::cell::Cell::new(false));
     env.disturb = Some((disturb.clone(), SplitMix64::new(ep.seed ^ ep.state.wrapping_mul(0x51_7CC1_B727_220A))));

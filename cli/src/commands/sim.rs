@@ -101,7 +101,7 @@ pub struct SimEvalArgs {
     /// Write an SVG of success rate against these noise levels (runs each).
     #[arg(long)]
     pub plot: Option<PathBuf>,
-    #[arg(long, value_delimiter = ',', default_value = "0,0.001,0.002,0.005,0.01")]
+    #[arg(long, value_delimiter = ',', default_value = "0,0.01,0.02,0.05,0.1")]
     pub noise_levels: Vec<f64>,
     #[arg(long, value_enum, default_value = "human")]
     pub format: Format,
