@@ -410,9 +410,6 @@ impl Policy for Scripted {
                     return Ok(PolicyStep { action: Action::Command(vec![0.0, 0.0, 0.0, 0.0, g[4]]), done: true });
                 };
                 self.wps = self.plan(&next, obs)?.into();
-                if std::env::var_os("BLADEC_SIM_DEBUG").is_some() {
-                    eprintln!("{} {:?} at {:?}: {:?}", next.name, next.args, here, self.wps);
-                }
                 self.started = obs.frame;
                 self.current = Some(next);
                 continue;
