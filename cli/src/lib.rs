@@ -260,6 +260,11 @@ enum Command {
         #[arg(long)]
         stdio: bool,
     },
+    /// Run one task episode in the physics simulator (a line per behavior, the trace written).
+    Run(commands::sim::RunArgs),
+    /// The physics simulator: evaluation over initial states x seeds, demos.
+    #[command(subcommand)]
+    Sim(commands::sim::SimCommand),
     /// Explain a diagnostic code, or list all codes.
     Explain {
         /// A code such as E0101.
@@ -277,7 +282,7 @@ pub struct Io<'a> {
 
 /// Runs the CLI on `args` (including the program name); returns the exit code.
 pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>, io: &mut Io) -> u8 {
-    let cli = match Cli::try_parse_from(args) {
+    let cli = match Cli::try_parse_from(commands::sim::route_eval_env_sim(args.into_iter().map(Into::into).collect())) {
         Ok(cli) => cli,
         Err(e) => {
             let code = if e.use_stderr() { commands::EXIT_USAGE } else { commands::EXIT_OK };
@@ -316,6 +321,8 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>, io: &mut
         Command::Ground { domain, problem, verbose, all_levels } => commands::plan::ground_cmd(&domain, &problem, verbose, all_levels, io),
         Command::Validate { domain, problem, plan, format, all_levels } => commands::validate::run(&domain, &problem, &plan, format, all_levels, io),
         Command::Eval(args) => commands::eval::run(&args, io),
+        Command::Run(args) => commands::sim::run(&args, io),
+        Command::Sim(cmd) => commands::sim::sim(&cmd, io),
         Command::Explain { code } => commands::explain::run(code.as_deref(), io),
         Command::Verify { domain, demos, problem, threshold, format, keep_going, no_primitives, max_findings, no_progress } => {
             let progress = !no_progress && io.err_is_terminal;

@@ -11,6 +11,7 @@ pub mod load;
 pub mod plan;
 pub mod progress;
 pub mod segment;
+pub mod sim;
 pub mod validate;
 pub mod verify;
 

@@ -1,0 +1,143 @@
+//! One task episode in the simulator through the runtime's executor, and
+//! the evaluation over initial states x seeds (`bladec sim eval`).
+
+use crate::controllers::ScriptedPolicies;
+use crate::env::{RecordedFrame, SimEnv, TruthPerception};
+use crate::sampler::{init_atoms, realise};
+use crate::scene::SceneSpec;
+use crate::truth::Grounding;
+use crate::world::{v, World};
+use bladec_runtime::rng::SplitMix64;
+use bladec_runtime::{BehaviorCall, Budgets, Executor, ExecutorConfig, Parts, Policies, Policy, RunReport, RuntimeError, Vocabulary};
+use serde::Serialize;
+use std::time::{Duration, Instant};
+
+/// What varies between episodes.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EpisodeSpec {
+    /// Which initial state (object poses) to sample.
+    pub state: u64,
+    /// Seed of the gripper's start pose and of perception noise.
+    pub seed: u64,
+    /// Probability that a perceived fluent atom is flipped.
+    pub noise: f64,
+    /// Probability that, as a behavior starts, a person disturbs the scene
+    /// (closes an open joint or moves a free object elsewhere on its support).
+    pub perturb: f64,
+    pub record: bool,
+}
+
+#[derive(Debug)]
+pub struct SimEpisode {
+    pub report: RunReport,
+    /// The goal holds in the true final state.
+    pub success: bool,
+    pub physics_steps: u64,
+    pub physics_time: Duration,
+    pub recording: Option<Vec<RecordedFrame>>,
+    /// Body names, in recording order.
+    pub bodies: Vec<String>,
+    /// Every body's final `[x, y, z, yaw]`, in scene order.
+    pub final_poses: Vec<[f32; 4]>,
+}
+
+/// Budgets sized for low-level control (a behavior is hundreds of steps).
+pub fn sim_executor_config() -> ExecutorConfig {
+    let mut c = ExecutorConfig { budgets: Budgets { max_replans: 20, max_steps: 8000, max_behavior_steps: 900, time: Duration::from_secs(120), max_depth: 3 }, ..ExecutorConfig::default() };
+    c.planner.limits.time = Some(Duration::from_secs(10));
+    c
+}
+
+/// Announces each behavior as its policy starts (progress lines).
+struct Announce<'a, 'h> {
+    inner: &'a mut ScriptedPolicies,
+    hook: &'a mut (dyn FnMut(&str) + 'h),
+    /// Set for the environment to disturb the scene at its next step.
+    disturb: std::rc::Rc<std::cell::Cell<bool>>,
+    rng: SplitMix64,
+    perturb: f64,
+    started: usize,
+}
+
+impl Policies for Announce<'_, '_> {
+    fn start(&mut self, call: &BehaviorCall, vocab: &Vocabulary) -> Result<Box<dyn Policy>, RuntimeError> {
+        (self.hook)(&call.text(vocab));
+        if self.started > 0 && self.rng.chance(self.perturb) {
+            self.disturb.set(true);
+        }
+        self.started += 1;
+        self.inner.start(call, vocab)
+    }
+}
+
+pub fn run_episode(scene: &SceneSpec, vocab: &Vocabulary, ep: &EpisodeSpec, config: &ExecutorConfig) -> Result<SimEpisode, String> {
+    run_episode_with(scene, vocab, ep, config, &mut |_| {})
+}
+
+/// [`run_episode`], calling `progress` with `(behavior args)` as each behavior starts.
+pub fn run_episode_with(scene: &SceneSpec, vocab: &Vocabulary, ep: &EpisodeSpec, config: &ExecutorConfig, progress: &mut dyn FnMut(&str)) -> Result<SimEpisode, String> {
+    let grounding = Grounding::new(scene, vocab)?;
+    let mut world = World::new(scene.clone());
+    realise(&mut world, vocab, &grounding, &init_atoms(vocab), ep.state)?;
+    let mut rng = SplitMix64::new(ep.seed.wrapping_add(0xA5A5));
+    let home = v(scene.gripper.home);
+    let jitter = |r: &mut SplitMix64| (r.next_f64() as f32 - 0.5) * 0.04;
+    let start = home + rapier3d::prelude::Vector::new(jitter(&mut rng), jitter(&mut rng), jitter(&mut rng) * 0.5);
+    world.gripper.position = start;
+    if let Some(b) = world.physics.bodies.get_mut(world.gripper.handle) {
+        b.set_translation(start, true);
+    }
+    let steps0 = world.physics_steps;
+    let mut env = SimEnv::new(world, grounding.clone());
+    if ep.record {
+        env.recording = Some(Vec::new());
+    }
+    let mut perception = TruthPerception::new(&grounding, ep.noise, ep.seed ^ ep.state.wrapping_mul(0x9E37_79B9_7F4A_7C15));
+    let mut policies = ScriptedPolicies::new(scene.clone(), grounding.body_of.clone(), grounding.rules.clone());
+    let disturb = std::rc::Rc::new(std::cell::Cell::new(false));
+    env.disturb = Some((disturb.clone(), SplitMix64::new(ep.seed ^ ep.state.wrapping_mul(0x51_7CC1_B727_220A))));
+    let mut announce = Announce { inner: &mut policies, hook: progress, disturb, rng: SplitMix64::new(ep.seed.wrapping_add(ep.state << 20) ^ 0x7065_7274), perturb: ep.perturb, started: 0 };
+    let mut exec = Executor::new(vocab, config.clone());
+    let t0 = Instant::now();
+    let report = exec
+        .run(Parts { environment: &mut env, perception: &mut perception, policies: &mut announce, geometry: None }, &format!("{}-state{}-seed{}", scene.name, ep.state, ep.seed))
+        .map_err(|e| e.message)?;
+    let physics_time = t0.elapsed();
+    let mut report = report;
+    report.trace.faults = std::mem::take(&mut env.log);
+    let truth = env.truth(vocab);
+    let success = bladec_runtime::formula::eval(&vocab.problem.goal, &vocab.problem.goal_vars, vocab, &truth.atoms).unwrap_or(false);
+    let w = &env.world;
+    let final_poses = (0..w.bodies.len()).map(|i| {
+        let p = w.position(i);
+        [p.x, p.y, p.z, w.yaw(i)]
+    }).collect();
+    Ok(SimEpisode { final_poses, report, success, physics_steps: env.world.physics_steps - steps0, physics_time, recording: env.recording.take(), bodies: scene.bodies.iter().map(|b| b.name.clone()).collect() })
+}
+
+/// One task's row of the evaluation (`--format json` fields).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct TaskResult {
+    pub task: String,
+    pub category: String,
+    pub episodes: usize,
+    pub successes: usize,
+    pub success_rate: f64,
+    pub mean_replans: f64,
+    pub mean_steps: f64,
+    /// Why each failed episode failed (`state`, `seed`: the stop and the last behavior).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub failures: Vec<String>,
+}
+
+/// The category line of a problem file (`;; Task category: Abstract Goal`).
+pub fn category_of(problem_text: &str) -> String {
+    problem_text.lines().find_map(|l| l.trim_start_matches(';').trim().strip_prefix("Task category:").map(|c| c.trim().to_string())).unwrap_or_else(|| "Uncategorised".into())
+}
+
+/// Explains a failed episode: how it stopped and the last behavior run.
+pub fn explain_failure(e: &SimEpisode) -> String {
+    let t = &e.report.trace;
+    let last = t.segments.last().map(|s| format!("last behavior ({} {}){}", s.behavior, s.args.join(" "), if s.finished { "" } else { " did not finish" })).unwrap_or_else(|| "no behavior ran".into());
+    format!("{}: {}; {}", t.outcome.stop, t.outcome.detail, last)
+}
