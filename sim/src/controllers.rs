@@ -49,7 +49,10 @@ fn effect_lits(e: &Effect, args: &[ObjectId], out: &mut Vec<EffectLit>) {
 #[derive(Clone, Debug, PartialEq)]
 pub struct PrimitiveCall {
     pub name: String,
+    /// The bodies the controller moves (a cabinet's moving part for the cabinet).
     pub args: Vec<usize>,
+    /// The domain's objects, as the behavior's body names them: what demos record.
+    pub objects: Vec<String>,
 }
 
 /// Where the primitives of the current behavior began and ended, for demos.
@@ -121,6 +124,7 @@ impl Policies for ScriptedPolicies {
         for step in &body.steps {
             let name = vocab.domain.name_of(vocab.domain.primitives.primitives[step.primitive.index()].name).to_ascii_lowercase();
             let mut args = Vec::new();
+            let mut objects = Vec::new();
             for t in &step.args {
                 let o = match *t {
                     Term::Object(o) => o,
@@ -131,8 +135,9 @@ impl Policies for ScriptedPolicies {
                 // its moving part; a place target stays the cabinet.
                 let moving = if args.is_empty() { s.spec.bodies[b].articulation.as_ref().and_then(|a| s.spec.body_index(a)) } else { None };
                 args.push(moving.unwrap_or(b));
+                objects.push(vocab.object_name(o));
             }
-            prims.push_back(PrimitiveCall { name, args });
+            prims.push_back(PrimitiveCall { name, args, objects });
         }
         let intents = intents(s, vocab, call.action, &call.args);
         let n = s.spec.bodies.len();
@@ -403,8 +408,7 @@ impl Policy for Scripted {
         loop {
             if self.wps.is_empty() {
                 if let Some(done) = self.current.take() {
-                    let names = done.args.iter().map(|&b| self.name(b).to_string()).collect();
-                    self.log.borrow_mut().entries.push((done.name.clone(), names, self.started, obs.frame));
+                    self.log.borrow_mut().entries.push((done.name.clone(), done.objects.clone(), self.started, obs.frame));
                 }
                 let Some(next) = self.prims.pop_front() else {
                     return Ok(PolicyStep { action: Action::Command(vec![0.0, 0.0, 0.0, 0.0, g[4]]), done: true });

@@ -70,6 +70,38 @@ fn demos_are_written_as_trace_proprioception_and_features() {
 }
 
 #[test]
+fn generated_demos_pass_abstract_verification_with_the_shipped_domain() {
+    let dir = scratch_dir("sim-demos-verify");
+    assert_eq!(bladec(&["sim", "demos", "--n", "12", "--seed", "1", "-o", dir.to_str().unwrap_or_default()]).code, 0);
+    let mut traces: Vec<String> = std::fs::read_dir(&dir).expect("demo dir").filter_map(|e| e.ok()).map(|e| e.path()).filter(|p| p.extension().is_some_and(|x| x == "json")).map(|p| p.to_string_lossy().into_owned()).collect();
+    traces.sort();
+    assert_eq!(traces.len(), 12);
+    // The primitives name the domain's objects (a behavior's arguments), not
+    // the simulator's bodies (the slider's door, the drawer's handle).
+    let mut segments = 0;
+    for t in &traces {
+        let demo: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(t).unwrap_or_default()).expect("trace");
+        for seg in demo["segments"].as_array().into_iter().flatten() {
+            segments += 1;
+            let args: Vec<&str> = seg["args"].as_array().into_iter().flatten().filter_map(|a| a.as_str()).collect();
+            for prim in seg["primitives"].as_array().into_iter().flatten() {
+                for a in prim["args"].as_array().into_iter().flatten() {
+                    assert!(args.contains(&a.as_str().unwrap_or_default()), "{t}: primitive {prim} names an object that is not an argument of {}", seg["behavior"]);
+                }
+            }
+        }
+    }
+    let mut cmd = vec!["verify", "domains/calvin/domain.bpddl", "--format", "json"];
+    cmd.extend(traces.iter().map(String::as_str));
+    let run = bladec(&cmd);
+    assert_eq!(run.code, 0, "{}\n{}", run.stdout, run.stderr);
+    let report: serde_json::Value = serde_json::from_str(&run.stdout).expect("verify JSON");
+    assert_eq!(report["findings"].as_array().map(Vec::len), Some(0), "{}", run.stdout);
+    let occurrences: u64 = report["behaviors"].as_array().into_iter().flatten().filter_map(|b| b["occurrences"].as_u64()).sum();
+    assert_eq!(occurrences, segments);
+}
+
+#[test]
 fn a_bad_scene_is_reported_with_file_line_and_column() {
     let run = bladec(&["run", "--scene", "tests/data/sim/bad-scene.toml", "--task", "1"]);
     assert_eq!(run.code, 2);
