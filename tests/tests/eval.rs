@@ -58,6 +58,13 @@ fn traces_are_written_per_episode() {
         assert_eq!(t["outcome"]["stop"], "goal");
         assert!(t["plans"].as_array().is_some_and(|p| p.iter().any(|p| p["depth"] == 1)));
     }
+    // A trace is a demo: the demo tools read it, and a fault-free run agrees
+    // with the behaviors it executed.
+    let verify = bladec(&["verify", TEA, &d, "--format", "json"]);
+    assert_eq!(verify.code, 0, "{}\n{}", verify.stdout, verify.stderr);
+    let report: serde_json::Value = serde_json::from_str(&verify.stdout).expect("verify JSON");
+    assert_eq!(report["demos"], 2);
+    assert_eq!(report["findings"].as_array().map(Vec::len), Some(0), "{}", verify.stdout);
 }
 
 #[test]
