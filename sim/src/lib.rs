@@ -1,5 +1,5 @@
 //! `bladec-sim`: a rapier3d tabletop that runs BLADE behavior libraries end
-//! to end through the runtime. Floor 4, beside the runtime: it depends on
+//! to end through the runtime. Floor 5, above the runtime: it depends on
 //! `bladec-runtime` (and the compiler, planner and grammar below it); the
 //! runtime never depends on it, so a real robot executor does not link a
 //! physics engine.
