@@ -16,7 +16,8 @@ pub(crate) struct Builder<'a> {
     pub diags: &'a mut Vec<Diagnostic>,
 }
 
-const DOMAIN_SECTIONS: &[&str] = &[
+/// The sections of a domain, as the parser reads them (and editors complete them).
+pub const DOMAIN_SECTIONS: &[&str] = &[
     ":requirements",
     ":types",
     ":constants",
@@ -29,8 +30,10 @@ const DOMAIN_SECTIONS: &[&str] = &[
     ":mechanism",
     ":derived",
 ];
-const PROBLEM_SECTIONS: &[&str] = &[":domain", ":requirements", ":objects", ":init", ":goal", ":metric"];
-const ACTION_KEYS: &[&str] = &[":parameters", ":precondition", ":precondition-level", ":effect", ":body"];
+/// The sections of a problem.
+pub const PROBLEM_SECTIONS: &[&str] = &[":domain", ":requirements", ":objects", ":init", ":goal", ":metric"];
+/// The parts of a behavior (or action, or mechanism).
+pub const ACTION_KEYS: &[&str] = &[":parameters", ":precondition", ":precondition-level", ":effect", ":body"];
 const UNSUPPORTED: &[(&str, &str)] = &[
     (":durative-action", "durative actions (temporal planning)"),
     (":constraints", "state-trajectory constraints"),

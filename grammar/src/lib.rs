@@ -22,6 +22,7 @@ mod sexpr {
 }
 
 pub use balance::MAX_DEPTH;
+pub use build::{ACTION_KEYS, DOMAIN_SECTIONS, PROBLEM_SECTIONS};
 pub use diagnostic::{Code, Diagnostic, Label, Severity, Suggestion};
 pub use span::{FileId, LineCol, LineIndex, Span};
 

@@ -8,39 +8,11 @@ use bladec_compiler::stdlib::builtin_ast;
 use bladec_compiler::KNOWN_REQUIREMENTS;
 use bladec_grammar::ast::Document;
 use bladec_grammar::lexer::{lex, Tok};
-use bladec_grammar::FileId;
+use bladec_grammar::{FileId, ACTION_KEYS, DOMAIN_SECTIONS, PROBLEM_SECTIONS};
 use lsp_types::{
     CompletionItem, CompletionItemKind, CompletionTextEdit, InsertTextFormat, Range, TextEdit,
 };
 
-const DOMAIN_SECTIONS: &[&str] = &[
-    ":requirements",
-    ":types",
-    ":constants",
-    ":predicates",
-    ":geometric-predicates",
-    ":visibility-predicates",
-    ":functions",
-    ":behavior",
-    ":action",
-    ":mechanism",
-    ":derived",
-];
-const PROBLEM_SECTIONS: &[&str] = &[
-    ":domain",
-    ":requirements",
-    ":objects",
-    ":init",
-    ":goal",
-    ":metric",
-];
-const ACTION_KEYS: &[&str] = &[
-    ":parameters",
-    ":precondition",
-    ":precondition-level",
-    ":effect",
-    ":body",
-];
 const CONDITION_HEADS: &[&str] = &["and", "or", "not", "imply", "exists", "forall", "="];
 const EFFECT_HEADS: &[&str] = &[
     "and", "not", "forall", "when", "increase", "decrease", "assign",

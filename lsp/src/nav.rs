@@ -34,31 +34,9 @@ pub fn references(world: &World, i: Idx, offset: u32, include_declaration: bool)
         .collect()
 }
 
-/// Names that mean something to PDDL itself and so cannot name anything.
-const RESERVED: &[&str] = &[
-    "and",
-    "or",
-    "not",
-    "imply",
-    "exists",
-    "forall",
-    "when",
-    "either",
-    "define",
-    "domain",
-    "problem",
-    "then",
-    "object",
-    "number",
-    "increase",
-    "decrease",
-    "assign",
-    "scale-up",
-    "scale-down",
-    "minimize",
-    "maximize",
-    "total-time",
-];
+/// Names PDDL gives a meaning of its own beyond its keywords
+/// ([`crate::tokens::KEYWORDS`]): neither can name anything.
+const RESERVED_NAMES: &[&str] = &["object", "number", "total-time"];
 
 fn what(key: &Key) -> &'static str {
     match key {
@@ -126,7 +104,8 @@ fn invalid(key: &Key, new_name: &str) -> Option<String> {
             _ => format!("`{new_name}` is not a valid {} name: use letters, digits, `-` and `_`, starting with a letter", what(key)),
         });
     }
-    if RESERVED.contains(&new_name.to_ascii_lowercase().as_str()) {
+    let lower = new_name.to_ascii_lowercase();
+    if crate::tokens::KEYWORDS.contains(&lower.as_str()) || RESERVED_NAMES.contains(&lower.as_str()) {
         return Some(format!("`{new_name}` is a reserved word of PDDL"));
     }
     None

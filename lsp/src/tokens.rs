@@ -39,7 +39,8 @@ fn index(t: &SemanticTokenType) -> u32 {
     TYPES.iter().position(|x| x == t).unwrap_or(0) as u32
 }
 
-const WORDS: &[&str] = &[
+/// PDDL's keywords (highlighted as such; never valid as a name).
+pub(crate) const KEYWORDS: &[&str] = &[
     "define",
     "domain",
     "problem",
@@ -100,7 +101,7 @@ pub fn tokens(world: &World, i: Idx) -> Vec<SemanticToken> {
             }
             (Tok::Variable, None) => (SemanticTokenType::PARAMETER, 0),
             (Tok::Name, None)
-                if WORDS.contains(
+                if KEYWORDS.contains(
                     &text[t.start as usize..t.end as usize]
                         .to_ascii_lowercase()
                         .as_str(),
