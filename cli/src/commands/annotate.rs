@@ -6,7 +6,8 @@
 //! Exit codes: 0 written; 1 a malformed demo (without `--keep-going`) or
 //! domain errors; 2 an unreadable or unwritable file.
 
-use super::demos::{self, AtomicFile, Bad, Batch};
+use super::demos::{self, Bad, Batch};
+use crate::atomic::AtomicFile;
 use super::{EXIT_ERRORS, EXIT_OK, EXIT_USAGE};
 use crate::Io;
 use bladec_compiler::demo::{annotate_demo_with, parse_demo, Annotation, DomainIndex, Mode, Reuse};

@@ -4,13 +4,12 @@
 //! JSONL file holds), reporting bad demos with file, line and field, and an
 //! atomic streaming writer.
 
-use super::{EXIT_ERRORS, EXIT_USAGE};
+use super::EXIT_USAGE;
 use crate::files::Files;
-use crate::{render, Io};
+use crate::Io;
 use bladec_compiler::demo::DemoError;
 use bladec_compiler::ir::{Domain, Problem};
-use bladec_compiler::{check, Input};
-use std::io::{BufRead, BufReader, Write};
+use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 
 /// Demos handled per parallel batch.
@@ -26,31 +25,16 @@ pub struct Loaded {
 /// Reads and checks the domain (and the problem, if any); errors are
 /// rendered and become the exit code.
 pub fn load(domain: &Path, problem: Option<&Path>, io: &mut Io) -> Result<Loaded, u8> {
-    let mut files = Files::new();
-    let d = super::read(&mut files, domain, io)?;
-    let p = match problem {
-        Some(p) => Some(super::read(&mut files, p, io)?),
-        None => None,
-    };
-    let inputs: Vec<Input> = p.iter().map(|&id| Input { file: id, text: &files.get(id).text }).collect();
-    let analysis = check(Input { file: d, text: &files.get(d).text }, &inputs);
-    if analysis.error_count() > 0 {
-        for diag in analysis.diagnostics.iter().filter(|d| d.is_error()) {
-            let _ = render::human(&files, diag, io.err_is_terminal, io.err);
-        }
-        let _ = writeln!(io.err, "error: the domain or problem has errors (see `bladec check`)");
-        return Err(EXIT_ERRORS);
-    }
-    let Some(domain) = analysis.domain else {
+    let (files, d, p) = super::load::read_and_check(domain, problem, io)?;
+    let Some(d) = d else {
         let _ = writeln!(io.err, "error: `{}` defines no domain", domain.display());
         return Err(EXIT_USAGE);
     };
-    let problem = analysis.problems.into_iter().next();
-    if p.is_some() && problem.is_none() {
+    if problem.is_some() && p.is_none() {
         let _ = writeln!(io.err, "error: the problem file defines no problem");
         return Err(EXIT_USAGE);
     }
-    Ok(Loaded { files, domain, problem })
+    Ok(Loaded { files, domain: d, problem: p })
 }
 
 /// One demo's text and where it came from.
@@ -200,53 +184,4 @@ pub fn batches(files: &[PathBuf], io: &mut Io, mut f: impl FnMut(&Batch, &mut Io
         f(&batch, io)?;
     }
     Ok(())
-}
-
-/// A file written through a sibling temporary and renamed into place on
-/// [`AtomicFile::commit`]; dropped uncommitted, the temporary is removed
-/// and the target left untouched.
-pub struct AtomicFile {
-    target: PathBuf,
-    tmp: PathBuf,
-    out: Option<std::io::BufWriter<std::fs::File>>,
-}
-
-impl AtomicFile {
-    pub fn create(target: &Path) -> std::io::Result<Self> {
-        let dir = target.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-        let name = target.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "out".into());
-        let tmp = dir.join(format!(".{name}.bladec-{}.tmp", std::process::id()));
-        let f = std::fs::File::create(&tmp)?;
-        Ok(AtomicFile { target: target.to_owned(), tmp, out: Some(std::io::BufWriter::with_capacity(1 << 20, f)) })
-    }
-
-    pub fn commit(mut self) -> std::io::Result<()> {
-        let Some(out) = self.out.take() else { return Ok(()) };
-        let f = out.into_inner().map_err(|e| e.into_error())?;
-        f.sync_all()?;
-        std::fs::rename(&self.tmp, &self.target)
-    }
-}
-
-impl Write for AtomicFile {
-    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
-        match &mut self.out {
-            Some(o) => o.write(buf),
-            None => Err(std::io::Error::other("already committed")),
-        }
-    }
-    fn flush(&mut self) -> std::io::Result<()> {
-        match &mut self.out {
-            Some(o) => o.flush(),
-            None => Ok(()),
-        }
-    }
-}
-
-impl Drop for AtomicFile {
-    fn drop(&mut self) {
-        if self.out.take().is_some() {
-            let _ = std::fs::remove_file(&self.tmp);
-        }
-    }
 }

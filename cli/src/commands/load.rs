@@ -16,22 +16,33 @@ pub struct Loaded {
 }
 
 pub fn domain_and_problem(domain: &Path, problem: &Path, io: &mut Io) -> Result<Loaded, u8> {
-    let mut files = Files::new();
-    let mut ids = Vec::new();
-    for path in [domain, problem] {
-        ids.push(super::read(&mut files, path, io)?);
-    }
-    let analysis = check(Input { file: ids[0], text: &files.get(ids[0]).text }, &[Input { file: ids[1], text: &files.get(ids[1]).text }]);
-    if analysis.error_count() > 0 {
-        for d in analysis.diagnostics.iter().filter(|d| d.is_error()) {
-            let _ = render::human(&files, d, io.err_is_terminal, io.err);
-        }
-        let _ = writeln!(io.err, "error: the domain or problem has errors (see `bladec check`)");
-        return Err(EXIT_ERRORS);
-    }
-    let (Some(domain), Some(problem)) = (analysis.domain, analysis.problems.into_iter().next()) else {
+    let (files, domain, problem) = read_and_check(domain, Some(problem), io)?;
+    let (Some(domain), Some(problem)) = (domain, problem) else {
         let _ = writeln!(io.err, "error: expected a domain and a problem");
         return Err(EXIT_USAGE);
     };
     Ok(Loaded { files, domain, problem })
+}
+
+/// Reads a domain and an optional problem and checks them; errors are
+/// rendered and become the exit code. What the files define is left to the
+/// caller to require.
+pub fn read_and_check(domain: &Path, problem: Option<&Path>, io: &mut Io) -> Result<(Files, Option<Domain>, Option<Problem>), u8> {
+    let mut files = Files::new();
+    let d = super::read(&mut files, domain, io)?;
+    let p = match problem {
+        Some(p) => Some(super::read(&mut files, p, io)?),
+        None => None,
+    };
+    let inputs: Vec<Input> = p.iter().map(|&id| Input { file: id, text: &files.get(id).text }).collect();
+    let analysis = check(Input { file: d, text: &files.get(d).text }, &inputs);
+    if analysis.error_count() > 0 {
+        for diag in analysis.diagnostics.iter().filter(|d| d.is_error()) {
+            let _ = render::human(&files, diag, io.err_is_terminal, io.err);
+        }
+        let _ = writeln!(io.err, "error: the domain or problem has errors (see `bladec check`)");
+        return Err(EXIT_ERRORS);
+    }
+    let problem = analysis.problems.into_iter().next();
+    Ok((files, analysis.domain, problem))
 }
