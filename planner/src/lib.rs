@@ -11,6 +11,7 @@
 
 pub mod ground;
 pub mod heuristic;
+pub mod rng;
 pub mod search;
 pub mod state;
 pub mod successors;

@@ -1,4 +1,5 @@
-//! A small seeded generator (SplitMix64) so fault injection is
+//! A small seeded generator (SplitMix64): fixed-algorithm, so that search
+//! (type-based exploration) and the runtime's fault injection are
 //! reproducible across platforms and crate versions.
 
 #[derive(Clone, Debug)]

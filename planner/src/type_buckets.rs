@@ -4,6 +4,7 @@
 //! plateau of its best h; mixing this list in visits states at every depth
 //! and h, which is what escapes long plateaus (driverlog, visitall).
 
+use crate::rng::SplitMix64;
 use crate::state::StateId;
 use std::collections::HashMap;
 
@@ -16,7 +17,7 @@ pub(crate) struct TypeBuckets {
 
 impl TypeBuckets {
     pub(crate) fn new(seed: u64) -> Self {
-        TypeBuckets { index: HashMap::new(), buckets: Vec::new(), len: 0, rng: SplitMix64(seed) }
+        TypeBuckets { index: HashMap::new(), buckets: Vec::new(), len: 0, rng: SplitMix64::new(seed) }
     }
 
     pub(crate) fn len(&self) -> usize {
@@ -49,24 +50,6 @@ impl TypeBuckets {
             }
         }
         Some(id)
-    }
-}
-
-/// A tiny, fixed-algorithm generator: reproducible across platforms and
-/// crate versions, which a planner's results must be.
-struct SplitMix64(u64);
-
-impl SplitMix64 {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-
-    fn below(&mut self, n: usize) -> usize {
-        (self.next() % n as u64) as usize
     }
 }
 
