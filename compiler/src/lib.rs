@@ -7,7 +7,8 @@
 //! Entry point: [`check`] on in-memory texts. Modules, in pipeline order:
 //! `stdlib` (the primitive library), `types` (hierarchy), `resolve` (terms,
 //! atoms, formulas, effects), `body` (primitive sequences), `domain` and
-//! `problem` (lowering), `lints` (whole-domain checks), `ir` (the output);
+//! `problem` (lowering), `lints` (whole-domain checks), `strata`
+//! (derived-predicate stratification), `ir` (the output);
 //! `demo` (demonstrations: formats, verification, annotation, segmentation).
 //! `db` holds the same pipeline as incremental salsa queries keyed by file
 //! (what the language server runs; `bladec check` runs [`check`] directly,
@@ -26,6 +27,7 @@ mod lints;
 mod problem;
 mod resolve;
 pub mod stdlib;
+pub mod strata;
 pub mod types;
 
 pub use analysis::{check, check_parsed, Analysis, Input, ParsedInput};

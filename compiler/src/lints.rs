@@ -1,5 +1,6 @@
 //! Whole-domain static checks that need the finished IR: self-contradictory
-//! effects and preconditions, unused predicates, unreachable visibility.
+//! effects and preconditions, unused predicates, unreachable visibility,
+//! derived predicates that cannot be stratified.
 
 use crate::deps::{achieved, required as needed};
 use crate::ir::*;
@@ -121,6 +122,19 @@ pub(crate) fn domain_lints(d: &Domain, diags: &mut Vec<Diagnostic>) {
         unsatisfiable_preconditions(d, a, diags);
     }
     unreachable_visibility(d, diags);
+    unstratified_derived(d, diags);
+}
+
+/// Derived predicates on a cycle through negation have no PDDL meaning.
+fn unstratified_derived(d: &Domain, diags: &mut Vec<Diagnostic>) {
+    let Err(p) = crate::strata::strata(d) else { return };
+    let name = d.name_of(d.predicates[p.index()].name);
+    let Some(rule) = d.derived.iter().find(|r| r.predicate == p) else { return };
+    diags.push(
+        Diagnostic::new(Code::UnstratifiedDerived, rule.span, format!("derived predicate `{name}` depends on its own negation"))
+            .label("this rule reads, under `not`, a predicate that depends on its head")
+            .help("PDDL requires derived predicates to be stratified: rewrite the rules so that no predicate is defined through its own negation"),
+    );
 }
 
 /// Predicates that nothing references (after counting the problems' uses).

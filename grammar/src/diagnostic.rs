@@ -72,6 +72,7 @@ codes! {
     DerivedMisuse = "E0113", Error, "a derived predicate used where only basic predicates may appear";
     FreeVariable = "E0114", Error, "a variable in a problem's initial state or goal that no quantifier binds";
     NumericMisuse = "E0115", Error, "a numeric expression where it does not belong, or a malformed one";
+    UnstratifiedDerived = "E0116", Error, "derived predicates that depend on their own negation";
     // Behavior bodies.
     UnknownPrimitive = "E0201", Error, "a body step that is not a contact primitive";
     PrimitiveArity = "E0202", Error, "a contact primitive given more arguments than it takes";

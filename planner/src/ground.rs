@@ -201,6 +201,10 @@ impl<'a> Grounder<'a> {
         for a in &domain.actions {
             effect_preds(&a.effect, &mut fluent_pred);
         }
+        // Derived atoms are recomputed in every state, never folded.
+        for (f, p) in fluent_pred.iter_mut().zip(&domain.predicates) {
+            *f |= p.derived;
+        }
         let init = problem.init.iter().map(|a| AtomKey { predicate: a.predicate, args: a.args.clone().into_boxed_slice() }).collect();
         let values = problem.init_values.iter().map(|v| ((v.function, v.args.clone().into_boxed_slice()), v.value)).collect();
         let total_cost = domain.functions.iter().position(|f| domain.name_of(f.name).eq_ignore_ascii_case("total-cost")).map(|i| FuncId(i as u32));
@@ -387,6 +391,48 @@ impl<'a> Grounder<'a> {
     fn search_precondition<'f>(&self, a: &'f ActionDef) -> Vec<&'f Formula> {
         a.preconditions.iter().filter(|c| self.opts.all_levels || c.level == 1).map(|c| &c.formula).collect()
     }
+
+    /// What must hold for a binding of `src`: a behavior's planned-over
+    /// precondition, or a rule's body.
+    fn condition<'f>(&self, domain: &'f Domain, src: Source) -> (Vec<&'f Formula>, &'f [VarDef]) {
+        match src {
+            Source::Action(a) => {
+                let a = &domain.actions[a.index()];
+                (self.search_precondition(a), &a.vars)
+            }
+            Source::Rule(r) => {
+                let r = &domain.derived[r as usize];
+                (vec![&r.formula], &r.vars)
+            }
+        }
+    }
+
+    /// The grounded condition of a binding, static parts decided.
+    fn ground_condition(&self, domain: &Domain, src: Source, args: &[ObjectId]) -> Result<G, GroundError> {
+        let (formulas, vars) = self.condition(domain, src);
+        let mut full: Vec<ObjectId> = vec![ObjectId(0); vars.len()];
+        full[..args.len()].copy_from_slice(args);
+        Ok(and(formulas.into_iter().map(|f| self.formula(f, vars, &mut full, true)).collect::<Result<_, _>>()?))
+    }
+}
+
+/// What a binding instantiates: a behavior, or a derived-predicate rule
+/// (by index in `domain.derived`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+enum Source {
+    Action(ActionId),
+    Rule(u32),
+}
+
+fn source_params(domain: &Domain, src: Source) -> &[VarDef] {
+    match src {
+        Source::Action(a) => domain.actions[a.index()].params(),
+        Source::Rule(r) => {
+            let r = &domain.derived[r as usize];
+            let arity = domain.predicates[r.predicate.index()].params.len().min(r.vars.len());
+            &r.vars[..arity]
+        }
+    }
 }
 
 /// Positive atoms of a formula's top-level conjunction: the join atoms.
@@ -492,20 +538,21 @@ impl Join<'_> {
 }
 
 pub fn ground(domain: &Domain, problem: &Problem, opts: &GroundOptions) -> Result<Grounded, GroundError> {
-    if let Some(d) = domain.derived.first() {
-        return Err(unsupported("the planner does not support derived predicates yet", d.span, "`bladec check` and `bladec validate` accept them; planning with axioms is planned"));
-    }
+    let strata = bladec_compiler::strata::strata(domain).map_err(|p| {
+        let span = domain.derived.iter().find(|r| r.predicate == p).map_or_else(Span::default, |r| r.span);
+        unsupported(format!("derived predicate `{}` depends on its own negation", domain.name_of(domain.predicates[p.index()].name)), span, "PDDL requires derived predicates to be stratified: no rule may read, under `not`, a predicate that depends on the rule's own head")
+    })?;
     let g = Grounder::new(domain, problem, opts);
     let n_obj = problem.objects.len();
-    let schemas: Vec<Schema> = domain
-        .actions
+    let sources: Vec<Source> = (0..domain.actions.len()).map(|a| Source::Action(ActionId(a as u32))).chain((0..domain.derived.len()).map(|r| Source::Rule(r as u32))).collect();
+    let schemas: Vec<Schema> = sources
         .iter()
-        .map(|a| {
+        .map(|&src| {
             let mut atoms = Vec::new();
-            for f in g.search_precondition(a) {
+            for f in g.condition(domain, src).0 {
                 join_atoms(f, &mut atoms);
             }
-            let allowed = a.params().iter().map(|p| {
+            let allowed = source_params(domain, src).iter().map(|p| {
                 let mut v = vec![false; n_obj];
                 for o in g.candidates(&p.types) {
                     v[o.index()] = true;
@@ -521,8 +568,8 @@ pub fn ground(domain: &Domain, problem: &Problem, opts: &GroundOptions) -> Resul
     for a in &problem.init {
         store.insert(AtomKey { predicate: a.predicate, args: a.args.clone().into_boxed_slice() });
     }
-    let mut bindings: Vec<(ActionId, Box<[ObjectId]>)> = Vec::new();
-    let mut seen: HashSet<(ActionId, Box<[ObjectId]>)> = HashSet::new();
+    let mut bindings: Vec<(Source, Box<[ObjectId]>)> = Vec::new();
+    let mut seen: HashSet<(Source, Box<[ObjectId]>)> = HashSet::new();
     let mut old_end = 0u32;
     let mut first_round = true;
     loop {
@@ -530,9 +577,10 @@ pub fn ground(domain: &Domain, problem: &Problem, opts: &GroundOptions) -> Resul
         if new_end == old_end && !first_round {
             break;
         }
-        let mut found: Vec<(ActionId, Box<[ObjectId]>)> = Vec::new();
-        for (ai, (action, schema)) in domain.actions.iter().zip(&schemas).enumerate() {
-            let arity = action.arity as usize;
+        let mut found: Vec<(Source, Box<[ObjectId]>)> = Vec::new();
+        for (&src, schema) in sources.iter().zip(&schemas) {
+            let params = source_params(domain, src);
+            let arity = params.len();
             let mut emit = |partial: &[Option<ObjectId>]| {
                 // Parameters no join atom bound range over their type.
                 let mut full: Vec<ObjectId> = vec![ObjectId(0); arity];
@@ -542,7 +590,7 @@ pub fn ground(domain: &Domain, problem: &Problem, opts: &GroundOptions) -> Resul
                         full[i] = o;
                     }
                 }
-                let choices: Vec<Vec<ObjectId>> = free.iter().map(|&i| g.candidates(&action.params()[i].types)).collect();
+                let choices: Vec<Vec<ObjectId>> = free.iter().map(|&i| g.candidates(&params[i].types)).collect();
                 if choices.iter().any(Vec::is_empty) {
                     return;
                 }
@@ -551,7 +599,7 @@ pub fn ground(domain: &Domain, problem: &Problem, opts: &GroundOptions) -> Resul
                     for (k, &i) in free.iter().enumerate() {
                         full[i] = choices[k][idx[k]];
                     }
-                    found.push((ActionId(ai as u32), full.clone().into_boxed_slice()));
+                    found.push((src, full.clone().into_boxed_slice()));
                     let mut k = 0;
                     while k < idx.len() {
                         idx[k] += 1;
@@ -583,27 +631,31 @@ pub fn ground(domain: &Domain, problem: &Problem, opts: &GroundOptions) -> Resul
         }
         first_round = false;
         old_end = new_end;
-        for (ai, args) in found {
-            if !seen.insert((ai, args.clone())) {
+        for (src, args) in found {
+            if !seen.insert((src, args.clone())) {
                 continue;
             }
-            let action = &domain.actions[ai.index()];
-            let mut full: Vec<ObjectId> = vec![ObjectId(0); action.vars.len()];
-            full[..args.len()].copy_from_slice(&args);
             // Static parts decide now; fluent literals count as reachable.
-            let pre = and(g.search_precondition(action).into_iter().map(|f| g.formula(f, &action.vars, &mut full, true)).collect::<Result<_, _>>()?);
-            if pre == G::False {
+            if g.ground_condition(domain, src, &args)? == G::False {
                 continue;
             }
-            let mut lits = Vec::new();
-            let mut cost = 0.0;
-            g.effects(&action.effect, &action.vars, &mut full, &G::True, &mut lits, &mut cost)?;
-            for l in lits {
-                if l.add {
-                    store.insert(l.atom);
+            match src {
+                Source::Action(ai) => {
+                    let action = &domain.actions[ai.index()];
+                    let mut full: Vec<ObjectId> = vec![ObjectId(0); action.vars.len()];
+                    full[..args.len()].copy_from_slice(&args);
+                    let mut lits = Vec::new();
+                    let mut cost = 0.0;
+                    g.effects(&action.effect, &action.vars, &mut full, &G::True, &mut lits, &mut cost)?;
+                    for l in lits {
+                        if l.add {
+                            store.insert(l.atom);
+                        }
+                    }
                 }
+                Source::Rule(r) => store.insert(AtomKey { predicate: domain.derived[r as usize].predicate, args: args.clone() }),
             }
-            bindings.push((ai, args));
+            bindings.push((src, args));
         }
     }
 
@@ -647,15 +699,30 @@ pub fn ground(domain: &Domain, problem: &Problem, opts: &GroundOptions) -> Resul
         higher: Vec<(u32, Vec<Vec<GroundLiteral>>)>,
     }
     let mut raw: Vec<RawOp> = Vec::new();
-    for (ai, args) in &bindings {
-        let action = &domain.actions[ai.index()];
-        let mut full: Vec<ObjectId> = vec![ObjectId(0); action.vars.len()];
-        full[..args.len()].copy_from_slice(args);
-        let pre = and(g.search_precondition(action).into_iter().map(|f| g.formula(f, &action.vars, &mut full, true)).collect::<Result<_, _>>()?);
-        let pre = settle(&pre, &fact_of);
+    // (stratum, head, body) per disjunct of a rule's body.
+    let mut raw_axioms: Vec<(usize, FactId, Lits)> = Vec::new();
+    for (src, args) in &bindings {
+        let pre = settle(&g.ground_condition(domain, *src, args)?, &fact_of);
         if pre == G::False {
             continue;
         }
+        let ai = match *src {
+            Source::Action(ai) => ai,
+            Source::Rule(r) => {
+                let rule = &domain.derived[r as usize];
+                let head = AtomKey { predicate: rule.predicate, args: args.clone() };
+                let Some(&head) = fact_of.get(&head) else { continue };
+                for conj in dnf(&pre).map_err(|_| too_complex(rule.span))? {
+                    let body = to_lits(conj, &fact_of);
+                    negated_used.extend(body.iter().filter(|(_, p)| !p).map(|(f, _)| *f));
+                    raw_axioms.push((strata[rule.predicate.index()], head, body));
+                }
+                continue;
+            }
+        };
+        let action = &domain.actions[ai.index()];
+        let mut full: Vec<ObjectId> = vec![ObjectId(0); action.vars.len()];
+        full[..args.len()].copy_from_slice(args);
         let disjuncts = dnf(&pre).map_err(|_| too_complex(action.span))?;
         let mut lits = Vec::new();
         let mut cost = 0.0;
@@ -713,7 +780,7 @@ pub fn ground(domain: &Domain, problem: &Problem, opts: &GroundOptions) -> Resul
                     }
                 }
             }
-            raw.push(RawOp { action: *ai, args: args.clone(), pre, add: add.clone(), del: del.clone(), cond: cond.clone(), cost, higher: higher.clone() });
+            raw.push(RawOp { action: ai, args: args.clone(), pre, add: add.clone(), del: del.clone(), cond: cond.clone(), cost, higher: higher.clone() });
         }
     }
 
@@ -777,10 +844,17 @@ pub fn ground(domain: &Domain, problem: &Problem, opts: &GroundOptions) -> Resul
         touched.dedup();
         task.ops.push(Operator { action: Some(r.action), args: r.args.into_vec(), pre: positive(&r.pre), add, del, cond, cost: r.cost, complements: touched, higher_levels: r.higher });
     }
+    let is_derived = |f: FactId| task.facts[f.index()].atom.as_ref().is_some_and(|a| domain.predicates[a.predicate.index()].derived);
+    let derived: Vec<(usize, FactId, Option<FactId>)> = (0..task.facts.len() as u32)
+        .map(FactId)
+        .filter(|&f| !task.facts[f.index()].negated && is_derived(f))
+        .map(|f| (task.facts[f.index()].atom.as_ref().map_or(0, |a| strata[a.predicate.index()]), f, complement.get(&f).copied()))
+        .collect();
     let init_set: HashSet<FactId> = problem.init.iter().filter_map(|a| fact_of.get(&AtomKey { predicate: a.predicate, args: a.args.clone().into_boxed_slice() }).copied()).collect();
     task.init = init_set.iter().copied().collect();
     for (&f, &c) in &complement {
-        if !init_set.contains(&f) {
+        // Derived complements come from the axioms, in `initial_state`.
+        if !init_set.contains(&f) && !is_derived(f) {
             task.init.push(c);
         }
     }
@@ -797,6 +871,8 @@ pub fn ground(domain: &Domain, problem: &Problem, opts: &GroundOptions) -> Resul
         }
         task.goal = vec![gf];
     }
+    let axioms = raw_axioms.into_iter().map(|(s, head, body)| (s, crate::axioms::Axiom { head, body: positive(&body) })).collect();
+    task.axioms = crate::axioms::Axioms::new(axioms, derived, task.facts.len());
     let stats = GroundStats { bindings: bindings.len(), reachable_atoms: store.atoms.len(), static_atoms };
     Ok(Grounded { task, stats, unsolvable })
 }

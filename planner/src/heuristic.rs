@@ -39,6 +39,9 @@ pub enum HeuristicCosts {
 
 const UNREACHED: u64 = u64::MAX;
 const NONE: u32 = u32::MAX;
+/// The `op` of a relaxed derived-predicate rule: free, and not an action
+/// a relaxed plan could contain.
+const AXIOM: OpId = OpId(u32::MAX);
 
 /// A relaxed operator: an operator's precondition (plus a conditional
 /// effect's condition) and every fact it adds. Sharing one counter per
@@ -63,6 +66,8 @@ pub struct Heuristic {
     pre_of: Vec<u32>,
     no_pre: Vec<u32>,
     goal: Vec<FactId>,
+    /// Reached in every exploration: complements of derived facts.
+    free: Vec<FactId>,
     is_goal: Vec<bool>,
     min_cost: u64,
     // Scratch, reused across evaluations.
@@ -167,6 +172,11 @@ impl Heuristic {
                 add(&pre, &c.add);
             }
         }
+        for ax in task.axioms.rules() {
+            relaxed.push(Relaxed { op: AXIOM, cost: 0, pre_start: pre_data.len() as u32, pre_len: ax.body.len() as u32, eff_start: eff_data.len() as u32, eff_len: 1 });
+            pre_data.extend_from_slice(&ax.body);
+            eff_data.push(ax.head);
+        }
         let n = task.num_facts();
         let mut pre_of_start = vec![0u32; n + 1];
         for f in &pre_data {
@@ -198,6 +208,7 @@ impl Heuristic {
             pre_of,
             no_pre,
             goal: task.goal.clone(),
+            free: task.axioms.derived_complements().collect(),
             is_goal: (0..n).map(|f| task.goal.contains(&FactId(f as u32))).collect(),
             min_cost,
             cost: vec![UNREACHED; n],
@@ -221,7 +232,7 @@ impl Heuristic {
     /// planner's hot loop, so it works on disjoint field borrows and flat
     /// slices, and the max/add choice is made at compile time.
     fn explore<const MAX: bool>(&mut self, state: &[u64]) {
-        let Heuristic { relaxed, eff_data, pre_of_start, pre_of, no_pre, is_goal, cost, supporter, progress, progress_init, queue, goal, .. } = self;
+        let Heuristic { relaxed, eff_data, pre_of_start, pre_of, no_pre, is_goal, cost, supporter, progress, progress_init, queue, goal, free, .. } = self;
         cost.fill(UNREACHED);
         supporter.fill(NONE);
         queue.clear();
@@ -248,6 +259,9 @@ impl Heuristic {
                     reach(cost, supporter, queue, f as u32, 0, NONE);
                 }
             }
+        }
+        for f in free.iter() {
+            reach(cost, supporter, queue, f.0, 0, NONE);
         }
         for &r in no_pre.iter() {
             let rop = &relaxed[r as usize];
@@ -322,7 +336,7 @@ impl Heuristic {
             }
             let rop = &self.relaxed[u as usize];
             let (op, cost, start, len) = (rop.op, rop.cost, rop.pre_start as usize, rop.pre_len as usize);
-            if !self.op_marked[op.index()] {
+            if op != AXIOM && !self.op_marked[op.index()] {
                 self.op_marked[op.index()] = true;
                 self.marked_ops.push(op);
                 plan_cost = plan_cost.saturating_add(cost);
@@ -339,8 +353,9 @@ impl Heuristic {
             }
         }
         self.fact_marked.fill(false);
-        // A relaxed plan of zero-cost operators still means work remains.
-        let h = if self.marked_ops.is_empty() { 0 } else { plan_cost.max(1) };
+        // Not at the goal, so work remains even if the relaxed plan is free
+        // (zero-cost operators, or a goal reached through a free complement).
+        let h = plan_cost.max(1);
         Evaluation { h: Some(h), preferred }
     }
 }

@@ -9,6 +9,7 @@
 //! grounded tables, so planner bugs cannot hide behind shared code.
 //! Invariant: the search's hot loop touches only the flat tables.
 
+pub mod axioms;
 pub mod ground;
 pub mod heuristic;
 pub mod rng;

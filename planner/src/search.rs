@@ -124,10 +124,7 @@ impl<'t> Ctx<'t> {
     }
 
     fn initial(&mut self) -> StateId {
-        let mut s = vec![0u64; self.reg.words()];
-        for f in &self.task.init {
-            crate::state::set(&mut s, f.index());
-        }
+        let s = self.task.initial_state();
         self.intern(&s)
     }
 

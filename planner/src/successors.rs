@@ -51,7 +51,8 @@ impl Successors {
 }
 
 /// Writes the successor of `state` under `op` into `out`. Conditions are
-/// evaluated in the old state; deletes are applied before adds.
+/// evaluated in the old state; deletes are applied before adds; derived
+/// facts are then recomputed.
 pub fn apply(task: &Task, state: &[u64], op: OpId, out: &mut Vec<u64>) {
     let op = &task.ops[op.index()];
     out.clear();
@@ -80,6 +81,7 @@ pub fn apply(task: &Task, state: &[u64], op: OpId, out: &mut Vec<u64>) {
             set(out, c.index());
         }
     }
+    task.axioms.close(out);
 }
 
 pub fn satisfies(state: &[u64], facts: &[crate::task::FactId]) -> bool {

@@ -3,6 +3,7 @@
 //! action and object ids of each operator).
 
 use bladec_compiler::ir::{ActionId, ObjectId, PredId};
+use crate::axioms::Axioms;
 use serde::Serialize;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
@@ -83,10 +84,22 @@ pub struct Task {
     pub goal: Vec<FactId>,
     /// Whether costs come from `(:metric minimize (total-cost))`.
     pub uses_costs: bool,
+    /// Ground derived-predicate rules; empty for tasks without `:derived`.
+    pub axioms: Axioms,
 }
 
 impl Task {
     pub fn num_facts(&self) -> usize {
         self.facts.len()
+    }
+
+    /// The packed initial state: `init`, then the derived facts it implies.
+    pub fn initial_state(&self) -> Vec<u64> {
+        let mut s = vec![0u64; self.num_facts().div_ceil(64).max(1)];
+        for f in &self.init {
+            crate::state::set(&mut s, f.index());
+        }
+        self.axioms.close(&mut s);
+        s
     }
 }

@@ -990,47 +990,11 @@ impl<'a> Sim<'a> {
     }
 
     /// The stratum of each derived rule (by index in `domain.derived`).
+    /// Rules that cannot be stratified (the planner refuses them) are
+    /// evaluated as one stratum.
     fn strata(&self) -> Vec<usize> {
-        fn deps(f: &Formula, negated: bool, out: &mut Vec<(PredId, bool)>) {
-            match &f.kind {
-                FormulaKind::And { args } | FormulaKind::Or { args } => args.iter().for_each(|a| deps(a, negated, out)),
-                FormulaKind::Not { arg } => deps(arg, !negated, out),
-                FormulaKind::Imply { premise, conclusion } => {
-                    deps(premise, !negated, out);
-                    deps(conclusion, negated, out);
-                }
-                FormulaKind::Exists { body, .. } | FormulaKind::Forall { body, .. } => deps(body, negated, out),
-                FormulaKind::Atom { atom } => out.push((atom.predicate, negated)),
-                _ => {}
-            }
-        }
-        let rules = &self.domain.derived;
-        let rule_deps: Vec<Vec<(PredId, bool)>> = rules
-            .iter()
-            .map(|r| {
-                let mut d = Vec::new();
-                deps(&r.formula, false, &mut d);
-                d.retain(|(p, _)| self.domain.predicates.get(p.index()).is_some_and(|p| p.derived));
-                d
-            })
-            .collect();
-        let mut pred_stratum: HashMap<PredId, usize> = HashMap::new();
-        // Bounded: a non-stratifiable program simply stops rising.
-        for _ in 0..=rules.len() {
-            let mut changed = false;
-            for (r, rule) in rules.iter().enumerate() {
-                let need = rule_deps[r].iter().map(|(q, neg)| pred_stratum.get(q).copied().unwrap_or(0) + usize::from(*neg)).max().unwrap_or(0);
-                let cur = pred_stratum.entry(rule.predicate).or_insert(0);
-                if need > *cur {
-                    *cur = need;
-                    changed = true;
-                }
-            }
-            if !changed {
-                break;
-            }
-        }
-        rules.iter().map(|r| pred_stratum.get(&r.predicate).copied().unwrap_or(0)).collect()
+        let by_pred = bladec_compiler::strata::strata(self.domain).unwrap_or_default();
+        self.domain.derived.iter().map(|r| by_pred.get(r.predicate.index()).copied().unwrap_or(0)).collect()
     }
 }
 

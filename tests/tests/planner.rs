@@ -1030,3 +1030,182 @@ fn conditional_add_after_delete_keeps_the_complement_false() {
         assert!(check_unsolvable(&domain, &problem) > 0, "{case}");
     }
 }
+
+// ---------------------------------------------------------------------------
+// Derived predicates (axioms) against a brute-force oracle
+// ---------------------------------------------------------------------------
+
+/// A rule `(d{head}) <- basic literals and derived literals`. Derived
+/// literals read `d{k}` positively for `k <= head` (self-recursion
+/// allowed) and negatively only for `k < head`: stratified by construction,
+/// with the heads' order as the strata.
+#[derive(Clone, Debug)]
+struct RandomRule {
+    head: usize,
+    pos: u8,
+    neg: u8,
+    dpos: u8,
+    dneg: u8,
+}
+
+#[derive(Clone, Debug)]
+struct RandomDerivedTask {
+    props: usize,
+    derived: usize,
+    rules: Vec<RandomRule>,
+    /// Actions over basic facts; `dpre`/`dneg` are derived preconditions.
+    actions: Vec<(RandomAction, u8, u8)>,
+    init: u8,
+    goal: u8,
+    goal_d: u8,
+    goal_dneg: u8,
+}
+
+impl RandomDerivedTask {
+    fn pddl(&self) -> (String, String) {
+        let (n, m) = (self.props, self.derived);
+        let dl = |mask: u8, negated: bool| -> String { (0..m).filter(|i| mask & (1 << i) != 0).map(|i| if negated { format!(" (not (d{i}))") } else { format!(" (d{i})") }).collect() };
+        let mut d = String::from("(define (domain random-derived)\n  (:requirements :strips :negative-preconditions :derived-predicates)\n  (:predicates");
+        for i in 0..n {
+            d.push_str(&format!(" (p{i})"));
+        }
+        for i in 0..m {
+            d.push_str(&format!(" (d{i})"));
+        }
+        d.push(')');
+        for r in &self.rules {
+            d.push_str(&format!("\n  (:derived (d{}) (and{}{}{}{}))", r.head, lits(r.pos, n, false), lits(r.neg, n, true), dl(r.dpos, false), dl(r.dneg, true)));
+        }
+        for (k, (a, dpre, dneg)) in self.actions.iter().enumerate() {
+            d.push_str(&format!("\n  (:action a{k} :parameters () :precondition (and{}{}{}{}) :effect (and{}{}))", lits(a.pre, n, false), lits(a.neg, n, true), dl(*dpre, false), dl(*dneg, true), lits(a.add, n, false), lits(a.del, n, true)));
+        }
+        d.push_str(")\n");
+        let p = format!("(define (problem random-derived-1) (:domain random-derived)\n  (:init{})\n  (:goal (and{}{}{})))\n", lits(self.init, n, false), lits(self.goal, n, false), dl(self.goal_d, false), dl(self.goal_dneg, true));
+        (d, p)
+    }
+
+    /// The derived facts of basic state `s`: head by head in index order
+    /// (the strata), each to a fixpoint.
+    fn derive(&self, s: u8) -> u8 {
+        let mut d = 0u8;
+        for head in 0..self.derived {
+            loop {
+                let before = d;
+                for r in self.rules.iter().filter(|r| r.head == head) {
+                    if s & r.pos == r.pos && s & r.neg == 0 && d & r.dpos == r.dpos && d & r.dneg == 0 {
+                        d |= 1 << head;
+                    }
+                }
+                if d == before {
+                    break;
+                }
+            }
+        }
+        d
+    }
+
+    fn optimal_length(&self) -> Option<u64> {
+        let mut dist = vec![u64::MAX; 1 << self.props];
+        let mut queue = std::collections::VecDeque::from([self.init]);
+        dist[self.init as usize] = 0;
+        while let Some(s) = queue.pop_front() {
+            let d = self.derive(s);
+            if s & self.goal == self.goal && d & self.goal_d == self.goal_d && d & self.goal_dneg == 0 {
+                return Some(dist[s as usize]);
+            }
+            for (a, dpre, dneg) in &self.actions {
+                if s & a.pre != a.pre || s & a.neg != 0 || d & dpre != *dpre || d & dneg != 0 {
+                    continue;
+                }
+                let t = (s & !a.del) | a.add;
+                if dist[t as usize] == u64::MAX {
+                    dist[t as usize] = dist[s as usize] + 1;
+                    queue.push_back(t);
+                }
+            }
+        }
+        None
+    }
+}
+
+fn random_derived_task() -> impl Strategy<Value = RandomDerivedTask> {
+    (3usize..=5, 1usize..=3, 2usize..=6).prop_flat_map(|(props, derived, n_actions)| {
+        let mask = move || 0u8..(1u8 << props);
+        let dmask = move || 0u8..(1u8 << derived);
+        let sparse = move || (mask(), mask()).prop_map(|(a, b)| a & b);
+        let dsparse = move || (dmask(), dmask()).prop_map(|(a, b)| a & b);
+        let rule = (0..derived, sparse(), sparse(), dsparse(), dsparse()).prop_map(|(head, pos, neg, dpos, dneg)| RandomRule { head, pos, neg: neg & !pos, dpos: dpos & ((1u8 << (head + 1)) - 1), dneg: dneg & ((1u8 << head) - 1) });
+        let action = ((mask(), sparse(), mask(), mask()).prop_map(|(pre, neg, add, del)| RandomAction { pre, neg: neg & !pre, add, del, cost: 1 }), dsparse(), dsparse());
+        let action = action.prop_map(|(a, dpre, dneg)| (a, dpre, dneg & !dpre));
+        (prop::collection::vec(rule, 1..=5), prop::collection::vec(action, n_actions), mask(), sparse(), dmask(), dsparse()).prop_map(move |(rules, actions, init, goal, goal_d, goal_dneg)| RandomDerivedTask {
+            props,
+            derived,
+            rules,
+            actions,
+            init,
+            goal,
+            goal_d,
+            goal_dneg: goal_dneg & !goal_d,
+        })
+    })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: std::env::var("PROPTEST_CASES").ok().and_then(|c| c.parse().ok()).unwrap_or(96), ..ProptestConfig::default() })]
+
+    /// Stratified negation, recursion through positive rules, derived
+    /// literals in preconditions and goals: A* with admissible heuristics
+    /// finds the brute-force optimum, complete searches find a plan exactly
+    /// when one exists, and the independent validator accepts every plan.
+    #[test]
+    fn random_derived_predicate_tasks_agree_with_brute_force(task in random_derived_task()) {
+        let (domain, problem) = task.pddl();
+        let (d, p) = write_task("random-derived", &domain, &problem, "pddl");
+        let optimum = task.optimal_length();
+        for heuristic in ["blind", "max"] {
+            let s = solve_files(&d, &p, "astar", heuristic, &[]);
+            prop_assert_eq!(s.cost, optimum, "A*/{} vs brute force\n{}\n{}", heuristic, domain, problem);
+        }
+        for (search, heuristic) in [("ff", "ff"), ("gbfs", "add"), ("astar", "ff")] {
+            let s = solve_files(&d, &p, search, heuristic, &[]);
+            let expected = if optimum.is_some() { "solved" } else { "unsolvable" };
+            prop_assert_eq!(s.status.as_str(), expected, "{}/{}\n{}\n{}", search, heuristic, domain, problem);
+        }
+    }
+}
+
+#[test]
+fn derived_predicates_recursive_reachability_and_negation_as_failure() {
+    // `reach` is a transitive closure (recursive); `dark` is negation as
+    // failure over a basic predicate; `isolated` negates the derived
+    // `reach` (stratum 1). Optimal: light x, then link x to y (y reaches w).
+    let domain = "(define (domain graph)
+      (:requirements :strips :derived-predicates :negative-preconditions)
+      (:predicates (edge ?a ?b) (lit ?a) (switch ?a) (reach ?a ?b) (dark ?a) (isolated ?a))
+      (:derived (reach ?a ?b) (or (edge ?a ?b) (exists (?c) (and (edge ?a ?c) (reach ?c ?b)))))
+      (:derived (dark ?a) (not (lit ?a)))
+      (:derived (isolated ?a) (forall (?b) (not (reach ?a ?b))))
+      (:action toggle :parameters (?a) :precondition (and (switch ?a) (dark ?a)) :effect (lit ?a))
+      (:action link :parameters (?a ?b) :precondition (and (lit ?a) (isolated ?a) (not (edge ?a ?b))) :effect (edge ?a ?b)))";
+    let problem = "(define (problem g1) (:domain graph) (:objects x y z w)
+      (:init (switch x) (edge y z) (edge z w))
+      (:goal (and (reach x w) (not (dark x)) (not (isolated x)))))";
+    let plan = check_optimal(domain, problem, 2);
+    assert_eq!(plan[0], "(toggle x)");
+    assert!(plan[1].starts_with("(link x "), "{plan:?}");
+}
+
+#[test]
+fn derived_predicates_through_negation_cycles_are_refused() {
+    let domain = "(define (domain liar)
+      (:requirements :strips :derived-predicates :negative-preconditions)
+      (:predicates (p) (q) (r))
+      (:derived (q) (and (r) (not (q))))
+      (:action a :parameters () :precondition (r) :effect (p)))";
+    let problem = "(define (problem l1) (:domain liar) (:init (r)) (:goal (p)))";
+    let (d, p) = write_task("liar", domain, problem, "pddl");
+    let run = bladec(&["plan", &d, &p]);
+    assert_eq!(run.code, 1, "{}", run.stderr);
+    assert!(run.stderr.contains("derived predicate `q` depends on its own negation"), "{}", run.stderr);
+    assert!(run.stderr.contains("stratified"), "{}", run.stderr);
+}

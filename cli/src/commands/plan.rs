@@ -145,10 +145,7 @@ fn status_name(s: &Status) -> (&'static str, u8) {
 fn explain(loaded: &Loaded, outcome: &Outcome, plan: &[OpId], io: &mut Io) {
     let (d, p, task) = (&loaded.domain, &loaded.problem, &outcome.task);
     let mut supplier: Vec<Option<usize>> = vec![None; task.num_facts()];
-    let mut state = vec![0u64; task.num_facts().div_ceil(64).max(1)];
-    for f in &task.init {
-        bladec_planner::state::set(&mut state, f.index());
-    }
+    let mut state = task.initial_state();
     let mut next = Vec::new();
     let _ = writeln!(io.out, "; causal links (step <- supplier)");
     for (i, &op) in plan.iter().enumerate() {
