@@ -63,6 +63,8 @@ pub enum HeuristicCostsArg {
     Action,
     /// Every action costs 1.
     Unit,
+    /// Every action costs its cost plus 1 (LAMA's `plusone`).
+    PlusOne,
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -313,6 +315,7 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>, io: &mut
                 HeuristicCostsArg::Auto => bladec_planner::HeuristicCosts::Auto,
                 HeuristicCostsArg::Action => bladec_planner::HeuristicCosts::Action,
                 HeuristicCostsArg::Unit => bladec_planner::HeuristicCosts::Unit,
+                HeuristicCostsArg::PlusOne => bladec_planner::HeuristicCosts::PlusOne,
             };
             let opts = commands::plan::PlanOptions { domain, problem, algorithm, heuristic, heuristic_costs, time_limit, memory_limit_mb: memory_limit, out, format, all_levels, explain };
             commands::plan::run(&opts, io)

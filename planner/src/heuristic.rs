@@ -35,6 +35,28 @@ pub enum HeuristicCosts {
     Action,
     /// Every operator costs 1.
     Unit,
+    /// Every operator costs its action cost plus 1 (LAMA's `plusone`):
+    /// plan length and cost both count, and zero-cost actions are not free.
+    PlusOne,
+}
+
+/// The cost the relaxation gives one operator, once the search has settled
+/// what [`HeuristicCosts::Auto`] means.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RelaxedCost {
+    Action,
+    Unit,
+    PlusOne,
+}
+
+impl RelaxedCost {
+    fn of(self, cost: u32) -> u64 {
+        match self {
+            RelaxedCost::Action => cost as u64,
+            RelaxedCost::Unit => 1,
+            RelaxedCost::PlusOne => cost as u64 + 1,
+        }
+    }
 }
 
 const UNREACHED: u64 = u64::MAX;
@@ -143,8 +165,8 @@ pub struct Evaluation {
 }
 
 impl Heuristic {
-    /// `unit`: count every operator as cost 1 (see [`HeuristicCosts`]).
-    pub fn new(task: &Task, kind: HeuristicKind, unit: bool) -> Self {
+    /// `costs`: what each operator counts (see [`HeuristicCosts`]).
+    pub fn new(task: &Task, kind: HeuristicKind, costs: RelaxedCost) -> Self {
         let mut relaxed = Vec::new();
         let (mut pre_data, mut eff_data) = (Vec::new(), Vec::new());
         for (i, op) in task.ops.iter().enumerate() {
@@ -154,7 +176,7 @@ impl Heuristic {
                 }
                 relaxed.push(Relaxed {
                     op: OpId(i as u32),
-                    cost: if unit { 1 } else { op.cost as u64 },
+                    cost: costs.of(op.cost),
                     pre_start: pre_data.len() as u32,
                     pre_len: pre.len() as u32,
                     eff_start: eff_data.len() as u32,
@@ -197,7 +219,7 @@ impl Heuristic {
                 fill[f.index()] += 1;
             }
         }
-        let min_cost = if unit { 1 } else { task.ops.iter().map(|o| o.cost as u64).min().unwrap_or(0) };
+        let min_cost = task.ops.iter().map(|o| costs.of(o.cost)).min().unwrap_or(0);
         let progress_init: Vec<(u32, u64)> = relaxed.iter().map(|r| (r.pre_len, 0)).collect();
         Heuristic {
             kind,

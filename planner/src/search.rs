@@ -11,7 +11,7 @@
 //! (states from which the relaxed goal is unreachable) are pruned, which is
 //! safe: the delete relaxation never loses a solution.
 
-use crate::heuristic::{Heuristic, HeuristicCosts, HeuristicKind};
+use crate::heuristic::{Heuristic, HeuristicCosts, HeuristicKind, RelaxedCost};
 use crate::state::{StateId, StateRegistry};
 use crate::successors::{apply, satisfies, Successors};
 use crate::task::{OpId, Task};
@@ -108,11 +108,11 @@ const TYPE_SEED: u64 = 0x5eed_b1ade;
 const EHC_PLATEAU_LIMIT: usize = 5_000;
 
 impl<'t> Ctx<'t> {
-    fn new(task: &'t Task, kind: HeuristicKind, unit: bool, limits: Limits) -> Self {
+    fn new(task: &'t Task, kind: HeuristicKind, costs: RelaxedCost, limits: Limits) -> Self {
         Ctx {
             task,
             succ: Successors::new(task),
-            heur: Heuristic::new(task, kind, unit),
+            heur: Heuristic::new(task, kind, costs),
             reg: StateRegistry::new(task.num_facts()),
             nodes: Vec::new(),
             stats: Stats::default(),
@@ -380,12 +380,14 @@ pub fn search(task: &Task, algorithm: Algorithm, heuristic: HeuristicKind, limit
 
 /// [`search`] with an explicit choice of the costs the heuristic counts.
 pub fn search_with_costs(task: &Task, algorithm: Algorithm, heuristic: HeuristicKind, costs: HeuristicCosts, limits: Limits) -> (Status, Stats) {
-    let unit = match costs {
-        HeuristicCosts::Auto => algorithm != Algorithm::Astar,
-        HeuristicCosts::Action => false,
-        HeuristicCosts::Unit => true,
+    let costs = match costs {
+        HeuristicCosts::Auto if algorithm == Algorithm::Astar => RelaxedCost::Action,
+        HeuristicCosts::Auto => RelaxedCost::Unit,
+        HeuristicCosts::Action => RelaxedCost::Action,
+        HeuristicCosts::Unit => RelaxedCost::Unit,
+        HeuristicCosts::PlusOne => RelaxedCost::PlusOne,
     };
-    let mut cx = Ctx::new(task, heuristic, unit, limits.clone());
+    let mut cx = Ctx::new(task, heuristic, costs, limits.clone());
     let status = match algorithm {
         Algorithm::Ehc | Algorithm::Ff => match cx.ehc() {
             Ok(Some(plan)) => Status::Solved(plan),
@@ -395,7 +397,7 @@ pub fn search_with_costs(task: &Task, algorithm: Algorithm, heuristic: Heuristic
                 // FF's fallback: a complete search from scratch.
                 let expansions = cx.stats.expansions;
                 let evaluations = cx.stats.evaluations;
-                let mut fresh = Ctx::new(task, heuristic, unit, limits);
+                let mut fresh = Ctx::new(task, heuristic, costs, limits);
                 fresh.start = cx.start;
                 fresh.stats.expansions = expansions;
                 fresh.stats.evaluations = evaluations;

@@ -330,8 +330,24 @@ fn heuristic_costs_choose_what_greedy_search_follows() {
     assert_eq!(cost_of(&[]), Some(101));
     assert_eq!(cost_of(&["--heuristic-costs", "unit"]), Some(101));
     assert_eq!(cost_of(&["--heuristic-costs", "action"]), Some(3));
+    // cost + 1: 2 + 101 through a against 2 + 2 + 2 through b.
+    assert_eq!(cost_of(&["--heuristic-costs", "plus-one"]), Some(3));
     // A* counts action costs by default, so it stays optimal.
     assert_eq!(solve_files(&d, &p, "astar", "max", &[]).cost, Some(3));
+    // Five free steps against two costing 2 each: plus-one still counts
+    // the free steps (4 left from x1 against 3 from y), so it goes by y.
+    let problem = "(define (problem roads-free) (:domain roads)
+  (:objects s x1 x2 x3 x4 y g - loc)
+  (:init (at s) (= (total-cost) 0)
+    (road s x1) (= (len s x1) 0) (road x1 x2) (= (len x1 x2) 0) (road x2 x3) (= (len x2 x3) 0)
+    (road x3 x4) (= (len x3 x4) 0) (road x4 g) (= (len x4 g) 0)
+    (road s y) (= (len s y) 2) (road y g) (= (len y g) 2))
+  (:goal (at g))
+  (:metric minimize (total-cost)))";
+    let (d, p) = write_task("roads-free", ROADS, problem, "pddl");
+    let steps_of = |extra: &[&str]| solve_files(&d, &p, "gbfs", "ff", extra).plan.map(|p| p.len());
+    assert_eq!(steps_of(&["--heuristic-costs", "plus-one"]), Some(2));
+    assert_eq!(steps_of(&["--heuristic-costs", "unit"]), Some(2));
 }
 
 #[test]
