@@ -9,11 +9,13 @@
 //! proprioception stream), `world` (a demo's objects and interned atoms),
 //! `ground` (grounding to negation normal form, three-valued evaluation),
 //! `episode` (the partial map atom -> value, unrolled segment by segment),
-//! `verify`, `annotate`, `segment` (stream -> primitives) and `resegment`
+//! `verify`, `findings` (verification summarised per behavior, for the
+//! editor), `annotate`, `segment` (stream -> primitives) and `resegment`
 //! (segment boundaries moved onto the body's primitives).
 
 pub mod annotate;
 pub mod episode;
+pub mod findings;
 pub mod format;
 pub mod ground;
 pub mod proprio;
