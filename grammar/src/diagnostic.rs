@@ -87,6 +87,9 @@ codes! {
     ShadowedVariable = "W0007", Warning, "a quantified variable that hides an outer one";
     UnreachableVisibility = "W0008", Warning, "a visibility predicate that no behavior can make true";
     ContradictoryEffect = "W0009", Warning, "an effect that both adds and deletes the same atom";
+    // Demo verification (Algorithm 1) shown by the language server.
+    DemoRegenerate = "W0100", Warning, "a behavior whose error rate against the demos exceeds the threshold: regenerate it or fix the literal";
+    DemoVerified = "W0101", Warning, "a behavior's error rate against the demos, below the threshold (shown as information)";
 }
 
 impl std::fmt::Display for Code {

@@ -13,10 +13,14 @@
 //! database queries the features read), `lines` (UTF-16 positions),
 //! `symbols` (name occurrences), then one module per feature: `diagnostics`,
 //! `nav` (definition, references, rename), `hover`, `complete`, `outline`,
-//! `tokens` (semantic highlighting), `actions` (quick fixes).
+//! `tokens` (semantic highlighting), `actions` (quick fixes), `demos`
+//! (demo-verification findings on the behaviors, with `config`: the
+//! `bladec.toml` that may say where the demos are).
 
 mod actions;
 mod complete;
+mod config;
+mod demos;
 mod diagnostics;
 mod hover;
 pub mod lines;

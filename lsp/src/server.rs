@@ -2,14 +2,14 @@
 //! dispatch of requests to the feature modules.
 
 use crate::world::{Idx, World};
-use crate::{actions, complete, diagnostics, hover, nav, outline, tokens};
+use crate::{actions, complete, demos, diagnostics, hover, nav, outline, tokens};
 use bladec_compiler::fmt::{format_file, FormatOptions};
 use lsp_server::{ErrorCode, Message, Notification, Request, Response};
 use lsp_types::notification::Notification as _;
 use lsp_types::request::Request as _;
 use lsp_types::*;
 use serde_json::Value;
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 use std::io::{BufRead, Write};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::Path;
@@ -44,6 +44,12 @@ pub struct Server {
     snippets: bool,
     /// Lets tests trigger a panic inside a request (`bladec/crash`).
     allow_crash: bool,
+    /// The client can be asked to watch files (demos, `bladec.toml`).
+    can_watch: bool,
+    /// Log lines already sent (a bad demo is reported once, not per edit).
+    logged: HashSet<String>,
+    /// The `bladec.toml` files whose last published diagnostics were not empty.
+    configs: HashSet<Url>,
 }
 
 fn capabilities() -> ServerCapabilities {
@@ -247,6 +253,15 @@ impl Server {
             published: HashMap::new(),
             snippets,
             allow_crash: std::env::var_os("BLADEC_LSP_ALLOW_CRASH").is_some(),
+            can_watch: init
+                .capabilities
+                .workspace
+                .as_ref()
+                .and_then(|w| w.did_change_watched_files.as_ref())
+                .and_then(|w| w.dynamic_registration)
+                .unwrap_or(false),
+            logged: HashSet::new(),
+            configs: HashSet::new(),
         }
     }
 
@@ -434,6 +449,20 @@ impl Server {
 
     fn notify(&mut self, n: Notification) {
         match n.method.as_str() {
+            notification::Initialized::METHOD => self.watch(),
+            notification::DidSaveTextDocument::METHOD => {
+                let Ok(p) = serde_json::from_value::<DidSaveTextDocumentParams>(n.params) else {
+                    return;
+                };
+                // Saving is when demos recorded meanwhile are picked up
+                // (clients that cannot watch files send nothing else).
+                if let Some(d) = self.world.lookup(&p.text_document.uri).and_then(|i| self.world.domain_file(i)) {
+                    if self.world.demos.contains_key(&d) {
+                        self.discover(d);
+                    }
+                }
+                self.publish(None);
+            }
             notification::DidOpenTextDocument::METHOD => {
                 let Ok(p) = serde_json::from_value::<DidOpenTextDocumentParams>(n.params) else {
                     return;
@@ -502,7 +531,16 @@ impl Server {
                 let Ok(p) = serde_json::from_value::<DidChangeWatchedFilesParams>(n.params) else {
                     return;
                 };
+                let mut demos_changed = false;
                 for change in p.changes {
+                    let path = change.uri.path();
+                    if path.ends_with(".json") || path.ends_with(".jsonl") || path.ends_with(crate::config::FILE_NAME) {
+                        demos_changed = true;
+                        continue;
+                    }
+                    if !(path.ends_with(".bpddl") || path.ends_with(".pddl")) {
+                        continue;
+                    }
                     let open = self
                         .world
                         .lookup(&change.uri)
@@ -526,10 +564,75 @@ impl Server {
                         }
                     }
                 }
+                if demos_changed {
+                    let known: Vec<Idx> = self.world.demos.keys().copied().collect();
+                    for d in known {
+                        self.discover(d);
+                    }
+                }
                 self.publish(None);
             }
             _ => {}
         }
+    }
+
+    /// (Re)reads the demos of domain file `d`; logs what is worth saying
+    /// and publishes the diagnostics of the `bladec.toml` read.
+    fn discover(&mut self, d: Idx) {
+        let found = demos::discover(&mut self.world, d);
+        for l in found.logs {
+            if self.logged.insert(l.clone()) {
+                self.log(MessageType::INFO, l);
+            }
+        }
+        let Some((config, text)) = found.config else {
+            return;
+        };
+        let Ok(uri) = Url::from_file_path(&config.path) else {
+            return;
+        };
+        let diags = demos::config_diagnostics(&config, &text);
+        if diags.is_empty() && !self.configs.remove(&uri) {
+            return;
+        }
+        if !diags.is_empty() {
+            self.configs.insert(uri.clone());
+        }
+        self.send(Notification::new(
+            notification::PublishDiagnostics::METHOD.to_string(),
+            PublishDiagnosticsParams {
+                uri,
+                diagnostics: diags,
+                version: None,
+            },
+        ));
+    }
+
+    /// Asks the client to report changes of workspace files the server
+    /// reads from disk: domains and problems, demos, `bladec.toml`.
+    fn watch(&mut self) {
+        if !self.can_watch {
+            return;
+        }
+        let glob = |p: &str| FileSystemWatcher {
+            glob_pattern: GlobPattern::String(p.to_string()),
+            kind: None,
+        };
+        let options = DidChangeWatchedFilesRegistrationOptions {
+            watchers: vec![glob("**/*.{bpddl,pddl,json,jsonl}"), glob("**/bladec.toml")],
+        };
+        let registration = Registration {
+            id: "bladec-watch".to_string(),
+            method: notification::DidChangeWatchedFiles::METHOD.to_string(),
+            register_options: serde_json::to_value(options).ok(),
+        };
+        self.send(Request::new(
+            lsp_server::RequestId::from("bladec-watch".to_string()),
+            request::RegisterCapability::METHOD.to_string(),
+            RegistrationParams {
+                registrations: vec![registration],
+            },
+        ));
     }
 
     /// Sends the diagnostics of `changed` and of every other open file
@@ -538,11 +641,23 @@ impl Server {
         let open: Vec<Idx> = (0..self.world.files.len())
             .filter(|&i| self.world.files[i].open)
             .collect();
+        for &i in &open {
+            if self.world.domain_file(i) == Some(i) && !self.world.demos.contains_key(&i) {
+                self.discover(i);
+            }
+        }
         for i in changed
             .into_iter()
             .chain(open.into_iter().filter(|&i| Some(i) != changed))
         {
-            let diags = diagnostics::for_file(&self.world, i);
+            let mut diags = diagnostics::for_file(&self.world, i);
+            let (found, logs) = demos::diagnostics(&self.world, i);
+            diags.extend(found);
+            for l in logs {
+                if self.logged.insert(l.clone()) {
+                    self.log(MessageType::WARNING, l);
+                }
+            }
             if Some(i) != changed && self.published.get(&i) == Some(&diags) {
                 continue;
             }

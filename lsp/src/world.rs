@@ -4,12 +4,13 @@
 
 use crate::lines::Lines;
 use crate::symbols::{self, FileSymbols, Key};
-use bladec_compiler::db::{self, Database, SourceFile, Workspace};
+use bladec_compiler::db::{self, Database, DemoFile, SourceFile, Workspace};
 use bladec_grammar::ast::{self, Document};
 use bladec_grammar::{FileId, Span};
 use lsp_types::{Location, Position, Url};
 use salsa::Setter;
 use std::collections::HashMap;
+use std::path::PathBuf;
 use std::sync::Arc;
 
 #[salsa::tracked]
@@ -37,6 +38,10 @@ pub struct World {
     /// `files[i]` has `FileId(i + 1)`; `FileId(0)` is the built-in stdlib.
     pub files: Vec<Entry>,
     by_uri: HashMap<Url, usize>,
+    /// The demos of each domain file looked at so far (`None`: it has none).
+    pub demos: HashMap<Idx, Option<crate::demos::Setup>>,
+    /// One input per demo file read, shared by the domains that use it.
+    pub demo_files: HashMap<PathBuf, DemoFile>,
 }
 
 /// A file of the world, by index into `World::files`.
@@ -51,6 +56,8 @@ impl World {
             ws,
             files: Vec::new(),
             by_uri: HashMap::new(),
+            demos: HashMap::new(),
+            demo_files: HashMap::new(),
         }
     }
 

@@ -1,0 +1,271 @@
+//! Demo-verification findings inline: finding a domain's demos (the folder
+//! `demos/` beside it, or `demos = "..."` in the nearest `bladec.toml`),
+//! keeping them in the database as inputs (read again on save and on
+//! watched-file events, never on a keystroke), and turning
+//! `db::demo_findings` into one diagnostic per behavior the demos exercise:
+//! a warning (W0100) when the behavior must be regenerated, information
+//! (W0101) otherwise, with its error rate, the first contradicting literals
+//! and links to the demo lines and to the literal.
+
+use crate::config::{self, Config};
+use crate::diagnostics::SOURCE;
+use crate::lines::Lines;
+use crate::world::{first_domain, Idx, World};
+use bladec_compiler::db::{self, DemoFile, DemoSet};
+use bladec_compiler::demo::findings::{Example, Place};
+use bladec_compiler::demo::verify::Value;
+use bladec_grammar::Code;
+use lsp_types::{Diagnostic, DiagnosticRelatedInformation, DiagnosticSeverity, Location, NumberOrString, Position, Url};
+use salsa::Setter;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+/// At most this many demo files per domain are read.
+const MAX_FILES: usize = 10_000;
+/// At most this many bytes of demos per domain are read (verification runs
+/// on every edit of the domain, so its cost must stay interactive).
+const MAX_BYTES: u64 = 64 << 20;
+
+#[salsa::tracked]
+fn demo_lines(db: &dyn salsa::Database, file: DemoFile) -> Arc<Lines> {
+    Arc::new(Lines::new(file.text(db)))
+}
+
+/// The demos of one domain file.
+pub struct Setup {
+    pub set: DemoSet,
+    /// Parallel to `set.files`.
+    pub paths: Vec<PathBuf>,
+}
+
+/// What a (re)discovery has to tell: log lines, and the `bladec.toml` read
+/// (with its text, for the positions of its problems).
+#[derive(Default)]
+pub struct Found {
+    pub logs: Vec<String>,
+    pub config: Option<(Config, String)>,
+}
+
+/// `.json` and `.jsonl` files of `dir`, sorted (as `bladec verify DIR`).
+fn demo_files_in(dir: &Path) -> Vec<PathBuf> {
+    let Ok(entries) = std::fs::read_dir(dir) else { return Vec::new() };
+    let mut found: Vec<PathBuf> = entries.flatten().map(|e| e.path()).filter(|p| p.is_file() && p.extension().is_some_and(|x| x == "json" || x == "jsonl")).collect();
+    found.sort();
+    found
+}
+
+/// Finds (again) the demos of domain file `i` and loads them into the
+/// database; `None` in the world when it has none.
+pub fn discover(world: &mut World, i: Idx) -> Found {
+    let mut found = Found::default();
+    let Some(path) = world.files[i].uri.to_file_path().ok() else {
+        world.demos.insert(i, None);
+        return found;
+    };
+    let dir = path.parent().unwrap_or(Path::new("/")).to_path_buf();
+    let cfg = config::find(&dir).and_then(|p| match std::fs::read_to_string(&p) {
+        Ok(text) => Some((config::parse(&p, &text), text)),
+        Err(e) => {
+            found.logs.push(format!("bladec: cannot read {}: {e}", p.display()));
+            None
+        }
+    });
+    let source = cfg.as_ref().and_then(|(c, _)| c.demos.clone()).or_else(|| Some(dir.join("demos")).filter(|d| d.is_dir()));
+    found.config.clone_from(&cfg);
+    let Some(source) = source else {
+        world.demos.insert(i, None);
+        return found;
+    };
+    let mut listed = if source.is_dir() { demo_files_in(&source) } else { vec![source.clone()] };
+    if listed.len() > MAX_FILES {
+        found.logs.push(format!("bladec: {} holds {} demo files; only the first {MAX_FILES} are verified in the editor (`bladec verify` takes them all)", source.display(), listed.len()));
+        listed.truncate(MAX_FILES);
+    }
+    let (mut files, mut paths, mut bytes) = (Vec::new(), Vec::new(), 0u64);
+    for p in listed {
+        let size = std::fs::metadata(&p).map(|m| m.len()).unwrap_or(0);
+        if bytes + size > MAX_BYTES {
+            found.logs.push(format!("bladec: demos past {} MiB are not verified in the editor, from {} on (`bladec verify` takes them all)", MAX_BYTES >> 20, p.display()));
+            break;
+        }
+        bytes += size;
+        let text = match std::fs::read(&p).map(String::from_utf8) {
+            Ok(Ok(t)) => t,
+            Ok(Err(_)) => {
+                found.logs.push(format!("bladec: demo file {} is not UTF-8 text; skipped", p.display()));
+                continue;
+            }
+            Err(e) => {
+                found.logs.push(format!("bladec: cannot read demo file {}: {e}", p.display()));
+                continue;
+            }
+        };
+        let key = p.display().to_string();
+        let file = match world.demo_files.get(&p) {
+            Some(&f) => {
+                if f.text(&world.db) != &text {
+                    f.set_text(&mut world.db).to(text);
+                }
+                f
+            }
+            None => {
+                let f = DemoFile::new(&world.db, key, text);
+                world.demo_files.insert(p.clone(), f);
+                f
+            }
+        };
+        files.push(file);
+        paths.push(p);
+    }
+    let (threshold, primitives) = cfg.as_ref().map_or((config::DEFAULT_THRESHOLD, true), |(c, _)| (c.threshold, c.primitives));
+    let set = match world.demos.get(&i) {
+        Some(Some(old)) => {
+            let set = old.set;
+            if set.files(&world.db) != &files {
+                set.set_files(&mut world.db).to(files.clone());
+            }
+            if set.threshold(&world.db) != threshold {
+                set.set_threshold(&mut world.db).to(threshold);
+            }
+            if set.primitives(&world.db) != primitives {
+                set.set_primitives(&mut world.db).to(primitives);
+            }
+            set
+        }
+        _ => {
+            found.logs.push(format!("bladec: {} is verified against {} demo file{} in {}", world.files[i].uri, files.len(), if files.len() == 1 { "" } else { "s" }, source.display()));
+            DemoSet::new(&world.db, files, threshold, primitives)
+        }
+    };
+    world.demos.insert(i, Some(Setup { set, paths }));
+    found
+}
+
+fn value(v: &Value) -> String {
+    match v {
+        Value::Bool(b) => b.to_string(),
+        Value::Text(t) => t.clone(),
+    }
+}
+
+/// Where the demo of `place` lies, at its `segment`-th segment when found.
+fn demo_location(world: &World, setup: &Setup, place: Place, segment: u32) -> Option<Location> {
+    let file = *setup.set.files(&world.db).get(place.file as usize)?;
+    let uri = Url::from_file_path(setup.paths.get(place.file as usize)?).ok()?;
+    let (text, lines) = (file.text(&world.db), demo_lines(&world.db, file));
+    let line = place.line.unwrap_or(1).saturating_sub(1);
+    let start = lines.offset(text, Position { line, character: 0 });
+    let end = if place.line.is_some() { lines.offset(text, Position { line: line + 1, character: 0 }) } else { text.len() };
+    // Segments are the only objects with a `"behavior"` key.
+    let record = &text[start..end.max(start)];
+    let mut keys = record.match_indices("\"behavior\"").filter(|(k, _)| record[k + 10..].trim_start().starts_with(':'));
+    let at = keys.nth(segment as usize).map_or(start, |(k, _)| start + k);
+    let range = lines.range(text, at as u32, (at + if at == start { 0 } else { 10 }) as u32);
+    Some(Location { uri, range })
+}
+
+fn file_name(setup: &Setup, place: Place) -> String {
+    let name = setup.paths.get(place.file as usize).and_then(|p| p.file_name()).map_or_else(String::new, |n| n.to_string_lossy().into_owned());
+    match place.line {
+        Some(l) => format!("{name}:{l}"),
+        None => name,
+    }
+}
+
+fn example_text(setup: &Setup, e: &Example) -> String {
+    let f = &e.finding;
+    format!("{} ({}) segment {}, frame {}: {}: expected {}, found {}", f.demo, file_name(setup, e.place), f.segment, f.frame, f.literal, value(&f.expected), value(&f.found))
+}
+
+/// The demo diagnostics of file `i` (none unless it defines a domain with
+/// demos and has no errors), and log lines about demos that could not be
+/// used (the caller logs each once).
+pub fn diagnostics(world: &World, i: Idx) -> (Vec<Diagnostic>, Vec<String>) {
+    let (mut out, mut logs) = (Vec::new(), Vec::new());
+    let Some(Some(setup)) = world.demos.get(&i) else { return (out, logs) };
+    if world.domain_file(i) != Some(i) {
+        return (out, logs);
+    }
+    let source = world.files[i].source;
+    for (k, &f) in setup.set.files(&world.db).iter().enumerate() {
+        for (_, r) in db::parse_demo_file(&world.db, f).iter() {
+            if let Err(e) = r {
+                let at = Place { file: k as u32, line: e.line };
+                let hint = e.hint.as_ref().map(|h| format!(" (help: {h})")).unwrap_or_default();
+                logs.push(format!("bladec: demo {}: {e}{hint}; skipped", at_text(setup, at)));
+            }
+        }
+    }
+    let Some(summary) = db::demo_findings(&world.db, world.ws, source, setup.set) else { return (out, logs) };
+    for (place, e) in &summary.skipped {
+        let hint = e.hint.as_ref().map(|h| format!(" (help: {h})")).unwrap_or_default();
+        logs.push(format!("bladec: demo {} does not fit the domain: {e}{hint}; skipped", at_text(setup, Place { line: e.line.map(|l| l + place.line.unwrap_or(1) - 1).or(place.line), ..*place })));
+    }
+    let parsed = world.documents(i);
+    let Some(ast) = first_domain(&parsed) else { return (out, logs) };
+    let (text, lines) = (world.text(i), world.lines(i));
+    let uri = &world.files[i].uri;
+    for b in &summary.behaviors {
+        let s = &b.stat;
+        if s.occurrences == 0 {
+            continue;
+        }
+        let Some(name) = ast.actions.iter().find(|a| a.name.text.eq_ignore_ascii_case(&s.name)).map(|a| a.name.span) else { continue };
+        let range = lines.range(text, name.start, name.end);
+        let rate = format!("error rate {:.3} ({} of {} occurrence{} in the demos, threshold {})", s.error_rate, s.erroneous, s.occurrences, if s.occurrences == 1 { "" } else { "s" }, summary.threshold);
+        let mut message = if s.regenerate {
+            format!("`{}` disagrees with the demos: {rate}; regenerate it or fix the literal", s.name)
+        } else if s.erroneous > 0 {
+            format!("`{}`: {rate}", s.name)
+        } else {
+            format!("`{}` agrees with the demos: {rate}", s.name)
+        };
+        let mut related = Vec::new();
+        for (n, e) in b.examples.iter().enumerate() {
+            if n == 0 {
+                message.push_str(&format!("\nfirst: {}", e.finding.message));
+            }
+            if let Some(location) = demo_location(world, setup, e.place, e.finding.segment) {
+                related.push(DiagnosticRelatedInformation { location, message: example_text(setup, e) });
+            }
+            if let Some(span) = e.literal.filter(|sp| sp.file == world.files[i].source.file(&world.db)) {
+                related.push(DiagnosticRelatedInformation { location: Location { uri: uri.clone(), range: lines.range(text, span.start, span.end) }, message: format!("the literal {} contradicts", e.finding.literal) });
+            }
+        }
+        let code = if s.regenerate { Code::DemoRegenerate } else { Code::DemoVerified };
+        out.push(Diagnostic {
+            range,
+            severity: Some(if s.regenerate { DiagnosticSeverity::WARNING } else { DiagnosticSeverity::INFORMATION }),
+            code: Some(NumberOrString::String(code.as_str().to_string())),
+            source: Some(SOURCE.to_string()),
+            message,
+            related_information: (!related.is_empty()).then_some(related),
+            ..Diagnostic::default()
+        });
+    }
+    (out, logs)
+}
+
+fn at_text(setup: &Setup, place: Place) -> String {
+    let path = setup.paths.get(place.file as usize).map_or_else(String::new, |p| p.display().to_string());
+    match place.line {
+        Some(l) => format!("{path}:{l}"),
+        None => path,
+    }
+}
+
+/// The diagnostics of a `bladec.toml`.
+pub fn config_diagnostics(config: &Config, text: &str) -> Vec<Diagnostic> {
+    let lines = Lines::new(text);
+    config
+        .problems
+        .iter()
+        .map(|p| Diagnostic {
+            range: lines.range(text, p.range.start as u32, p.range.end as u32),
+            severity: Some(if p.error { DiagnosticSeverity::ERROR } else { DiagnosticSeverity::WARNING }),
+            source: Some(SOURCE.to_string()),
+            message: p.message.clone(),
+            ..Diagnostic::default()
+        })
+        .collect()
+}
