@@ -6,7 +6,12 @@
 //! Prints a Markdown table: open, then median/p90/p99/max per edit, and the
 //! server's resident memory (VmRSS, peak VmHWM from /proc).
 //!
-//! usage: lsp-bench [PATH/TO/bladec] [--lines N] [--edits N]
+//! With `--domain FILE` it opens that domain instead (in place, so the
+//! `demos/` folder beside it is verified on every edit) and each edit
+//! toggles a comment at the end of a precondition line: the domain stays
+//! valid, so every answer re-runs the demo verification.
+//!
+//! usage: lsp-bench [PATH/TO/bladec] [--lines N] [--edits N] [--domain FILE]
 
 use bladec_compiler::db;
 use bladec_compiler::FileId;
@@ -81,21 +86,39 @@ fn main() {
     let mut args = std::env::args().skip(1);
     let mut bladec = "target/release/bladec".to_string();
     let (mut lines, mut edits) = (5000usize, 300usize);
+    let mut given: Option<std::path::PathBuf> = None;
     while let Some(a) = args.next() {
         match a.as_str() {
+            "--domain" => given = args.next().map(std::path::PathBuf::from),
             "--lines" => lines = args.next().and_then(|v| v.parse().ok()).unwrap_or(lines),
             "--edits" => edits = args.next().and_then(|v| v.parse().ok()).unwrap_or(edits),
             other => bladec = other.to_string(),
         }
     }
-    let dir = std::env::temp_dir().join(format!("bladec-lsp-bench-{}", std::process::id()));
-    let _ = std::fs::create_dir_all(&dir);
-    let text = generate(lines);
-    let path = dir.join("domain.bpddl");
-    if let Err(e) = std::fs::write(&path, &text) {
-        eprintln!("error: cannot write {}: {e}", path.display());
-        std::process::exit(2);
-    }
+    let (dir, path, text) = match &given {
+        Some(p) => {
+            let Ok(path) = std::fs::canonicalize(p) else {
+                eprintln!("error: no domain file {}", p.display());
+                std::process::exit(2);
+            };
+            let Ok(text) = std::fs::read_to_string(&path) else {
+                eprintln!("error: cannot read {}", path.display());
+                std::process::exit(2);
+            };
+            (path.parent().map(|d| d.to_path_buf()).unwrap_or_default(), path, text)
+        }
+        None => {
+            let dir = std::env::temp_dir().join(format!("bladec-lsp-bench-{}", std::process::id()));
+            let _ = std::fs::create_dir_all(&dir);
+            let text = generate(lines);
+            let path = dir.join("domain.bpddl");
+            if let Err(e) = std::fs::write(&path, &text) {
+                eprintln!("error: cannot write {}: {e}", path.display());
+                std::process::exit(2);
+            }
+            (dir, path, text)
+        }
+    };
     let uri = format!("file://{}", path.display());
     let mut child = match Command::new(&bladec).arg("lsp").stdin(Stdio::piped()).stdout(Stdio::piped()).stderr(Stdio::null()).spawn() {
         Ok(c) => c,
@@ -135,12 +158,16 @@ fn main() {
         std::process::exit(1);
     };
     let open_time = opened - t0;
-    // The edited line: the first `(pN ?b ?t)` of the middle behavior.
+    // The edited line: the first `(pN ?b ?t)` of the middle behavior, or
+    // for a given domain the first precondition line from the middle on.
     let all: Vec<&str> = text.lines().collect();
     let mid = all.len() / 2;
-    let line = (mid..all.len()).find(|&i| all[i].trim_start().starts_with("(p") && all[i].contains("?b ?t)")).unwrap_or(mid);
+    let line = match given {
+        Some(_) => (mid..all.len()).chain(0..mid).find(|&i| all[i].contains(":precondition")).unwrap_or(mid),
+        None => (mid..all.len()).find(|&i| all[i].trim_start().starts_with("(p") && all[i].contains("?b ?t)")).unwrap_or(mid),
+    };
     let original = all[line].to_string();
-    let typo = original.replacen("(p", "(q", 1);
+    let typo = if given.is_some() { format!("{original} ; edited") } else { original.replacen("(p", "(q", 1) };
     let width = original.encode_utf16().count();
     let mut times = Vec::with_capacity(edits);
     let mut counts = (0, 0);
@@ -164,8 +191,12 @@ fn main() {
     send(&mut stdin, &json!({"jsonrpc": "2.0", "id": 2, "method": "shutdown"}));
     send(&mut stdin, &json!({"jsonrpc": "2.0", "method": "exit"}));
     let _ = child.wait();
-    let _ = std::fs::remove_dir_all(&dir);
-    if counts.0 <= counts.1 {
+    if given.is_none() {
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+    if given.is_some() {
+        println!("{}: {} diagnostics after each edit", path.display(), counts.0);
+    } else if counts.0 <= counts.1 {
         eprintln!("error: the typo did not add a diagnostic ({} vs {})", counts.0, counts.1);
         std::process::exit(1);
     }
@@ -185,11 +216,19 @@ fn main() {
     }
     // Where an edit's time goes: the same edits on the database in-process.
     let edited = text.replacen(&original, &typo, 1);
-    let (mut parse_t, mut check_t) = (Vec::new(), Vec::new());
+    let (mut parse_t, mut check_t, mut verify_t) = (Vec::new(), Vec::new(), Vec::new());
     let mut db = db::Database::default();
     let file = db::SourceFile::new(&db, FileId(1), "domain.bpddl".into(), text.clone());
     let ws = db::Workspace::new(&db, vec![file]);
     let _ = db::file_diagnostics(&db, ws, file);
+    // The demos beside the domain, as the server finds them.
+    let mut demo_paths: Vec<std::path::PathBuf> = std::fs::read_dir(dir.join("demos")).map(|r| r.flatten().map(|e| e.path()).filter(|p| p.extension().is_some_and(|x| x == "json" || x == "jsonl")).collect()).unwrap_or_default();
+    demo_paths.sort();
+    let demo_files: Vec<db::DemoFile> = demo_paths.iter().filter_map(|p| Some(db::DemoFile::new(&db, p.display().to_string(), std::fs::read_to_string(p).ok()?))).collect();
+    let demos = (!demo_files.is_empty()).then(|| db::DemoSet::new(&db, demo_files, 0.2, true));
+    if let Some(set) = demos {
+        let _ = db::demo_findings(&db, ws, file, set);
+    }
     for k in 0..edits.min(100) {
         file.set_text(&mut db).to(if k % 2 == 0 { edited.clone() } else { text.clone() });
         let t = Instant::now();
@@ -198,9 +237,18 @@ fn main() {
         let t = Instant::now();
         let _ = db::file_diagnostics(&db, ws, file);
         check_t.push(t.elapsed());
+        if let Some(set) = demos {
+            let t = Instant::now();
+            let _ = db::demo_findings(&db, ws, file, set);
+            verify_t.push(t.elapsed());
+        }
     }
     parse_t.sort();
     check_t.sort();
     println!("| of which parse (in-process median) | {} |", ms(percentile(&parse_t, 0.5)));
     println!("| of which resolve + check (in-process median) | {} |", ms(percentile(&check_t, 0.5)));
+    if !verify_t.is_empty() {
+        verify_t.sort();
+        println!("| of which demo verification, {} demo files (in-process median) | {} |", demo_paths.len(), ms(percentile(&verify_t, 0.5)));
+    }
 }

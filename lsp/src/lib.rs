@@ -15,7 +15,9 @@
 //! `nav` (definition, references, rename), `hover`, `complete`, `outline`,
 //! `tokens` (semantic highlighting), `actions` (quick fixes), `demos`
 //! (demo-verification findings on the behaviors, with `config`: the
-//! `bladec.toml` that may say where the demos are).
+//! `bladec.toml` that may say where the demos are), `search`
+//! (workspace symbols), `stdlib_file` (the file that definitions of
+//! contact primitives open).
 
 mod actions;
 mod complete;
@@ -28,7 +30,9 @@ mod nav;
 mod outline;
 #[cfg(test)]
 mod robustness;
+mod search;
 mod server;
+mod stdlib_file;
 pub mod symbols;
 mod tokens;
 mod world;

@@ -11,8 +11,10 @@ pub fn definition(world: &World, i: Idx, offset: u32) -> Vec<Location> {
     let Some(occ) = world.symbols(i).at(offset).cloned() else {
         return Vec::new();
     };
-    if let Key::Variable(binder) = occ.key {
-        return world.location(binder).into_iter().collect();
+    match &occ.key {
+        Key::Variable(binder) => return world.location(*binder).into_iter().collect(),
+        Key::Primitive(name) => return crate::stdlib_file::definition(world, name).into_iter().collect(),
+        _ => {}
     }
     world
         .occurrences(i, &occ.key)

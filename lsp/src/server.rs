@@ -2,7 +2,7 @@
 //! dispatch of requests to the feature modules.
 
 use crate::world::{Idx, World};
-use crate::{actions, complete, demos, diagnostics, hover, nav, outline, tokens};
+use crate::{actions, complete, demos, diagnostics, hover, nav, outline, search, tokens};
 use bladec_compiler::fmt::{format_file, FormatOptions};
 use lsp_server::{ErrorCode, Message, Notification, Request, Response};
 use lsp_types::notification::Notification as _;
@@ -74,6 +74,7 @@ fn capabilities() -> ServerCapabilities {
             ..CompletionOptions::default()
         }),
         document_symbol_provider: Some(OneOf::Left(true)),
+        workspace_symbol_provider: Some(OneOf::Left(true)),
         document_formatting_provider: Some(OneOf::Left(true)),
         code_action_provider: Some(CodeActionProviderCapability::Simple(true)),
         semantic_tokens_provider: Some(SemanticTokensServerCapabilities::SemanticTokensOptions(
@@ -399,6 +400,10 @@ impl Server {
                 let p: DocumentSymbolParams = params(req.params)?;
                 let i = self.file(&p.text_document)?;
                 to_value(DocumentSymbolResponse::Nested(outline::outline(w, i)))
+            }
+            request::WorkspaceSymbolRequest::METHOD => {
+                let p: WorkspaceSymbolParams = params(req.params)?;
+                to_value(WorkspaceSymbolResponse::Flat(search::symbols(w, &p.query)))
             }
             request::Formatting::METHOD => {
                 let p: DocumentFormattingParams = params(req.params)?;
