@@ -202,7 +202,7 @@ fn main() {
     }
     times.sort();
     let median = percentile(&times, 0.5);
-    println!("generated domain: {} lines, {} KiB; {} edits of line {}", all.len(), text.len() / 1024, edits, line + 1);
+    println!("{} domain: {} lines, {} KiB; {} edits of line {}", if given.is_some() { "the" } else { "generated" }, all.len(), text.len() / 1024, edits, line + 1);
     println!();
     println!("| measure | value |");
     println!("|---|---:|");

@@ -22,9 +22,10 @@ use std::sync::Arc;
 
 /// At most this many demo files per domain are read.
 const MAX_FILES: usize = 10_000;
-/// At most this many bytes of demos per domain are read (verification runs
-/// on every edit of the domain, so its cost must stay interactive).
-const MAX_BYTES: u64 = 64 << 20;
+/// At most this many bytes of demos per domain are read: verification runs
+/// on every edit of the domain, at about 1 ms per MiB of demos (CALVIN's,
+/// release build), so this keeps an edit's answer interactive.
+const MAX_BYTES: u64 = 8 << 20;
 
 #[salsa::tracked]
 fn demo_lines(db: &dyn salsa::Database, file: DemoFile) -> Arc<Lines> {
@@ -84,11 +85,11 @@ pub fn discover(world: &mut World, i: Idx) -> Found {
     let (mut files, mut paths, mut bytes) = (Vec::new(), Vec::new(), 0u64);
     for p in listed {
         let size = std::fs::metadata(&p).map(|m| m.len()).unwrap_or(0);
-        if bytes + size > MAX_BYTES {
+        let jsonl = p.extension().is_some_and(|x| x == "jsonl");
+        if bytes + size > MAX_BYTES && !(jsonl && bytes < MAX_BYTES) {
             found.logs.push(format!("bladec: demos past {} MiB are not verified in the editor, from {} on (`bladec verify` takes them all)", MAX_BYTES >> 20, p.display()));
             break;
         }
-        bytes += size;
         let text = match std::fs::read(&p).map(String::from_utf8) {
             Ok(Ok(t)) => t,
             Ok(Err(_)) => {
@@ -100,6 +101,16 @@ pub fn discover(world: &mut World, i: Idx) -> Found {
                 continue;
             }
         };
+        // A JSONL file past the budget is verified up to its last whole
+        // record within it.
+        let mut text = text;
+        if bytes + text.len() as u64 > MAX_BYTES {
+            let room = (MAX_BYTES - bytes) as usize;
+            let cut = text.as_bytes()[..room.min(text.len())].iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
+            found.logs.push(format!("bladec: only the first {} lines of {} are verified in the editor (the demos past {} MiB; `bladec verify` takes them all)", text[..cut].matches('\n').count(), p.display(), MAX_BYTES >> 20));
+            text.truncate(cut);
+        }
+        bytes += text.len() as u64;
         let key = p.display().to_string();
         let file = match world.demo_files.get(&p) {
             Some(&f) => {

@@ -2,12 +2,14 @@
 //! positions (mutated real files and token soup), without panicking.
 
 use crate::world::World;
-use crate::{actions, complete, diagnostics, hover, nav, outline, tokens};
+use crate::{actions, complete, demos, diagnostics, hover, nav, outline, search, tokens};
+use bladec_compiler::db::{DemoFile, DemoSet};
 use lsp_types::{Position, Range, Url};
 use proptest::prelude::*;
 
 const CALVIN: &str = include_str!("../../domains/calvin/domain.bpddl");
 const TASK: &str = include_str!("../../domains/calvin/problems/task4.bpddl");
+const DEMO: &str = include_str!("../../domains/calvin/demos/task4-001.json");
 
 fn exercise(domain: &str, problem: &str, offsets: &[usize]) {
     let mut w = World::new();
@@ -19,8 +21,14 @@ fn exercise(domain: &str, problem: &str, offsets: &[usize]) {
     };
     let d = w.set(&du, domain.to_string());
     let p = w.set(&pu, problem.to_string());
+    // The domain is verified against a shipped demo and a cut-off copy.
+    let files = vec![DemoFile::new(&w.db, "/ws/demos/a.json".into(), DEMO.into()), DemoFile::new(&w.db, "/ws/demos/b.jsonl".into(), DEMO[..DEMO.len() / 2].replace('\n', " "))];
+    let set = DemoSet::new(&w.db, files, 0.2, true);
+    w.demos.insert(d, Some(demos::Setup { set, paths: vec!["/ws/demos/a.json".into(), "/ws/demos/b.jsonl".into()] }));
+    let _ = search::symbols(&w, "a");
     for i in [d, p] {
         let _ = diagnostics::for_file(&w, i);
+        let _ = demos::diagnostics(&w, i);
         let _ = outline::outline(&w, i);
         let _ = tokens::tokens(&w, i);
         let whole = Range {

@@ -1,7 +1,9 @@
 -- A new user's session in a real editor, scripted: Neovim (headless, the
 -- version Debian ships: 0.7, so `vim.lsp.start_client` rather than the
 -- newer `vim.lsp.start`), set up with the documented bladec.lua, opens the
--- shipped CALVIN domain through `bladec lsp`, sees no errors, types a typo, sees the diagnostic
+-- shipped CALVIN domain through `bladec lsp`, sees no errors and the demo
+-- findings, makes a precondition contradict the demos and sees the warning
+-- to regenerate, types a typo, sees the diagnostic
 -- `bladec check` would print, hovers a predicate, undoes the typo and sees
 -- the error go away. Run by e2e.sh; exits non-zero on any failure.
 
@@ -51,6 +53,51 @@ local ok, err = pcall(function()
     return fail('the shipped domain shows errors: ' .. vim.inspect(errors))
   end
   say('opened domain.bpddl: no errors')
+
+  -- The demos/ folder beside the domain is verified: each behavior the
+  -- demos exercise carries its error rate (W0101, information).
+  local function demo_findings(code)
+    local out = {}
+    for _, d in ipairs(vim.diagnostic.get(buf)) do
+      if d.code == code then
+        table.insert(out, d)
+      end
+    end
+    return out
+  end
+  if not vim.wait(20000, function() return #demo_findings('W0101') > 0 end, 20) then
+    return fail('no demo findings (W0101) on the behaviors: ' .. vim.inspect(vim.diagnostic.get(buf)))
+  end
+  say(string.format('demo findings: %d behaviors verified against demos/', #demo_findings('W0101')))
+
+  -- Requiring the drawer not closed before opening it contradicts the
+  -- demos: open-drawer gets a warning to regenerate it (W0100).
+  local lrow, lcol
+  for i, line in ipairs(vim.api.nvim_buf_get_lines(buf, 0, -1, false)) do
+    local s = line:find('(is-close ?drawer)', 1, true)
+    if s then
+      lrow, lcol = i - 1, s - 1
+      break
+    end
+  end
+  if not lrow then
+    return fail('no `(is-close ?drawer)` in the domain')
+  end
+  local literal = '(is-close ?drawer)'
+  vim.api.nvim_buf_set_text(buf, lrow, lcol, lrow, lcol + #literal, { '(not ' .. literal .. ')' })
+  if not vim.wait(20000, function() return #demo_findings('W0100') > 0 end, 20) then
+    return fail('the contradiction gave no W0100: ' .. vim.inspect(vim.diagnostic.get(buf)))
+  end
+  local w = demo_findings('W0100')[1]
+  if w.severity ~= vim.diagnostic.severity.WARN or not w.message:find('open-drawer', 1, true) then
+    return fail('unexpected demo finding: ' .. vim.inspect(w))
+  end
+  say('contradiction shown: ' .. w.message:gsub('\n.*', ''))
+  vim.api.nvim_buf_set_text(buf, lrow, lcol, lrow, lcol + #literal + 6, { literal })
+  if not vim.wait(20000, function() return #demo_findings('W0100') == 0 end, 20) then
+    return fail('the W0100 stayed after the fix')
+  end
+  say('contradiction fixed: the warning is gone')
 
   -- Type an `x` into the first `(lifted ?block)`: `lifted` becomes `liftexd`.
   local row, col
