@@ -169,3 +169,36 @@ fn bad_demos_and_settings_are_reported_and_demos_can_live_elsewhere() {
     assert!(h["contents"]["value"].as_str().is_some_and(|v| v.contains("is-close")), "other requests answer as before: {h}");
     c.shutdown();
 }
+
+#[test]
+fn new_demos_are_read_on_save_and_the_client_is_asked_to_watch_them() {
+    let dir = workspace("demo-save", "calvin");
+    let domain = dir.join("domain.bpddl");
+    let demos = dir.join("demos");
+    let text = std::fs::read_to_string(&domain).expect("domain");
+    let u = uri(&domain);
+    let caps = json!({"workspace": {"didChangeWatchedFiles": {"dynamicRegistration": true}}});
+    let mut c = Client::start_full(&dir, &[], caps);
+    let before = lsp_verify(&c.open(&u, &text));
+    let reg = c.notifications.iter().find(|m| m["method"] == "client/registerCapability").cloned().expect("the server asks the client to watch files");
+    let globs = reg["params"]["registrations"][0]["registerOptions"]["watchers"].to_string();
+    assert!(globs.contains("jsonl") && globs.contains("bladec.toml"), "{reg}");
+
+    // A demo recorded meanwhile, whose drawer is not closed when it is opened.
+    let recorded = std::fs::read_to_string(demos.join("task1-000.json")).expect("demo");
+    assert!(recorded.contains("\"(is-close drawer)\""));
+    let odd = recorded.replace("\"task1-000\"", "\"odd\"").replace("\"(is-close drawer)\"", "\"(not (is-close drawer))\"");
+    std::fs::write(demos.join("z-odd.json"), odd).expect("write");
+    let p = pos(&text, "(is-drawer ?drawer)", 0, 0);
+    let unchanged = lsp_verify(&c.change(&u, 2, p, p, " "));
+    assert_eq!(unchanged, before, "typing does not read the demo folder");
+    c.notify("textDocument/didSave", json!({"textDocument": {"uri": u}}));
+    let diags = c.diagnostics(&u);
+    let after = lsp_verify(&diags);
+    assert_eq!(after, cli_verify(&domain, &demos));
+    assert_eq!(after["open-drawer"], (1, before["open-drawer"].1 + 1, false), "one more occurrence, erroneous, below the threshold");
+    let d = diags.iter().find(|d| d["message"].as_str().is_some_and(|m| m.starts_with("`open-drawer`: error rate 0.125"))).expect("open-drawer's rate");
+    assert_eq!(d["severity"], 3, "information below the threshold");
+    assert!(d["message"].as_str().is_some_and(|m| m.contains("needs (is-close drawer), but (is-close drawer) is false, set by the demo's init")), "{d}");
+    c.shutdown();
+}

@@ -73,6 +73,11 @@ impl Client {
     }
 
     pub fn start_with(root: &Path, env: &[(&str, &str)]) -> Client {
+        Self::start_full(root, env, json!({}))
+    }
+
+    /// Starts with client capabilities beyond snippet completion (merged in).
+    pub fn start_full(root: &Path, env: &[(&str, &str)], more_caps: Value) -> Client {
         let mut cmd = Command::new(env!("CARGO_BIN_EXE_bladec"));
         cmd.arg("lsp").stdin(Stdio::piped()).stdout(Stdio::piped()).stderr(Stdio::null());
         for (k, v) in env {
@@ -91,7 +96,10 @@ impl Client {
             }
         });
         let mut c = Client { child, stdin, rx, next_id: 0, notifications: Vec::new() };
-        let caps = json!({"textDocument": {"completion": {"completionItem": {"snippetSupport": true}}}});
+        let mut caps = json!({"textDocument": {"completion": {"completionItem": {"snippetSupport": true}}}});
+        if let (Some(c), Some(more)) = (caps.as_object_mut(), more_caps.as_object()) {
+            c.extend(more.clone());
+        }
         let init = c.request("initialize", json!({"processId": null, "rootUri": uri(root), "capabilities": caps, "workspaceFolders": [{"uri": uri(root), "name": "ws"}]}));
         assert!(init["result"]["capabilities"]["hoverProvider"].as_bool().unwrap_or(false), "{init}");
         c.notify("initialized", json!({}));
