@@ -75,6 +75,9 @@ fn findings_agree_with_verify_and_follow_edits() {
     let p = pos(&text, "(:behavior open-drawer", 0, "(:behavior ".len());
     assert_eq!((d["range"]["start"]["line"].as_u64(), d["range"]["start"]["character"].as_u64()), (Some(p.0 as u64), Some(p.1 as u64)), "on the behavior's name");
 
+    let h = c.ok("textDocument/hover", at(&u, p));
+    assert!(h["contents"]["value"].as_str().is_some_and(|v| v.ends_with(&format!("demos: error rate 0.000 (0 of {} occurrences erroneous)", expected["open-drawer"].1))), "the hover of a behavior says how it fares: {h}");
+
     // Require the drawer not closed: every demo that opens a closed drawer contradicts.
     let lit = pos(&text, "(is-close ?drawer)", 0, 0);
     let diags = c.change(&u, 2, lit, (lit.0, lit.1 + "(is-close ?drawer)".len() as u32), "(not (is-close ?drawer))");

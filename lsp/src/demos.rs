@@ -257,6 +257,18 @@ pub fn diagnostics(world: &World, i: Idx) -> (Vec<Diagnostic>, Vec<String>) {
     (out, logs)
 }
 
+/// What the demos say about behavior `name` of domain file `d`, for its hover.
+pub fn stat_line(world: &World, d: Idx, name: &str) -> Option<String> {
+    let setup = world.demos.get(&d)?.as_ref()?;
+    let summary = db::demo_findings(&world.db, world.ws, world.files[d].source, setup.set)?;
+    let s = &summary.behaviors.iter().find(|b| b.stat.name.eq_ignore_ascii_case(name))?.stat;
+    Some(if s.occurrences == 0 {
+        format!("demos: not exercised by any of the {} verified demos", summary.demos)
+    } else {
+        format!("demos: error rate {:.3} ({} of {} occurrences erroneous){}", s.error_rate, s.erroneous, s.occurrences, if s.regenerate { "; regenerate" } else { "" })
+    })
+}
+
 fn at_text(setup: &Setup, place: Place) -> String {
     let path = setup.paths.get(place.file as usize).map_or_else(String::new, |p| p.display().to_string());
     match place.line {

@@ -192,7 +192,11 @@ pub fn hover(world: &World, i: Idx, offset: u32) -> Option<(Span, String)> {
             )
         }
         Key::Action(name) => {
-            action_hover(world, d?.actions.iter().find(|a| eq(&a.name.text, name))?)
+            let mut s = action_hover(world, d?.actions.iter().find(|a| eq(&a.name.text, name))?);
+            if let Some(line) = domain.as_ref().and_then(|(di, _)| crate::demos::stat_line(world, *di, name)) {
+                s.push_str(&format!("\n\n{line}"));
+            }
+            s
         }
         Key::Type(name) => match d {
             Some(d) => type_hover(d, name),
