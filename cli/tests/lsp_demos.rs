@@ -168,6 +168,15 @@ fn bad_demos_and_settings_are_reported_and_demos_can_live_elsewhere() {
     let link = w["relatedInformation"].as_array().and_then(|r| r.iter().find(|r| r["location"]["uri"].as_str().is_some_and(|x| x.ends_with("more.jsonl")))).cloned().expect("a link into more.jsonl");
     assert!(link["message"].as_str().is_some_and(|m| m.starts_with("task1-000 (more.jsonl:1) segment 4")), "{link}");
     assert_eq!(link["location"]["range"]["start"]["line"].as_u64(), Some(0));
+    // Deleting the settings clears what was shown on them.
+    std::fs::write(&toml, "threshold = 7\n").expect("write");
+    c.notify("workspace/didChangeWatchedFiles", json!({"changes": [{"uri": tu, "type": 2}]}));
+    assert_eq!(c.diagnostics(&tu).len(), 1);
+    std::fs::remove_file(&toml).expect("remove");
+    c.notify("workspace/didChangeWatchedFiles", json!({"changes": [{"uri": tu, "type": 3}]}));
+    assert!(c.diagnostics(&tu).is_empty());
+    std::fs::write(&domain, text.replacen("(is-close ?drawer)", "(not (is-close ?drawer))", 1)).expect("save the editor's text");
+    assert_eq!(lsp_verify(&c.diagnostics(&u)), cli_verify(&domain, &dir.join("demos")), "back to the demos/ folder");
     let h = c.ok("textDocument/hover", at(&u, (lit.0, lit.1 + "(not (is-".len() as u32)));
     assert!(h["contents"]["value"].as_str().is_some_and(|v| v.contains("is-close")), "other requests answer as before: {h}");
     c.shutdown();

@@ -541,6 +541,16 @@ impl Server {
                     let path = change.uri.path();
                     if path.ends_with(".json") || path.ends_with(".jsonl") || path.ends_with(crate::config::FILE_NAME) {
                         demos_changed = true;
+                        if change.typ == FileChangeType::DELETED && self.configs.remove(&change.uri) {
+                            self.send(Notification::new(
+                                notification::PublishDiagnostics::METHOD.to_string(),
+                                PublishDiagnosticsParams {
+                                    uri: change.uri,
+                                    diagnostics: vec![],
+                                    version: None,
+                                },
+                            ));
+                        }
                         continue;
                     }
                     if !(path.ends_with(".bpddl") || path.ends_with(".pddl")) {
