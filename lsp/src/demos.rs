@@ -20,6 +20,8 @@ use salsa::Setter;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
+/// Demos that do not fit the domain logged per answer, at most.
+const MAX_LOGGED: usize = 20;
 /// At most this many demo files per domain are read.
 const MAX_FILES: usize = 10_000;
 /// At most this many bytes of demos per domain are read: verification runs
@@ -148,6 +150,18 @@ pub fn discover(world: &mut World, i: Idx) -> Found {
             DemoSet::new(&world.db, files, threshold, primitives)
         }
     };
+    // Demos that do not parse are reported here, once per reading; those
+    // that do not fit the domain depend on its text, so `diagnostics` does.
+    for (k, &f) in set.files(&world.db).iter().enumerate() {
+        for (_, r) in db::parse_demo_file(&world.db, f).iter() {
+            if let Err(e) = r {
+                let hint = e.hint.as_ref().map(|h| format!(" (help: {h})")).unwrap_or_default();
+                let path = paths.get(k).map_or_else(String::new, |p: &PathBuf| p.display().to_string());
+                let at = e.line.map_or(path.clone(), |l| format!("{path}:{l}"));
+                found.logs.push(format!("bladec: demo {at}: {e}{hint}; skipped"));
+            }
+        }
+    }
     world.demos.insert(i, Some(Setup { set, paths }));
     found
 }
@@ -198,17 +212,8 @@ pub fn diagnostics(world: &World, i: Idx) -> (Vec<Diagnostic>, Vec<String>) {
         return (out, logs);
     }
     let source = world.files[i].source;
-    for (k, &f) in setup.set.files(&world.db).iter().enumerate() {
-        for (_, r) in db::parse_demo_file(&world.db, f).iter() {
-            if let Err(e) = r {
-                let at = Place { file: k as u32, line: e.line };
-                let hint = e.hint.as_ref().map(|h| format!(" (help: {h})")).unwrap_or_default();
-                logs.push(format!("bladec: demo {}: {e}{hint}; skipped", at_text(setup, at)));
-            }
-        }
-    }
     let Some(summary) = db::demo_findings(&world.db, world.ws, source, setup.set) else { return (out, logs) };
-    for (place, e) in &summary.skipped {
+    for (place, e) in summary.skipped.iter().take(MAX_LOGGED) {
         let hint = e.hint.as_ref().map(|h| format!(" (help: {h})")).unwrap_or_default();
         logs.push(format!("bladec: demo {} does not fit the domain: {e}{hint}; skipped", at_text(setup, Place { line: e.line.map(|l| l + place.line.unwrap_or(1) - 1).or(place.line), ..*place })));
     }

@@ -311,6 +311,17 @@ impl Server {
         ));
     }
 
+    /// Logs `message` unless it was logged before (the memory of what was
+    /// logged is bounded: past it, a message may come again).
+    fn log_once(&mut self, typ: MessageType, message: String) {
+        if self.logged.len() >= 10_000 {
+            self.logged.clear();
+        }
+        if self.logged.insert(message.clone()) {
+            self.log(typ, message);
+        }
+    }
+
     fn request(&mut self, req: Request) {
         let (id, method) = (req.id.clone(), req.method.clone());
         let answer = catch_unwind(AssertUnwindSafe(|| self.handle(req)));
@@ -596,9 +607,7 @@ impl Server {
     fn discover(&mut self, d: Idx) {
         let found = demos::discover(&mut self.world, d);
         for l in found.logs {
-            if self.logged.insert(l.clone()) {
-                self.log(MessageType::INFO, l);
-            }
+            self.log_once(MessageType::INFO, l);
         }
         let Some((config, text)) = found.config else {
             return;
@@ -669,9 +678,7 @@ impl Server {
             let (found, logs) = demos::diagnostics(&self.world, i);
             diags.extend(found);
             for l in logs {
-                if self.logged.insert(l.clone()) {
-                    self.log(MessageType::WARNING, l);
-                }
+                self.log_once(MessageType::WARNING, l);
             }
             if Some(i) != changed && self.published.get(&i) == Some(&diags) {
                 continue;
