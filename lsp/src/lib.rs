@@ -13,10 +13,16 @@
 //! database queries the features read), `lines` (UTF-16 positions),
 //! `symbols` (name occurrences), then one module per feature: `diagnostics`,
 //! `nav` (definition, references, rename), `hover`, `complete`, `outline`,
-//! `tokens` (semantic highlighting), `actions` (quick fixes).
+//! `tokens` (semantic highlighting), `actions` (quick fixes), `demos`
+//! (demo-verification findings on the behaviors, with `config`: the
+//! `bladec.toml` that may say where the demos are), `search`
+//! (workspace symbols), `stdlib_file` (the file that definitions of
+//! contact primitives open).
 
 mod actions;
 mod complete;
+mod config;
+mod demos;
 mod diagnostics;
 mod hover;
 pub mod lines;
@@ -24,7 +30,9 @@ mod nav;
 mod outline;
 #[cfg(test)]
 mod robustness;
+mod search;
 mod server;
+mod stdlib_file;
 pub mod symbols;
 mod tokens;
 mod world;
