@@ -44,7 +44,8 @@ fn lsp_verify(diags: &[Value]) -> BTreeMap<String, (u64, u64, bool)> {
             let e = words.next().and_then(|w| w.parse().ok()).unwrap_or(u64::MAX);
             let o = words.nth(1).and_then(|w| w.parse().ok()).unwrap_or(u64::MAX);
             let regenerate = d["code"] == "W0100";
-            assert_eq!(d["severity"], if regenerate { 2 } else { 3 }, "warning to regenerate, information otherwise: {d}");
+            let expected = if regenerate { 2 } else if e > 0 { 3 } else { 4 };
+            assert_eq!(d["severity"], expected, "warning to regenerate, information for some errors, hint for none: {d}");
             (name, (e, o, regenerate))
         })
         .collect()

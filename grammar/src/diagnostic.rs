@@ -90,7 +90,7 @@ codes! {
     ContradictoryEffect = "W0009", Warning, "an effect that both adds and deletes the same atom";
     // Demo verification (Algorithm 1) shown by the language server.
     DemoRegenerate = "W0100", Warning, "a behavior whose error rate against the demos exceeds the threshold: regenerate it or fix the literal";
-    DemoVerified = "W0101", Warning, "a behavior's error rate against the demos, below the threshold (shown as information)";
+    DemoVerified = "W0101", Warning, "a behavior's error rate against the demos, below the threshold (information, or a hint when no occurrence fails)";
 }
 
 impl std::fmt::Display for Code {

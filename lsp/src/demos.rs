@@ -4,7 +4,7 @@
 //! watched-file events, never on a keystroke), and turning
 //! `db::demo_findings` into one diagnostic per behavior the demos exercise:
 //! a warning (W0100) when the behavior must be regenerated, information
-//! (W0101) otherwise, with its error rate, the first contradicting literals
+//! (W0101) when some occurrences fail, a hint (W0101) when none do, with its error rate, the first contradicting literals
 //! and links to the demo lines and to the literal.
 
 use crate::config::{self, Config};
@@ -251,7 +251,15 @@ pub fn diagnostics(world: &World, i: Idx) -> (Vec<Diagnostic>, Vec<String>) {
         let code = if s.regenerate { Code::DemoRegenerate } else { Code::DemoVerified };
         out.push(Diagnostic {
             range,
-            severity: Some(if s.regenerate { DiagnosticSeverity::WARNING } else { DiagnosticSeverity::INFORMATION }),
+            // A clean record is worth a glance, not a line in the problems
+            // panel: editors show hints inline only.
+            severity: Some(if s.regenerate {
+                DiagnosticSeverity::WARNING
+            } else if s.erroneous > 0 {
+                DiagnosticSeverity::INFORMATION
+            } else {
+                DiagnosticSeverity::HINT
+            }),
             code: Some(NumberOrString::String(code.as_str().to_string())),
             source: Some(SOURCE.to_string()),
             message,
