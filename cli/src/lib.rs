@@ -73,6 +73,8 @@ pub enum HeuristicArg {
     Add,
     Max,
     Blind,
+    /// LM-cut: admissible and tight, for optimal A* (STRIPS tasks).
+    Lmcut,
 }
 
 #[derive(Subcommand)]
@@ -310,6 +312,7 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>, io: &mut
                 HeuristicArg::Add => bladec_planner::HeuristicKind::Add,
                 HeuristicArg::Max => bladec_planner::HeuristicKind::Max,
                 HeuristicArg::Blind => bladec_planner::HeuristicKind::Blind,
+                HeuristicArg::Lmcut => bladec_planner::HeuristicKind::LmCut,
             };
             let heuristic_costs = match heuristic_costs {
                 HeuristicCostsArg::Auto => bladec_planner::HeuristicCosts::Auto,

@@ -20,6 +20,8 @@ pub enum HeuristicKind {
     Max,
     /// 0 at goals, else the cheapest operator cost (admissible).
     Blind,
+    /// LM-cut (admissible, much tighter than h_max): STRIPS tasks only.
+    LmCut,
 }
 
 /// Which operator costs the heuristic counts. Greedy search only follows
@@ -50,7 +52,7 @@ pub enum RelaxedCost {
 }
 
 impl RelaxedCost {
-    fn of(self, cost: u32) -> u64 {
+    pub(crate) fn of(self, cost: u32) -> u64 {
         match self {
             RelaxedCost::Action => cost as u64,
             RelaxedCost::Unit => 1,
@@ -105,12 +107,15 @@ pub struct Heuristic {
     fact_marked: Vec<bool>,
     marked_ops: Vec<OpId>,
     stack: Vec<FactId>,
+    /// Set for [`HeuristicKind::LmCut`] on tasks it supports; on others
+    /// (see `lmcut::unsupported`) the admissible h_max stands in.
+    lmcut: Option<crate::lmcut::LmCut>,
 }
 
 /// A monotone priority queue of facts by cost: buckets for small costs
 /// (the common case, O(1) per operation), a heap beyond them.
 #[derive(Default)]
-struct CostQueue {
+pub(crate) struct CostQueue {
     buckets: Vec<Vec<u32>>,
     current: usize,
     in_buckets: usize,
@@ -120,7 +125,7 @@ struct CostQueue {
 const MAX_BUCKETS: u64 = 1 << 16;
 
 impl CostQueue {
-    fn clear(&mut self) {
+    pub(crate) fn clear(&mut self) {
         let from = self.current.min(self.buckets.len());
         for b in &mut self.buckets[from..] {
             b.clear();
@@ -130,7 +135,7 @@ impl CostQueue {
         self.overflow.clear();
     }
 
-    fn push(&mut self, cost: u64, f: u32) {
+    pub(crate) fn push(&mut self, cost: u64, f: u32) {
         if cost < MAX_BUCKETS {
             let c = cost as usize;
             if c >= self.buckets.len() {
@@ -145,7 +150,7 @@ impl CostQueue {
         }
     }
 
-    fn pop(&mut self) -> Option<(u64, u32)> {
+    pub(crate) fn pop(&mut self) -> Option<(u64, u32)> {
         while self.in_buckets > 0 {
             if let Some(f) = self.buckets[self.current].pop() {
                 self.in_buckets -= 1;
@@ -242,6 +247,7 @@ impl Heuristic {
             fact_marked: vec![false; n],
             marked_ops: Vec::new(),
             stack: Vec::new(),
+            lmcut: if kind == HeuristicKind::LmCut { crate::lmcut::LmCut::new(task, costs).ok() } else { None },
         }
     }
 
@@ -326,7 +332,12 @@ impl Heuristic {
             _ if at_goal => return Evaluation { h: Some(0), preferred: vec![] },
             _ => {}
         }
-        if self.kind == HeuristicKind::Max {
+        if self.kind == HeuristicKind::LmCut {
+            if let Some(lmcut) = &mut self.lmcut {
+                return Evaluation { h: lmcut.evaluate(state), preferred: vec![] };
+            }
+        }
+        if matches!(self.kind, HeuristicKind::Max | HeuristicKind::LmCut) {
             self.explore::<true>(state);
         } else {
             self.explore::<false>(state);
@@ -337,7 +348,7 @@ impl Heuristic {
             if c == UNREACHED {
                 return Evaluation { h: None, preferred: vec![] };
             }
-            h = if self.kind == HeuristicKind::Max { h.max(c) } else { h.saturating_add(c) };
+            h = if matches!(self.kind, HeuristicKind::Max | HeuristicKind::LmCut) { h.max(c) } else { h.saturating_add(c) };
         }
         if self.kind != HeuristicKind::Ff {
             return Evaluation { h: Some(h), preferred: vec![] };

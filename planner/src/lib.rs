@@ -4,7 +4,8 @@
 //!
 //! Pipeline: `ground` lowers a domain and problem to the flat [`Task`]
 //! (`task`), `search` runs EHC / GBFS / A* over packed states (`state`,
-//! `successors`) guided by `heuristic` (h_FF, h_add, h_max, blind).
+//! `successors`) guided by `heuristic` (h_FF, h_add, h_max, blind) or
+//! `lmcut`; `axioms` recomputes derived predicates in each state.
 //! `validate` checks a plan against the *lifted* IR, independently of the
 //! grounded tables, so planner bugs cannot hide behind shared code.
 //! Invariant: the search's hot loop touches only the flat tables.
@@ -12,6 +13,7 @@
 pub mod axioms;
 pub mod ground;
 pub mod heuristic;
+pub mod lmcut;
 pub mod rng;
 pub mod search;
 pub mod state;
@@ -73,6 +75,11 @@ pub fn plan(domain: &Domain, problem: &Problem, config: &Config) -> Result<Outco
     let grounded = ground(domain, problem, &config.ground)?;
     let ground_time = t0.elapsed();
     let t1 = Instant::now();
+    if config.heuristic == HeuristicKind::LmCut {
+        if let Some(why) = lmcut::unsupported(&grounded.task) {
+            return Err(GroundError { message: format!("the lmcut heuristic is not admissible here: {why}"), span: None, help: Some("use `--heuristic max` for optimal plans on this task, or `--heuristic ff` for fast ones".to_string()) });
+        }
+    }
     let (status, search_stats) = if grounded.unsolvable {
         (Status::Unsolvable, Stats::default())
     } else {

@@ -4,7 +4,7 @@
 //! |---|---|---|
 //! | enforced hill-climbing (FF): breadth-first plateau escape over helpful actions | no | no |
 //! | greedy best-first, eager, alternating h, preferred-operator and type-based (h, g) open lists | yes | no |
-//! | A* (reopening) | yes | with an admissible heuristic (`max`, `blind`) |
+//! | A* (reopening) | yes | with an admissible heuristic (`lmcut`, `max`, `blind`) |
 //!
 //! The default, [`Algorithm::Ff`], is FF's: enforced hill-climbing, and
 //! greedy best-first search from the initial state if it fails. Dead ends

@@ -872,8 +872,11 @@ proptest! {
         // solve_files validates every plan it gets.
         let blind = solve_files(&d, &p, "astar", "blind", &[]);
         let max = solve_files(&d, &p, "astar", "max", &[]);
+        let lmcut = solve_files(&d, &p, "astar", "lmcut", &[]);
         prop_assert_eq!(blind.cost, optimum, "A*/blind vs brute force\n{}\n{}", domain, problem);
         prop_assert_eq!(max.cost, optimum, "A*/max vs brute force\n{}\n{}", domain, problem);
+        prop_assert_eq!(lmcut.cost, optimum, "A*/lmcut vs brute force\n{}\n{}", domain, problem);
+
         for (search, heuristic) in [("ff", "ff"), ("gbfs", "ff"), ("gbfs", "add"), ("astar", "ff"), ("astar", "add")] {
             let s = solve_files(&d, &p, search, heuristic, &[]);
             match optimum {
@@ -1224,4 +1227,34 @@ fn derived_predicates_through_negation_cycles_are_refused() {
     assert_eq!(run.code, 1, "{}", run.stderr);
     assert!(run.stderr.contains("derived predicate `q` depends on its own negation"), "{}", run.stderr);
     assert!(run.stderr.contains("stratified"), "{}", run.stderr);
+}
+
+#[test]
+fn lmcut_is_optimal_and_far_better_informed_than_hmax() {
+    // logistics00 p01: optimum 20 (A*/max and A*/blind agree); LM-cut must
+    // find it expanding a small fraction of what h_max needs.
+    let Some((d, p)) = ipc_suites().into_iter().find(|(d, _)| d.parent().and_then(Path::file_name).is_some_and(|n| n == "logistics00")).and_then(|(d, ps)| ps.first().cloned().map(|p| (d, p))) else {
+        return;
+    };
+    let (d, p) = (d.display().to_string(), p.display().to_string());
+    let max = solve_files(&d, &p, "astar", "max", &["--time-limit", "60"]);
+    let lmcut = solve_files(&d, &p, "astar", "lmcut", &["--time-limit", "60"]);
+    assert_eq!(max.cost, Some(20));
+    assert_eq!(lmcut.cost, Some(20));
+    assert!(lmcut.expansions() * 10 < max.expansions(), "lmcut {} vs max {} expansions", lmcut.expansions(), max.expansions());
+}
+
+#[test]
+fn lmcut_refuses_conditional_effects_with_a_hint() {
+    let domain = "(define (domain lamp) (:requirements :adl)
+      (:predicates (on) (bright) (powered))
+      (:action flip :parameters () :precondition (powered) :effect (and (on) (when (on) (bright)))))";
+    let problem = "(define (problem l1) (:domain lamp) (:init (powered)) (:goal (bright)))";
+    let (d, p) = write_task("lmcut-cond", domain, problem, "pddl");
+    let run = bladec(&["plan", &d, &p, "--search", "astar", "--heuristic", "lmcut"]);
+    assert_eq!(run.code, 1, "{}", run.stderr);
+    assert!(run.stderr.contains("not admissible here: the task has conditional effects"), "{}", run.stderr);
+    assert!(run.stderr.contains("--heuristic max"), "{}", run.stderr);
+    // The same task plans optimally with h_max: flip twice.
+    assert_eq!(solve_files(&d, &p, "astar", "max", &[]).cost, Some(2));
 }

@@ -43,6 +43,9 @@ fn ground_error(io: &mut Io, e: &GroundError, loaded: &Loaded) {
         let _ = crate::render::human(&loaded.files, &d, io.err_is_terminal, io.err);
     } else {
         let _ = writeln!(io.err, "error: {}", e.message);
+        if let Some(h) = &e.help {
+            let _ = writeln!(io.err, "help: {h}");
+        }
     }
 }
 
