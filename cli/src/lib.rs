@@ -145,6 +145,9 @@ enum Command {
         /// Print each step's causal links and its level-2 checks.
         #[arg(long)]
         explain: bool,
+        /// Keep the search's plan as found (no action elimination).
+        #[arg(long)]
+        keep_redundant: bool,
     },
     /// Show the grounded task: counts, or everything with --verbose.
     Ground {
@@ -300,7 +303,7 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>, io: &mut
             commands::check::run(&commands::check::Options { domain, problems, format, emit, out, deny_warnings, color }, io)
         }
         Command::Fmt { files, write, check, width } => commands::fmt::run(&files, write, check, width, io),
-        Command::Plan { domain, problem, search, heuristic, heuristic_costs, time_limit, memory_limit, out, format, all_levels, explain } => {
+        Command::Plan { domain, problem, search, heuristic, heuristic_costs, time_limit, memory_limit, out, format, all_levels, explain, keep_redundant } => {
             let algorithm = match search {
                 SearchArg::Ff => bladec_planner::Algorithm::Ff,
                 SearchArg::Ehc => bladec_planner::Algorithm::Ehc,
@@ -320,7 +323,7 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>, io: &mut
                 HeuristicCostsArg::Unit => bladec_planner::HeuristicCosts::Unit,
                 HeuristicCostsArg::PlusOne => bladec_planner::HeuristicCosts::PlusOne,
             };
-            let opts = commands::plan::PlanOptions { domain, problem, algorithm, heuristic, heuristic_costs, time_limit, memory_limit_mb: memory_limit, out, format, all_levels, explain };
+            let opts = commands::plan::PlanOptions { domain, problem, algorithm, heuristic, heuristic_costs, time_limit, memory_limit_mb: memory_limit, out, format, all_levels, explain, keep_redundant };
             commands::plan::run(&opts, io)
         }
         Command::Graph { domain, format, out } => commands::graph::run(&domain, format, out.as_ref(), io),

@@ -14,6 +14,7 @@ pub mod axioms;
 pub mod ground;
 pub mod heuristic;
 pub mod lmcut;
+pub mod postprocess;
 pub mod rng;
 pub mod search;
 pub mod state;
@@ -37,11 +38,14 @@ pub struct Config {
     pub heuristic_costs: HeuristicCosts,
     pub ground: GroundOptions,
     pub limits: Limits,
+    /// Drop redundant steps from plans of the non-optimal searches
+    /// (`postprocess::eliminate_redundant`).
+    pub eliminate_redundant: bool,
 }
 
 impl Default for Config {
     fn default() -> Self {
-        Config { algorithm: Algorithm::Ff, heuristic: HeuristicKind::Ff, heuristic_costs: HeuristicCosts::Auto, ground: GroundOptions::default(), limits: Limits { time: None, memory: None } }
+        Config { algorithm: Algorithm::Ff, heuristic: HeuristicKind::Ff, heuristic_costs: HeuristicCosts::Auto, ground: GroundOptions::default(), limits: Limits { time: None, memory: None }, eliminate_redundant: true }
     }
 }
 
@@ -53,6 +57,8 @@ pub struct Outcome {
     pub search_stats: Stats,
     pub ground_time: Duration,
     pub search_time: Duration,
+    /// Steps that action elimination removed from the search's plan.
+    pub eliminated: usize,
 }
 
 impl Outcome {
@@ -87,7 +93,16 @@ pub fn plan(domain: &Domain, problem: &Problem, config: &Config) -> Result<Outco
         limits.time = limits.time.map(|t| t.saturating_sub(ground_time));
         search::search_with_costs(&grounded.task, config.algorithm, config.heuristic, config.heuristic_costs, limits)
     };
-    Ok(Outcome { status, task: grounded.task, ground_stats: grounded.stats, search_stats, ground_time, search_time: t1.elapsed() })
+    let (status, eliminated) = match status {
+        // A*'s plans are optimal: nothing to remove.
+        Status::Solved(ops) if config.eliminate_redundant && config.algorithm != Algorithm::Astar => {
+            let kept = postprocess::eliminate_redundant(&grounded.task, &ops);
+            let eliminated = ops.len() - kept.len();
+            (Status::Solved(kept), eliminated)
+        }
+        other => (other, 0),
+    };
+    Ok(Outcome { status, task: grounded.task, ground_stats: grounded.stats, search_stats, ground_time, search_time: t1.elapsed(), eliminated })
 }
 
 /// `(name arg ...)` of an operator, with the problem's spelling of names.

@@ -1258,3 +1258,23 @@ fn lmcut_refuses_conditional_effects_with_a_hint() {
     // The same task plans optimally with h_max: flip twice.
     assert_eq!(solve_files(&d, &p, "astar", "max", &[]).cost, Some(2));
 }
+
+#[test]
+fn action_elimination_drops_detours_and_keep_redundant_keeps_them() {
+    // Blocksworld p01 of the IPC set: greedy search's plan has detours that
+    // action elimination removes (every removal keeps the plan valid:
+    // solve_files validates both plans).
+    let Some((d, p)) = ipc_suites().into_iter().find(|(d, _)| d.parent().and_then(Path::file_name).is_some_and(|n| n == "blocks")).and_then(|(d, ps)| ps.first().cloned().map(|p| (d, p))) else {
+        return;
+    };
+    let (d, p) = (d.display().to_string(), p.display().to_string());
+    let kept = solve_files(&d, &p, "ff", "ff", &["--keep-redundant"]);
+    let pruned = solve_files(&d, &p, "ff", "ff", &[]);
+    let (kept_len, pruned_len) = (kept.plan.map_or(0, |p| p.len()), pruned.plan.map_or(0, |p| p.len()));
+    let eliminated = pruned.json["stats"]["eliminated"].as_u64().unwrap_or(0) as usize;
+    assert_eq!(kept.json["stats"]["eliminated"], 0);
+    assert!(eliminated > 0, "the greedy plan for blocks p01 has detours");
+    assert_eq!(pruned_len + eliminated, kept_len);
+    // A*'s plans are optimal and left alone.
+    assert_eq!(solve_files(&d, &p, "astar", "lmcut", &[]).json["stats"]["eliminated"], 0);
+}

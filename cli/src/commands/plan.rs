@@ -32,6 +32,7 @@ pub struct PlanOptions {
     pub format: Format,
     pub all_levels: bool,
     pub explain: bool,
+    pub keep_redundant: bool,
 }
 
 fn ground_error(io: &mut Io, e: &GroundError, loaded: &Loaded) {
@@ -112,6 +113,8 @@ struct JsonStats {
     generated: u64,
     states: usize,
     ehc_failed: bool,
+    /// Redundant steps removed from the search's plan.
+    eliminated: usize,
     ground_seconds: f64,
     search_seconds: f64,
     peak_rss_mb: Option<f64>,
@@ -187,6 +190,7 @@ pub fn run(opts: &PlanOptions, io: &mut Io) -> u8 {
         heuristic_costs: opts.heuristic_costs,
         ground: GroundOptions { all_levels: opts.all_levels },
         limits: Limits { time: opts.time_limit.map(Duration::from_secs_f64), memory: opts.memory_limit_mb.map(|m| (m as usize) << 20) },
+        eliminate_redundant: !opts.keep_redundant,
     };
     let outcome = match bladec_planner::plan(&loaded.domain, &loaded.problem, &config) {
         Ok(o) => o,
@@ -208,6 +212,7 @@ pub fn run(opts: &PlanOptions, io: &mut Io) -> u8 {
         generated: outcome.search_stats.generated,
         states: outcome.search_stats.states,
         ehc_failed: outcome.search_stats.ehc_failed,
+        eliminated: outcome.eliminated,
         ground_seconds: outcome.ground_time.as_secs_f64(),
         search_seconds: outcome.search_time.as_secs_f64(),
         peak_rss_mb: peak_rss_mb(),
@@ -250,12 +255,13 @@ pub fn run(opts: &PlanOptions, io: &mut Io) -> u8 {
             let s = &stats;
             let _ = writeln!(
                 io.err,
-                "{status}: {} facts, {} operators; {} expansions, {} evaluations{}; ground {:.3} s, search {:.3} s{}",
+                "{status}: {} facts, {} operators; {} expansions, {} evaluations{}{}; ground {:.3} s, search {:.3} s{}",
                 s.facts,
                 s.operators,
                 s.expansions,
                 s.evaluations,
                 if s.ehc_failed { " (EHC failed, GBFS fallback)" } else { "" },
+                if s.eliminated > 0 { format!("; {} redundant steps removed", s.eliminated) } else { String::new() },
                 s.ground_seconds,
                 s.search_seconds,
                 s.peak_rss_mb.map(|m| format!(", peak memory {m:.1} MB")).unwrap_or_default()
