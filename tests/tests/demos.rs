@@ -314,7 +314,7 @@ fn segment_a_stream_then_resegment_a_rough_demo() {
     assert_eq!(v["id"], "stream");
     assert_eq!(v["frames"], 17);
     let prims: Vec<String> = v["primitives"].as_array().expect("primitives").iter().map(|p| format!("{}{:?}@{}-{}", p["name"].as_str().unwrap_or(""), p["args"].as_array().map(|a| a.len()).unwrap_or(0), p["start"], p["end"])).collect();
-    assert_eq!(prims, ["move-to1@0-3", "grasp2@4-5", "move1@6-11", "place2@12-13", "move-to0@14-16"]);
+    assert_eq!(prims, ["move-to1@0-3", "grasp2@4-6", "move1@7-11", "place2@12-14", "move-to0@15-16"]);
     // A rough annotation spanning everything is moved onto grasp+move.
     let rough = write(&dir, "rough.json", r#"{"id": "rough", "frames": 17, "segments": [{"behavior": "lift-block-table", "args": ["red-block", "table"], "start": 0, "end": 16, "language": "lift the red block"}]}"#);
     let out = dir.join("fixed.json");

@@ -9,9 +9,11 @@
 //! proprioception stream), `world` (a demo's objects and interned atoms),
 //! `ground` (grounding to negation normal form, three-valued evaluation),
 //! `episode` (the partial map atom -> value, unrolled segment by segment),
-//! `verify`, `annotate`, `segment` (stream -> primitives) and `resegment`
-//! (segment boundaries moved onto the body's primitives).
+//! `verify`, `annotate`, `segment` (stream -> primitives), `resegment`
+//! (segment boundaries moved onto the body's primitives) and `agreement`
+//! (a segmentation scored against the primitives that really happened).
 
+pub mod agreement;
 pub mod annotate;
 pub mod episode;
 pub mod format;

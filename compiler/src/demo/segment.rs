@@ -5,13 +5,21 @@
 //! width, *closed* at the minimum, *holding* in between with an object in
 //! contact, and *moving* in between without contact (the fingers are
 //! travelling). Runs of the three stable states are separated by moving
-//! rows; a change of stable state is a gripper event over those rows:
-//! open->closed is `close`, closed->open `open`, open->holding
-//! `grasp(x, y)`, holding->open `place(x, y)` (x the contacted object, y
-//! its support, read at the moment of contact or release). Within a stable
-//! run the arm moves: `move-to(x)` with the gripper open (x the object of
-//! the next event), `push(x)` closed (x the object most in contact),
-//! `move(x)` holding.
+//! rows; a change of stable state is a gripper event: open->closed is
+//! `close`, closed->open `open`, open->holding `grasp(x, y)`,
+//! holding->open `place(x, y)` (x the contacted object, y its support,
+//! read at the moment of contact or release). Within a stable run the arm
+//! moves: `move-to(x)` with the gripper open (x the object of the next
+//! event), `push(x)` closed (x the object most in contact), `move(x)`
+//! holding.
+//!
+//! Frames are assigned as a controller produces them: frame t+1 is the
+//! result of the command issued at frame t. An event therefore spans from
+//! the first frame that has left the old stable state through the first
+//! frame in the new one (the moving rows plus the row where the fingers
+//! arrive); the arm motion of the new state starts on the frame after.
+//! Frame 0, produced by no command, belongs to the run it is in. This is
+//! the definition in `docs/demos.md` that `bladec sim demos` logs by.
 
 use super::format::{DemoError, PrimitiveCall};
 use super::proprio::ProprioRow;
@@ -99,16 +107,14 @@ pub fn segment(rows: &[ProprioRow], th: &Thresholds) -> Result<Vec<PrimitiveCall
     let t = |k: usize| rows[k].t;
     let mut out: Vec<PrimitiveCall> = Vec::new();
     let call = |name: &str, args: Vec<String>, from: usize, to: usize| PrimitiveCall { name: name.into(), args, start: t(from), end: t(to) };
-    // Events: between runs k and k+1, over the moving rows between them, or
-    // on the first row of run k+1 when there are none.
+    // Events: between runs k and k+1, over the moving rows between them and
+    // the first row of run k+1, where the fingers arrive.
     let mut events: Vec<Vec<PrimitiveCall>> = Vec::new();
     let mut starts: Vec<usize> = runs.iter().map(|r| r.from).collect();
     for k in 0..runs.len().saturating_sub(1) {
         let (a, b) = (runs[k], runs[k + 1]);
-        let (from, to) = if b.from > a.to + 1 { (a.to + 1, b.from - 1) } else { (b.from, b.from) };
-        if from == b.from {
-            starts[k + 1] = b.from + 1;
-        }
+        let (from, to) = (a.to + 1, b.from);
+        starts[k + 1] = b.from + 1;
         let contact_in = |lo: usize, hi: usize| rows[lo..=hi].iter().find(|r| !r.contact.is_empty()).map(|r| r.contact.clone());
         let support_of = |x: &str, lo: usize, hi: usize, last: bool| {
             let mut it = rows[lo..=hi].iter().filter(|r| r.contact == x && !r.support.is_empty());
@@ -131,9 +137,9 @@ pub fn segment(rows: &[ProprioRow], th: &Thresholds) -> Result<Vec<PrimitiveCall
             (Grip::Open, Grip::Holding) => vec![grasp(from, to)],
             (Grip::Holding, Grip::Open) => vec![place(from, to)],
             // The object slipped and the fingers closed on nothing.
-            (Grip::Holding, Grip::Closed) => vec![place(from, to), call("close", vec![], to, to)],
+            (Grip::Holding, Grip::Closed) => vec![place(from, to.saturating_sub(1).max(from)), call("close", vec![], to, to)],
             // Re-grasp without a visible opening.
-            (Grip::Closed, Grip::Holding) => vec![call("open", vec![], from, from), grasp(to, to)],
+            (Grip::Closed, Grip::Holding) => vec![call("open", vec![], from, from), grasp((from + 1).min(to), to)],
             _ => vec![],
         };
         events.push(ev);
@@ -205,28 +211,29 @@ mod tests {
                 t += 1;
             }
         };
+        // Each event ends on the first row of the state it reaches.
         add(3, 0.08, "", ""); // 0-2 move-to
-        add(2, 0.05, "", ""); // 3-4 closing: grasp
-        add(4, 0.04, "red-block", "table"); // 5-8 holding, move
-        add(1, 0.06, "", ""); // 9 opening: place
-        add(2, 0.08, "", ""); // 10-11 move-to
-        add(1, 0.03, "", ""); // 12 closing: close
-        add(3, 0.0, "drawer", ""); // 13-15 push
-        add(1, 0.04, "", ""); // 16 open
-        add(2, 0.08, "", ""); // 17-18 move-to
+        add(2, 0.05, "", ""); // 3-4 closing: grasp 3-5
+        add(4, 0.04, "red-block", "table"); // 5-8 holding: move 6-8
+        add(1, 0.06, "", ""); // 9 opening: place 9-10
+        add(2, 0.08, "", ""); // 10-11 open: move-to 11
+        add(1, 0.03, "", ""); // 12 closing: close 12-13
+        add(3, 0.0, "drawer", ""); // 13-15 closed: push 14-15
+        add(1, 0.04, "", ""); // 16 opening: open 16-17
+        add(2, 0.08, "", ""); // 17-18 open: move-to 18
         let p = segment(&rows, &Thresholds::default()).expect("segments");
         assert_eq!(
             names(&p),
             [
                 "(move-to red-block)@0-2",
-                "(grasp red-block table)@3-4",
-                "(move red-block)@5-8",
-                "(place red-block table)@9-9",
-                "(move-to drawer)@10-11",
-                "(close)@12-12",
-                "(push drawer)@13-15",
-                "(open)@16-16",
-                "(move-to)@17-18"
+                "(grasp red-block table)@3-5",
+                "(move red-block)@6-8",
+                "(place red-block table)@9-10",
+                "(move-to drawer)@11-11",
+                "(close)@12-13",
+                "(push drawer)@14-15",
+                "(open)@16-17",
+                "(move-to)@18-18"
             ]
         );
     }
@@ -237,7 +244,8 @@ mod tests {
         let th = Thresholds { min_rows: 2, ..Thresholds::default() };
         let p = segment(&rows, &th).expect("segments");
         // The closed row 2, the open row 3 and the final open row are
-        // single-row noise: rows 2-3 become the closing movement.
-        assert_eq!(names(&p), ["(move-to lightbulb)@0-1", "(close)@2-3", "(push lightbulb)@4-5"]);
+        // single-row noise: rows 2-3 become the closing movement, which
+        // ends on the first closed row.
+        assert_eq!(names(&p), ["(move-to lightbulb)@0-1", "(close)@2-4", "(push lightbulb)@5-5"]);
     }
 }
