@@ -422,7 +422,9 @@ impl Policy for Scripted {
             match wp {
                 Wp::Width(w) => {
                     let d = w - g[4];
-                    if d.abs() < 1e-4 {
+                    // Closing fingers stop on the object they grasp.
+                    let blocked = d < 0.0 && g.get(5).is_some_and(|&held| held > 0.5);
+                    if d.abs() < 1e-4 || blocked {
                         self.wps.pop_front();
                         continue;
                     }

@@ -11,6 +11,17 @@
 //! Segment boundaries are then moved by a few frames at random, as human
 //! annotations of play data are: windows cut into or spill over their
 //! neighbours.
+//!
+//! The demo's top-level `primitives` is the whole contact-primitive stream
+//! that really happened, by the definition `bladec segment` follows
+//! (`docs/demos.md`): a frame belongs to the primitive whose command
+//! produced it; commands that change the finger width are gripper events
+//! (named by the true gripper states before and after: grasp, place, open,
+//! close), the others are arm motion typed by the gripper state (move-to,
+//! move, push); frame 0 belongs to the first motion. Arguments come from
+//! the controllers (the behavior's objects) and the physics (what is
+//! held). Each segment's `primitives` are the run of that stream its
+//! body consumed, exact; its `start`/`end` are the rough window.
 
 use crate::controllers::{PrimitiveLog, ScriptedPolicies};
 use crate::env::SimEnv;
@@ -53,6 +64,9 @@ pub struct DemoTrace {
     pub objects: BTreeMap<String, String>,
     pub init: Vec<String>,
     pub segments: Vec<DemoSegment>,
+    /// The true primitive stream of the whole demo (the reference for
+    /// `bladec segment --reference`).
+    pub primitives: Vec<Primitive>,
 }
 
 /// One proprioception row.
@@ -60,8 +74,54 @@ pub struct DemoTrace {
 pub struct Proprio {
     pub t: u64,
     pub gripper_width: f32,
-    /// The object in contact with the fingers (held or pushed), or empty.
+    /// The object in contact with the fingers (held or pushed), or empty;
+    /// a domain object's name (a slider, not its door).
     pub contact: String,
+    /// What the contacted object is in or rests on, or empty.
+    pub support: String,
+}
+
+impl Demo {
+    /// The proprioception stream as `bladec segment` reads it.
+    pub fn proprio_csv(&self) -> String {
+        let mut csv = String::from("t,gripper_width,contact,support\n");
+        for r in &self.proprio {
+            csv.push_str(&format!("{},{:.4},{},{}\n", r.t, r.gripper_width, r.contact, r.support));
+        }
+        csv
+    }
+}
+
+/// The true gripper state after one frame: the commanded finger width and
+/// the body held through the fingers' joint.
+#[derive(Clone, Copy, Debug)]
+struct GripTruth {
+    width: f32,
+    held: Option<usize>,
+}
+
+/// Names bodies as the domain's objects: an object's body by the object,
+/// an articulated object's moving part (a slider's door) by its owner, and
+/// scenery by its own name; `owner` maps each body to the object's body.
+struct Names {
+    name: Vec<String>,
+    owner: Vec<usize>,
+}
+
+impl Names {
+    fn new(scene: &SceneSpec, vocab: &Vocabulary, grounding: &Grounding) -> Names {
+        let mut name: Vec<String> = scene.bodies.iter().map(|b| b.name.clone()).collect();
+        let mut owner: Vec<usize> = (0..scene.bodies.len()).collect();
+        for (o, &b) in grounding.body_of.iter().enumerate() {
+            let object = vocab.object_name(bladec_compiler::ir::ObjectId(o as u32));
+            if let Some(part) = scene.bodies[b].articulation.as_ref().and_then(|a| scene.body_index(a)) {
+                name[part] = object.clone();
+                owner[part] = b;
+            }
+            name[b] = object;
+        }
+        Names { name, owner }
+    }
 }
 
 #[derive(Clone, Debug)]
@@ -96,14 +156,16 @@ fn candidates(vocab: &Vocabulary, predicted: &AtomSet, truth: &AtomSet) -> Resul
         .collect())
 }
 
-fn contact(env: &SimEnv) -> String {
+/// The body touching the fingers: the held one, one in contact with the
+/// closed fingers, or a switch whose button they press.
+fn contact(env: &SimEnv) -> Option<usize> {
     let w = &env.world;
     if let Some(i) = w.holding() {
-        return w.spec.bodies[i].name.clone();
+        return Some(i);
     }
     let enabled = w.physics.colliders.get(w.gripper.collider).is_some_and(|c| c.is_enabled());
     if !enabled {
-        return String::new();
+        return None;
     }
     for pair in w.physics.narrow_phase.contact_pairs_with(w.gripper.collider) {
         if !pair.has_any_active_contact() {
@@ -111,7 +173,7 @@ fn contact(env: &SimEnv) -> String {
         }
         let other = if pair.collider1 == w.gripper.collider { pair.collider2 } else { pair.collider1 };
         if let Some(i) = w.bodies.iter().position(|b| b.colliders.contains(&other)) {
-            return w.spec.bodies[i].name.clone();
+            return Some(i);
         }
     }
     // Buttons are fixed, so pressing one makes no contact pair: test boxes.
@@ -121,11 +183,41 @@ fn contact(env: &SimEnv) -> String {
         let Some(button) = b.switch.as_ref().and_then(|s| w.spec.body_index(&s.button)) else { continue };
         if let Some(a) = w.aabb(button) {
             if g.x >= a.mins.x && g.x <= a.maxs.x && g.y >= a.mins.y && g.y <= a.maxs.y && g.z - f[2] <= a.maxs.z + 0.001 {
-                return w.spec.bodies[i].name.clone();
+                return Some(i);
             }
         }
     }
-    String::new()
+    None
+}
+
+/// What object body `x` is in, or else rests on (its bottom within a
+/// couple of centimetres of the other's top, its centre over it). Unlike
+/// the `is-on` rule this holds for a held body too, so the support is read
+/// at the moment of grasping and of release.
+fn support(w: &World, names: &Names, x: usize) -> Option<usize> {
+    let others = || (0..w.bodies.len()).filter(move |&y| names.owner[y] == y && y != x);
+    if let Some(y) = others().find(|&y| crate::truth::is_inside(w, x, y)) {
+        return Some(y);
+    }
+    let a = w.aabb(x)?;
+    let c = w.position(x);
+    others()
+        .filter_map(|y| {
+            let b = w.aabb(y)?;
+            let gap = a.mins.z - b.maxs.z;
+            ((-0.015..=0.02).contains(&gap) && c.x >= b.mins.x && c.x <= b.maxs.x && c.y >= b.mins.y && c.y <= b.maxs.y).then_some((y, gap.abs()))
+        })
+        .min_by(|p, q| p.1.total_cmp(&q.1))
+        .map(|(y, _)| y)
+}
+
+fn proprio_row(env: &SimEnv, names: &Names, t: u64) -> (Proprio, GripTruth) {
+    let w = &env.world;
+    let touched = contact(env);
+    let object = touched.map(|i| names.owner[i]);
+    let support = object.and_then(|x| support(w, names, x));
+    let name = |b: Option<usize>| b.map(|b| names.name[b].clone()).unwrap_or_default();
+    (Proprio { t, gripper_width: w.gripper.width, contact: name(object), support: name(support) }, GripTruth { width: w.gripper.width, held: w.holding().map(|i| names.owner[i]) })
 }
 
 fn features(obs: &bladec_runtime::Observation) -> serde_json::Value {
@@ -162,8 +254,12 @@ pub fn generate(scene: &SceneSpec, vocabs: &[Vocabulary], seed: u64, index: u64,
     let truth0 = env.truth(vocab).atoms;
     let mut predicted = truth0.clone();
     let mut obs = env.observe(vocab).map_err(|e| e.message)?;
-    let mut proprio = vec![Proprio { t: 0, gripper_width: env.world.gripper.width, contact: contact(&env) }];
+    let names = Names::new(scene, vocab, &grounding);
+    let (row, grip) = proprio_row(&env, &names, 0);
+    let (mut proprio, mut grips) = (vec![row], vec![grip]);
     let mut feats = vec![features(&obs)];
+    // Every behavior's controller log, frames absolute.
+    let mut log: Vec<LogEntry> = Vec::new();
     let mut segments: Vec<DemoSegment> = Vec::new();
     let want = opts.min_behaviors + rng.below(opts.max_behaviors.saturating_sub(opts.min_behaviors) + 1);
     let mut last: Option<String> = None;
@@ -185,7 +281,9 @@ pub fn generate(scene: &SceneSpec, vocabs: &[Vocabulary], seed: u64, index: u64,
         for _ in 0..opts.max_behavior_steps {
             let step = policy.act(&obs).map_err(|e| e.message)?;
             obs = env.step(&step.action, vocab).map_err(|e| e.message)?;
-            proprio.push(Proprio { t: obs.frame, gripper_width: env.world.gripper.width, contact: contact(&env) });
+            let (row, grip) = proprio_row(&env, &names, obs.frame);
+            proprio.push(row);
+            grips.push(grip);
             feats.push(features(&obs));
             if step.done {
                 done = true;
@@ -197,16 +295,35 @@ pub fn generate(scene: &SceneSpec, vocabs: &[Vocabulary], seed: u64, index: u64,
         if !done || !effects.iter().all(|(a, v)| after.contains(a) == *v) {
             // Drop the failed behavior's frames: the demo ends before it.
             proprio.truncate(start as usize + 1);
+            grips.truncate(start as usize + 1);
             feats.truncate(start as usize + 1);
             break;
         }
         b.apply(&mut predicted);
         let args: Vec<String> = b.call.args.iter().map(|&o| vocab.object_name(o)).collect();
         let name = vocab.action_name(b.call.action);
-        let prims = policies.log.borrow().entries.iter().map(|(n, a, s, e)| Primitive { name: n.clone(), args: a.clone(), start: *s, end: *e }).collect();
+        let body: Vec<Primitive> = policies.log.borrow().entries.iter().map(|(n, a, s, e)| Primitive { name: n.clone(), args: a.clone(), start: *s, end: *e }).collect();
+        log.extend(body.iter().cloned());
         last = Some(b.call.text(vocab));
-        segments.push(DemoSegment { language: language(&name, &args), behavior: name, args, start, end: obs.frame, primitives: prims });
+        segments.push(DemoSegment { language: language(&name, &args), behavior: name, args, start, end: obs.frame, primitives: body });
     }
+    // Each segment takes the run of the true stream its body consumed; a
+    // behavior whose body did not happen as written (a grasp that caught
+    // another object) ends the demo before it, as a failed effect does.
+    let stream = loop {
+        let stream = reference(&grips, &log, &names, scene.gripper.max_width);
+        match consume(&mut segments, &stream) {
+            None => break stream,
+            Some(i) => {
+                let keep = segments[i].start as usize + 1;
+                segments.truncate(i);
+                proprio.truncate(keep);
+                grips.truncate(keep);
+                feats.truncate(keep);
+                log.retain(|p| p.end < keep as u64);
+            }
+        }
+    };
     let frames = proprio.len() as u64;
     jitter(&mut segments, frames, opts.boundary_noise, &mut rng);
     let objects = vocab
@@ -219,8 +336,112 @@ pub fn generate(scene: &SceneSpec, vocabs: &[Vocabulary], seed: u64, index: u64,
             (vocab.object_name(bladec_compiler::ir::ObjectId(i as u32)), ty)
         })
         .collect();
-    let trace = DemoTrace { id: format!("{}-demo-{index:05}", scene.name), frames, objects, init: truth0.iter().map(|a| vocab.atom_text(a)).collect(), segments };
+    let trace = DemoTrace { id: format!("{}-demo-{index:05}", scene.name), frames, objects, init: truth0.iter().map(|a| vocab.atom_text(a)).collect(), segments, primitives: stream };
     Ok(Demo { trace, proprio, features: feats })
+}
+
+/// A body primitive as the controller ran it: its commands were issued at
+/// frames `start..end`, so they produced frames `start+1..=end`.
+type LogEntry = Primitive;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum State {
+    Open,
+    Closed,
+    Holding,
+    /// Fingers between fully open and closed, nothing held.
+    Between,
+}
+
+/// The true primitive stream of frames `0..grips.len()` (see the module
+/// comment for the definition).
+fn reference(grips: &[GripTruth], log: &[LogEntry], names: &Names, max_width: f32) -> Vec<Primitive> {
+    let state = |g: &GripTruth| match g.held {
+        Some(_) => State::Holding,
+        None if g.width >= max_width - 1e-4 => State::Open,
+        None if g.width <= 1e-4 => State::Closed,
+        None => State::Between,
+    };
+    // Frame r was produced by the controller primitive that issued the command at r-1.
+    let producer = |r: usize| log.iter().find(|p| p.start < r as u64 && r as u64 <= p.end);
+    let arg_of = |r: usize, name: &str, k: usize| producer(r).filter(|p| p.name == name).and_then(|p| p.args.get(k).cloned());
+    let n = grips.len();
+    // A width change while holding is no event unless it releases.
+    let event = |r: usize| r > 0 && (grips[r].width - grips[r - 1].width).abs() > 1e-6 && !(grips[r].held.is_some() && grips[r - 1].held.is_some());
+    let mut out: Vec<Primitive> = Vec::new();
+    let mut r = 0;
+    while r < n {
+        let from = r;
+        if event(r) {
+            // Up to the first frame in a stable state.
+            while state(&grips[r]) == State::Between && r + 1 < n && event(r + 1) {
+                r += 1;
+            }
+            let (before, after) = (&grips[from - 1], &grips[r]);
+            let held = |b: usize| names.name[b].clone();
+            let (name, args) = match (before.held, after.held) {
+                (None, Some(x)) => ("grasp", [Some(held(x)), arg_of(r, "grasp", 1)].into_iter().flatten().collect()),
+                (Some(x), _) => ("place", [Some(held(x)), arg_of(from, "place", 1)].into_iter().flatten().collect()),
+                _ if after.width > before.width => ("open", vec![]),
+                _ => ("close", vec![]),
+            };
+            out.push(Primitive { name: name.into(), args, start: from as u64, end: r as u64 });
+        } else {
+            let s = state(&grips[r]);
+            while r + 1 < n && !event(r + 1) && state(&grips[r + 1]) == s {
+                r += 1;
+            }
+            let (name, args) = match (s, grips[r].held) {
+                (State::Holding, Some(x)) => ("move", vec![names.name[x].clone()]),
+                (State::Closed, _) => ("push", (from..=r).find_map(|k| arg_of(k, "push", 0)).into_iter().collect()),
+                (State::Between, _) if grips[r].width < max_width / 2.0 => ("push", vec![]),
+                _ => ("move-to", vec![]),
+            };
+            match out.last_mut() {
+                Some(p) if p.name == name && p.args == args && p.end + 1 == from as u64 => p.end = r as u64,
+                _ => out.push(Primitive { name: name.into(), args, start: from as u64, end: r as u64 }),
+            }
+        }
+        r += 1;
+    }
+    // move-to(x): towards the object of the next event.
+    for i in 0..out.len() {
+        if out[i].name == "move-to" {
+            let x = match out.get(i + 1).map(|p| p.name.as_str()) {
+                Some("grasp") => out[i + 1].args.first().cloned(),
+                Some("close") => out.get(i + 2).filter(|p| p.name == "push").and_then(|p| p.args.first().cloned()),
+                _ => None,
+            };
+            out[i].args = x.into_iter().collect();
+        }
+    }
+    out
+}
+
+/// Gives each segment the contiguous run of `stream` that matches its
+/// body (names and the body's arguments), searching forward from the end
+/// of the previous segment's run, starting inside the segment's frames.
+/// Returns the first segment without one.
+fn consume(segments: &mut [DemoSegment], stream: &[Primitive]) -> Option<usize> {
+    let mut cursor = 0;
+    for (i, seg) in segments.iter_mut().enumerate() {
+        let body = &seg.primitives;
+        let n = body.len();
+        let fits = |j: usize| {
+            j + n <= stream.len()
+                && stream[j].end > seg.start
+                && stream[j].start <= seg.end
+                && body.iter().zip(&stream[j..j + n]).all(|(b, p)| b.name == p.name && b.args.iter().zip(&p.args).all(|(x, y)| x == y) && b.args.len() == p.args.len())
+        };
+        match (cursor..stream.len()).find(|&j| fits(j)) {
+            Some(j) if n > 0 => {
+                seg.primitives = stream[j..j + n].to_vec();
+                cursor = j + n;
+            }
+            _ => return Some(i),
+        }
+    }
+    None
 }
 
 /// Moves each annotated boundary by up to `noise` frames, keeping the

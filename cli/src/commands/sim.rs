@@ -319,10 +319,7 @@ fn demos(args: &DemosArgs, io: &mut Io) -> Result<u8, u8> {
             }
         };
         let stem = args.out.join(&d.trace.id);
-        let mut csv = String::from("t,gripper_width,contact\n");
-        for r in &d.proprio {
-            csv.push_str(&format!("{},{:.4},{}\n", r.t, r.gripper_width, r.contact));
-        }
+        let csv = d.proprio_csv();
         let mut jsonl = String::new();
         for f in &d.features {
             jsonl.push_str(&f.to_string());

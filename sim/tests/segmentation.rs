@@ -1,0 +1,80 @@
+//! Generated demos segment back into the primitives that produced them
+//! (issue 7): each demo's proprioception stream, read as `bladec segment`
+//! reads the CSV, is segmented with the default thresholds and scored
+//! against the demo's true primitive stream; the rough (jittered) segment
+//! windows, re-segmented by body over that segmentation, land on the
+//! segments' true primitive runs.
+
+use bladec_compiler::demo::agreement::{compare, Agreement};
+use bladec_compiler::demo::proprio::parse_csv;
+use bladec_compiler::demo::resegment::resegment;
+use bladec_compiler::demo::segment::{segment, Thresholds};
+use bladec_compiler::demo::{parse_demo, DomainIndex};
+use bladec_runtime::Vocabulary;
+use bladec_sim::demos::{generate, DemoOptions};
+use bladec_sim::SceneSpec;
+use std::path::Path;
+
+fn calvin() -> (SceneSpec, Vec<Vocabulary>) {
+    let dir = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../domains/calvin"));
+    let scene = SceneSpec::load(&dir.join("scene.toml")).expect("scene loads");
+    let d = std::fs::read_to_string(dir.join("domain.bpddl")).expect("domain");
+    let vocabs = (1..=6)
+        .map(|t| {
+            let p = std::fs::read_to_string(dir.join(format!("problems/task{t}.bpddl"))).expect("problem");
+            bladec_runtime::vocab::load(&d, &p).expect("checks")
+        })
+        .collect();
+    (scene, vocabs)
+}
+
+/// Boundary errors of re-segmented segments against their true runs.
+#[derive(Default)]
+struct Reseg {
+    segments: usize,
+    unmatched: usize,
+    exact: usize,
+    error_sum: u64,
+}
+
+#[test]
+fn calvin_demos_segment_back_into_their_primitives() {
+    let (scene, vocabs) = calvin();
+    let domain = &vocabs[0].domain;
+    let ix = DomainIndex::new(domain, None);
+    let mut total = Agreement::default();
+    let mut reseg = Reseg::default();
+    let mut behaviors = std::collections::BTreeSet::new();
+    for i in 0..16 {
+        let d = generate(&scene, &vocabs, 3, i, &DemoOptions::default()).expect("demo");
+        let json = serde_json::to_string(&d.trace).expect("serializes");
+        let trace = parse_demo(&json).expect("the trace parses as a demo");
+        let rows = parse_csv(&d.proprio_csv()).expect("the stream parses");
+        let got = segment(&rows, &Thresholds::default()).expect("segments");
+        let c = compare(&trace.primitives, &got);
+        if c.agreement.edit_distance > 0 {
+            let show = |p: &[bladec_compiler::demo::PrimitiveCall]| p.iter().map(|p| format!("{}@{}-{}", p.text(), p.start, p.end)).collect::<Vec<_>>().join(" ");
+            eprintln!("{}:\n  true {}\n  got  {}", trace.id, show(&trace.primitives), show(&got));
+        }
+        total.add(&c.agreement);
+        let r = resegment(&ix, &trace, &got).expect("re-segments");
+        for (seg, truth) in r.demo.segments.iter().zip(&trace.segments) {
+            behaviors.insert(seg.behavior.clone());
+            let prims = truth.primitives.as_deref().unwrap_or_default();
+            let (Some(first), Some(last)) = (prims.first(), prims.last()) else { continue };
+            reseg.segments += 1;
+            let err = u64::from(seg.start.abs_diff(first.start)) + u64::from(seg.end.abs_diff(last.end));
+            reseg.error_sum += err;
+            reseg.exact += usize::from(err == 0);
+        }
+        reseg.unmatched += r.unmatched.len();
+    }
+    eprintln!("{}", total.to_json());
+    eprintln!("re-segmentation: {} segments, {} exact, {} unmatched, {} frames off in all", reseg.segments, reseg.exact, reseg.unmatched, reseg.error_sum);
+    assert!(behaviors.len() >= 8, "too few behaviors covered: {behaviors:?}");
+    assert!(total.reference >= 100, "{}", total.reference);
+    assert!(total.name_agreement() > 0.95, "name agreement {}", total.name_agreement());
+    assert!(total.argument_agreement() > 0.95, "argument agreement {}", total.argument_agreement());
+    assert!(total.mean_boundary_error() < 1.0, "boundary error {}", total.mean_boundary_error());
+    assert!(reseg.exact as f64 > 0.95 * reseg.segments as f64, "{} of {} re-segmented exactly", reseg.exact, reseg.segments);
+}
