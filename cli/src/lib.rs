@@ -253,6 +253,13 @@ enum Command {
         /// Stable gripper states shorter than this many rows are noise.
         #[arg(long, default_value_t = 1)]
         min_rows: usize,
+        /// Score the segmentation against this demo's primitives (its top-level
+        /// `primitives`, else its segments'): name and argument agreement, boundary error.
+        #[arg(long, conflicts_with_all = ["domain", "demo"])]
+        reference: Option<PathBuf>,
+        /// Output format of the agreement report (with --reference).
+        #[arg(long, value_enum, default_value = "human")]
+        format: Format,
     },
     /// Run the language server on standard input and output (for editors).
     Lsp {
@@ -332,9 +339,9 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>, io: &mut
             let progress = !no_progress && io.err_is_terminal;
             commands::annotate::run(&commands::annotate::AnnotateOptions { domain, demos, problem, out, format, per_frame, first_last_only, keep_going, progress }, io)
         }
-        Command::Segment { stream, domain, demo, out, id, open_width, closed_width, tolerance, min_rows } => {
+        Command::Segment { stream, domain, demo, out, id, open_width, closed_width, tolerance, min_rows, reference, format } => {
             let thresholds = bladec_compiler::demo::segment::Thresholds { open_width, closed_width, tolerance, min_rows };
-            commands::segment::run(&commands::segment::SegmentOptions { stream, domain, demo, out, id, thresholds }, io)
+            commands::segment::run(&commands::segment::SegmentOptions { stream, domain, demo, out, id, thresholds, reference, format }, io)
         }
         Command::Lsp { stdio: _ } => match bladec_lsp::run_stdio(io.out) {
             Ok(()) => commands::EXIT_OK,

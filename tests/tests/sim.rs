@@ -57,7 +57,7 @@ fn demos_are_written_as_trace_proprioception_and_features() {
     let trace: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("calvin-demo-00001.json")).unwrap_or_default()).expect("trace");
     let frames = trace["frames"].as_u64().unwrap_or(0) as usize;
     let csv = std::fs::read_to_string(dir.join("calvin-demo-00001.proprio.csv")).unwrap_or_default();
-    assert_eq!(csv.lines().next(), Some("t,gripper_width,contact"));
+    assert_eq!(csv.lines().next(), Some("t,gripper_width,contact,support"));
     assert_eq!(csv.lines().count(), frames + 1);
     let feats = std::fs::read_to_string(dir.join("calvin-demo-00001.features.jsonl")).unwrap_or_default();
     let first: serde_json::Value = serde_json::from_str(feats.lines().next().unwrap_or_default()).expect("features row");
