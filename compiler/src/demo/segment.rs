@@ -26,15 +26,19 @@ use super::proprio::ProprioRow;
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Thresholds {
-    /// The fully open width; default: the largest width in the stream.
+    /// The fully open width; default: the level of the widest rows (the
+    /// median of the rows within 10% of the range below the largest width,
+    /// so that one noisy reading does not move it).
     pub open_width: Option<f64>,
     /// The fully closed width; default 0 (a parallel gripper closed on
-    /// nothing), or the smallest width if the stream goes below 0. It is
-    /// not taken from the stream's minimum: a stream that never closes
-    /// empty would then read every grasp as a push.
+    /// nothing), or, if the stream goes below 0 (a sensor offset or
+    /// noise), the level of the narrowest rows, taken like the open one.
+    /// It is not taken from the stream's narrowest rows otherwise: a
+    /// stream that never closes empty would then read every grasp as a push.
     pub closed_width: Option<f64>,
     /// How near a width must be to count as fully open or closed; default
-    /// 5% of the range between the two.
+    /// 5% of the range between the two, or four standard deviations of the
+    /// open rows' widths (a robust estimate) if the sensor is noisier.
     pub tolerance: Option<f64>,
     /// A stable run shorter than this many rows is treated as moving (noise).
     pub min_rows: usize,
@@ -66,12 +70,17 @@ pub fn segment(rows: &[ProprioRow], th: &Thresholds) -> Result<Vec<PrimitiveCall
     if rows.is_empty() {
         return Ok(Vec::new());
     }
-    let max = th.open_width.unwrap_or_else(|| rows.iter().map(|r| r.gripper_width).fold(f64::MIN, f64::max));
-    let min = th.closed_width.unwrap_or_else(|| rows.iter().map(|r| r.gripper_width).fold(0.0, f64::min));
+    let widths: Vec<f64> = rows.iter().map(|r| r.gripper_width).collect();
+    let widest = widths.iter().copied().fold(f64::MIN, f64::max);
+    let narrowest = widths.iter().copied().fold(f64::MAX, f64::min);
+    let band = (widest - narrowest.min(0.0)) * 0.1;
+    let (open_level, open_sigma) = level(&widths, |w| w >= widest - band);
+    let max = th.open_width.unwrap_or(open_level);
+    let min = th.closed_width.unwrap_or_else(|| if narrowest < 0.0 { level(&widths, |w| w <= narrowest + band).0 } else { 0.0 });
     if min > max {
         return Err(DemoError::new("closed_width", format!("the closed width {min} is above the open width {max}")).expected("closed width <= open width"));
     }
-    let tol = th.tolerance.unwrap_or((max - min) * 0.05);
+    let tol = th.tolerance.unwrap_or(((max - min) * 0.05).max(4.0 * open_sigma));
     let grips: Vec<Grip> = rows
         .iter()
         .map(|r| {
@@ -170,6 +179,27 @@ pub fn segment(rows: &[ProprioRow], th: &Thresholds) -> Result<Vec<PrimitiveCall
     Ok(out)
 }
 
+/// The median of the widths `near` selects, and their spread as a
+/// standard deviation estimated from the median absolute deviation.
+fn level(widths: &[f64], near: impl Fn(f64) -> bool) -> (f64, f64) {
+    let mut w: Vec<f64> = widths.iter().copied().filter(|&w| near(w)).collect();
+    if w.is_empty() {
+        return (0.0, 0.0);
+    }
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        let n = v.len();
+        if n % 2 == 1 {
+            v[n / 2]
+        } else {
+            (v[n / 2 - 1] + v[n / 2]) / 2.0
+        }
+    };
+    let m = median(&mut w);
+    let mut dev: Vec<f64> = w.iter().map(|x| (x - m).abs()).collect();
+    (m, 1.4826 * median(&mut dev))
+}
+
 /// Leaves out trailing unknown (empty) arguments.
 fn args(a: &[String]) -> Vec<String> {
     let n = a.iter().rposition(|s| !s.is_empty()).map_or(0, |i| i + 1);
@@ -236,6 +266,28 @@ mod tests {
                 "(move-to)@18-18"
             ]
         );
+    }
+
+    #[test]
+    fn the_default_levels_hold_under_sensor_noise() {
+        // A push and a pick-and-place, 6 rows per state, then the same with
+        // up to +-3 mm of reading noise: with the stream's largest width as
+        // the open level, some open rows would read as moving.
+        let mut clean = Vec::new();
+        let plan: &[(usize, f64, &str)] = &[(6, 0.08, ""), (1, 0.04, ""), (6, 0.0, "drawer"), (1, 0.04, ""), (6, 0.08, ""), (2, 0.05, ""), (6, 0.02, "red-block"), (2, 0.05, ""), (6, 0.08, "")];
+        for &(n, w, c) in plan {
+            for _ in 0..n {
+                clean.push(row(clean.len() as u32, w, c, ""));
+            }
+        }
+        let noisy: Vec<ProprioRow> = clean.iter().map(|r| ProprioRow { gripper_width: r.gripper_width + 0.003 * (((r.t * 7919) % 13) as f64 / 6.0 - 1.0), ..r.clone() }).collect();
+        let want = names(&segment(&clean, &Thresholds::default()).expect("segments"));
+        assert_eq!(want.len(), 9, "{want:?}");
+        assert_eq!(names(&segment(&noisy, &Thresholds::default()).expect("segments")), want);
+        // The extremes as levels, with 5% of their range, split the runs.
+        let (lo, hi) = noisy.iter().fold((f64::MAX, f64::MIN), |(lo, hi), r| (lo.min(r.gripper_width), hi.max(r.gripper_width)));
+        let extremes = Thresholds { open_width: Some(hi), closed_width: Some(lo), tolerance: Some((hi - lo) * 0.05), min_rows: 1 };
+        assert_ne!(names(&segment(&noisy, &extremes).expect("segments")), want);
     }
 
     #[test]
