@@ -28,7 +28,8 @@ use super::proprio::ProprioRow;
 pub struct Thresholds {
     /// The fully open width; default: the level of the widest rows (the
     /// median of the rows within 10% of the range below the largest width,
-    /// so that one noisy reading does not move it).
+    /// then of those within 10% of that median, so that noisy readings do
+    /// not move it).
     pub open_width: Option<f64>,
     /// The fully closed width; default 0 (a parallel gripper closed on
     /// nothing), or, if the stream goes below 0 (a sensor offset or
@@ -74,9 +75,12 @@ pub fn segment(rows: &[ProprioRow], th: &Thresholds) -> Result<Vec<PrimitiveCall
     let widest = widths.iter().copied().fold(f64::MIN, f64::max);
     let narrowest = widths.iter().copied().fold(f64::MAX, f64::min);
     let band = (widest - narrowest.min(0.0)) * 0.1;
-    let (open_level, open_sigma) = level(&widths, |w| w >= widest - band);
+    // The rows near an extreme are cut off on one side only, so their
+    // median leans inward; a second pass centred on it does not.
+    let refine = |m: f64| level(&widths, |w| (w - m).abs() <= band);
+    let (open_level, open_sigma) = refine(level(&widths, |w| w >= widest - band).0);
     let max = th.open_width.unwrap_or(open_level);
-    let min = th.closed_width.unwrap_or_else(|| if narrowest < 0.0 { level(&widths, |w| w <= narrowest + band).0 } else { 0.0 });
+    let min = th.closed_width.unwrap_or_else(|| if narrowest < 0.0 { refine(level(&widths, |w| w <= narrowest + band).0).0 } else { 0.0 });
     if min > max {
         return Err(DemoError::new("closed_width", format!("the closed width {min} is above the open width {max}")).expected("closed width <= open width"));
     }
