@@ -3,10 +3,11 @@
 //! reads the CSV, is segmented with the default thresholds and scored
 //! against the demo's true primitive stream; the rough (jittered) segment
 //! windows, re-segmented by body over that segmentation, land on the
-//! segments' true primitive runs.
+//! segments' true primitive runs. The default thresholds also hold when
+//! the width readings are noisier than the simulator's.
 
 use bladec_compiler::demo::agreement::{compare, Agreement};
-use bladec_compiler::demo::proprio::parse_csv;
+use bladec_compiler::demo::proprio::{parse_csv, ProprioRow};
 use bladec_compiler::demo::resegment::resegment;
 use bladec_compiler::demo::segment::{segment, Thresholds};
 use bladec_compiler::demo::{parse_demo, DomainIndex};
@@ -43,6 +44,8 @@ fn calvin_demos_segment_back_into_their_primitives() {
     let domain = &vocabs[0].domain;
     let ix = DomainIndex::new(domain, None);
     let mut total = Agreement::default();
+    let mut noisy_total = Agreement::default();
+    let mut rng = bladec_runtime::rng::SplitMix64::new(17);
     let mut reseg = Reseg::default();
     let mut behaviors = std::collections::BTreeSet::new();
     for i in 0..16 {
@@ -57,6 +60,9 @@ fn calvin_demos_segment_back_into_their_primitives() {
             eprintln!("{}:\n  true {}\n  got  {}", trace.id, show(&trace.primitives), show(&got));
         }
         total.add(&c.agreement);
+        // A worse sensor: +-1.5 mm of uniform noise on every width reading.
+        let noisy: Vec<ProprioRow> = rows.iter().map(|r| ProprioRow { gripper_width: r.gripper_width + 0.003 * ((rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64 - 0.5), ..r.clone() }).collect();
+        noisy_total.add(&compare(&trace.primitives, &segment(&noisy, &Thresholds::default()).expect("segments")).agreement);
         let r = resegment(&ix, &trace, &got).expect("re-segments");
         for (seg, truth) in r.demo.segments.iter().zip(&trace.segments) {
             behaviors.insert(seg.behavior.clone());
@@ -77,4 +83,7 @@ fn calvin_demos_segment_back_into_their_primitives() {
     assert!(total.argument_agreement() > 0.95, "argument agreement {}", total.argument_agreement());
     assert!(total.mean_boundary_error() < 1.0, "boundary error {}", total.mean_boundary_error());
     assert!(reseg.exact as f64 > 0.95 * reseg.segments as f64, "{} of {} re-segmented exactly", reseg.exact, reseg.segments);
+    eprintln!("with noise: {}", noisy_total.to_json());
+    assert!(noisy_total.name_agreement() > 0.95, "name agreement with noise {}", noisy_total.name_agreement());
+    assert!(noisy_total.argument_agreement() > 0.95, "argument agreement with noise {}", noisy_total.argument_agreement());
 }
