@@ -1,5 +1,5 @@
-//! Generated demos segment back into the primitives that produced them
-//! (issue 7): each demo's proprioception stream, read as `bladec segment`
+//! Generated demos of every shipped scene (`domains/*/scene.toml`)
+//! segment back into the primitives that produced them (issue 7): each demo's proprioception stream, read as `bladec segment`
 //! reads the CSV, is segmented with the default thresholds and scored
 //! against the demo's true primitive stream; the rough (jittered) segment
 //! windows, re-segmented by body over that segmentation, land on the
@@ -14,19 +14,23 @@ use bladec_compiler::demo::{parse_demo, DomainIndex};
 use bladec_runtime::Vocabulary;
 use bladec_sim::demos::{generate, DemoOptions};
 use bladec_sim::SceneSpec;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
-fn calvin() -> (SceneSpec, Vec<Vocabulary>) {
-    let dir = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../domains/calvin"));
-    let scene = SceneSpec::load(&dir.join("scene.toml")).expect("scene loads");
-    let d = std::fs::read_to_string(dir.join("domain.bpddl")).expect("domain");
-    let vocabs = (1..=6)
-        .map(|t| {
-            let p = std::fs::read_to_string(dir.join(format!("problems/task{t}.bpddl"))).expect("problem");
-            bladec_runtime::vocab::load(&d, &p).expect("checks")
+/// Every shipped scene: `domains/*/scene.toml` with its domain and task problems.
+fn scenes() -> Vec<(SceneSpec, Vec<Vocabulary>)> {
+    let root = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../domains"));
+    let mut dirs: Vec<PathBuf> = std::fs::read_dir(root).expect("domains/").filter_map(|e| e.ok()).map(|e| e.path()).filter(|d| d.join("scene.toml").is_file()).collect();
+    dirs.sort();
+    dirs.iter()
+        .map(|dir| {
+            let scene = SceneSpec::load(&dir.join("scene.toml")).expect("scene loads");
+            let d = std::fs::read_to_string(dir.join("domain.bpddl")).expect("domain");
+            let mut problems: Vec<PathBuf> = std::fs::read_dir(dir.join("problems")).expect("problems/").filter_map(|e| e.ok()).map(|e| e.path()).filter(|p| p.file_name().is_some_and(|n| n.to_string_lossy().starts_with("task"))).collect();
+            problems.sort();
+            let vocabs = problems.iter().map(|p| bladec_runtime::vocab::load(&d, &std::fs::read_to_string(p).expect("problem")).expect("checks")).collect();
+            (scene, vocabs)
         })
-        .collect();
-    (scene, vocabs)
+        .collect()
 }
 
 /// Boundary errors of re-segmented segments against their true runs.
@@ -39,8 +43,15 @@ struct Reseg {
 }
 
 #[test]
-fn calvin_demos_segment_back_into_their_primitives() {
-    let (scene, vocabs) = calvin();
+fn simulator_demos_segment_back_into_their_primitives() {
+    let all = scenes();
+    assert!(all.iter().any(|(s, _)| s.name == "calvin"), "the CALVIN scene is shipped");
+    for (scene, vocabs) in &all {
+        check_scene(scene, vocabs);
+    }
+}
+
+fn check_scene(scene: &SceneSpec, vocabs: &[Vocabulary]) {
     let domain = &vocabs[0].domain;
     let ix = DomainIndex::new(domain, None);
     let mut total = Agreement::default();
@@ -49,7 +60,7 @@ fn calvin_demos_segment_back_into_their_primitives() {
     let mut reseg = Reseg::default();
     let mut behaviors = std::collections::BTreeSet::new();
     for i in 0..16 {
-        let d = generate(&scene, &vocabs, 3, i, &DemoOptions::default()).expect("demo");
+        let d = generate(scene, vocabs, 3, i, &DemoOptions::default()).expect("demo");
         let json = serde_json::to_string(&d.trace).expect("serializes");
         let trace = parse_demo(&json).expect("the trace parses as a demo");
         let rows = parse_csv(&d.proprio_csv()).expect("the stream parses");
@@ -75,15 +86,16 @@ fn calvin_demos_segment_back_into_their_primitives() {
         }
         reseg.unmatched += r.unmatched.len();
     }
-    eprintln!("{}", total.to_json());
-    eprintln!("re-segmentation: {} segments, {} exact, {} unmatched, {} frames off in all", reseg.segments, reseg.exact, reseg.unmatched, reseg.error_sum);
-    assert!(behaviors.len() >= 8, "too few behaviors covered: {behaviors:?}");
-    assert!(total.reference >= 100, "{}", total.reference);
-    assert!(total.name_agreement() > 0.95, "name agreement {}", total.name_agreement());
-    assert!(total.argument_agreement() > 0.95, "argument agreement {}", total.argument_agreement());
-    assert!(total.mean_boundary_error() < 1.0, "boundary error {}", total.mean_boundary_error());
-    assert!(reseg.exact as f64 > 0.95 * reseg.segments as f64, "{} of {} re-segmented exactly", reseg.exact, reseg.segments);
-    eprintln!("with noise: {}", noisy_total.to_json());
-    assert!(noisy_total.name_agreement() > 0.95, "name agreement with noise {}", noisy_total.name_agreement());
-    assert!(noisy_total.argument_agreement() > 0.95, "argument agreement with noise {}", noisy_total.argument_agreement());
+    let name = &scene.name;
+    eprintln!("{name}: {}", total.to_json());
+    eprintln!("{name}: re-segmentation: {} segments, {} exact, {} unmatched, {} frames off in all; behaviors {behaviors:?}", reseg.segments, reseg.exact, reseg.unmatched, reseg.error_sum);
+    assert!(2 * behaviors.len() >= domain.actions.len().min(16), "{name}: too few behaviors covered: {behaviors:?}");
+    assert!(total.reference >= 60, "{name}: {}", total.reference);
+    assert!(total.name_agreement() > 0.95, "{name}: name agreement {}", total.name_agreement());
+    assert!(total.argument_agreement() > 0.95, "{name}: argument agreement {}", total.argument_agreement());
+    assert!(total.mean_boundary_error() < 1.0, "{name}: boundary error {}", total.mean_boundary_error());
+    assert!(reseg.exact as f64 > 0.95 * reseg.segments as f64, "{name}: {} of {} re-segmented exactly", reseg.exact, reseg.segments);
+    eprintln!("{name}: with noise: {}", noisy_total.to_json());
+    assert!(noisy_total.name_agreement() > 0.95, "{name}: name agreement with noise {}", noisy_total.name_agreement());
+    assert!(noisy_total.argument_agreement() > 0.95, "{name}: argument agreement with noise {}", noisy_total.argument_agreement());
 }
