@@ -63,6 +63,8 @@ fn load(dir: &std::path::Path) -> Result<(SceneSpec, Vec<Vocabulary>), String> {
     let vocabs = problems
         .iter()
         .map(|p| {
+            // A problem whose :init is partial has its true state in truth/taskN.bpddl.
+            let p = &p.file_name().map(|n| dir.join("truth").join(n)).filter(|t| t.is_file()).unwrap_or_else(|| p.clone());
             let text = std::fs::read_to_string(p).map_err(|e| format!("{}: {e}", p.display()))?;
             bladec_runtime::vocab::load(&domain, &text).map_err(|e| format!("{}: {e:?}", p.display()))
         })

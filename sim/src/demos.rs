@@ -190,10 +190,12 @@ fn contact(env: &SimEnv) -> Option<usize> {
     None
 }
 
-/// What object body `x` is in, or else rests on (its bottom within a
-/// couple of centimetres of the other's top, its centre over it). Unlike
-/// the `is-on` rule this holds for a held body too, so the support is read
-/// at the moment of grasping and of release.
+/// What object body `x` is in, or else rests on or is about to land on:
+/// the body whose top is nearest to `x`'s bottom (from 1.5 cm into it to
+/// 5 cm below it) with `x`'s centre over it. Unlike the `is-on` rule this
+/// holds for a held body too, so the support is read at the moment of
+/// grasping and of release (a body whose box is taller than what it
+/// stands on, a kettle with its handle, is let go a little above it).
 fn support(w: &World, names: &Names, x: usize) -> Option<usize> {
     let others = || (0..w.bodies.len()).filter(move |&y| names.owner[y] == y && y != x);
     if let Some(y) = others().find(|&y| crate::truth::is_inside(w, x, y)) {
@@ -205,7 +207,7 @@ fn support(w: &World, names: &Names, x: usize) -> Option<usize> {
         .filter_map(|y| {
             let b = w.aabb(y)?;
             let gap = a.mins.z - b.maxs.z;
-            ((-0.015..=0.02).contains(&gap) && c.x >= b.mins.x && c.x <= b.maxs.x && c.y >= b.mins.y && c.y <= b.maxs.y).then_some((y, gap.abs()))
+            ((-0.015..=0.05).contains(&gap) && c.x >= b.mins.x && c.x <= b.maxs.x && c.y >= b.mins.y && c.y <= b.maxs.y).then_some((y, gap.abs()))
         })
         .min_by(|p, q| p.1.total_cmp(&q.1))
         .map(|(y, _)| y)

@@ -16,7 +16,8 @@ use bladec_sim::demos::{generate, DemoOptions};
 use bladec_sim::SceneSpec;
 use std::path::{Path, PathBuf};
 
-/// Every shipped scene: `domains/*/scene.toml` with its domain and task problems.
+/// Every shipped scene: `domains/*/scene.toml` with its domain and task
+/// problems (their true initial states, where `truth/` has them).
 fn scenes() -> Vec<(SceneSpec, Vec<Vocabulary>)> {
     let root = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../domains"));
     let mut dirs: Vec<PathBuf> = std::fs::read_dir(root).expect("domains/").filter_map(|e| e.ok()).map(|e| e.path()).filter(|d| d.join("scene.toml").is_file()).collect();
@@ -27,7 +28,9 @@ fn scenes() -> Vec<(SceneSpec, Vec<Vocabulary>)> {
             let d = std::fs::read_to_string(dir.join("domain.bpddl")).expect("domain");
             let mut problems: Vec<PathBuf> = std::fs::read_dir(dir.join("problems")).expect("problems/").filter_map(|e| e.ok()).map(|e| e.path()).filter(|p| p.file_name().is_some_and(|n| n.to_string_lossy().starts_with("task"))).collect();
             problems.sort();
-            let vocabs = problems.iter().map(|p| bladec_runtime::vocab::load(&d, &std::fs::read_to_string(p).expect("problem")).expect("checks")).collect();
+            // A problem whose :init is partial has its true state in truth/taskN.bpddl.
+            let full = |p: &PathBuf| p.file_name().map(|n| dir.join("truth").join(n)).filter(|t| t.is_file()).unwrap_or_else(|| p.clone());
+            let vocabs = problems.iter().map(|p| bladec_runtime::vocab::load(&d, &std::fs::read_to_string(full(p)).expect("problem")).expect("checks")).collect();
             (scene, vocabs)
         })
         .collect()
