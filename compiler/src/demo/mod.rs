@@ -10,9 +10,11 @@
 //! `ground` (grounding to negation normal form, three-valued evaluation),
 //! `episode` (the partial map atom -> value, unrolled segment by segment),
 //! `verify`, `findings` (verification summarised per behavior, for the
-//! editor), `annotate`, `segment` (stream -> primitives) and `resegment`
-//! (segment boundaries moved onto the body's primitives).
+//! editor), `annotate`, `segment` (stream -> primitives), `resegment`
+//! (segment boundaries moved onto the body's primitives) and `agreement`
+//! (a segmentation scored against the primitives that really happened).
 
+pub mod agreement;
 pub mod annotate;
 pub mod episode;
 pub mod findings;

@@ -5,28 +5,41 @@
 //! width, *closed* at the minimum, *holding* in between with an object in
 //! contact, and *moving* in between without contact (the fingers are
 //! travelling). Runs of the three stable states are separated by moving
-//! rows; a change of stable state is a gripper event over those rows:
-//! open->closed is `close`, closed->open `open`, open->holding
-//! `grasp(x, y)`, holding->open `place(x, y)` (x the contacted object, y
-//! its support, read at the moment of contact or release). Within a stable
-//! run the arm moves: `move-to(x)` with the gripper open (x the object of
-//! the next event), `push(x)` closed (x the object most in contact),
-//! `move(x)` holding.
+//! rows; a change of stable state is a gripper event: open->closed is
+//! `close`, closed->open `open`, open->holding `grasp(x, y)`,
+//! holding->open `place(x, y)` (x the contacted object, y its support,
+//! read at the moment of contact or release). Within a stable run the arm
+//! moves: `move-to(x)` with the gripper open (x the object of the next
+//! event), `push(x)` closed (x the object most in contact), `move(x)`
+//! holding.
+//!
+//! Frames are assigned as a controller produces them: frame t+1 is the
+//! result of the command issued at frame t. An event therefore spans from
+//! the first frame that has left the old stable state through the first
+//! frame in the new one (the moving rows plus the row where the fingers
+//! arrive); the arm motion of the new state starts on the frame after.
+//! Frame 0, produced by no command, belongs to the run it is in. This is
+//! the definition in `docs/demos.md` that `bladec sim demos` logs by.
 
 use super::format::{DemoError, PrimitiveCall};
 use super::proprio::ProprioRow;
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Thresholds {
-    /// The fully open width; default: the largest width in the stream.
+    /// The fully open width; default: the level of the widest rows (the
+    /// median of the rows within 10% of the range below the largest width,
+    /// then of those within 10% of that median, so that noisy readings do
+    /// not move it).
     pub open_width: Option<f64>,
     /// The fully closed width; default 0 (a parallel gripper closed on
-    /// nothing), or the smallest width if the stream goes below 0. It is
-    /// not taken from the stream's minimum: a stream that never closes
-    /// empty would then read every grasp as a push.
+    /// nothing), or, if the stream goes below 0 (a sensor offset or
+    /// noise), the level of the narrowest rows, taken like the open one.
+    /// It is not taken from the stream's narrowest rows otherwise: a
+    /// stream that never closes empty would then read every grasp as a push.
     pub closed_width: Option<f64>,
     /// How near a width must be to count as fully open or closed; default
-    /// 5% of the range between the two.
+    /// 5% of the range between the two, or four standard deviations of the
+    /// open rows' widths (a robust estimate) if the sensor is noisier.
     pub tolerance: Option<f64>,
     /// A stable run shorter than this many rows is treated as moving (noise).
     pub min_rows: usize,
@@ -58,12 +71,20 @@ pub fn segment(rows: &[ProprioRow], th: &Thresholds) -> Result<Vec<PrimitiveCall
     if rows.is_empty() {
         return Ok(Vec::new());
     }
-    let max = th.open_width.unwrap_or_else(|| rows.iter().map(|r| r.gripper_width).fold(f64::MIN, f64::max));
-    let min = th.closed_width.unwrap_or_else(|| rows.iter().map(|r| r.gripper_width).fold(0.0, f64::min));
+    let widths: Vec<f64> = rows.iter().map(|r| r.gripper_width).collect();
+    let widest = widths.iter().copied().fold(f64::MIN, f64::max);
+    let narrowest = widths.iter().copied().fold(f64::MAX, f64::min);
+    let band = (widest - narrowest.min(0.0)) * 0.1;
+    // The rows near an extreme are cut off on one side only, so their
+    // median leans inward; a second pass centred on it does not.
+    let refine = |m: f64| level(&widths, |w| (w - m).abs() <= band);
+    let (open_level, open_sigma) = refine(level(&widths, |w| w >= widest - band).0);
+    let max = th.open_width.unwrap_or(open_level);
+    let min = th.closed_width.unwrap_or_else(|| if narrowest < 0.0 { refine(level(&widths, |w| w <= narrowest + band).0).0 } else { 0.0 });
     if min > max {
         return Err(DemoError::new("closed_width", format!("the closed width {min} is above the open width {max}")).expected("closed width <= open width"));
     }
-    let tol = th.tolerance.unwrap_or((max - min) * 0.05);
+    let tol = th.tolerance.unwrap_or(((max - min) * 0.05).max(4.0 * open_sigma));
     let grips: Vec<Grip> = rows
         .iter()
         .map(|r| {
@@ -99,16 +120,14 @@ pub fn segment(rows: &[ProprioRow], th: &Thresholds) -> Result<Vec<PrimitiveCall
     let t = |k: usize| rows[k].t;
     let mut out: Vec<PrimitiveCall> = Vec::new();
     let call = |name: &str, args: Vec<String>, from: usize, to: usize| PrimitiveCall { name: name.into(), args, start: t(from), end: t(to) };
-    // Events: between runs k and k+1, over the moving rows between them, or
-    // on the first row of run k+1 when there are none.
+    // Events: between runs k and k+1, over the moving rows between them and
+    // the first row of run k+1, where the fingers arrive.
     let mut events: Vec<Vec<PrimitiveCall>> = Vec::new();
     let mut starts: Vec<usize> = runs.iter().map(|r| r.from).collect();
     for k in 0..runs.len().saturating_sub(1) {
         let (a, b) = (runs[k], runs[k + 1]);
-        let (from, to) = if b.from > a.to + 1 { (a.to + 1, b.from - 1) } else { (b.from, b.from) };
-        if from == b.from {
-            starts[k + 1] = b.from + 1;
-        }
+        let (from, to) = (a.to + 1, b.from);
+        starts[k + 1] = b.from + 1;
         let contact_in = |lo: usize, hi: usize| rows[lo..=hi].iter().find(|r| !r.contact.is_empty()).map(|r| r.contact.clone());
         let support_of = |x: &str, lo: usize, hi: usize, last: bool| {
             let mut it = rows[lo..=hi].iter().filter(|r| r.contact == x && !r.support.is_empty());
@@ -131,9 +150,9 @@ pub fn segment(rows: &[ProprioRow], th: &Thresholds) -> Result<Vec<PrimitiveCall
             (Grip::Open, Grip::Holding) => vec![grasp(from, to)],
             (Grip::Holding, Grip::Open) => vec![place(from, to)],
             // The object slipped and the fingers closed on nothing.
-            (Grip::Holding, Grip::Closed) => vec![place(from, to), call("close", vec![], to, to)],
+            (Grip::Holding, Grip::Closed) => vec![place(from, to.saturating_sub(1).max(from)), call("close", vec![], to, to)],
             // Re-grasp without a visible opening.
-            (Grip::Closed, Grip::Holding) => vec![call("open", vec![], from, from), grasp(to, to)],
+            (Grip::Closed, Grip::Holding) => vec![call("open", vec![], from, from), grasp((from + 1).min(to), to)],
             _ => vec![],
         };
         events.push(ev);
@@ -162,6 +181,27 @@ pub fn segment(rows: &[ProprioRow], th: &Thresholds) -> Result<Vec<PrimitiveCall
         }
     }
     Ok(out)
+}
+
+/// The median of the widths `near` selects, and their spread as a
+/// standard deviation estimated from the median absolute deviation.
+fn level(widths: &[f64], near: impl Fn(f64) -> bool) -> (f64, f64) {
+    let mut w: Vec<f64> = widths.iter().copied().filter(|&w| near(w)).collect();
+    if w.is_empty() {
+        return (0.0, 0.0);
+    }
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        let n = v.len();
+        if n % 2 == 1 {
+            v[n / 2]
+        } else {
+            (v[n / 2 - 1] + v[n / 2]) / 2.0
+        }
+    };
+    let m = median(&mut w);
+    let mut dev: Vec<f64> = w.iter().map(|x| (x - m).abs()).collect();
+    (m, 1.4826 * median(&mut dev))
 }
 
 /// Leaves out trailing unknown (empty) arguments.
@@ -205,30 +245,53 @@ mod tests {
                 t += 1;
             }
         };
+        // Each event ends on the first row of the state it reaches.
         add(3, 0.08, "", ""); // 0-2 move-to
-        add(2, 0.05, "", ""); // 3-4 closing: grasp
-        add(4, 0.04, "red-block", "table"); // 5-8 holding, move
-        add(1, 0.06, "", ""); // 9 opening: place
-        add(2, 0.08, "", ""); // 10-11 move-to
-        add(1, 0.03, "", ""); // 12 closing: close
-        add(3, 0.0, "drawer", ""); // 13-15 push
-        add(1, 0.04, "", ""); // 16 open
-        add(2, 0.08, "", ""); // 17-18 move-to
+        add(2, 0.05, "", ""); // 3-4 closing: grasp 3-5
+        add(4, 0.04, "red-block", "table"); // 5-8 holding: move 6-8
+        add(1, 0.06, "", ""); // 9 opening: place 9-10
+        add(2, 0.08, "", ""); // 10-11 open: move-to 11
+        add(1, 0.03, "", ""); // 12 closing: close 12-13
+        add(3, 0.0, "drawer", ""); // 13-15 closed: push 14-15
+        add(1, 0.04, "", ""); // 16 opening: open 16-17
+        add(2, 0.08, "", ""); // 17-18 open: move-to 18
         let p = segment(&rows, &Thresholds::default()).expect("segments");
         assert_eq!(
             names(&p),
             [
                 "(move-to red-block)@0-2",
-                "(grasp red-block table)@3-4",
-                "(move red-block)@5-8",
-                "(place red-block table)@9-9",
-                "(move-to drawer)@10-11",
-                "(close)@12-12",
-                "(push drawer)@13-15",
-                "(open)@16-16",
-                "(move-to)@17-18"
+                "(grasp red-block table)@3-5",
+                "(move red-block)@6-8",
+                "(place red-block table)@9-10",
+                "(move-to drawer)@11-11",
+                "(close)@12-13",
+                "(push drawer)@14-15",
+                "(open)@16-17",
+                "(move-to)@18-18"
             ]
         );
+    }
+
+    #[test]
+    fn the_default_levels_hold_under_sensor_noise() {
+        // A push and a pick-and-place, 6 rows per state, then the same with
+        // up to +-3 mm of reading noise: with the stream's largest width as
+        // the open level, some open rows would read as moving.
+        let mut clean = Vec::new();
+        let plan: &[(usize, f64, &str)] = &[(6, 0.08, ""), (1, 0.04, ""), (6, 0.0, "drawer"), (1, 0.04, ""), (6, 0.08, ""), (2, 0.05, ""), (6, 0.02, "red-block"), (2, 0.05, ""), (6, 0.08, "")];
+        for &(n, w, c) in plan {
+            for _ in 0..n {
+                clean.push(row(clean.len() as u32, w, c, ""));
+            }
+        }
+        let noisy: Vec<ProprioRow> = clean.iter().map(|r| ProprioRow { gripper_width: r.gripper_width + 0.003 * (((r.t * 7919) % 13) as f64 / 6.0 - 1.0), ..r.clone() }).collect();
+        let want = names(&segment(&clean, &Thresholds::default()).expect("segments"));
+        assert_eq!(want.len(), 9, "{want:?}");
+        assert_eq!(names(&segment(&noisy, &Thresholds::default()).expect("segments")), want);
+        // The extremes as levels, with 5% of their range, split the runs.
+        let (lo, hi) = noisy.iter().fold((f64::MAX, f64::MIN), |(lo, hi), r| (lo.min(r.gripper_width), hi.max(r.gripper_width)));
+        let extremes = Thresholds { open_width: Some(hi), closed_width: Some(lo), tolerance: Some((hi - lo) * 0.05), min_rows: 1 };
+        assert_ne!(names(&segment(&noisy, &extremes).expect("segments")), want);
     }
 
     #[test]
@@ -237,7 +300,8 @@ mod tests {
         let th = Thresholds { min_rows: 2, ..Thresholds::default() };
         let p = segment(&rows, &th).expect("segments");
         // The closed row 2, the open row 3 and the final open row are
-        // single-row noise: rows 2-3 become the closing movement.
-        assert_eq!(names(&p), ["(move-to lightbulb)@0-1", "(close)@2-3", "(push lightbulb)@4-5"]);
+        // single-row noise: rows 2-3 become the closing movement, which
+        // ends on the first closed row.
+        assert_eq!(names(&p), ["(move-to lightbulb)@0-1", "(close)@2-4", "(push lightbulb)@5-5"]);
     }
 }
