@@ -8,7 +8,7 @@
 //! along +x", so `push ?b` pushes it right; `(is-in ?b ?d)` makes `place`
 //! or `push` aim for `?d`'s interior.
 
-use crate::scene::{Rule, SceneSpec};
+use crate::scene::{JointKind, Rule, SceneSpec};
 use crate::world::MAX_STEP;
 use bladec_compiler::ir::{ActionId, EffectKind, Effect, ObjectId, PredId, Term};
 use bladec_runtime::{Action, BehaviorCall, Observation, Policies, Policy, PolicyStep, RuntimeError, Vocabulary};
@@ -77,6 +77,8 @@ struct Intent {
     moved: Option<(P3, f32)>,
     into: Option<usize>,
     onto: Option<usize>,
+    /// Turn this jointed body until its outlet is over that body's interior.
+    over: Option<usize>,
 }
 
 #[derive(Debug)]
@@ -159,6 +161,7 @@ fn intents(s: &Shared, vocab: &Vocabulary, action: ActionId, args: &[ObjectId]) 
             Rule::Turned(a) => out[x].turn = Some(*a),
             Rule::Moved { direction, distance } => out[x].moved = Some((*direction, *distance)),
             Rule::Inside => out[x].into = b.get(1).copied(),
+            Rule::Over => out[owner(x)].over = b.get(1).copied(),
             Rule::On | Rule::OnTagged(_) => out[x].onto = b.get(1).copied(),
             _ => {}
         }
@@ -188,6 +191,8 @@ fn scale(a: P3, k: f32) -> P3 {
 }
 
 const SLOW: f32 = 0.006;
+/// How far past a revolute limit the fingers push (radians).
+const ARC_OVERSHOOT: f32 = 0.08;
 
 impl Scripted {
     fn name(&self, b: usize) -> &str {
@@ -275,6 +280,9 @@ impl Scripted {
     fn swept(&self, obs: &Observation, j: usize) -> Result<[f32; 6], RuntimeError> {
         let spec = &self.shared.spec.bodies[j];
         let Some(js) = &spec.joint else { return Err(RuntimeError::new("no joint")) };
+        if js.kind == JointKind::Revolute {
+            return crate::kinematics::sweep_aabb(spec).ok_or_else(|| RuntimeError::new("no sweep"));
+        }
         let q = feat(obs, &format!("joint/{}", spec.name))?[0];
         let a = self.aabb(obs, j)?;
         let n = crate::scene::norm(js.axis);
@@ -288,6 +296,88 @@ impl Scripted {
             }
         }
         Ok(out)
+    }
+
+    /// The container whose interior holds `x` now and opens sideways, with
+    /// its opening (world, unit) and how far to travel to be out of it.
+    fn side_container(&self, obs: &Observation, x: usize) -> Result<Option<(P3, f32)>, RuntimeError> {
+        let spec = &self.shared.spec;
+        let (p, _) = self.pose(obs, x)?;
+        for (c, b) in spec.bodies.iter().enumerate() {
+            let Some(int) = &b.interior else { continue };
+            if c == x || int.opening[2] > 0.7 * crate::scene::norm(int.opening) {
+                continue;
+            }
+            let (cp, cyaw) = self.pose(obs, c)?;
+            let rel = rot(-cyaw, [p[0] - cp[0], p[1] - cp[1], p[2] - cp[2]]);
+            let local = [rel[0] - int.offset[0], rel[1] - int.offset[1], rel[2] - int.offset[2]];
+            if (0..3).all(|k| local[k].abs() <= int.half_extents[k]) {
+                let o = scale(int.opening, 1.0 / crate::scene::norm(int.opening).max(1e-6));
+                let depth = (0..3).map(|k| int.half_extents[k] * o[k].abs()).sum::<f32>() * 2.0;
+                return Ok(Some((rot(cyaw, o), depth + 0.06)));
+            }
+        }
+        Ok(None)
+    }
+
+    /// The interior opening of `target` when it is sideways (world, unit), with the depth to clear.
+    fn side_opening(&self, obs: &Observation, target: usize) -> Result<Option<(P3, f32)>, RuntimeError> {
+        let b = &self.shared.spec.bodies[target];
+        let Some(int) = &b.interior else { return Ok(None) };
+        if int.opening[2] > 0.7 * crate::scene::norm(int.opening) {
+            return Ok(None);
+        }
+        let (_, yaw) = self.pose(obs, target)?;
+        let o = scale(int.opening, 1.0 / crate::scene::norm(int.opening).max(1e-6));
+        let depth = (0..3).map(|k| int.half_extents[k] * o[k].abs()).sum::<f32>() * 2.0;
+        Ok(Some((rot(yaw, o), depth + 0.06)))
+    }
+
+    /// Whether revolute body `x` at joint coordinate `q` has its outlet over `y`'s interior.
+    fn over_at(&self, obs: &Observation, x: usize, q: f32, y: usize) -> Result<bool, RuntimeError> {
+        let spec = &self.shared.spec;
+        let b = &spec.bodies[x];
+        let Some(j) = &b.joint else { return Ok(false) };
+        let Some(int) = &spec.bodies[y].interior else { return Ok(false) };
+        let local = b.water.as_ref().map_or([0.0; 3], |w| w.outlet);
+        let out = crate::kinematics::joint_pose(b, j, q).transform_point(crate::world::v(local));
+        let (yp, yyaw) = self.pose(obs, y)?;
+        let rel = rot(-yyaw, [out.x - yp[0], out.y - yp[1], out.z - yp[2]]);
+        let l = [rel[0] - int.offset[0], rel[1] - int.offset[1], rel[2] - int.offset[2]];
+        let h = int.half_extents;
+        Ok(l[0].abs() <= h[0] && l[1].abs() <= h[1] && l[2] >= -h[2])
+    }
+
+    /// Pushing (or pulling) revolute body `x` to a limit: the fingers go
+    /// down beside its handle point and follow that point's arc about the
+    /// hinge past the limit, then rise.
+    fn arc(&self, obs: &Observation, x: usize, here: P3) -> Result<Vec<Wp>, RuntimeError> {
+        let spec = &self.shared.spec;
+        let b = &spec.bodies[x];
+        let Some(j) = &b.joint else { return Ok(vec![]) };
+        let it = &self.intents[x];
+        let q = feat(obs, &format!("joint/{}", b.name))?[0];
+        let upward = match (it.joint_up, it.over) {
+            (Some(u), _) => u,
+            (None, Some(y)) => !self.over_at(obs, x, j.limits[0], y)? || self.over_at(obs, x, j.limits[1], y)?,
+            (None, None) => true,
+        };
+        let (goal, handle, sign) = if upward { (j.limits[1], j.handle_up, 1.0) } else { (j.limits[0], j.handle_down, -1.0) };
+        let end = goal + sign * ARC_OVERSHOOT;
+        let at = |t: f32| -> P3 {
+            let p = crate::kinematics::joint_pose(b, j, t).transform_point(crate::world::v(handle));
+            [p.x, p.y, p.z]
+        };
+        let carry = spec.gripper.carry_height;
+        let up = |p: P3| [p[0], p[1], carry.max(p[2])];
+        let start = at(q);
+        let mut wps = vec![Wp::Go { to: up(here), speed: MAX_STEP }, Wp::Go { to: up(start), speed: MAX_STEP }, Wp::Go { to: start, speed: MAX_STEP }];
+        let n = ((end - q).abs() / 0.05).ceil().max(1.0) as usize;
+        for k in 1..=n {
+            wps.push(Wp::Go { to: at(q + (end - q) * k as f32 / n as f32), speed: SLOW });
+        }
+        wps.push(Wp::Go { to: up(at(end)), speed: MAX_STEP });
+        Ok(wps)
     }
 
     /// The waypoints of one primitive, planned from `obs`.
@@ -316,7 +406,13 @@ impl Scripted {
                     _ => self.local(obs, x, b.grasp_point)?,
                 };
                 self.picked[x] = Some(self.pose(obs, x)?.0);
-                vec![Wp::Width(max_w), Wp::Go { to: up(here), speed: fast }, Wp::Go { to: up(target), speed: fast }, Wp::Go { to: target, speed: fast }, Wp::Width(0.0)]
+                if let Some((o, depth)) = self.side_container(obs, x)? {
+                    // Reach in through the opening at the grasp point's height.
+                    let front = add(target, scale(o, depth));
+                    vec![Wp::Width(max_w), Wp::Go { to: up(here), speed: fast }, Wp::Go { to: up(front), speed: fast }, Wp::Go { to: front, speed: fast }, Wp::Go { to: target, speed: fast }, Wp::Width(0.0)]
+                } else {
+                    vec![Wp::Width(max_w), Wp::Go { to: up(here), speed: fast }, Wp::Go { to: up(target), speed: fast }, Wp::Go { to: target, speed: fast }, Wp::Width(0.0)]
+                }
             }
             "move" => {
                 let x = arg(0)?;
@@ -332,6 +428,10 @@ impl Scripted {
                     let goal_yaw = start + a * 1.6;
                     let gy = g[3] + crate::world::wrap(goal_yaw - yaw);
                     vec![Wp::Go { to: add(here, [0.0, 0.0, 0.04]), speed: fast }, Wp::Turn { yaw: gy }]
+                } else if let Some((o, depth)) = self.side_container(obs, x)? {
+                    // Out through the opening, just clear of the floor, then up.
+                    let out = add(here, add(scale(o, depth), [0.0, 0.0, 0.012]));
+                    vec![Wp::Go { to: add(here, [0.0, 0.0, 0.012]), speed: SLOW }, Wp::Go { to: out, speed: SLOW }, Wp::Go { to: up(out), speed: fast }]
                 } else {
                     vec![Wp::Go { to: up(here), speed: fast }]
                 }
@@ -351,7 +451,12 @@ impl Scripted {
                     };
                     let _ = xa;
                     let g_spot = add(spot, off);
-                    vec![Wp::Go { to: up(here), speed: fast }, Wp::Go { to: up(g_spot), speed: fast }, Wp::Go { to: g_spot, speed: SLOW }, Wp::Width(max_w), Wp::Go { to: up(g_spot), speed: fast }]
+                    if let Some((o, depth)) = self.side_opening(obs, target)? {
+                        let front = add(g_spot, scale(o, depth));
+                        vec![Wp::Go { to: up(here), speed: fast }, Wp::Go { to: up(front), speed: fast }, Wp::Go { to: front, speed: SLOW }, Wp::Go { to: g_spot, speed: SLOW }, Wp::Width(max_w), Wp::Go { to: front, speed: fast }, Wp::Go { to: up(front), speed: fast }]
+                    } else {
+                        vec![Wp::Go { to: up(here), speed: fast }, Wp::Go { to: up(g_spot), speed: fast }, Wp::Go { to: g_spot, speed: SLOW }, Wp::Width(max_w), Wp::Go { to: up(g_spot), speed: fast }]
+                    }
                 }
             }
             "push" => {
@@ -364,6 +469,8 @@ impl Scripted {
                     let above = [c[0], c[1], c[2] + fingers[2] + 0.06];
                     let down = [c[0], c[1], c[2] + fingers[2] - 0.01];
                     vec![Wp::Go { to: up(here), speed: fast }, Wp::Go { to: up(above), speed: fast }, Wp::Go { to: above, speed: fast }, Wp::Go { to: down, speed: SLOW }, Wp::Go { to: above, speed: fast }]
+                } else if b.joint.as_ref().is_some_and(|j| j.kind == JointKind::Revolute) {
+                    self.arc(obs, x, here)?
                 } else if let Some(j) = &b.joint {
                     let upward = it.joint_up.unwrap_or(true);
                     let q = feat(obs, &format!("joint/{}", b.name))?[0];

@@ -29,6 +29,9 @@ pub struct SimEnv {
     pub disturb: Option<(std::rc::Rc<std::cell::Cell<bool>>, SplitMix64)>,
     /// What was done to the scene, by frame.
     pub log: Vec<String>,
+    /// Scripted perturbations to apply before the next step.
+    pub pending: std::rc::Rc<std::cell::RefCell<Vec<crate::scene::PerturbAction>>>,
+    pending_rng: SplitMix64,
 }
 
 impl std::fmt::Debug for SimEnv {
@@ -39,7 +42,7 @@ impl std::fmt::Debug for SimEnv {
 
 impl SimEnv {
     pub fn new(world: World, grounding: Grounding) -> SimEnv {
-        SimEnv { world, grounding, frame: 0, recording: None, disturb: None, log: Vec::new() }
+        SimEnv { world, grounding, frame: 0, recording: None, disturb: None, log: Vec::new(), pending: Default::default(), pending_rng: SplitMix64::new(0x7065_6e64) }
     }
 
     pub fn truth(&self, vocab: &Vocabulary) -> Truth {
@@ -92,6 +95,14 @@ impl Environment for SimEnv {
     }
 
     fn step(&mut self, action: &Action, vocab: &Vocabulary) -> Result<Observation, RuntimeError> {
+        let due: Vec<_> = self.pending.borrow_mut().drain(..).collect();
+        for a in due {
+            let what = crate::perturb::apply(&mut self.world, &a, &mut self.pending_rng);
+            self.log.push(match what {
+                Some(w) => format!("frame {}: a person {w}", self.frame),
+                None => format!("frame {}: a person could not carry out {a:?}", self.frame),
+            });
+        }
         if let Some((flag, rng)) = self.disturb.as_mut() {
             if flag.replace(false) {
                 let mut rng = rng.clone();

@@ -4,12 +4,15 @@
 use crate::controllers::ScriptedPolicies;
 use crate::env::{RecordedFrame, SimEnv, TruthPerception};
 use crate::sampler::{init_atoms, realise};
-use crate::scene::SceneSpec;
+use crate::scene::{PerturbAction, SceneSpec};
 use crate::truth::Grounding;
 use crate::world::{v, World};
 use bladec_runtime::rng::SplitMix64;
 use bladec_runtime::{BehaviorCall, Budgets, Executor, ExecutorConfig, Parts, Policies, Policy, RunReport, RuntimeError, Vocabulary};
+use bladec_runtime::behavior::AtomSet;
 use serde::Serialize;
+use std::cell::RefCell;
+use std::rc::Rc;
 use std::time::{Duration, Instant};
 
 /// What varies between episodes.
@@ -48,6 +51,42 @@ pub fn sim_executor_config() -> ExecutorConfig {
     c
 }
 
+/// What a task adds to an episode beyond its problem: the true initial
+/// state when it differs from the robot's belief (`truth/taskN.bpddl`),
+/// and its name, which selects the scene's scripted perturbations.
+#[derive(Clone, Debug, Default)]
+pub struct TaskSetup {
+    pub name: String,
+    /// Realised instead of the problem's `:init` when present.
+    pub truth: Option<AtomSet>,
+}
+
+/// A scripted perturbation still to come in this episode.
+struct Trigger {
+    after: String,
+    action: PerturbAction,
+    fired: bool,
+}
+
+/// Wraps a behavior's policy: when it finishes, the perturbations its
+/// behavior triggers are queued for the environment's next step, so the
+/// executor's next perception already sees them.
+struct Triggered {
+    inner: Box<dyn Policy>,
+    actions: Vec<PerturbAction>,
+    pending: Rc<RefCell<Vec<PerturbAction>>>,
+}
+
+impl Policy for Triggered {
+    fn act(&mut self, obs: &bladec_runtime::Observation) -> Result<bladec_runtime::PolicyStep, RuntimeError> {
+        let step = self.inner.act(obs)?;
+        if step.done {
+            self.pending.borrow_mut().append(&mut self.actions);
+        }
+        Ok(step)
+    }
+}
+
 /// Announces each behavior as its policy starts (progress lines).
 struct Announce<'a, 'h> {
     inner: &'a mut ScriptedPolicies,
@@ -57,16 +96,32 @@ struct Announce<'a, 'h> {
     rng: SplitMix64,
     perturb: f64,
     started: usize,
+    /// Scripted perturbations replace the random ones when the scene has any.
+    scripted: bool,
+    triggers: Vec<Trigger>,
+    pending: Rc<RefCell<Vec<PerturbAction>>>,
 }
 
 impl Policies for Announce<'_, '_> {
     fn start(&mut self, call: &BehaviorCall, vocab: &Vocabulary) -> Result<Box<dyn Policy>, RuntimeError> {
         (self.hook)(&call.text(vocab));
-        if self.started > 0 && self.rng.chance(self.perturb) {
+        if !self.scripted && self.started > 0 && self.rng.chance(self.perturb) {
             self.disturb.set(true);
         }
         self.started += 1;
-        self.inner.start(call, vocab)
+        let inner = self.inner.start(call, vocab)?;
+        let name = vocab.action_name(call.action);
+        let mut actions = Vec::new();
+        for t in self.triggers.iter_mut().filter(|t| !t.fired && t.after == name) {
+            t.fired = true;
+            if self.rng.chance(self.perturb) {
+                actions.push(t.action.clone());
+            }
+        }
+        if actions.is_empty() {
+            return Ok(inner);
+        }
+        Ok(Box::new(Triggered { inner, actions, pending: self.pending.clone() }))
     }
 }
 
@@ -76,9 +131,17 @@ pub fn run_episode(scene: &SceneSpec, vocab: &Vocabulary, ep: &EpisodeSpec, conf
 
 /// [`run_episode`], calling `progress` with `(behavior args)` as each behavior starts.
 pub fn run_episode_with(scene: &SceneSpec, vocab: &Vocabulary, ep: &EpisodeSpec, config: &ExecutorConfig, progress: &mut dyn FnMut(&str)) -> Result<SimEpisode, String> {
+    run_task_episode(scene, vocab, &TaskSetup::default(), ep, config, progress)
+}
+
+/// One episode of a task: its true initial state realised (the problem's
+/// `:init` unless the task gives another), the scene's perturbations for
+/// the task armed when `ep.perturb > 0`.
+pub fn run_task_episode(scene: &SceneSpec, vocab: &Vocabulary, task: &TaskSetup, ep: &EpisodeSpec, config: &ExecutorConfig, progress: &mut dyn FnMut(&str)) -> Result<SimEpisode, String> {
     let grounding = Grounding::new(scene, vocab)?;
     let mut world = World::new(scene.clone());
-    realise(&mut world, vocab, &grounding, &init_atoms(vocab), ep.state)?;
+    let init = task.truth.clone().unwrap_or_else(|| init_atoms(vocab));
+    realise(&mut world, vocab, &grounding, &init, ep.state)?;
     let mut rng = SplitMix64::new(ep.seed.wrapping_add(0xA5A5));
     let home = v(scene.gripper.home);
     let jitter = |r: &mut SplitMix64| (r.next_f64() as f32 - 0.5) * 0.04;
@@ -96,7 +159,9 @@ pub fn run_episode_with(scene: &SceneSpec, vocab: &Vocabulary, ep: &EpisodeSpec,
     let mut policies = ScriptedPolicies::new(scene.clone(), grounding.body_of.clone(), grounding.rules.clone());
     let disturb = std::rc::Rc::new(std::cell::Cell::new(false));
     env.disturb = Some((disturb.clone(), SplitMix64::new(ep.seed ^ ep.state.wrapping_mul(0x51_7CC1_B727_220A))));
-    let mut announce = Announce { inner: &mut policies, hook: progress, disturb, rng: SplitMix64::new(ep.seed.wrapping_add(ep.state << 20) ^ 0x7065_7274), perturb: ep.perturb, started: 0 };
+    let triggers = scene.perturbations.iter().filter(|p| p.tasks.iter().any(|t| *t == task.name)).map(|p| Trigger { after: p.after.clone(), action: p.action.clone(), fired: false }).collect();
+    let pending = env.pending.clone();
+    let mut announce = Announce { inner: &mut policies, hook: progress, disturb, rng: SplitMix64::new(ep.seed.wrapping_add(ep.state << 20) ^ 0x7065_7274), perturb: ep.perturb, started: 0, scripted: !scene.perturbations.is_empty(), triggers, pending };
     let mut exec = Executor::new(vocab, config.clone());
     let t0 = Instant::now();
     let report = exec

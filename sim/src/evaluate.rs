@@ -4,7 +4,8 @@
 //! rate against perception noise as an SVG plot. No IO: callers print and
 //! write what these return.
 
-use crate::episode::{explain_failure, run_episode, EpisodeSpec, SimEpisode, TaskResult};
+use crate::episode::{explain_failure, run_task_episode, EpisodeSpec, SimEpisode, TaskResult, TaskSetup};
+use bladec_runtime::behavior::AtomSet;
 use crate::scene::SceneSpec;
 use bladec_runtime::{ExecutorConfig, Vocabulary};
 use std::fmt::Write;
@@ -16,6 +17,8 @@ pub struct TaskSpec {
     pub name: String,
     pub category: String,
     pub vocab: Vocabulary,
+    /// The true initial state when it is not the problem's `:init`.
+    pub truth: Option<AtomSet>,
 }
 
 #[derive(Clone, Debug)]
@@ -47,7 +50,8 @@ pub fn evaluate_task(scene: &SceneSpec, task: &TaskSpec, opts: &EvalOptions, mut
         let mut ok = 0usize;
         for state in 0..opts.states {
             let ep = EpisodeSpec { state, seed, noise: opts.noise, perturb: opts.perturb, record: false };
-            let e = run_episode(scene, &task.vocab, &ep, &opts.executor).map_err(|m| format!("{} (state {state}, seed {seed}): {m}", task.name))?;
+            let setup = TaskSetup { name: task.name.clone(), truth: task.truth.clone() };
+            let e = run_task_episode(scene, &task.vocab, &setup, &ep, &opts.executor, &mut |_| {}).map_err(|m| format!("{} (state {state}, seed {seed}): {m}", task.name))?;
             episodes += 1;
             ok += e.success as usize;
             replans += e.report.replans as u64;

@@ -6,6 +6,7 @@
 //!
 //! - [`scene`]: scene files (bodies, shapes, joints, camera, predicate rules).
 //! - [`world`]: the rapier3d world and the kinematic gripper.
+//! - [`kinematics`]: joint poses, oriented boxes, revolute sweeps.
 //! - [`truth`]: ground-truth atoms from the physics state.
 //! - [`controllers`]: scripted contact primitives composed by `:body`.
 //! - [`env`]: the runtime's `Environment` and a noisy ground-truth `Perception`.
@@ -19,6 +20,7 @@ pub mod demos;
 pub mod env;
 pub mod episode;
 pub mod evaluate;
+pub mod kinematics;
 pub mod perturb;
 pub mod record;
 pub mod sampler;

@@ -1,9 +1,11 @@
 //! The real-world perturbations of the paper's kitchen experiments, as a
 //! person would cause them between behaviors: an open drawer or door is
 //! pushed back to its lower limit, or a free object resting on a support is
-//! put somewhere else on it.
+//! put somewhere else on it ([`disturb`], random); or what a scene's
+//! `[[perturbation]]` scripts once a named behavior has run ([`apply`]:
+//! the kettle moved from the sink to the table, the drawer closed).
 
-use crate::scene::BodyKind;
+use crate::scene::{BodyKind, PerturbAction};
 use crate::world::World;
 use bladec_runtime::rng::SplitMix64;
 use rapier3d::prelude::*;
@@ -25,19 +27,64 @@ pub fn disturb(w: &mut World, rng: &mut SplitMix64) -> Option<String> {
     let pick_joint = !joints.is_empty() && (movable.is_empty() || rng.chance(0.5));
     if pick_joint {
         let j = joints[rng.below(joints.len())];
-        let lo = w.spec.bodies[j].joint.as_ref().map_or(0.0, |js| js.limits[0]);
-        // What lies inside travels with it.
-        let riders: Vec<(usize, Vector, f32)> = free.iter().filter(|&&i| crate::truth::is_inside(w, i, j)).map(|&i| (i, w.position(i), w.yaw(i))).collect();
-        let before = w.position(j);
-        w.set_joint(j, lo);
-        let d = w.position(j) - before;
-        for (i, p, yaw) in riders {
-            w.set_pose(i, p + d, yaw);
-        }
+        drive(w, j, false);
         return Some(format!("pushed {} back to its lower limit", w.spec.bodies[j].name));
     }
     let (i, s) = movable[rng.below(movable.len())];
-    let [lo, hi] = w.spec.bodies[s].place_region?;
+    move_onto(w, i, s, rng).then(|| format!("moved {} elsewhere on {}", w.spec.bodies[i].name, w.spec.bodies[s].name))
+}
+
+/// Drives jointed body `j` to its upper or lower limit; what lies inside travels with it.
+fn drive(w: &mut World, j: usize, upper: bool) {
+    let Some(limits) = w.spec.bodies[j].joint.as_ref().map(|js| js.limits) else { return };
+    let n = w.bodies.len();
+    let held = w.holding();
+    let riders: Vec<(usize, Pose)> = (0..n).filter(|&i| Some(i) != held && i != j && w.spec.bodies[i].kind == BodyKind::Dynamic && w.spec.bodies[i].joint.is_none() && crate::truth::is_inside(w, i, j)).map(|i| (i, w.pose(i))).collect();
+    let before = w.pose(j);
+    w.set_joint(j, if upper { limits[1] } else { limits[0] });
+    let delta = w.pose(j) * before.inverse();
+    for (i, p) in riders {
+        w.set_full_pose(i, delta * p);
+    }
+}
+
+/// Applies a scripted perturbation; what was done, or `None` when it
+/// cannot be done now (the body is held, or no free spot is left).
+pub fn apply(w: &mut World, action: &PerturbAction, rng: &mut SplitMix64) -> Option<String> {
+    let joint_of = |w: &World, n: &str| {
+        let i = w.spec.body_index(n)?;
+        if w.spec.bodies[i].joint.is_some() {
+            return Some(i);
+        }
+        w.spec.bodies[i].articulation.as_ref().and_then(|a| w.spec.body_index(a))
+    };
+    match action {
+        PerturbAction::Close(n) | PerturbAction::Open(n) => {
+            let j = joint_of(w, n)?;
+            if w.holding() == Some(j) {
+                return None;
+            }
+            let upper = matches!(action, PerturbAction::Open(_));
+            drive(w, j, upper);
+            Some(format!("{} {n}", if upper { "opened" } else { "closed" }))
+        }
+        PerturbAction::Move { body, onto } => {
+            let (i, s) = (w.spec.body_index(body)?, w.spec.body_index(onto)?);
+            if w.holding() == Some(i) {
+                return None;
+            }
+            move_onto(w, i, s, rng).then(|| format!("moved {body} onto {onto}"))
+        }
+    }
+}
+
+/// Puts free body `i` on a free spot of `s`'s place region, clear of the
+/// other free bodies and of every joint's sweep.
+fn move_onto(w: &mut World, i: usize, s: usize, rng: &mut SplitMix64) -> bool {
+    let n = w.bodies.len();
+    let held = w.holding();
+    let free: Vec<usize> = (0..n).filter(|&o| w.spec.bodies[o].kind == BodyKind::Dynamic && w.spec.bodies[o].joint.is_none() && held != Some(o)).collect();
+    let Some([lo, hi]) = w.spec.bodies[s].place_region else { return false };
     let half = w.aabb(i).map(|a| a.half_extents()).unwrap_or(Vector::splat(0.025));
     let top = w.aabb(s).map_or(0.0, |a| a.maxs.z);
     let others: Vec<Vector> = free.iter().filter(|&&o| o != i).map(|&o| w.position(o)).collect();
@@ -45,10 +92,18 @@ pub fn disturb(w: &mut World, rng: &mut SplitMix64) -> Option<String> {
         let x = lo[0] + half.x + (hi[0] - lo[0] - 2.0 * half.x) * rng.next_f64() as f32;
         let y = lo[1] + half.y + (hi[1] - lo[1] - 2.0 * half.y) * rng.next_f64() as f32;
         let p = w.pose(s).transform_point(Vector::new(x, y, 0.0));
-        if others.iter().all(|o| (o.x - p.x).abs() > 0.075 || (o.y - p.y).abs() > 0.12) {
-            w.set_pose(i, Vector::new(p.x, p.y, top + half.z + 0.002), w.yaw(i));
-            return Some(format!("moved {} elsewhere on {}", w.spec.bodies[i].name, w.spec.bodies[s].name));
+        let at = Vector::new(p.x, p.y, top + half.z + 0.002);
+        if others.iter().all(|o| (o.x - p.x).abs() > 0.075 || (o.y - p.y).abs() > 0.12) && clear_of_sweeps(w, i, at) {
+            w.set_pose(i, at, w.yaw(i));
+            return true;
         }
     }
-    None
+    false
+}
+
+/// Whether body `i` at `at` stays out of every revolute joint's sweep
+/// (a person does not put things in a door's way unless scripted to).
+fn clear_of_sweeps(w: &World, i: usize, at: Vector) -> bool {
+    let mine = crate::kinematics::boxes(&w.spec.bodies[i], &Pose::from_parts(at, Rotation::from_rotation_z(w.yaw(i))));
+    w.spec.bodies.iter().all(|b| !b.joint.as_ref().is_some_and(|j| j.kind == crate::scene::JointKind::Revolute) || !crate::kinematics::in_sweep(b, &mine, crate::truth::BLOCK_MARGIN))
 }

@@ -7,8 +7,9 @@
 //! checked against ground truth, so a state the scene cannot realise is an
 //! error rather than a silently different task.
 
-use crate::scene::{BodyKind, Rule};
-use crate::truth::{blocking, truth, Grounding};
+use crate::kinematics::{boxes, in_sweep, overlap};
+use crate::scene::{BodyKind, JointKind, Rule};
+use crate::truth::{blocking, over, truth, Grounding, BLOCK_MARGIN};
 use crate::world::{v, World};
 use bladec_planner::task::AtomKey;
 use bladec_runtime::behavior::AtomSet;
@@ -51,6 +52,24 @@ fn try_realise(world: &mut World, vocab: &Vocabulary, g: &Grounding, init: &Atom
         if let Some(s) = &b.switch {
             world.switches[i] = Some(s.on);
         }
+        world.filled[i] = false;
+    }
+    // Atoms (p x) that say free body x blocks a revolute sweep (or not):
+    // placements of x must agree with init on each of them.
+    let mut sweep_atoms: Vec<Vec<(usize, bool)>> = vec![Vec::new(); n];
+    for (p, rule) in g.rules.iter().enumerate() {
+        let pid = bladec_compiler::ir::PredId(p as u32);
+        for atom in vocab.atoms_of(pid) {
+            let b: Vec<usize> = atom.args.iter().map(|o| g.body_of[o.index()]).collect();
+            let (x, door) = match (rule, b.as_slice()) {
+                (Rule::Blocks(d), [x]) => (*x, spec.body_index(d)),
+                (Rule::Blocking, [x, y]) => (*x, owner(*y).filter(|&j| spec.bodies[j].joint.as_ref().is_some_and(|js| js.kind == JointKind::Revolute))),
+                _ => continue,
+            };
+            if let Some(j) = door {
+                sweep_atoms[x].push((j, init.contains(&atom)));
+            }
+        }
     }
     let mut support: Vec<Option<usize>> = vec![None; n];
     let mut blocks: Vec<Option<usize>> = vec![None; n];
@@ -71,6 +90,20 @@ fn try_realise(world: &mut World, vocab: &Vocabulary, g: &Grounding, init: &Atom
                     world.set_joint(j, lo);
                 }
             }
+            (Rule::Over, [x, y]) => {
+                // The limit at which the outlet is over the target.
+                if let Some(j) = owner(*x) {
+                    let limits = spec.bodies[j].joint.as_ref().map_or([0.0, 0.0], |js| js.limits);
+                    let at = limits.into_iter().rev().find(|&q| {
+                        world.set_joint(j, q);
+                        over(world, *x, *y)
+                    });
+                    if at.is_none() {
+                        return Err(format!("`{}` is over `{}` at neither joint limit", spec.bodies[*x].name, spec.bodies[*y].name));
+                    }
+                }
+            }
+            (Rule::Filled, [x]) => world.filled[*x] = true,
             (Rule::SwitchOn, [x]) => world.switches[*x] = Some(true),
             (Rule::SwitchOff, [x]) => world.switches[*x] = Some(false),
             (Rule::On | Rule::OnTagged(_), [x, y]) => support[*x] = Some(*y),
@@ -89,7 +122,8 @@ fn try_realise(world: &mut World, vocab: &Vocabulary, g: &Grounding, init: &Atom
         let half = world.aabb(x).map(|a| a.half_extents()).unwrap_or(Vector::splat(0.025));
         let yaw = uniform(rng, -0.4, 0.4);
         let yb = &spec.bodies[y];
-        let pos = if let Some(target) = blocks[x] {
+        let prismatic_block = blocks[x].filter(|&t| owner(t).is_some_and(|j| spec.bodies[j].joint.as_ref().is_some_and(|js| js.kind == JointKind::Prismatic)));
+        let pos = if let Some(target) = prismatic_block {
             let j = owner(target).ok_or_else(|| format!("`{}` blocks `{}`, which has no joint", spec.bodies[x].name, yb.name))?;
             let (s, now) = (world.swept(j).ok_or("no sweep")?, world.aabb(j).ok_or("no box")?);
             // In the sweep, clear of where the moving body is now.
@@ -104,20 +138,21 @@ fn try_realise(world: &mut World, vocab: &Vocabulary, g: &Grounding, init: &Atom
         } else {
             let [lo, hi] = yb.place_region.or_else(|| yb.interior.as_ref().map(|i| [[i.offset[0] - i.half_extents[0], i.offset[1] - i.half_extents[1]], [i.offset[0] + i.half_extents[0], i.offset[1] + i.half_extents[1]]])).ok_or_else(|| format!("`{}` has no place_region or interior to put `{}` in", yb.name, spec.bodies[x].name))?;
             let pose = world.pose(y);
+            let z = match (&yb.interior, inside[x].is_some()) {
+                (Some(int), true) => pose.transform_point(v(int.offset)).z - int.half_extents[2] + half.z + 0.004,
+                _ => world.aabb(y).map_or(0.0, |a| a.maxs.z) + half.z + 0.002,
+            };
             let mut found = None;
-            for _ in 0..200 {
+            let tries = if sweep_atoms[x].is_empty() { 200 } else { 2000 };
+            for _ in 0..tries {
                 let local = Vector::new(uniform(rng, lo[0] + half.x, hi[0] - half.x), uniform(rng, lo[1] + half.y, hi[1] - half.y), 0.0);
                 let p = pose.transform_point(local);
-                if placed.iter().all(|q| (q.x - p.x).abs() > SEPARATION || (q.y - p.y).abs() > SEPARATION * 1.6) {
+                if placed.iter().all(|q| (q.x - p.x).abs() > SEPARATION || (q.y - p.y).abs() > SEPARATION * 1.6) && agrees_with_sweeps(world, x, Vector::new(p.x, p.y, z), yaw, &sweep_atoms[x]) {
                     found = Some(p);
                     break;
                 }
             }
             let p = found.ok_or_else(|| format!("no free spot for `{}` on `{}`", spec.bodies[x].name, yb.name))?;
-            let z = match (&yb.interior, inside[x].is_some()) {
-                (Some(int), true) => pose.transform_point(v(int.offset)).z - int.half_extents[2] + half.z + 0.004,
-                _ => world.aabb(y).map_or(0.0, |a| a.maxs.z) + half.z + 0.002,
-            };
             Vector::new(p.x, p.y, z)
         };
         world.set_pose(x, pos, yaw);
@@ -140,7 +175,7 @@ fn try_realise(world: &mut World, vocab: &Vocabulary, g: &Grounding, init: &Atom
         // inside something without it must be hidden there.
         let location = match rule {
             Rule::Visible => atom.args.iter().all(|o| inside[g.body_of[o.index()]].is_some()),
-            _ => matches!(rule, Rule::On | Rule::OnTagged(_) | Rule::Inside | Rule::Blocking | Rule::Held),
+            _ => matches!(rule, Rule::On | Rule::OnTagged(_) | Rule::Inside | Rule::Blocking | Rule::Held | Rule::Filled | Rule::Over | Rule::Blocks(_) | Rule::NoRoom(_)),
         };
         if *value != stated && (stated || location) {
             return Err(format!("{} is {} after placing, but the problem says {}", vocab.atom_text(atom), value, stated));
@@ -148,4 +183,15 @@ fn try_realise(world: &mut World, vocab: &Vocabulary, g: &Grounding, init: &Atom
     }
     let _ = blocking;
     Ok(())
+}
+
+/// Whether `x` at `pos` blocks exactly the revolute sweeps init says it
+/// blocks, and, where it must block one, stands clear of the door itself.
+fn agrees_with_sweeps(world: &World, x: usize, pos: Vector, yaw: f32, atoms: &[(usize, bool)]) -> bool {
+    let spec = &world.spec;
+    let mine = boxes(&spec.bodies[x], &Pose::from_parts(pos, Rotation::from_rotation_z(yaw)));
+    atoms.iter().all(|&(j, stated)| {
+        let hit = in_sweep(&spec.bodies[j], &mine, BLOCK_MARGIN);
+        hit == stated && (!stated || !overlap(&boxes(&spec.bodies[j], &world.pose(j)), &mine, 0.0))
+    })
 }

@@ -20,6 +20,9 @@ pub type V3 = [f32; 3];
 pub struct SceneSpec {
     pub name: String,
     pub camera: Camera,
+    /// More cameras; an object is visible when a ray from any camera reaches it.
+    #[serde(default)]
+    pub cameras: Vec<Camera>,
     #[serde(default)]
     pub gripper: GripperSpec,
     #[serde(rename = "body")]
@@ -31,12 +34,38 @@ pub struct SceneSpec {
     /// sliding door has a joint too.
     #[serde(default)]
     pub scope: BTreeMap<String, Vec<String>>,
+    /// Scripted perturbations (`--perturb`), per task.
+    #[serde(default, rename = "perturbation")]
+    pub perturbations: Vec<PerturbationSpec>,
 }
 
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Camera {
     pub position: V3,
+}
+
+/// A disturbance a person causes once the named behavior has finished
+/// (the paper's real-world perturbations), in the listed tasks only.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PerturbationSpec {
+    /// Task names (`task2`) this perturbation belongs to.
+    pub tasks: Vec<String>,
+    /// The behavior after whose first run it happens.
+    pub after: String,
+    pub action: PerturbAction,
+}
+
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields)]
+pub enum PerturbAction {
+    /// Drive a jointed body (or an articulation's) to its lower limit; what is inside travels with it.
+    Close(String),
+    /// Drive it to its upper limit.
+    Open(String),
+    /// Put a free body on a free spot of another body's place region.
+    Move { body: String, onto: String },
 }
 
 #[derive(Clone, Debug, Deserialize)]
@@ -132,6 +161,22 @@ pub struct BodySpec {
     /// RGB colour for recordings.
     #[serde(default = "grey")]
     pub color: V3,
+    /// Holds water: fills when a running outlet is above its interior.
+    #[serde(default)]
+    pub fillable: bool,
+    /// Water comes out of this body (a faucet head) while a switch is on.
+    #[serde(default)]
+    pub water: Option<WaterSpec>,
+}
+
+/// A water outlet: while `switch`'s body is switched on, water falls
+/// straight down from `outlet` (body frame) and fills the fillable body
+/// whose interior it falls into.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WaterSpec {
+    pub outlet: V3,
+    pub switch: String,
 }
 
 fn density() -> f32 {
@@ -158,14 +203,39 @@ pub struct BoxSpec {
     pub half_extents: V3,
     #[serde(default)]
     pub offset: V3,
+    /// The side things are taken out through (body frame; default up). A
+    /// cabinet opening to the front is `[0, -1, 0]`: the gripper reaches in
+    /// and pulls out horizontally instead of lifting through the top.
+    #[serde(default = "up")]
+    pub opening: V3,
 }
 
-/// A prismatic joint to the world: `q = 0` at the body's `position`,
-/// moving along `axis` within `limits`.
+fn up() -> V3 {
+    [0.0, 0.0, 1.0]
+}
+
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum JointKind {
+    /// Slides along `axis`; `q` in metres.
+    #[default]
+    Prismatic,
+    /// Turns about `axis` (world frame) through `anchor`; `q` in radians,
+    /// counter-clockwise about the axis, 0 at the body's declared pose.
+    Revolute,
+}
+
+/// A joint to the world: `q = 0` at the body's declared pose, moving
+/// along (prismatic) or about (revolute) `axis` within `limits`.
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct JointSpec {
+    #[serde(default)]
+    pub kind: JointKind,
     pub axis: V3,
+    /// A point of the hinge line, body frame (revolute joints).
+    #[serde(default)]
+    pub anchor: V3,
     pub limits: [f32; 2],
     /// Where the fingers go to drive the joint towards its upper limit,
     /// in the body's frame (a gap behind a handle, or a knob to grasp).
@@ -217,13 +287,22 @@ pub enum Rule {
     Turned(f32),
     /// `(p x)` iff `x` moved along `direction` by more than `distance` since the episode began.
     Moved { direction: V3, distance: f32 },
+    /// `(p x)` iff `x` is fillable and has been filled with water (it stays filled).
+    Filled,
+    /// `(p x y)` iff `x`'s water outlet (or origin) is above `y`'s interior.
+    Over,
+    /// `(p x)` iff free body `x` intersects the region the named body's joint sweeps.
+    Blocks(String),
+    /// `(p x)` iff no footprint of these x/y half extents fits on `x`'s
+    /// place region clear of the free bodies resting on `x`.
+    NoRoom([f32; 2]),
 }
 
 impl Rule {
     /// How many arguments a predicate with this rule takes.
     pub fn arity(&self) -> usize {
         match self {
-            Rule::On | Rule::OnTagged(_) | Rule::NotOn | Rule::Inside | Rule::Blocking => 2,
+            Rule::On | Rule::OnTagged(_) | Rule::NotOn | Rule::Inside | Rule::Blocking | Rule::Over => 2,
             _ => 1,
         }
     }
@@ -265,7 +344,16 @@ fn line_col(text: &str, offset: usize) -> (usize, usize) {
 /// Finds where `needle` (a quoted name) first appears, for errors about
 /// cross references that the TOML parser cannot locate.
 fn locate(text: &str, needle: &str) -> Option<(usize, usize)> {
-    text.find(&format!("\"{needle}\"")).map(|o| line_col(text, o))
+    text.find(&format!("\"{needle}\"")).or_else(|| {
+        // A bare key (`is-blocked = ...`), at the start of a line.
+        let mut at = 0;
+        text.split_inclusive('\n').find_map(|line| {
+            let start = at;
+            at += line.len();
+            let rest = line.trim_start().strip_prefix(needle)?;
+            rest.trim_start().starts_with('=').then_some(start + line.len() - line.trim_start().len())
+        })
+    }).map(|o| line_col(text, o))
 }
 
 impl SceneSpec {
@@ -306,6 +394,9 @@ impl SceneSpec {
                 if j.limits[0] > j.limits[1] || norm(j.axis) < 1e-6 {
                     return Err(err(&b.name, format!("body `{}`: the joint needs a non-zero axis and limits [low, high] with low <= high", b.name), "e.g. `joint = { axis = [0, -1, 0], limits = [0, 0.2], ... }`"));
                 }
+                if j.kind == JointKind::Revolute && (j.limits[0] < -3.1 || j.limits[1] > 3.1) {
+                    return Err(err(&b.name, format!("body `{}`: a revolute joint's limits must lie within [-3.1, 3.1] radians", b.name), "angles are radians from the declared pose, e.g. `limits = [0.0, 1.5]`"));
+                }
             }
             if b.graspable && b.kind != BodyKind::Dynamic {
                 return Err(err(&b.name, format!("body `{}` is graspable but fixed", b.name), "only dynamic bodies can be grasped"));
@@ -323,6 +414,49 @@ impl SceneSpec {
                 if !seen.contains_key(s.button.as_str()) {
                     return Err(err(&s.button, format!("the switch of `{}` names an unknown button `{}`", b.name, s.button), "declare the button as a body"));
                 }
+            }
+            if let Some(w) = &b.water {
+                match seen.get(w.switch.as_str()) {
+                    Some(&i) if self.bodies[i].switch.is_some() => {}
+                    Some(_) => return Err(err(&w.switch, format!("the water of `{}` is switched by `{}`, which has no switch", b.name, w.switch), "give that body `switch = { button = ... }`")),
+                    None => return Err(err(&w.switch, format!("the water of `{}` names an unknown switch body `{}`", b.name, w.switch), "declare the switch as a body")),
+                }
+            }
+            if b.fillable && b.interior.is_none() {
+                return Err(err(&b.name, format!("body `{}` is fillable but has no interior", b.name), "water fills the `interior` box; declare one"));
+            }
+        }
+        let jointed = |n: &str| seen.get(n).is_some_and(|&i| self.bodies[i].joint.is_some());
+        for (p, rule) in &self.predicates {
+            if let Rule::Blocks(n) = rule {
+                if !jointed(n) {
+                    return Err(err(n, format!("the rule of `{p}` names `{n}`, which is not a body with a joint"), "`blocks` names the jointed body (a door) whose sweep is blocked"));
+                }
+            }
+            if let Rule::NoRoom(h) = rule {
+                if h.iter().any(|&x| !x.is_finite() || x <= 0.0) {
+                    return Err(err(p, format!("the rule of `{p}` needs positive footprint half extents"), "e.g. `no-room = [0.06, 0.06]`"));
+                }
+            }
+        }
+        for pt in &self.perturbations {
+            let names: Vec<&str> = match &pt.action {
+                PerturbAction::Close(n) | PerturbAction::Open(n) => vec![n],
+                PerturbAction::Move { body, onto } => vec![body, onto],
+            };
+            for n in names {
+                if !seen.contains_key(n) {
+                    return Err(err(n, format!("a perturbation names an unknown body `{n}`"), "perturbations act on bodies of this scene"));
+                }
+            }
+            match &pt.action {
+                PerturbAction::Close(n) | PerturbAction::Open(n) if !jointed(n) && self.body(n).and_then(|b| b.articulation.as_ref()).is_none() => {
+                    return Err(err(n, format!("a perturbation opens or closes `{n}`, which has no joint"), "name a jointed body or one with an `articulation`"));
+                }
+                PerturbAction::Move { onto, .. } if self.body(onto).is_some_and(|b| b.place_region.is_none()) => {
+                    return Err(err(onto, format!("a perturbation moves something onto `{onto}`, which has no place_region"), "give that body a `place_region`"));
+                }
+                _ => {}
             }
         }
         Ok(())

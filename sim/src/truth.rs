@@ -113,8 +113,14 @@ fn articulation(w: &World, x: usize) -> Option<usize> {
     w.spec.bodies[x].articulation.as_ref().and_then(|a| w.spec.body_index(a))
 }
 
+/// Whether free body `x` stands in the region the joint of `y` (or of its
+/// articulation) sweeps: a revolute sweep is sampled and tested box
+/// against box, a prismatic one is the box between its limits.
 pub fn blocking(w: &World, x: usize, y: usize) -> bool {
     let Some(j) = articulation(w, y) else { return false };
+    if w.spec.bodies[j].joint.as_ref().is_some_and(|js| js.kind == crate::scene::JointKind::Revolute) {
+        return revolute_blocking(w, x, j);
+    }
     // What rides inside the moving body does not block it.
     if x == y || x == j || inside(w, x, j) {
         return false;
@@ -122,6 +128,59 @@ pub fn blocking(w: &World, x: usize, y: usize) -> bool {
     let (Some(s), Some(a)) = (w.swept(j), w.aabb(x)) else { return false };
     let m = 0.003;
     a.mins.x + m < s.maxs.x && a.maxs.x - m > s.mins.x && a.mins.y + m < s.maxs.y && a.maxs.y - m > s.mins.y && a.mins.z + m < s.maxs.z && a.maxs.z - m > s.mins.z
+}
+
+fn free(w: &World, x: usize) -> bool {
+    w.spec.bodies[x].kind == crate::scene::BodyKind::Dynamic && w.spec.bodies[x].joint.is_none()
+}
+
+/// Whether free body `x`, at its current pose, stands in revolute body `j`'s sweep.
+fn revolute_blocking(w: &World, x: usize, j: usize) -> bool {
+    if x == j || !free(w, x) || w.holding() == Some(x) || inside(w, x, j) {
+        return false;
+    }
+    crate::kinematics::in_sweep(&w.spec.bodies[j], &crate::kinematics::boxes(&w.spec.bodies[x], &w.pose(x)), BLOCK_MARGIN)
+}
+
+/// How far boxes must interpenetrate to count as blocking (resting contact does not).
+pub const BLOCK_MARGIN: f32 = 0.003;
+
+/// Whether water falling from `out` lands in `c`'s interior.
+pub fn below_outlet(w: &World, out: rapier3d::prelude::Vector, c: usize) -> bool {
+    let Some(int) = &w.spec.bodies[c].interior else { return false };
+    let local = w.pose(c).inverse_transform_point(out) - v(int.offset);
+    let h = int.half_extents;
+    local.x.abs() <= h[0] && local.y.abs() <= h[1] && local.z >= -h[2]
+}
+
+/// Where `x`'s water comes out (its origin when it has no outlet).
+pub fn outlet(w: &World, x: usize) -> rapier3d::prelude::Vector {
+    let local = w.spec.bodies[x].water.as_ref().map_or([0.0; 3], |s| s.outlet);
+    w.pose(x).transform_point(v(local))
+}
+
+/// Whether no footprint of half extents `h` fits on `x`'s place region
+/// clear of the free bodies resting on it.
+pub fn no_room(w: &World, x: usize, h: [f32; 2]) -> bool {
+    let Some([lo, hi]) = w.spec.bodies[x].place_region else { return false };
+    let pose = w.pose(x);
+    let occupants: Vec<Aabb> = (0..w.bodies.len()).filter(|&o| o != x && on(w, o, x)).filter_map(|o| w.aabb(o)).collect();
+    let (x0, x1, y0, y1) = (lo[0] + h[0], hi[0] - h[0], lo[1] + h[1], hi[1] - h[1]);
+    // A region smaller than the footprint has no room at all.
+    if x1 < x0 || y1 < y0 {
+        return true;
+    }
+    let n = 9;
+    for i in 0..n {
+        for k in 0..n {
+            let (cx, cy) = (x0 + (x1 - x0) * i as f32 / (n - 1) as f32, y0 + (y1 - y0) * k as f32 / (n - 1) as f32);
+            let c = pose.transform_point(rapier3d::prelude::Vector::new(cx, cy, 0.0));
+            if occupants.iter().all(|a| c.x + h[0] <= a.mins.x || c.x - h[0] >= a.maxs.x || c.y + h[1] <= a.mins.y || c.y - h[1] >= a.maxs.y) {
+                return false;
+            }
+        }
+    }
+    true
 }
 
 fn unary(w: &World, rule: &Rule, name: &str, x: usize, visible: &[bool]) -> bool {
@@ -145,8 +204,24 @@ fn unary(w: &World, rule: &Rule, name: &str, x: usize, visible: &[bool]) -> bool
             let dir = v(*direction).normalize_or_zero();
             (w.position(x) - w.reference[x].0).dot(dir) > *distance
         }
-        Rule::On | Rule::OnTagged(_) | Rule::NotOn | Rule::Inside | Rule::Blocking => false,
+        Rule::Filled => w.filled[x],
+        Rule::Blocks(j) => w.spec.body_index(j).is_some_and(|j| revolute_or_prismatic_blocking(w, x, j)),
+        Rule::NoRoom(h) => no_room(w, x, *h),
+        Rule::On | Rule::OnTagged(_) | Rule::NotOn | Rule::Inside | Rule::Blocking | Rule::Over => false,
     }
+}
+
+/// `Blocks`: only free bodies block; through [`blocking`] otherwise.
+fn revolute_or_prismatic_blocking(w: &World, x: usize, j: usize) -> bool {
+    free(w, x) && blocking(w, x, j)
+}
+
+/// Whether `x`'s outlet is above `y`'s interior.
+pub fn over(w: &World, x: usize, y: usize) -> bool {
+    let Some(int) = &w.spec.bodies[y].interior else { return false };
+    let local = w.pose(y).inverse_transform_point(outlet(w, x)) - v(int.offset);
+    let h = int.half_extents;
+    local.x.abs() <= h[0] && local.y.abs() <= h[1] && local.z >= -h[2]
 }
 
 fn binary(w: &World, rule: &Rule, x: usize, y: usize) -> bool {
@@ -156,6 +231,7 @@ fn binary(w: &World, rule: &Rule, x: usize, y: usize) -> bool {
         Rule::NotOn => x != y && !on(w, x, y),
         Rule::Inside => x != y && inside(w, x, y),
         Rule::Blocking => blocking(w, x, y),
+        Rule::Over => x != y && over(w, x, y),
         _ => false,
     }
 }

@@ -8,7 +8,8 @@
 //! have a collider and push things; open or holding fingers have none, so
 //! the gripper can reach around objects.
 
-use crate::scene::{BodyKind, SceneSpec, V3};
+use crate::kinematics::{joint_pose, revolute_angle};
+use crate::scene::{BodyKind, JointKind, SceneSpec, V3};
 use rapier3d::prelude::*;
 
 /// Physics steps per control step (the control rate is 30 Hz at 60 Hz physics).
@@ -51,6 +52,8 @@ pub struct World {
     pub reference: Vec<(Vector, f32)>,
     /// Physics steps taken.
     pub physics_steps: u64,
+    /// Per body: filled with water (fillable bodies; it stays filled).
+    pub filled: Vec<bool>,
 }
 
 impl std::fmt::Debug for World {
@@ -88,7 +91,10 @@ impl World {
         for b in &spec.bodies {
             let builder = match b.kind {
                 BodyKind::Fixed => RigidBodyBuilder::fixed(),
-                BodyKind::Dynamic => RigidBodyBuilder::dynamic().linear_damping(if b.joint.is_some() { 8.0 } else { 0.5 }).angular_damping(2.0),
+                BodyKind::Dynamic => {
+                    let revolute = b.joint.as_ref().is_some_and(|j| j.kind == JointKind::Revolute);
+                    RigidBodyBuilder::dynamic().linear_damping(if b.joint.is_some() { 8.0 } else { 0.5 }).angular_damping(if revolute { 8.0 } else { 2.0 })
+                }
             };
             let handle = physics.bodies.insert(builder.translation(v(b.position)).rotation(Vector::new(0.0, 0.0, b.yaw)).can_sleep(false));
             let colliders = b
@@ -101,8 +107,23 @@ impl World {
                 .collect();
             if let Some(j) = &b.joint {
                 let axis = v(j.axis).normalize();
-                let joint = PrismaticJointBuilder::new(axis).local_anchor1(v(b.position)).local_anchor2(Vector::ZERO).limits(j.limits);
-                physics.impulse_joints.insert(anchor, handle, joint, true);
+                match j.kind {
+                    JointKind::Prismatic => {
+                        let joint = PrismaticJointBuilder::new(axis).local_anchor1(v(b.position)).local_anchor2(Vector::ZERO).limits(j.limits);
+                        physics.impulse_joints.insert(anchor, handle, joint, true);
+                    }
+                    JointKind::Revolute => {
+                        // Both joint frames coincide at the declared pose, so
+                        // rapier's angle (and its limits) is 0 there.
+                        let rest = crate::kinematics::rest_pose(b);
+                        let frame = Rotation::from_rotation_arc(Vector::X, axis);
+                        let joint = GenericJointBuilder::new(JointAxesMask::LOCKED_REVOLUTE_AXES)
+                            .local_frame1(Pose::from_parts(rest.transform_point(v(j.anchor)), frame))
+                            .local_frame2(Pose::from_parts(v(j.anchor), rest.rotation.inverse() * frame))
+                            .limits(JointAxis::AngX, j.limits);
+                        physics.impulse_joints.insert(anchor, handle, joint, true);
+                    }
+                }
             }
             bodies.push(Body { handle, colliders, rest: v(b.position) });
         }
@@ -115,7 +136,7 @@ impl World {
         let gripper = Gripper { position: v(g.home), yaw: 0.0, width: g.max_width, held: None, handle, collider };
         let switches = spec.bodies.iter().map(|b| b.switch.as_ref().map(|s| s.on)).collect();
         let n = spec.bodies.len();
-        let mut w = World { spec, physics, bodies, gripper, switches, latched: vec![false; n], reference: Vec::new(), physics_steps: 0 };
+        let mut w = World { spec, physics, bodies, gripper, switches, latched: vec![false; n], reference: Vec::new(), physics_steps: 0, filled: vec![false; n] };
         w.mark_reference();
         w
     }
@@ -143,8 +164,12 @@ impl World {
 
     /// The joint coordinate of a jointed body.
     pub fn joint(&self, i: usize) -> Option<f32> {
-        let j = self.spec.bodies[i].joint.as_ref()?;
-        Some((self.position(i) - self.bodies[i].rest).dot(v(j.axis).normalize()))
+        let b = &self.spec.bodies[i];
+        let j = b.joint.as_ref()?;
+        Some(match j.kind {
+            JointKind::Prismatic => (self.position(i) - self.bodies[i].rest).dot(v(j.axis).normalize()),
+            JointKind::Revolute => revolute_angle(b, j, &self.pose(i)),
+        })
     }
 
     /// Places a body (for initial states); velocities are cleared.
@@ -157,10 +182,27 @@ impl World {
     }
 
     pub fn set_joint(&mut self, i: usize, q: f32) {
-        if let Some(j) = &self.spec.bodies[i].joint {
-            let q = q.clamp(j.limits[0], j.limits[1]);
-            let p = self.bodies[i].rest + v(j.axis).normalize() * q;
-            self.set_pose(i, p, 0.0);
+        let b = &self.spec.bodies[i];
+        let Some(j) = &b.joint else { return };
+        let q = q.clamp(j.limits[0], j.limits[1]);
+        match j.kind {
+            JointKind::Prismatic => {
+                let p = self.bodies[i].rest + v(j.axis).normalize() * q;
+                self.set_pose(i, p, 0.0);
+            }
+            JointKind::Revolute => {
+                let pose = joint_pose(b, j, q);
+                self.set_full_pose(i, pose);
+            }
+        }
+    }
+
+    /// Places a body with any rotation; velocities are cleared.
+    pub fn set_full_pose(&mut self, i: usize, pose: Pose) {
+        if let Some(b) = self.physics.bodies.get_mut(self.bodies[i].handle) {
+            b.set_position(pose, true);
+            b.set_linvel(Vector::ZERO, true);
+            b.set_angvel(Vector::ZERO, true);
         }
     }
 
@@ -178,9 +220,14 @@ impl World {
         out
     }
 
-    /// The region body `i` sweeps over its whole joint range.
+    /// The region body `i` sweeps over its whole joint range (for a
+    /// revolute joint, the box around its sampled poses).
     pub fn swept(&self, i: usize) -> Option<Aabb> {
         let j = self.spec.bodies[i].joint.as_ref()?;
+        if j.kind == JointKind::Revolute {
+            let a = crate::kinematics::sweep_aabb(&self.spec.bodies[i])?;
+            return Some(Aabb::new(Vector::new(a[0], a[1], a[2]), Vector::new(a[3], a[4], a[5])));
+        }
         let q = self.joint(i)?;
         let a = self.aabb(i)?;
         let axis = v(j.axis).normalize();
@@ -250,6 +297,24 @@ impl World {
         if pushing {
             self.press_buttons();
         }
+        self.flow();
+    }
+
+    /// Running water fills the fillable body whose interior is under an outlet.
+    fn flow(&mut self) {
+        for h in 0..self.bodies.len() {
+            let Some(w) = &self.spec.bodies[h].water else { continue };
+            let Some(s) = self.spec.body_index(&w.switch) else { continue };
+            if self.switches[s] != Some(true) {
+                continue;
+            }
+            let out = self.pose(h).transform_point(v(w.outlet));
+            for c in 0..self.bodies.len() {
+                if self.spec.bodies[c].fillable && c != h && crate::truth::below_outlet(self, out, c) {
+                    self.filled[c] = true;
+                }
+            }
+        }
     }
 
     fn gripper_pose(&self) -> Pose {
@@ -302,7 +367,11 @@ impl World {
         if self.holding() == Some(i) {
             return true;
         }
-        let cam = v(self.spec.camera.position);
+        let cams: Vec<Vector> = std::iter::once(&self.spec.camera).chain(&self.spec.cameras).map(|c| v(c.position)).collect();
+        cams.into_iter().any(|cam| self.visible_from(cam, i))
+    }
+
+    fn visible_from(&self, cam: Vector, i: usize) -> bool {
         let target = self.bodies[i].handle;
         let filter = QueryFilter::default().exclude_rigid_body(self.gripper.handle);
         let qp = self.physics.broad_phase.as_query_pipeline(self.physics.narrow_phase.query_dispatcher(), &self.physics.bodies, &self.physics.colliders, filter);

@@ -9,7 +9,7 @@ use super::load::domain_and_problem;
 use super::{EXIT_ERRORS, EXIT_OK, EXIT_USAGE};
 use crate::{Format, Io};
 use bladec_runtime::Vocabulary;
-use bladec_sim::episode::{category_of, explain_failure, run_episode_with, sim_executor_config};
+use bladec_sim::episode::{category_of, explain_failure, run_task_episode, sim_executor_config, TaskSetup};
 use bladec_sim::evaluate::{evaluate_task, noise_plot, table, EvalOptions, TaskEval, TaskSpec};
 use bladec_sim::{EpisodeSpec, SceneSpec};
 use clap::{Args, Subcommand};
@@ -39,7 +39,10 @@ pub struct RunArgs {
     /// Probability that a perceived fluent atom is flipped.
     #[arg(long, default_value_t = 0.0)]
     pub noise: f64,
-    /// Probability that a person disturbs the scene as a behavior starts.
+    /// Probability of each of the scene's scripted perturbations for this
+    /// task (the paper's: a person moves the kettle out of the sink, closes
+    /// the drawer); in a scene without any, that a person disturbs the
+    /// scene as a behavior starts.
     #[arg(long, default_value_t = 0.0)]
     pub perturb: f64,
     /// Where to write the execution trace (demo-trace JSON).
@@ -94,8 +97,10 @@ pub struct SimEvalArgs {
     /// Probability that a perceived fluent atom is flipped.
     #[arg(long, default_value_t = 0.0)]
     pub noise: f64,
-    /// Probability that a person disturbs the scene as a behavior starts
-    /// (closes an open drawer or door, moves a block elsewhere).
+    /// Probability of each of the scene's scripted perturbations per task
+    /// (the paper's real-world ones); in a scene without any, that a person
+    /// disturbs the scene as a behavior starts (closes an open drawer or
+    /// door, moves a block elsewhere).
     #[arg(long, default_value_t = 0.0)]
     pub perturb: f64,
     /// Write an SVG of success rate against these noise levels (runs each).
@@ -144,9 +149,28 @@ fn task(scene: &Scene, n: u32, io: &mut Io) -> Result<TaskSpec, u8> {
         let _ = writeln!(io.err, "error: task {n} of scene `{}`: {} does not exist", scene.spec.name, problem.display());
         return Err(EXIT_USAGE);
     }
-    let loaded = domain_and_problem(&scene.dir.join("domain.bpddl"), &problem, io)?;
+    let domain = scene.dir.join("domain.bpddl");
+    let loaded = domain_and_problem(&domain, &problem, io)?;
     let category = std::fs::read_to_string(&problem).map(|t| category_of(&t)).unwrap_or_default();
-    Ok(TaskSpec { name: format!("task{n}"), category, vocab: Vocabulary::new(loaded.domain, loaded.problem) })
+    let vocab = Vocabulary::new(loaded.domain, loaded.problem);
+    // A task whose robot does not know the true initial state (partial
+    // observability) has it in `truth/taskN.bpddl`; that is what the scene realises.
+    let truth_file = scene.dir.join("truth").join(format!("task{n}.bpddl"));
+    let truth = if truth_file.exists() {
+        let t = domain_and_problem(&domain, &truth_file, io)?;
+        let tv = Vocabulary::new(t.domain, t.problem);
+        match bladec_runtime::eval::truth_from(&vocab, &tv) {
+            Ok(atoms) => Some(atoms),
+            Err(e) => {
+                let _ = writeln!(io.err, "error: {}: {e}", truth_file.display());
+                let _ = writeln!(io.err, "help: the true initial state must declare the same objects as {}", problem.display());
+                return Err(EXIT_USAGE);
+            }
+        }
+    } else {
+        None
+    };
+    Ok(TaskSpec { name: format!("task{n}"), category, vocab, truth })
 }
 
 fn all_tasks(scene: &Scene) -> Vec<u32> {
@@ -187,7 +211,8 @@ fn run_inner(args: &RunArgs, io: &mut Io) -> Result<u8, u8> {
     let _ = writeln!(io.out, "{} {} ({}), state {}, seed {}", scene.spec.name, t.name, t.category, args.state, args.seed);
     let mut k = 0;
     let out = &mut *io.out;
-    let e = run_episode_with(&scene.spec, &t.vocab, &ep, &sim_executor_config(), &mut |b| {
+    let setup = TaskSetup { name: t.name.clone(), truth: t.truth.clone() };
+    let e = run_task_episode(&scene.spec, &t.vocab, &setup, &ep, &sim_executor_config(), &mut |b| {
         k += 1;
         let _ = writeln!(out, "[{k}] {b}");
         let _ = out.flush();
