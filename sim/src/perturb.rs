@@ -42,10 +42,47 @@ fn drive(w: &mut World, j: usize, upper: bool) {
     let riders: Vec<(usize, Pose)> = (0..n).filter(|&i| Some(i) != held && i != j && w.spec.bodies[i].kind == BodyKind::Dynamic && w.spec.bodies[i].joint.is_none() && crate::truth::is_inside(w, i, j)).map(|i| (i, w.pose(i))).collect();
     let before = w.pose(j);
     w.set_joint(j, if upper { limits[1] } else { limits[0] });
+    w.clear_joint_impulses(j);
     let delta = w.pose(j) * before.inverse();
     for (i, p) in riders {
         w.set_full_pose(i, delta * p);
     }
+}
+
+/// Drives jointed body `j` to a limit the way a person's hand does: its
+/// velocity is set towards the limit at every physics step until it gets
+/// there, so what lies inside rides along through contact (teleporting a
+/// jointed body under resting objects makes rapier drop them).
+fn push_to_limit(w: &mut World, j: usize, upper: bool) {
+    let b = w.spec.bodies[j].clone();
+    let Some(js) = &b.joint else { return };
+    let target = if upper { js.limits[1] } else { js.limits[0] };
+    let axis = crate::world::v(js.axis).normalize();
+    let revolute = js.kind == crate::scene::JointKind::Revolute;
+    // About 0.25 m/s or 1.5 rad/s, slowing down near the limit.
+    let speed = if revolute { 1.5 } else { 0.25 };
+    for _ in 0..600 {
+        let Some(q) = w.joint(j) else { return };
+        let err = target - q;
+        if err.abs() < 0.002 {
+            break;
+        }
+        let vel = axis * (err.signum() * speed.min(err.abs() * 20.0));
+        if let Some(rb) = w.physics.bodies.get_mut(w.bodies[j].handle) {
+            if revolute {
+                rb.set_angvel(vel, true);
+                rb.set_linvel(Vector::ZERO, true);
+            } else {
+                rb.set_linvel(vel, true);
+            }
+        }
+        w.settle(1);
+    }
+    if let Some(rb) = w.physics.bodies.get_mut(w.bodies[j].handle) {
+        rb.set_linvel(Vector::ZERO, true);
+        rb.set_angvel(Vector::ZERO, true);
+    }
+    w.settle(10);
 }
 
 /// Applies a scripted perturbation; what was done, or `None` when it
@@ -65,7 +102,7 @@ pub fn apply(w: &mut World, action: &PerturbAction, rng: &mut SplitMix64) -> Opt
                 return None;
             }
             let upper = matches!(action, PerturbAction::Open(_));
-            drive(w, j, upper);
+            push_to_limit(w, j, upper);
             Some(format!("{} {n}", if upper { "opened" } else { "closed" }))
         }
         PerturbAction::Move { body, onto } => {

@@ -175,7 +175,7 @@ fn try_realise(world: &mut World, vocab: &Vocabulary, g: &Grounding, init: &Atom
         // inside something without it must be hidden there.
         let location = match rule {
             Rule::Visible => atom.args.iter().all(|o| inside[g.body_of[o.index()]].is_some()),
-            _ => matches!(rule, Rule::On | Rule::OnTagged(_) | Rule::Inside | Rule::Blocking | Rule::Held | Rule::Filled | Rule::Over | Rule::Blocks(_) | Rule::NoRoom(_)),
+            _ => matches!(rule, Rule::On | Rule::OnTagged(_) | Rule::Inside | Rule::Blocking | Rule::Held | Rule::Filled | Rule::Over | Rule::Blocks(_) | Rule::NoRoomFor(_)),
         };
         if *value != stated && (stated || location) {
             return Err(format!("{} is {} after placing, but the problem says {}", vocab.atom_text(atom), value, stated));

@@ -293,9 +293,10 @@ pub enum Rule {
     Over,
     /// `(p x)` iff free body `x` intersects the region the named body's joint sweeps.
     Blocks(String),
-    /// `(p x)` iff no footprint of these x/y half extents fits on `x`'s
-    /// place region clear of the free bodies resting on `x`.
-    NoRoom([f32; 2]),
+    /// `(p x)` iff the named body's footprint fits nowhere on `x`'s place
+    /// region clear of the other free bodies resting on `x` (the stove is
+    /// blocked for the kettle while the pot stands on it).
+    NoRoomFor(String),
 }
 
 impl Rule {
@@ -433,9 +434,9 @@ impl SceneSpec {
                     return Err(err(n, format!("the rule of `{p}` names `{n}`, which is not a body with a joint"), "`blocks` names the jointed body (a door) whose sweep is blocked"));
                 }
             }
-            if let Rule::NoRoom(h) = rule {
-                if h.iter().any(|&x| !x.is_finite() || x <= 0.0) {
-                    return Err(err(p, format!("the rule of `{p}` needs positive footprint half extents"), "e.g. `no-room = [0.06, 0.06]`"));
+            if let Rule::NoRoomFor(n) = rule {
+                if !seen.contains_key(n.as_str()) {
+                    return Err(err(p, format!("the rule of `{p}` names an unknown body `{n}`"), "`no-room-for` names the body that needs the room (the kettle)"));
                 }
             }
         }
@@ -485,6 +486,30 @@ mod tests {
         let e = SceneSpec::parse(text, Path::new("s.toml")).expect_err("bad kind");
         assert_eq!(e.line.map(|l| l.0), Some(7), "{e}");
         assert!(e.message.contains("wobbly") || e.message.contains("variant"), "{e}");
+    }
+
+    const HEAD: &str = "name = \"x\"\ncamera = { position = [0, 0, 1] }\n";
+
+    #[test]
+    fn a_blocks_rule_must_name_a_jointed_body() {
+        let text = format!("{HEAD}[predicates]\nis-blocked-by = {{ blocks = \"shelf\" }}\n\n[[body]]\nname = \"shelf\"\nkind = \"fixed\"\nposition = [0, 0, 0]\nshapes = [{{ cuboid = [1, 1, 1] }}]\n");
+        let e = SceneSpec::parse(&text, Path::new("s.toml")).expect_err("not jointed");
+        assert_eq!(e.line, Some((4, 28)), "{e}");
+        assert!(e.message.contains("not a body with a joint"), "{e}");
+    }
+
+    #[test]
+    fn revolute_limits_water_switches_and_perturbations_are_checked() {
+        let door = "[[body]]\nname = \"door\"\nkind = \"dynamic\"\nposition = [0, 0, 0]\nshapes = [{ cuboid = [0.1, 0.01, 0.1] }]\njoint = { kind = \"revolute\", axis = [0, 0, 1], limits = [0.0, 4.0], handle_up = [0, 0, 0], handle_down = [0, 0, 0] }\n";
+        let e = SceneSpec::parse(&format!("{HEAD}[predicates]\n{door}"), Path::new("s.toml")).expect_err("limits");
+        assert!(e.message.contains("within [-3.1, 3.1]") && e.line == Some((5, 8)), "{e}");
+        let tap = "[[body]]\nname = \"tap\"\nkind = \"fixed\"\nposition = [0, 0, 0]\nshapes = [{ cuboid = [0.1, 0.1, 0.1] }]\nwater = { outlet = [0, 0, 0], switch = \"knob\" }\n";
+        let e = SceneSpec::parse(&format!("{HEAD}[predicates]\n{tap}"), Path::new("s.toml")).expect_err("switch");
+        assert!(e.message.contains("unknown switch body `knob`") && e.line == Some((9, 40)), "{e}");
+        let pt = "[[perturbation]]\ntasks = [\"task1\"]\nafter = \"open-drawer\"\naction = { close = \"drawer\" }\n";
+        let cup = "[[body]]\nname = \"cup\"\nkind = \"fixed\"\nposition = [0, 0, 0]\nshapes = [{ cuboid = [0.1, 0.1, 0.1] }]\n";
+        let e = SceneSpec::parse(&format!("{HEAD}[predicates]\n{pt}{cup}"), Path::new("s.toml")).expect_err("perturbation");
+        assert!(e.message.contains("unknown body `drawer`") && e.line == Some((7, 20)), "{e}");
     }
 
     #[test]

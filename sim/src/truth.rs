@@ -159,12 +159,15 @@ pub fn outlet(w: &World, x: usize) -> rapier3d::prelude::Vector {
     w.pose(x).transform_point(v(local))
 }
 
-/// Whether no footprint of half extents `h` fits on `x`'s place region
-/// clear of the free bodies resting on it.
-pub fn no_room(w: &World, x: usize, h: [f32; 2]) -> bool {
+/// Whether body `f`'s footprint fits nowhere on `x`'s place region clear
+/// of the other free bodies resting on `x`.
+pub fn no_room(w: &World, x: usize, f: usize) -> bool {
     let Some([lo, hi]) = w.spec.bodies[x].place_region else { return false };
+    let fb = &w.spec.bodies[f];
+    let a = crate::kinematics::aabb(&crate::kinematics::boxes(fb, &Pose::IDENTITY));
+    let h = [(a[3] - a[0]) / 2.0, (a[4] - a[1]) / 2.0];
     let pose = w.pose(x);
-    let occupants: Vec<Aabb> = (0..w.bodies.len()).filter(|&o| o != x && on(w, o, x)).filter_map(|o| w.aabb(o)).collect();
+    let occupants: Vec<Aabb> = (0..w.bodies.len()).filter(|&o| o != x && o != f && on(w, o, x)).filter_map(|o| w.aabb(o)).collect();
     let (x0, x1, y0, y1) = (lo[0] + h[0], hi[0] - h[0], lo[1] + h[1], hi[1] - h[1]);
     // A region smaller than the footprint has no room at all.
     if x1 < x0 || y1 < y0 {
@@ -206,7 +209,7 @@ fn unary(w: &World, rule: &Rule, name: &str, x: usize, visible: &[bool]) -> bool
         }
         Rule::Filled => w.filled[x],
         Rule::Blocks(j) => w.spec.body_index(j).is_some_and(|j| revolute_or_prismatic_blocking(w, x, j)),
-        Rule::NoRoom(h) => no_room(w, x, *h),
+        Rule::NoRoomFor(f) => w.spec.body_index(f).is_some_and(|f| no_room(w, x, f)),
         Rule::On | Rule::OnTagged(_) | Rule::NotOn | Rule::Inside | Rule::Blocking | Rule::Over => false,
     }
 }

@@ -119,3 +119,46 @@ fn a_missing_task_and_bad_noise_are_usage_errors() {
     assert_eq!(run.code, 2);
     assert!(run.stderr.contains("must be probabilities in [0, 1]"), "{}", run.stderr);
 }
+
+#[test]
+fn run_selects_the_kitchen_scene_and_fills_the_kettle() {
+    let dir = scratch_dir("sim-run-boil-water");
+    let trace = dir.join("t.json");
+    let page = dir.join("r.html");
+    let run = bladec(&["run", "--scene", "boil-water", "--task", "1", "--seed", "7", "--trace", trace.to_str().unwrap_or_default(), "--record", page.to_str().unwrap_or_default()]);
+    assert_eq!(run.code, 0, "{}\n{}", run.stdout, run.stderr);
+    assert!(run.stdout.starts_with("boil-water task1 (Unseen Initial Condition), state 0, seed 7"), "{}", run.stdout);
+    let lines: Vec<&str> = run.stdout.lines().filter(|l| l.starts_with('[')).collect();
+    assert!(lines.iter().any(|l| l.ends_with("(turn-on-faucet faucet-knob faucet-head sink)")), "{}", run.stdout);
+    assert!(lines.last().is_some_and(|l| l.ends_with("(place-kettle-on kettle stove)")), "{}", run.stdout);
+    let t: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&trace).unwrap_or_default()).expect("trace is JSON");
+    assert_eq!(t["outcome"]["stop"], "goal");
+    assert!(std::fs::read_to_string(&page).unwrap_or_default().contains("faucet-head"));
+}
+
+#[test]
+fn run_with_perturb_injects_the_papers_perturbation_and_recovers() {
+    let dir = scratch_dir("sim-run-make-tea-5");
+    let trace = dir.join("t.json");
+    let run = bladec(&["run", "--scene", "make-tea", "--task", "5", "--seed", "1", "--perturb", "1", "--trace", trace.to_str().unwrap_or_default()]);
+    assert_eq!(run.code, 0, "{}\n{}", run.stdout, run.stderr);
+    let t: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&trace).unwrap_or_default()).expect("trace is JSON");
+    let faults: Vec<&str> = t["faults"].as_array().into_iter().flatten().filter_map(|f| f.as_str()).collect();
+    assert!(faults.len() == 1 && faults[0].ends_with("a person closed drawer"), "{faults:?}");
+    assert_eq!(run.stdout.lines().filter(|l| l.ends_with("(open-drawer drawer)")).count(), 2, "{}", run.stdout);
+}
+
+#[test]
+fn kitchen_eval_json_reports_the_real_world_categories() {
+    let run = bladec(&["eval", "--env", "sim", "--scene", "make-tea", "--tasks", "6,7", "--states", "1", "--seeds", "1", "--format", "json"]);
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    let v: serde_json::Value = serde_json::from_str(&run.stdout).expect("JSON");
+    let tasks = v["tasks"].as_array().expect("tasks");
+    let cats: Vec<&str> = tasks.iter().filter_map(|t| t["category"].as_str()).collect();
+    assert_eq!(cats, ["Geometric Constraint", "Partial Observability"]);
+    for t in tasks {
+        assert_eq!(t["success_rate"], 1.0, "{t}");
+        // The level-2 subplan (task 6) and the failed search (task 7) replan.
+        assert!(t["mean_replans"].as_f64().is_some_and(|r| r >= 1.0), "{t}");
+    }
+}
