@@ -159,7 +159,7 @@ pub fn run_task_episode(scene: &SceneSpec, vocab: &Vocabulary, task: &TaskSetup,
     let mut policies = ScriptedPolicies::new(scene.clone(), grounding.body_of.clone(), grounding.rules.clone());
     let disturb = std::rc::Rc::new(std::cell::Cell::new(false));
     env.disturb = Some((disturb.clone(), SplitMix64::new(ep.seed ^ ep.state.wrapping_mul(0x51_7CC1_B727_220A))));
-    let triggers = scene.perturbations.iter().filter(|p| p.tasks.iter().any(|t| *t == task.name)).map(|p| Trigger { after: p.after.clone(), action: p.action.clone(), fired: false }).collect();
+    let triggers = scene.perturbations.iter().filter(|p| p.tasks.contains(&task.name)).map(|p| Trigger { after: p.after.clone(), action: p.action.clone(), fired: false }).collect();
     let pending = env.pending.clone();
     let mut announce = Announce { inner: &mut policies, hook: progress, disturb, rng: SplitMix64::new(ep.seed.wrapping_add(ep.state << 20) ^ 0x7065_7274), perturb: ep.perturb, started: 0, scripted: !scene.perturbations.is_empty(), triggers, pending };
     let mut exec = Executor::new(vocab, config.clone());
