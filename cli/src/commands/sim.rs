@@ -229,6 +229,9 @@ fn run_inner(args: &RunArgs, io: &mut Io) -> Result<u8, u8> {
             let _ = writeln!(io.out, "  ({} {}) did not finish within its step budget (frames {}..{})", s.behavior, s.args.join(" "), s.start, s.end);
         }
     }
+    for f in &e.report.trace.faults {
+        let _ = writeln!(io.out, "  perturbation: {f}");
+    }
     let verdict = if e.success { "success".to_string() } else { format!("failure: {}", explain_failure(&e)) };
     let _ = writeln!(io.out, "{verdict}; {} replans, {} steps, {} physics steps", e.report.replans, e.report.steps, e.physics_steps);
     let text = serde_json::to_string_pretty(&e.report.trace).unwrap_or_default() + "\n";
