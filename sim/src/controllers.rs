@@ -305,30 +305,31 @@ impl Scripted {
         let (p, _) = self.pose(obs, x)?;
         for (c, b) in spec.bodies.iter().enumerate() {
             let Some(int) = &b.interior else { continue };
-            if c == x || int.opening[2] > 0.7 * crate::scene::norm(int.opening) {
+            if c == x {
                 continue;
             }
             let (cp, cyaw) = self.pose(obs, c)?;
             let rel = rot(-cyaw, [p[0] - cp[0], p[1] - cp[1], p[2] - cp[2]]);
-            let local = [rel[0] - int.offset[0], rel[1] - int.offset[1], rel[2] - int.offset[2]];
-            if (0..3).all(|k| local[k].abs() <= int.half_extents[k]) {
-                let o = scale(int.opening, 1.0 / crate::scene::norm(int.opening).max(1e-6));
-                let depth = (0..3).map(|k| int.half_extents[k] * o[k].abs()).sum::<f32>() * 2.0;
-                return Ok(Some((rot(cyaw, o), depth + 0.06)));
+            if (0..3).all(|k| (rel[k] - int.offset[k]).abs() <= int.half_extents[k]) {
+                if let Some(side) = self.side_opening(obs, c)? {
+                    return Ok(Some(side));
+                }
             }
         }
         Ok(None)
     }
 
-    /// The interior opening of `target` when it is sideways (world, unit), with the depth to clear.
+    /// The interior opening of `target` when it is sideways (world, unit),
+    /// with the distance that takes a held object from inside to outside.
     fn side_opening(&self, obs: &Observation, target: usize) -> Result<Option<(P3, f32)>, RuntimeError> {
         let b = &self.shared.spec.bodies[target];
         let Some(int) = &b.interior else { return Ok(None) };
-        if int.opening[2] > 0.7 * crate::scene::norm(int.opening) {
+        let n = crate::scene::norm(int.opening);
+        if n < 1e-6 || int.opening[2] > 0.7 * n {
             return Ok(None);
         }
         let (_, yaw) = self.pose(obs, target)?;
-        let o = scale(int.opening, 1.0 / crate::scene::norm(int.opening).max(1e-6));
+        let o = scale(int.opening, 1.0 / n);
         let depth = (0..3).map(|k| int.half_extents[k] * o[k].abs()).sum::<f32>() * 2.0;
         Ok(Some((rot(yaw, o), depth + 0.06)))
     }

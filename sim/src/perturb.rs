@@ -42,7 +42,6 @@ fn drive(w: &mut World, j: usize, upper: bool) {
     let riders: Vec<(usize, Pose)> = (0..n).filter(|&i| Some(i) != held && i != j && w.spec.bodies[i].kind == BodyKind::Dynamic && w.spec.bodies[i].joint.is_none() && crate::truth::is_inside(w, i, j)).map(|i| (i, w.pose(i))).collect();
     let before = w.pose(j);
     w.set_joint(j, if upper { limits[1] } else { limits[0] });
-    w.clear_joint_impulses(j);
     let delta = w.pose(j) * before.inverse();
     for (i, p) in riders {
         w.set_full_pose(i, delta * p);

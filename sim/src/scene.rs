@@ -423,6 +423,9 @@ impl SceneSpec {
                     None => return Err(err(&w.switch, format!("the water of `{}` names an unknown switch body `{}`", b.name, w.switch), "declare the switch as a body")),
                 }
             }
+            if b.interior.as_ref().is_some_and(|i| norm(i.opening) < 1e-6 || i.half_extents.iter().any(|&h| !h.is_finite() || h <= 0.0)) {
+                return Err(err(&b.name, format!("body `{}`: the interior needs positive half extents and a non-zero `opening`", b.name), "e.g. `interior = { half_extents = [0.1, 0.1, 0.1], opening = [0, -1, 0] }`"));
+            }
             if b.fillable && b.interior.is_none() {
                 return Err(err(&b.name, format!("body `{}` is fillable but has no interior", b.name), "water fills the `interior` box; declare one"));
             }

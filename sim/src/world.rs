@@ -197,18 +197,6 @@ impl World {
         }
     }
 
-    /// Forgets the impulses body `i`'s joints accumulated (a drawer held at
-    /// its limit by a pull): after a teleport, warm-starting from them
-    /// would jolt the body when its island next wakes.
-    pub fn clear_joint_impulses(&mut self, i: usize) {
-        let h = self.bodies[i].handle;
-        for (_, j) in self.physics.impulse_joints.iter_mut() {
-            if j.body2() == h || j.body1() == h {
-                j.impulses = Default::default();
-            }
-        }
-    }
-
     /// Places a body with any rotation; velocities are cleared.
     pub fn set_full_pose(&mut self, i: usize, pose: Pose) {
         if let Some(b) = self.physics.bodies.get_mut(self.bodies[i].handle) {
