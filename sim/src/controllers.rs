@@ -421,8 +421,20 @@ impl Scripted {
                 if let (Some(j), Some(upward)) = (&spec.bodies[x].joint, it.joint_up) {
                     let q = feat(obs, &format!("joint/{}", spec.bodies[x].name))?[0];
                     let goal = if upward { j.limits[1] } else { j.limits[0] };
-                    let ax = scale(j.axis, 1.0 / crate::scene::norm(j.axis));
-                    vec![Wp::Go { to: add(here, scale(ax, goal - q)), speed: SLOW }]
+                    if j.kind == JointKind::Revolute {
+                        // Holding the handle: carry it along its arc about the hinge.
+                        let b = &spec.bodies[x];
+                        let pose = crate::kinematics::joint_pose(b, j, q);
+                        let held = pose.inverse_transform_point(crate::world::v(here));
+                        let n = ((goal - q).abs() / 0.05).ceil().max(1.0) as usize;
+                        (1..=n).map(|k| {
+                            let p = crate::kinematics::joint_pose(b, j, q + (goal - q) * k as f32 / n as f32).transform_point(held);
+                            Wp::Go { to: [p.x, p.y, p.z], speed: SLOW }
+                        }).collect()
+                    } else {
+                        let ax = scale(j.axis, 1.0 / crate::scene::norm(j.axis));
+                        vec![Wp::Go { to: add(here, scale(ax, goal - q)), speed: SLOW }]
+                    }
                 } else if let Some(a) = it.turn {
                     let start = feat(obs, &format!("start/{}", spec.bodies[x].name))?[3];
                     let (_, yaw) = self.pose(obs, x)?;

@@ -201,3 +201,27 @@ fn a_revolute_door_pushed_by_its_handle_opens_about_its_hinge() {
     assert!((r - 0.125).abs() < 0.01, "the door's centre stays 0.125 from its hinge: {r}");
     let _ = (vocab, setup);
 }
+
+#[test]
+fn a_grasped_revolute_door_is_carried_along_its_arc() {
+    // The same kitchen with a door one grasps by its handle (as CALVIN's
+    // sliding door) and a behavior that grasps, moves and lets go of it.
+    let (mut spec, _, _) = load("make-tea", 4);
+    let i = spec.body_index("left-door").expect("door");
+    if let Some(j) = spec.bodies[i].joint.as_mut() {
+        j.grasped = true;
+        spec.bodies[i].grasp_point = j.handle_up;
+    }
+    let domain = "(define (domain door) (:requirements :strips :typing :negative-preconditions :blade)
+      (:types door surface - item)
+      (:predicates (is-cabinet-door-open ?d - door))
+      (:behavior swing-open :parameters (?d - door ?t - surface)
+        :precondition (not (is-cabinet-door-open ?d))
+        :effect (is-cabinet-door-open ?d)
+        :body (then (grasp ?d ?t) (move ?d) (place ?d ?t))))";
+    let problem = "(define (problem p) (:domain door) (:objects left-door - door table - surface) (:init) (:goal (is-cabinet-door-open left-door)))";
+    let vocab = bladec_runtime::vocab::load(domain, problem).expect("checks");
+    let e = run_task_episode(&spec, &vocab, &TaskSetup::default(), &EpisodeSpec { state: 0, seed: 0, noise: 0.0, perturb: 0.0, record: false }, &sim_executor_config(), &mut |_| {}).expect("runs");
+    assert!(e.success, "{}", explain_failure(&e));
+    assert!(e.final_poses[i][3] < -1.0, "the door turned open: {:?}", e.final_poses[i]);
+}
