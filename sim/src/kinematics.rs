@@ -76,7 +76,13 @@ pub fn sweep_poses(b: &BodySpec, j: &JointSpec) -> Vec<Pose> {
 /// Whether boxes `obstacle` intersect the region jointed body `b` sweeps.
 pub fn in_sweep(b: &BodySpec, obstacle: &[Obb], margin: f32) -> bool {
     let Some(j) = &b.joint else { return false };
-    sweep_poses(b, j).iter().any(|p| overlap(&boxes(b, p), obstacle, margin))
+    let oa = aabb(obstacle);
+    sweep_poses(b, j).iter().any(|p| {
+        let door = boxes(b, p);
+        // Box tests only where the axis-aligned boxes meet.
+        let da = aabb(&door);
+        (0..3).all(|k| oa[k] < da[k + 3] && da[k] < oa[k + 3]) && overlap(&door, obstacle, margin)
+    })
 }
 
 /// `[minx, miny, minz, maxx, maxy, maxz]` of boxes.
