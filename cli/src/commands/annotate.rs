@@ -10,7 +10,7 @@ use super::demos::{self, Bad, Batch};
 use crate::atomic::AtomicFile;
 use super::{EXIT_ERRORS, EXIT_OK, EXIT_USAGE};
 use crate::Io;
-use bladec_compiler::demo::{annotate_demo_with, parse_demo, Annotation, DomainIndex, Mode, Reuse};
+use bladec_compiler::demo::{annotate_view, parse_view, Annotation, DomainIndex, Mode, Reuse};
 use rayon::prelude::*;
 use std::io::Write;
 use std::path::PathBuf;
@@ -87,11 +87,11 @@ pub fn run(o: &AnnotateOptions, io: &mut Io) -> u8 {
         let results: Vec<_> = items
             .par_iter()
             .map_init(Reuse::default, |reuse, it| {
-                parse_demo(it.text).and_then(|d| {
-                    let ann = annotate_demo_with(&ix, &d, mode, reuse)?;
+                parse_view(it.text).and_then(|d| {
+                    let ann = annotate_view(&ix, &d, mode, reuse)?;
                     let mut text = Vec::new();
                     let n = write_rows(&mut text, &d.id, &ann, format, per_frame);
-                    Ok((d.id, ann, text, n))
+                    Ok((d.id.to_string(), ann, text, n))
                 })
             })
             .collect();

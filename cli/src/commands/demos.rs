@@ -133,28 +133,79 @@ pub fn collect(paths: &[PathBuf], io: &mut Io) -> Result<Vec<PathBuf>, u8> {
 }
 
 /// Calls `f` on batches of at most [`BATCH`] demos, in file and line order.
+/// A reader thread fills the next batch while `f` works on this one, so
+/// reading and splitting lines overlaps the work on the demos.
 pub fn batches(files: &[PathBuf], io: &mut Io, mut f: impl FnMut(&Batch, &mut Io) -> Result<(), u8>) -> Result<(), u8> {
-    // Room for a typical batch up front: growing the buffer by doubling
-    // costs fresh, zeroed pages each time.
-    let mut batch = Batch { buf: String::with_capacity(16 << 20), ..Batch::default() };
-    for path in files {
-        let name = path.display().to_string();
-        let cannot = |e: std::io::Error, line: Option<usize>, io: &mut Io| {
+    use std::sync::mpsc::{channel, sync_channel};
+    let names: Vec<String> = files.iter().map(|p| p.display().to_string()).collect();
+    std::thread::scope(|scope| {
+        let (full, filled) = sync_channel::<Result<Batch, String>>(1);
+        let (give_back, spare) = channel::<Batch>();
+        for _ in 0..2 {
+            // Room for a typical batch up front: growing the buffer by
+            // doubling costs fresh, zeroed pages each time.
+            let _ = give_back.send(Batch { files: names.clone(), buf: String::with_capacity(16 << 20), spans: Vec::with_capacity(BATCH) });
+        }
+        scope.spawn(move || read_all(files, &full, &spare));
+        for message in filled {
+            match message {
+                Ok(batch) => {
+                    f(&batch, io)?;
+                    let _ = give_back.send(batch);
+                }
+                Err(why) => {
+                    let _ = writeln!(io.err, "{why}");
+                    return Err(EXIT_USAGE);
+                }
+            }
+        }
+        Ok(())
+    })
+}
+
+/// The reader thread: fills spare batches and sends them on, in order; an
+/// unreadable file ends the reading with its message.
+fn read_all(files: &[PathBuf], full: &std::sync::mpsc::SyncSender<Result<Batch, String>>, spare: &std::sync::mpsc::Receiver<Batch>) {
+    let Ok(mut batch) = spare.recv() else { return };
+    for (fi, path) in files.iter().enumerate() {
+        let cannot = |e: std::io::Error, line: Option<usize>| {
             let at = line.map(|l| format!(" at line {l}")).unwrap_or_default();
             let why = if e.kind() == std::io::ErrorKind::InvalidData { "not UTF-8 text".to_string() } else { e.to_string() };
-            let _ = writeln!(io.err, "error: cannot read `{name}`{at}: {why}");
-            EXIT_USAGE
+            format!("error: cannot read `{}`{at}: {why}", path.display())
         };
-        let file = std::fs::File::open(path).map_err(|e| cannot(e, None, io))?;
-        batch.files.push(name.clone());
-        let fi = batch.files.len() - 1;
+        macro_rules! fail {
+            ($e:expr) => {{
+                let _ = full.send(Err($e));
+                return;
+            }};
+        }
+        // Hands on a full batch and takes the next spare one.
+        macro_rules! ship {
+            () => {{
+                if full.send(Ok(batch)).is_err() {
+                    return;
+                }
+                batch = match spare.recv() {
+                    Ok(b) => b,
+                    Err(_) => return,
+                };
+                batch.clear();
+            }};
+        }
+        let file = match std::fs::File::open(path) {
+            Ok(f) => f,
+            Err(e) => fail!(cannot(e, None)),
+        };
         let mut reader = BufReader::with_capacity(1 << 20, file);
         if path.extension().is_some_and(|x| x == "jsonl") {
             let mut line = 0usize;
             loop {
                 line += 1;
                 let start = batch.buf.len();
-                let n = reader.read_line(&mut batch.buf).map_err(|e| cannot(e, Some(line), io))?;
+                let n = match reader.read_line(&mut batch.buf) {
+                    Ok(n) => n,
+                    Err(e) => fail!(cannot(e, Some(line))),
+                };
                 if n == 0 {
                     break;
                 }
@@ -166,22 +217,21 @@ pub fn batches(files: &[PathBuf], io: &mut Io, mut f: impl FnMut(&Batch, &mut Io
                 let end = start + text.len();
                 batch.spans.push((fi, Some(line as u32), start, end));
                 if batch.full() {
-                    f(&batch, io)?;
-                    batch.clear();
+                    ship!();
                 }
             }
         } else {
             let start = batch.buf.len();
-            std::io::Read::read_to_string(&mut reader, &mut batch.buf).map_err(|e| cannot(e, None, io))?;
+            if let Err(e) = std::io::Read::read_to_string(&mut reader, &mut batch.buf) {
+                fail!(cannot(e, None));
+            }
             batch.spans.push((fi, None, start, batch.buf.len()));
             if batch.full() {
-                f(&batch, io)?;
-                batch.clear();
+                ship!();
             }
         }
     }
     if batch.len() > 0 {
-        f(&batch, io)?;
+        let _ = full.send(Ok(batch));
     }
-    Ok(())
 }

@@ -10,7 +10,7 @@ use super::demos::{self, Bad, Batch};
 use super::{EXIT_ERRORS, EXIT_OK};
 use crate::{Format, Io};
 use bladec_compiler::demo::verify::Options;
-use bladec_compiler::demo::{parse_demo, verify_demo_with, BehaviorStat, DomainIndex, Finding, ObjectSource, Reuse, Tally};
+use bladec_compiler::demo::{parse_view, verify_view, BehaviorStat, DomainIndex, Finding, ObjectSource, Reuse, Tally};
 use rayon::prelude::*;
 use std::path::PathBuf;
 
@@ -87,7 +87,7 @@ pub fn run(o: &VerifyOptions, io: &mut Io) -> u8 {
     let result = demos::batches(&files, io, |batch: &Batch, io| {
         let items = batch.items();
         // One `Reuse` per worker: demos with the same objects share groundings.
-        let results: Vec<_> = items.par_iter().map_init(Reuse::default, |reuse, it| parse_demo(it.text).and_then(|d| verify_demo_with(&ix, &d, &opts, reuse))).collect();
+        let results: Vec<_> = items.par_iter().map_init(Reuse::default, |reuse, it| parse_view(it.text).and_then(|d| verify_view(&ix, &d, &opts, reuse))).collect();
         for (item, r) in items.iter().zip(results) {
             match r {
                 Ok(report) => {

@@ -12,8 +12,9 @@
 //! labels only on each segment's first and last frame, no propagation.
 
 use super::episode::Episode;
-use super::format::{check_order, DemoError, DemoTrace};
-use super::world::{resolve_with, DomainIndex, FxMap, Reuse};
+use super::format::{check_view_order, DemoError, DemoTrace};
+use super::view::DemoView;
+use super::world::{resolve_view, DomainIndex, FxMap, Reuse};
 use serde::Serialize;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -66,8 +67,13 @@ pub fn annotate_demo(ix: &DomainIndex, demo: &DemoTrace, mode: Mode) -> Result<A
 /// [`annotate_demo`], reusing the previous demo's world when the objects
 /// are the same (one [`Reuse`] per thread).
 pub fn annotate_demo_with(ix: &DomainIndex, demo: &DemoTrace, mode: Mode, reuse: &mut Reuse) -> Result<Annotation, DemoError> {
-    check_order(demo)?;
-    let resolved = resolve_with(ix, demo, reuse)?;
+    annotate_view(ix, &DemoView::of(demo), mode, reuse)
+}
+
+/// [`annotate_demo_with`] on a view (what the CLI reads demos into).
+pub fn annotate_view(ix: &DomainIndex, demo: &DemoView, mode: Mode, reuse: &mut Reuse) -> Result<Annotation, DemoError> {
+    check_view_order(demo)?;
+    let resolved = resolve_view(ix, demo, reuse)?;
     let (mut ep, calls) = Episode::new(ix, resolved);
     let mut raw: Vec<Raw> = Vec::new();
     // atom -> (value, first frame, segment) of an effect label being carried.

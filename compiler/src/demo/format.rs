@@ -3,6 +3,7 @@
 //! located errors. Documented in `docs/demos.md` and
 //! `docs/demo-trace.schema.json`.
 
+use super::view::DemoView;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -68,17 +69,7 @@ impl Segment {
     }
 }
 
-pub(crate) fn call_text(name: &str, args: &[String]) -> String {
-    let mut s = String::with_capacity(name.len() + 2 + args.iter().map(|a| a.len() + 1).sum::<usize>());
-    s.push('(');
-    s.push_str(&name.to_ascii_lowercase());
-    for a in args {
-        s.push(' ');
-        s.push_str(&a.to_ascii_lowercase());
-    }
-    s.push(')');
-    s
-}
+pub(crate) use super::view::call_text;
 
 /// A problem in a demo file: where (a line and column inside the text given
 /// to the parser, when known), which field, what was expected, and a hint.
@@ -166,8 +157,26 @@ fn split_serde_message(msg: &str) -> (String, Option<String>) {
     }
 }
 
+/// Parses one demo into a [`DemoView`] that borrows its names from `text`:
+/// the hand-written reader where it applies, else [`parse_demo`] (the same
+/// demo, or its located error).
+pub fn parse_view(text: &str) -> Result<DemoView<'_>, DemoError> {
+    match super::scan::scan(text) {
+        Some(v) => {
+            check_view_frames(&v)?;
+            Ok(v)
+        }
+        None => parse_demo(text).map(DemoView::from_trace),
+    }
+}
+
 /// Every range lies inside `0..frames` with `start <= end`.
 pub fn check_frames(demo: &DemoTrace) -> Result<(), DemoError> {
+    check_view_frames(&DemoView::of(demo))
+}
+
+/// [`check_frames`] on a view.
+pub fn check_view_frames(demo: &DemoView) -> Result<(), DemoError> {
     if demo.frames == 0 {
         return Err(DemoError::new("frames", "a demo needs at least one frame").expected("a positive number of observations"));
     }
@@ -187,11 +196,11 @@ pub fn check_frames(demo: &DemoTrace) -> Result<(), DemoError> {
     };
     for (i, s) in demo.segments.iter().enumerate() {
         range(&|| format!("segments[{i}]"), s.start, s.end)?;
-        for (j, p) in s.primitives.iter().flatten().enumerate() {
+        for (j, p) in demo.segment_primitives(s).into_iter().flatten().enumerate() {
             range(&|| format!("segments[{i}].primitives[{j}]"), p.start, p.end)?;
         }
     }
-    for (j, p) in demo.primitives.iter().enumerate() {
+    for (j, p) in demo.top_primitives().iter().enumerate() {
         range(&|| format!("primitives[{j}]"), p.start, p.end)?;
     }
     Ok(())
@@ -201,6 +210,11 @@ pub fn check_frames(demo: &DemoTrace) -> Result<(), DemoError> {
 /// where the previous one ends). Verification and annotation need this;
 /// rough segments given to re-segmentation need not satisfy it.
 pub fn check_order(demo: &DemoTrace) -> Result<(), DemoError> {
+    check_view_order(&DemoView::of(demo))
+}
+
+/// [`check_order`] on a view.
+pub fn check_view_order(demo: &DemoView) -> Result<(), DemoError> {
     for (i, w) in demo.segments.windows(2).enumerate() {
         if w[1].start < w[0].end {
             return Err(DemoError::new(format!("segments[{}].start", i + 1), format!("segment {} starts at frame {} before segment {i} ends at frame {}", i + 1, w[1].start, w[0].end))

@@ -5,7 +5,9 @@
 //! functions take texts or parsed values and return values or located
 //! [`DemoError`]s; the CLI walks files, runs demos in parallel and writes.
 //!
-//! Modules: `format` (serde types of a demo trace), `proprio` (the
+//! Modules: `format` (serde types of a demo trace), `view` (a demo over
+//! borrowed names) and `scan` (its fast reader, with the serde path as
+//! the fallback that words the errors), `proprio` (the
 //! proprioception stream), `world` (a demo's objects and interned atoms),
 //! `ground` (grounding to negation normal form, three-valued evaluation),
 //! `episode` (the partial map atom -> value, unrolled segment by segment),
@@ -18,13 +20,16 @@ pub mod format;
 pub mod ground;
 pub mod proprio;
 pub mod resegment;
+mod scan;
 pub mod segment;
 pub mod verify;
+pub mod view;
 pub mod world;
 
-pub use annotate::{annotate_demo, annotate_demo_with, Annotation, Conflict, Label, Mode};
-pub use format::{parse_demo, DemoError, DemoTrace, PrimitiveCall, Segment};
-pub use verify::{verify_demo, verify_demo_with, BehaviorStat, DemoReport, Finding, FindingKind, Tally};
+pub use annotate::{annotate_demo, annotate_demo_with, annotate_view, Annotation, Conflict, Label, Mode};
+pub use format::{parse_demo, parse_view, DemoError, DemoTrace, PrimitiveCall, Segment};
+pub use verify::{verify_demo, verify_demo_with, verify_view, BehaviorStat, DemoReport, Finding, FindingKind, Tally};
+pub use view::DemoView;
 pub use world::{DomainIndex, ObjectSource, Reuse};
 
 #[cfg(test)]

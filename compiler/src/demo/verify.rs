@@ -3,9 +3,10 @@
 //! demo's primitive stream must be runnable by the gripper automaton.
 
 use super::episode::{Check, Episode, Origin};
-use super::format::{check_order, DemoError, DemoTrace, PrimitiveCall};
+use super::format::{check_view_order, DemoError, DemoTrace};
 use super::ground::Tri;
-use super::world::{resolve_with, DomainIndex, ObjectSource, Reuse, World};
+use super::view::{DemoView, PrimitiveView};
+use super::world::{resolve_view, DomainIndex, ObjectSource, Reuse, World};
 use crate::ir::{ActionDef, Term};
 use serde::Serialize;
 
@@ -86,8 +87,13 @@ pub fn verify_demo(ix: &DomainIndex, demo: &DemoTrace, opts: &Options) -> Result
 /// [`verify_demo`], reusing the previous demo's world when the objects are
 /// the same (one [`Reuse`] per thread).
 pub fn verify_demo_with(ix: &DomainIndex, demo: &DemoTrace, opts: &Options, reuse: &mut Reuse) -> Result<DemoReport, DemoError> {
-    check_order(demo)?;
-    let resolved = resolve_with(ix, demo, reuse)?;
+    verify_view(ix, &DemoView::of(demo), opts, reuse)
+}
+
+/// [`verify_demo_with`] on a view (what the CLI reads demos into).
+pub fn verify_view(ix: &DomainIndex, demo: &DemoView, opts: &Options, reuse: &mut Reuse) -> Result<DemoReport, DemoError> {
+    check_view_order(demo)?;
+    let resolved = resolve_view(ix, demo, reuse)?;
     let (mut ep, calls) = Episode::new(ix, resolved);
     let mut findings = Vec::new();
     for (i, call) in calls.iter().enumerate() {
@@ -102,14 +108,14 @@ pub fn verify_demo_with(ix: &DomainIndex, demo: &DemoTrace, opts: &Options, reus
                 let literal = if lit.value { atom.clone() } else { format!("(not {atom})") };
                 let by = match origin {
                     Origin::Init => "the demo's init".to_string(),
-                    Origin::Precondition(s) => format!("a precondition of segment {s} ({})", demo.segments[s as usize].text()),
-                    Origin::Effect(s) => format!("an effect of segment {s} ({})", demo.segments[s as usize].text()),
+                    Origin::Precondition(s) => format!("a precondition of segment {s} ({})", demo.segment_text(&demo.segments[s as usize])),
+                    Origin::Effect(s) => format!("an effect of segment {s} ({})", demo.segment_text(&demo.segments[s as usize])),
                 };
                 findings.push(Finding {
-                    demo: demo.id.clone(),
+                    demo: demo.id.to_string(),
                     segment: index,
                     behavior: behavior(),
-                    message: format!("{} needs {literal}, but {atom} is {found}, set by {by}", seg.text()),
+                    message: format!("{} needs {literal}, but {atom} is {found}, set by {by}", demo.segment_text(seg)),
                     literal,
                     expected: Value::Bool(lit.value),
                     found: Value::Bool(found),
@@ -129,10 +135,10 @@ pub fn verify_demo_with(ix: &DomainIndex, demo: &DemoTrace, opts: &Options, reus
                 c.cond.atoms(&mut atoms);
                 let by = atoms.iter().filter_map(|&a| ep.state.origin(a)).filter_map(|o| o.segment()).filter(|&s| s != index).max();
                 findings.push(Finding {
-                    demo: demo.id.clone(),
+                    demo: demo.id.to_string(),
                     segment: index,
                     behavior: behavior(),
-                    message: format!("{} needs {literal}, which is false here", seg.text()),
+                    message: format!("{} needs {literal}, which is false here", demo.segment_text(seg)),
                     literal,
                     expected: Value::Bool(true),
                     found: Value::Bool(false),
@@ -145,10 +151,10 @@ pub fn verify_demo_with(ix: &DomainIndex, demo: &DemoTrace, opts: &Options, reus
             }
         }
         if opts.primitives {
-            if let Some(prims) = &seg.primitives {
+            if let Some(prims) = demo.segment_primitives(seg) {
                 let action = &ix.domain.actions[call.action.index()];
-                if let Some(f) = check_body(ix, &ep.world, action, &call.args, prims) {
-                    findings.push(Finding { demo: demo.id.clone(), segment: index, behavior: behavior(), frame: seg.start, ..f });
+                if let Some(f) = check_body(ix, &ep.world, action, &call.args, demo, prims) {
+                    findings.push(Finding { demo: demo.id.to_string(), segment: index, behavior: behavior(), frame: seg.start, ..f });
                 }
             }
         }
@@ -165,17 +171,17 @@ pub fn verify_demo_with(ix: &DomainIndex, demo: &DemoTrace, opts: &Options, reus
     }
     let objects = ep.world.source;
     reuse.recycle(ep.into_world());
-    Ok(DemoReport { id: demo.id.clone(), objects, occurrences, findings })
+    Ok(DemoReport { id: demo.id.to_string(), objects, occurrences, findings })
 }
 
-fn steps_text(prims: &[PrimitiveCall]) -> String {
-    let parts: Vec<String> = prims.iter().map(PrimitiveCall::text).collect();
+fn steps_text(demo: &DemoView, prims: &[PrimitiveView]) -> String {
+    let parts: Vec<String> = prims.iter().map(|p| demo.prim_text(p)).collect();
     format!("(then {})", parts.join(" "))
 }
 
 /// The segment's primitives must be the body's, with the arguments it
 /// names (a primitive may leave trailing arguments out).
-fn check_body(ix: &DomainIndex, world: &World, action: &ActionDef, args: &[u32], prims: &[PrimitiveCall]) -> Option<Finding> {
+fn check_body(ix: &DomainIndex, world: &World, action: &ActionDef, args: &[u32], demo: &DemoView, prims: &[PrimitiveView]) -> Option<Finding> {
     let body = action.body.as_ref()?;
     let lib = &ix.domain.primitives;
     // The object a body argument must be, if the body names one.
@@ -188,7 +194,7 @@ fn check_body(ix: &DomainIndex, world: &World, action: &ActionDef, args: &[u32],
     };
     let matches = body.steps.len() == prims.len()
         && body.steps.iter().zip(prims).all(|(step, p)| {
-            ix.domain.name_of(lib.primitives[step.primitive.index()].name).eq_ignore_ascii_case(&p.name) && step.args.iter().zip(&p.args).all(|(t, a)| object(t).is_none_or(|o| o.eq_ignore_ascii_case(a)))
+            ix.domain.name_of(lib.primitives[step.primitive.index()].name).eq_ignore_ascii_case(demo.prim_name(p)) && step.args.iter().zip(demo.prim_args(p)).all(|(t, a)| object(t).is_none_or(|o| o.eq_ignore_ascii_case(a)))
         });
     if matches {
         return None;
@@ -203,7 +209,7 @@ fn check_body(ix: &DomainIndex, world: &World, action: &ActionDef, args: &[u32],
         })
         .collect();
     let expected = format!("(then {})", expected_parts.join(" "));
-    let found = steps_text(prims);
+    let found = steps_text(demo, prims);
     Some(Finding {
         demo: String::new(),
         segment: 0,
@@ -222,28 +228,29 @@ fn check_body(ix: &DomainIndex, world: &World, action: &ActionDef, args: &[u32],
 
 /// Runs the gripper automaton over the demo's primitive stream: the
 /// top-level `primitives` when given, else the segments' in order.
-fn gripper(ix: &DomainIndex, demo: &DemoTrace, findings: &mut Vec<Finding>) {
+fn gripper(ix: &DomainIndex, demo: &DemoView, findings: &mut Vec<Finding>) {
     let lib = &ix.domain.primitives;
     if demo.segments.is_empty() {
         return;
     }
-    let own = demo.segments.iter().enumerate().flat_map(|(i, s)| s.primitives.iter().flatten().map(move |p| (p, Some(i))));
-    let top = demo.primitives.iter().map(|p| (p, None));
-    let stream: Box<dyn Iterator<Item = (&PrimitiveCall, Option<usize>)>> = if demo.primitives.is_empty() { Box::new(own) } else { Box::new(top) };
-    let owner = |p: &PrimitiveCall, seg: Option<usize>| -> usize {
+    let own = demo.segments.iter().enumerate().flat_map(|(i, s)| demo.segment_primitives(s).into_iter().flatten().map(move |p| (p, Some(i))));
+    let top = demo.top_primitives().iter().map(|p| (p, None));
+    let stream: Box<dyn Iterator<Item = (&PrimitiveView, Option<usize>)>> = if demo.top_primitives().is_empty() { Box::new(own) } else { Box::new(top) };
+    let owner = |p: &PrimitiveView, seg: Option<usize>| -> usize {
         seg.or_else(|| demo.segments.iter().position(|s| s.start <= p.start && p.start <= s.end))
             .or_else(|| demo.segments.iter().position(|s| s.start > p.start))
             .unwrap_or(demo.segments.len() - 1)
     };
     let all: u64 = if lib.states.len() >= 64 { u64::MAX } else { (1u64 << lib.states.len()) - 1 };
     let mut current = all;
-    let mut prev: Option<&PrimitiveCall> = None;
+    let mut prev: Option<&PrimitiveView> = None;
     let state_name = |s: usize| ix.domain.name_of(lib.states[s]).to_string();
     for (p, seg) in stream {
-        let Some(def) = ix.primitive(&p.name).map(|i| &lib.primitives[i]) else {
+        let name = demo.prim_name(p);
+        let Some(def) = ix.primitive(name).map(|i| &lib.primitives[i]) else {
             let i = owner(p, seg);
             let names: Vec<&str> = lib.primitives.iter().map(|d| ix.domain.name_of(d.name)).collect();
-            findings.push(gripper_finding(demo, i, p, Value::Text(format!("one of the primitives {}", names.join(", "))), Value::Text(p.name.to_ascii_lowercase()), format!("`{}` is not a contact primitive", p.name)));
+            findings.push(gripper_finding(demo, i, p, Value::Text(format!("one of the primitives {}", names.join(", "))), Value::Text(name.to_ascii_lowercase()), format!("`{name}` is not a contact primitive")));
             current = all;
             prev = Some(p);
             continue;
@@ -253,14 +260,14 @@ fn gripper(ix: &DomainIndex, demo: &DemoTrace, findings: &mut Vec<Finding>) {
             let i = owner(p, seg);
             let needs: Vec<String> = def.from.iter().map(|s| state_name(s.index())).collect();
             let now: Vec<String> = (0..lib.states.len()).filter(|s| current & (1 << s) != 0).map(state_name).collect();
-            let after = prev.map(|q| format!(" after {}", q.text())).unwrap_or_default();
+            let after = prev.map(|q| format!(" after {}", demo.prim_text(q))).unwrap_or_default();
             findings.push(gripper_finding(
                 demo,
                 i,
                 p,
                 Value::Text(format!("gripper {}", needs.join(" or "))),
                 Value::Text(format!("gripper {}{after}", now.join(" or "))),
-                format!("{} cannot come here: it needs the gripper {}, but it is {}{after}", p.text(), needs.join(" or "), now.join(" or ")),
+                format!("{} cannot come here: it needs the gripper {}, but it is {}{after}", demo.prim_text(p), needs.join(" or "), now.join(" or ")),
             ));
         }
         current = 1 << def.to.index();
@@ -268,13 +275,13 @@ fn gripper(ix: &DomainIndex, demo: &DemoTrace, findings: &mut Vec<Finding>) {
     }
 }
 
-fn gripper_finding(demo: &DemoTrace, i: usize, p: &PrimitiveCall, expected: Value, found: Value, message: String) -> Finding {
+fn gripper_finding(demo: &DemoView, i: usize, p: &PrimitiveView, expected: Value, found: Value, message: String) -> Finding {
     let seg = &demo.segments[i];
     Finding {
-        demo: demo.id.clone(),
+        demo: demo.id.to_string(),
         segment: i as u32,
-        behavior: seg.behavior.to_ascii_lowercase(),
-        literal: p.text(),
+        behavior: demo.behavior(seg).to_ascii_lowercase(),
+        literal: demo.prim_text(p),
         expected,
         found,
         set_by_segment: None,

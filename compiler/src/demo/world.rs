@@ -3,6 +3,7 @@
 //! interned to dense ids.
 
 use super::format::{parse_atom_text, DemoError, DemoTrace};
+use super::view::DemoView;
 use crate::ir::{ActionId, Domain, PredId, Problem, TypeId};
 use crate::types::TypeTable;
 use bladec_grammar::suggest::closest;
@@ -175,24 +176,60 @@ pub struct Grounded {
 /// huge object sets).
 const MAX_GROUNDINGS: usize = 1 << 16;
 
-/// What one thread keeps from one demo to the next: the last world (its
-/// objects, atoms and groundings) and its init atoms, reused when the next
-/// demo has the same objects (and init). Results do not depend on it.
+/// Worlds one thread keeps (most recently used last), and init blocks
+/// kept per world: demos generated from a few tasks cycle through a few
+/// object sets and initial states.
+const KEPT_WORLDS: usize = 8;
+const KEPT_INITS: usize = 16;
+
+/// What one thread keeps from one demo to the next: the last few worlds
+/// (their objects, atoms and groundings) and, per world, the last few init
+/// blocks resolved to atoms, reused when a later demo has the same objects
+/// (and init). Results do not depend on it.
 #[derive(Default)]
 pub struct Reuse {
+    kept: Vec<Kept>,
+    /// The entry whose world the current demo borrows (or will add).
+    current: Option<Kept>,
+}
+
+struct Kept {
+    /// `None` while lent to a demo.
     world: Option<World>,
     /// The `objects` the world was built from (`None`: from the problem).
     objects: Option<Vec<(String, String)>>,
-    init_texts: Vec<String>,
-    init: Vec<(u32, bool)>,
+    inits: Vec<KeptInit>,
 }
 
+/// An init block's texts and the `(atom, value)` pairs they resolved to.
+type KeptInit = (Vec<String>, Vec<(u32, bool)>);
+
 impl Reuse {
-    /// Hands a world back after its demo, for the next one.
+    /// Hands a world back after its demo, for the next ones.
     pub fn recycle(&mut self, world: World) {
-        if world.source != ObjectSource::Inferred {
-            self.world = Some(world);
+        let Some(mut entry) = self.current.take() else { return };
+        if world.source == ObjectSource::Inferred {
+            return;
         }
+        entry.world = Some(world);
+        if self.kept.len() >= KEPT_WORLDS {
+            self.kept.remove(0);
+        }
+        self.kept.push(entry);
+    }
+
+    /// Takes out the kept world for these objects, if any.
+    fn take(&mut self, ix: &DomainIndex, demo: &DemoView) -> Option<World> {
+        self.current = None;
+        let i = self.kept.iter().position(|k| match (demo.objects(), &k.objects) {
+            (Some(objects), Some(prev)) => objects.len() == prev.len() && objects.zip(prev).all(|((a, b), (c, d))| a == c && b == d),
+            (None, None) => ix.problem_objects.is_some(),
+            _ => false,
+        })?;
+        let mut entry = self.kept.remove(i);
+        let world = entry.world.take();
+        self.current = Some(entry);
+        world
     }
 }
 
@@ -336,32 +373,27 @@ fn pack(key: &[u32]) -> Option<u128> {
 
 /// Resolves a demo's objects, segments and init atoms against the domain.
 pub fn resolve(ix: &DomainIndex, demo: &DemoTrace) -> Result<Resolved, DemoError> {
-    resolve_with(ix, demo, &mut Reuse::default())
+    resolve_view(ix, &DemoView::of(demo), &mut Reuse::default())
 }
 
-/// [`resolve`], starting from the world of the previous demo when it has
-/// the same objects.
+/// [`resolve`], starting from a kept world when the demo has the same
+/// objects as an earlier one.
 pub fn resolve_with(ix: &DomainIndex, demo: &DemoTrace, reuse: &mut Reuse) -> Result<Resolved, DemoError> {
+    resolve_view(ix, &DemoView::of(demo), reuse)
+}
+
+/// [`resolve_with`] on a view.
+pub fn resolve_view(ix: &DomainIndex, demo: &DemoView, reuse: &mut Reuse) -> Result<Resolved, DemoError> {
     let domain = ix.domain;
-    let same = match (&demo.objects, &reuse.objects, &reuse.world) {
-        (_, _, None) => false,
-        (Some(objects), Some(prev), Some(_)) => objects.len() == prev.len() && objects.iter().zip(prev).all(|((a, b), (c, d))| a == c && b == d),
-        (None, None, Some(w)) => w.source == ObjectSource::Problem && ix.problem_objects.is_some(),
-        _ => false,
-    };
-    let reused = if same { reuse.world.take() } else { None };
+    let reused = reuse.take(ix, demo);
     let fresh = reused.is_none();
-    if fresh {
-        reuse.world = None;
-        reuse.init_texts.clear();
-        reuse.objects = demo.objects.as_ref().map(|o| o.iter().map(|(a, b)| (a.clone(), b.clone())).collect());
-    }
-    let mut world = match (reused, &demo.objects, &ix.problem_objects) {
+    let mut world = match (reused, demo.objects(), &ix.problem_objects) {
         (Some(w), _, _) => w,
         (None, Some(objects), _) => {
             let mut w = World::new(ObjectSource::Demo);
+            let mut owned = Vec::with_capacity(objects.len());
             for (name, ty) in objects {
-                let Some(&t) = ix.type_names.get(ty.as_str()).or_else(|| ix.type_names.get(&ty.to_ascii_lowercase())) else {
+                let Some(&t) = ix.type_names.get(ty).or_else(|| ix.type_names.get(&ty.to_ascii_lowercase())) else {
                     let mut names: Vec<&str> = ix.type_names.keys().map(String::as_str).collect();
                     names.sort_unstable();
                     let mut e = DemoError::new(format!("objects.{name}"), format!("the domain has no type `{ty}`")).expected("a type of the domain");
@@ -371,7 +403,9 @@ pub fn resolve_with(ix: &DomainIndex, demo: &DemoTrace, reuse: &mut Reuse) -> Re
                     return Err(e);
                 };
                 w.add(name, &[t]);
+                owned.push((name.to_string(), ty.to_string()));
             }
+            reuse.current = Some(Kept { world: None, objects: Some(owned), inits: Vec::new() });
             w
         }
         (None, None, Some(objects)) => {
@@ -379,6 +413,7 @@ pub fn resolve_with(ix: &DomainIndex, demo: &DemoTrace, reuse: &mut Reuse) -> Re
             for (name, types) in objects {
                 w.add(name, types);
             }
+            reuse.current = Some(Kept { world: None, objects: None, inits: Vec::new() });
             w
         }
         (None, None, None) => World::new(ObjectSource::Inferred),
@@ -390,17 +425,19 @@ pub fn resolve_with(ix: &DomainIndex, demo: &DemoTrace, reuse: &mut Reuse) -> Re
 
     let mut calls = Vec::with_capacity(demo.segments.len());
     for (i, seg) in demo.segments.iter().enumerate() {
-        let Some(action) = ix.action(&seg.behavior) else { return Err(ix.unknown_action(format!("segments[{i}].behavior"), &seg.behavior)) };
+        let (behavior, seg_args) = (demo.behavior(seg), demo.args(seg));
+        let Some(action) = ix.action(behavior) else { return Err(ix.unknown_action(format!("segments[{i}].behavior"), behavior)) };
         let def = &domain.actions[action.index()];
         let params = def.params();
-        if seg.args.len() != params.len() {
+        if seg_args.len() != params.len() {
             let sig: Vec<String> = params.iter().map(|p| domain.name_of(p.name).to_string()).collect();
-            return Err(DemoError::new(format!("segments[{i}].args"), format!("`{}` takes {} argument{} but {} {} given", ix.action_name(action), params.len(), if params.len() == 1 { "" } else { "s" }, seg.args.len(), if seg.args.len() == 1 { "was" } else { "were" }))
+            return Err(DemoError::new(format!("segments[{i}].args"), format!("`{}` takes {} argument{} but {} {} given", ix.action_name(action), params.len(), if params.len() == 1 { "" } else { "s" }, seg_args.len(), if seg_args.len() == 1 { "was" } else { "were" }))
                 .expected(format!("{} object names", params.len()))
                 .hint(format!("the behavior is declared as `({} {})`", ix.action_name(action), sig.join(" "))));
         }
         let mut args = Vec::with_capacity(params.len());
-        for (k, (name, p)) in seg.args.iter().zip(params).enumerate() {
+        for (k, (name, p)) in seg_args.iter().zip(params).enumerate() {
+            let name: &str = name;
             let field = || format!("segments[{i}].args[{k}]");
             let o = if closed {
                 match world.object(name) {
@@ -419,12 +456,14 @@ pub fn resolve_with(ix: &DomainIndex, demo: &DemoTrace, reuse: &mut Reuse) -> Re
         calls.push(Call { action, args });
     }
 
-    if !fresh && reuse.init_texts == demo.init {
-        return Ok(Resolved { world, calls, init: reuse.init.clone() });
+    let texts = demo.init();
+    let kept = reuse.current.as_ref().and_then(|k| k.inits.iter().find(|(t, _)| t.len() == texts.len() && t.iter().zip(texts).all(|(a, b)| a == b)));
+    if let Some((_, init)) = kept {
+        return Ok(Resolved { world, calls, init: init.clone() });
     }
-    let mut init = Vec::with_capacity(demo.init.len());
+    let mut init = Vec::with_capacity(texts.len());
     let mut key = Vec::new();
-    for (i, text) in demo.init.iter().enumerate() {
+    for (i, text) in texts.iter().enumerate() {
         let field = || format!("init[{i}]");
         let atom = parse_atom_text(text).map_err(|m| DemoError::new(field(), m).expected("an atom such as \"(is-on red-block table)\""))?;
         let Some(pred) = ix.predicate(atom.predicate) else { return Err(ix.unknown_predicate(field(), atom.predicate)) };
@@ -448,9 +487,11 @@ pub fn resolve_with(ix: &DomainIndex, demo: &DemoTrace, reuse: &mut Reuse) -> Re
         let a = world.atom(&key);
         init.push((a, atom.positive));
     }
-    if closed {
-        reuse.init_texts.clone_from(&demo.init);
-        reuse.init.clone_from(&init);
+    if let Some(k) = reuse.current.as_mut() {
+        if k.inits.len() >= KEPT_INITS {
+            k.inits.remove(0);
+        }
+        k.inits.push((texts.iter().map(|t| t.to_string()).collect(), init.clone()));
     }
     Ok(Resolved { world, calls, init })
 }
