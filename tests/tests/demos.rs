@@ -278,9 +278,63 @@ fn annotate_writes_jsonl_csv_and_per_frame_rows() {
     // The baseline labels fewer frames.
     let base = bladec(&["annotate", DOMAIN, &demos, "--first-last-only", "--per-frame"]);
     assert!(base.stdout.lines().count() < per.stdout.lines().count());
-    // Parquet is refused clearly.
-    let pq = bladec(&["annotate", DOMAIN, &demos, "-o", dir.join("l.parquet").to_str().unwrap_or("")]);
+    // Parquet needs a file to write.
+    let pq = bladec(&["annotate", DOMAIN, &demos, "--format", "parquet"]);
     assert_eq!(pq.code, 2);
+    assert!(pq.stderr.contains("-o labels.parquet"), "{}", pq.stderr);
+}
+
+/// The rows of a Parquet label file, as the JSONL rows would be.
+fn parquet_rows(path: &Path) -> Vec<Value> {
+    use parquet::file::reader::{FileReader, SerializedFileReader};
+    use parquet::record::RowAccessor;
+    let reader = SerializedFileReader::new(std::fs::File::open(path).expect("written")).expect("a Parquet file");
+    let fields: Vec<String> = reader.metadata().file_metadata().schema_descr().columns().iter().map(|c| c.name().to_string()).collect();
+    assert_eq!(fields, ["demo", "atom", "value", "start", "end"]);
+    reader
+        .get_row_iter(None)
+        .expect("rows")
+        .map(|r| {
+            let r = r.expect("a row");
+            serde_json::json!({"demo": r.get_string(0).expect("demo"), "atom": r.get_string(1).expect("atom"), "value": r.get_bool(2).expect("value"), "start": r.get_long(3).expect("start"), "end": r.get_long(4).expect("end")})
+        })
+        .collect()
+}
+
+#[test]
+fn annotate_writes_the_same_rows_as_parquet() {
+    let dir = scratch_dir("annotate-parquet");
+    for extra in [&[][..], &["--per-frame"], &["--first-last-only"]] {
+        let run = |out: &Path| {
+            let mut args = vec!["annotate", DOMAIN, DEMOS, "-o", out.to_str().unwrap_or("")];
+            args.extend_from_slice(extra);
+            let r = bladec(&args);
+            assert_eq!(r.code, 0, "{}", r.stderr);
+            r.stderr.lines().last().unwrap_or("").to_string()
+        };
+        let (jsonl, pq) = (dir.join("labels.jsonl"), dir.join("labels.parquet"));
+        let said = run(&jsonl);
+        let text = std::fs::read_to_string(&jsonl).expect("written");
+        let rows: Vec<Value> = text.lines().map(|l| serde_json::from_str(l).expect("JSON row")).collect();
+        assert!(rows.len() > 1000, "{extra:?}: {} rows", rows.len());
+        assert_eq!(run(&pq), said.replace("labels.jsonl", "labels.parquet"), "the same summary");
+        assert_eq!(parquet_rows(&pq), rows, "{extra:?}");
+    }
+    // `--format parquet` wins over the extension.
+    let odd = dir.join("labels.bin");
+    assert_eq!(bladec(&["annotate", DOMAIN, DEMOS, "--format", "parquet", "-o", odd.to_str().unwrap_or("")]).code, 0);
+    assert!(!parquet_rows(&odd).is_empty());
+}
+
+#[test]
+fn a_malformed_demo_leaves_no_parquet_file() {
+    let dir = scratch_dir("annotate-parquet-bad");
+    let demos = write(&dir, "d.jsonl", &format!("{FOUR}\n{{\"id\": \"x\"\n"));
+    let out = dir.join("labels.parquet");
+    let r = bladec(&["annotate", DOMAIN, &demos, "-o", out.to_str().unwrap_or("")]);
+    assert_eq!(r.code, 1);
+    assert!(!out.exists(), "no partial output");
+    assert_eq!(std::fs::read_dir(&dir).expect("dir").count(), 1, "no temporary left behind");
 }
 
 #[test]

@@ -1,4 +1,4 @@
-//! `bladec annotate DOMAIN DEMOS... [-o labels.jsonl|.csv] [--per-frame]
+//! `bladec annotate DOMAIN DEMOS... [-o labels.jsonl|.csv|.parquet] [--per-frame]
 //! [--first-last-only]`: predicate annotation (Algorithm 2), in parallel
 //! batches, written in input order through an atomic streaming writer.
 //! Conflicting labels are reported on standard error and left out.
@@ -7,6 +7,7 @@
 //! domain errors; 2 an unreadable or unwritable file.
 
 use super::demos::{self, Bad, Batch};
+use super::label_parquet::LabelWriter;
 use crate::atomic::AtomicFile;
 use super::{EXIT_ERRORS, EXIT_OK, EXIT_USAGE};
 use crate::Io;
@@ -21,6 +22,8 @@ pub enum LabelFormat {
     Jsonl,
     /// A header `demo,atom,value,start,end`, then one row per label.
     Csv,
+    /// A Parquet file with those columns (needs `-o`), a row group per batch.
+    Parquet,
 }
 
 pub struct AnnotateOptions {
@@ -44,17 +47,18 @@ pub fn run(o: &AnnotateOptions, io: &mut Io) -> u8 {
         (None, Some(p)) => match p.extension().and_then(|x| x.to_str()) {
             Some("csv") => LabelFormat::Csv,
             Some("jsonl") | Some("json") | None => LabelFormat::Jsonl,
-            Some("parquet") => {
-                let _ = writeln!(io.err, "error: Parquet output is not built into this bladec; write `-o labels.jsonl` or `-o labels.csv`");
-                return EXIT_USAGE;
-            }
+            Some("parquet") => LabelFormat::Parquet,
             Some(other) => {
-                let _ = writeln!(io.err, "error: cannot tell the label format from `.{other}`; use `--format jsonl` or `--format csv`");
+                let _ = writeln!(io.err, "error: cannot tell the label format from `.{other}`; use `--format jsonl`, `--format csv` or `--format parquet`");
                 return EXIT_USAGE;
             }
         },
         (None, None) => LabelFormat::Jsonl,
     };
+    if format == LabelFormat::Parquet && o.out.is_none() {
+        let _ = writeln!(io.err, "error: Parquet output is a binary file: give it a name with `-o labels.parquet`");
+        return EXIT_USAGE;
+    }
     let loaded = match demos::load(&o.domain, o.problem.as_deref(), io) {
         Ok(l) => l,
         Err(code) => return code,
@@ -75,6 +79,15 @@ pub fn run(o: &AnnotateOptions, io: &mut Io) -> u8 {
         },
         None => None,
     };
+    let mut parquet = None;
+    if format == LabelFormat::Parquet {
+        if let (Some(f), Some(p)) = (file.take(), &o.out) {
+            match LabelWriter::new(f) {
+                Ok(w) => parquet = Some(w),
+                Err(e) => return cannot_write(p, &e, io),
+            }
+        }
+    }
     let mut buf: Vec<u8> = Vec::with_capacity(1 << 20);
     if format == LabelFormat::Csv {
         buf.extend_from_slice(b"demo,atom,value,start,end\n");
@@ -90,7 +103,8 @@ pub fn run(o: &AnnotateOptions, io: &mut Io) -> u8 {
                 parse_view(it.text).and_then(|d| {
                     let ann = annotate_view(&ix, &d, mode, reuse)?;
                     let mut text = Vec::new();
-                    let n = write_rows(&mut text, &d.id, &ann, format, per_frame);
+                    // Parquet columns are filled in order below; text is rendered here, in parallel.
+                    let n = if format == LabelFormat::Parquet { 0 } else { write_rows(&mut text, &d.id, &ann, format, per_frame) };
                     Ok((d.id.to_string(), ann, text, n))
                 })
             })
@@ -108,6 +122,18 @@ pub fn run(o: &AnnotateOptions, io: &mut Io) -> u8 {
                         conflicts += 1;
                     }
                     buf.extend_from_slice(&text);
+                    if let Some(w) = parquet.as_mut() {
+                        let demo = LabelWriter::<AtomicFile>::demo_value(&id);
+                        let mut failed = None;
+                        rows += for_each_row(&ann, per_frame, |atom, value, start, end| {
+                            if failed.is_none() {
+                                failed = w.row(&demo, atom, value, start, end).err();
+                            }
+                        });
+                        if let (Some(e), Some(p)) = (failed, &o.out) {
+                            return Err(cannot_write(p, &e, io));
+                        }
+                    }
                 }
                 Err(e) => {
                     let bad = Bad::new(item, e);
@@ -121,6 +147,9 @@ pub fn run(o: &AnnotateOptions, io: &mut Io) -> u8 {
             }
         }
         flush(&mut buf, file.as_mut(), io)?;
+        if let (Some(w), Some(p)) = (parquet.as_mut(), &o.out) {
+            w.flush().map_err(|e| cannot_write(p, &e, io))?;
+        }
         progress.advance(batch.len() as u64, batch.bytes());
         Ok(())
     });
@@ -130,6 +159,12 @@ pub fn run(o: &AnnotateOptions, io: &mut Io) -> u8 {
     }
     if let Err(code) = flush(&mut buf, file.as_mut(), io) {
         return code;
+    }
+    if let (Some(w), Some(p)) = (parquet, &o.out) {
+        match w.finish() {
+            Ok(f) => file = Some(f),
+            Err(e) => return cannot_write(p, &e, io),
+        }
     }
     if let (Some(f), Some(p)) = (file, &o.out) {
         if let Err(e) = f.commit() {
@@ -153,6 +188,11 @@ pub fn run(o: &AnnotateOptions, io: &mut Io) -> u8 {
     EXIT_OK
 }
 
+fn cannot_write(path: &std::path::Path, e: &dyn std::fmt::Display, io: &mut Io) -> u8 {
+    let _ = writeln!(io.err, "error: cannot write `{}`: {e}", path.display());
+    EXIT_USAGE
+}
+
 fn flush(buf: &mut Vec<u8>, file: Option<&mut AtomicFile>, io: &mut Io) -> Result<(), u8> {
     let r = match file {
         Some(f) => f.write_all(buf),
@@ -165,59 +205,62 @@ fn flush(buf: &mut Vec<u8>, file: Option<&mut AtomicFile>, io: &mut Io) -> Resul
     })
 }
 
-/// Appends the demo's label rows; returns how many.
-fn write_rows(out: &mut Vec<u8>, demo: &str, ann: &Annotation, format: LabelFormat, per_frame: bool) -> u64 {
-    let demo_field = match format {
-        LabelFormat::Jsonl => serde_json::to_string(demo).unwrap_or_default(),
-        LabelFormat::Csv => csv_field(demo),
-    };
+/// Calls `row(atom, value, start, end)` for each output row of the demo:
+/// its labels as ranges, or frame by frame (atoms in order within a frame)
+/// with `per_frame`. Returns how many.
+fn for_each_row(ann: &Annotation, per_frame: bool, mut row: impl FnMut(&str, bool, u32, u32)) -> u64 {
     let mut n = 0;
-    let mut digits = Digits([0; 10]);
-    let mut row = |atom: &str, value: bool, start: u32, end: u32| {
-        n += 1;
-        // Built by hand: `write!` per row dominated annotation time.
-        let v: &[u8] = if value { b"true" } else { b"false" };
-        match format {
-            LabelFormat::Jsonl => {
-                out.extend_from_slice(b"{\"demo\":");
-                out.extend_from_slice(demo_field.as_bytes());
-                out.extend_from_slice(b",\"atom\":");
-                out.extend_from_slice(json_str(atom).as_bytes());
-                out.extend_from_slice(b",\"value\":");
-                out.extend_from_slice(v);
-                out.extend_from_slice(b",\"start\":");
-                out.extend_from_slice(digits.of(start));
-                out.extend_from_slice(b",\"end\":");
-                out.extend_from_slice(digits.of(end));
-                out.extend_from_slice(b"}\n");
-            }
-            LabelFormat::Csv => {
-                out.extend_from_slice(demo_field.as_bytes());
-                out.push(b',');
-                out.extend_from_slice(csv_field(atom).as_bytes());
-                out.push(b',');
-                out.extend_from_slice(v);
-                out.push(b',');
-                out.extend_from_slice(digits.of(start));
-                out.push(b',');
-                out.extend_from_slice(digits.of(end));
-                out.push(b'\n');
-            }
-        }
-    };
     if per_frame {
-        // Frame by frame, atoms in order within a frame.
         let mut frames: Vec<(u32, &str, bool)> = ann.labels.iter().flat_map(|l| (l.start..=l.end).map(move |f| (f, l.atom.as_str(), l.value))).collect();
         frames.sort_unstable();
         for (f, atom, value) in frames {
             row(atom, value, f, f);
+            n += 1;
         }
     } else {
         for l in &ann.labels {
             row(&l.atom, l.value, l.start, l.end);
+            n += 1;
         }
     }
     n
+}
+
+/// Appends the demo's label rows as JSONL or CSV text; returns how many.
+fn write_rows(out: &mut Vec<u8>, demo: &str, ann: &Annotation, format: LabelFormat, per_frame: bool) -> u64 {
+    let demo_field = match format {
+        LabelFormat::Csv => csv_field(demo),
+        _ => serde_json::to_string(demo).unwrap_or_default(),
+    };
+    let mut digits = Digits([0; 10]);
+    for_each_row(ann, per_frame, |atom, value, start, end| {
+        // Built by hand: `write!` per row dominated annotation time.
+        let v: &[u8] = if value { b"true" } else { b"false" };
+        if format == LabelFormat::Csv {
+            out.extend_from_slice(demo_field.as_bytes());
+            out.push(b',');
+            out.extend_from_slice(csv_field(atom).as_bytes());
+            out.push(b',');
+            out.extend_from_slice(v);
+            out.push(b',');
+            out.extend_from_slice(digits.of(start));
+            out.push(b',');
+            out.extend_from_slice(digits.of(end));
+            out.push(b'\n');
+        } else {
+            out.extend_from_slice(b"{\"demo\":");
+            out.extend_from_slice(demo_field.as_bytes());
+            out.extend_from_slice(b",\"atom\":");
+            out.extend_from_slice(json_str(atom).as_bytes());
+            out.extend_from_slice(b",\"value\":");
+            out.extend_from_slice(v);
+            out.extend_from_slice(b",\"start\":");
+            out.extend_from_slice(digits.of(start));
+            out.extend_from_slice(b",\"end\":");
+            out.extend_from_slice(digits.of(end));
+            out.extend_from_slice(b"}\n");
+        }
+    })
 }
 
 /// Decimal digits of a frame number, without allocating.

@@ -7,6 +7,7 @@ pub mod eval;
 pub mod explain;
 pub mod fmt;
 pub mod graph;
+pub mod label_parquet;
 pub mod load;
 pub mod plan;
 pub mod progress;
