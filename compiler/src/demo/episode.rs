@@ -114,6 +114,19 @@ pub struct Step {
     pub effects: Vec<(u32, Option<bool>)>,
 }
 
+/// Sets flag `slot` of `atom` in an effect outcome (atoms in order of
+/// their first update).
+fn record(outcome: &mut Vec<(u32, [bool; 4])>, atom: u32, slot: usize) {
+    match outcome.iter_mut().find(|(a, _)| *a == atom) {
+        Some((_, flags)) => flags[slot] = true,
+        None => {
+            let mut flags = [false; 4];
+            flags[slot] = true;
+            outcome.push((atom, flags));
+        }
+    }
+}
+
 /// A demo being unrolled.
 pub struct Episode<'a, 'd> {
     pub ix: &'a DomainIndex<'d>,
@@ -183,6 +196,13 @@ impl<'a, 'd> Episode<'a, 'd> {
         let mut grounded = Grounded::default();
         g.preconditions(&mut self.world, &mut grounded.conds);
         g.effects(&mut self.world, &mut grounded.updates);
+        if grounded.updates.iter().all(|u| u.condition.is_none()) {
+            let mut outcome = Vec::new();
+            for u in &grounded.updates {
+                record(&mut outcome, u.atom, if u.value { 0 } else { 2 });
+            }
+            grounded.unconditional = Some(outcome);
+        }
         let key = std::mem::take(&mut self.key);
         let i = self.world.store_grounding(&key, grounded);
         self.key = key;
@@ -193,7 +213,11 @@ impl<'a, 'd> Episode<'a, 'd> {
         // Per atom: (surely added, maybe added, surely deleted, maybe deleted).
         let mut outcome = std::mem::take(&mut self.outcome);
         outcome.clear();
-        for u in &self.world.groundings[grounding].updates {
+        let grounded = &self.world.groundings[grounding];
+        if let Some(fixed) = &grounded.unconditional {
+            outcome.extend_from_slice(fixed);
+        }
+        for u in grounded.updates.iter().filter(|_| grounded.unconditional.is_none()) {
             let sure = match &u.condition {
                 None => true,
                 Some(c) => match c.eval(&self.state) {
@@ -203,14 +227,7 @@ impl<'a, 'd> Episode<'a, 'd> {
                 },
             };
             let slot = if u.value { if sure { 0 } else { 1 } } else if sure { 2 } else { 3 };
-            match outcome.iter_mut().find(|(a, _)| *a == u.atom) {
-                Some((_, flags)) => flags[slot] = true,
-                None => {
-                    let mut flags = [false; 4];
-                    flags[slot] = true;
-                    outcome.push((u.atom, flags));
-                }
-            }
+            record(&mut outcome, u.atom, slot);
         }
         for &(atom, [add, maybe_add, del, maybe_del]) in &outcome {
             let current = self.state.value(atom);

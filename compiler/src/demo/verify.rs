@@ -174,6 +174,11 @@ pub fn verify_view(ix: &DomainIndex, demo: &DemoView, opts: &Options, reuse: &mu
     Ok(DemoReport { id: demo.id.to_string(), objects, occurrences, findings })
 }
 
+/// Names are case-insensitive; most are written as declared.
+fn same_name(a: &str, b: &str) -> bool {
+    a == b || a.eq_ignore_ascii_case(b)
+}
+
 fn steps_text(demo: &DemoView, prims: &[PrimitiveView]) -> String {
     let parts: Vec<String> = prims.iter().map(|p| demo.prim_text(p)).collect();
     format!("(then {})", parts.join(" "))
@@ -194,7 +199,7 @@ fn check_body(ix: &DomainIndex, world: &World, action: &ActionDef, args: &[u32],
     };
     let matches = body.steps.len() == prims.len()
         && body.steps.iter().zip(prims).all(|(step, p)| {
-            ix.domain.name_of(lib.primitives[step.primitive.index()].name).eq_ignore_ascii_case(demo.prim_name(p)) && step.args.iter().zip(demo.prim_args(p)).all(|(t, a)| object(t).is_none_or(|o| o.eq_ignore_ascii_case(a)))
+            same_name(ix.domain.name_of(lib.primitives[step.primitive.index()].name), demo.prim_name(p)) && step.args.iter().zip(demo.prim_args(p)).all(|(t, a)| object(t).is_none_or(|o| same_name(o, a)))
         });
     if matches {
         return None;

@@ -20,7 +20,14 @@ impl Hasher for FxHasher {
         self.0
     }
     fn write(&mut self, bytes: &[u8]) {
-        for &b in bytes {
+        // Eight bytes a step: names are hashed on every lookup.
+        let mut chunks = bytes.chunks_exact(8);
+        for c in &mut chunks {
+            let mut w = [0u8; 8];
+            w.copy_from_slice(c);
+            self.write_u64(u64::from_le_bytes(w));
+        }
+        for &b in chunks.remainder() {
             self.write_u64(b as u64);
         }
     }
@@ -170,6 +177,10 @@ pub struct World {
 pub struct Grounded {
     pub conds: Vec<(u32, super::ground::Cond)>,
     pub updates: Vec<super::ground::Update>,
+    /// When no update has a condition: per atom, in order of first
+    /// update, (added, maybe added, deleted, maybe deleted), which then
+    /// does not depend on the state.
+    pub unconditional: Option<Vec<(u32, [bool; 4])>>,
 }
 
 /// Groundings kept per world before the cache is emptied (bounds memory on
