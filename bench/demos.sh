@@ -33,7 +33,7 @@ run() {
   awk -v l="$label" -v n="$n" -v s="$secs" -v c="$cpu" -v r="$rss" -v mb="$mb" 'BEGIN {printf "| %s | %d | %d | %.2f | %.0f | %.2f | %.0f | %s |\n", l, n, mb, s, n/s, c, n/c, r}'
 }
 
-echo "## bladec demos ($(nproc) cores, $K segments per demo; load average before: $(cut -d' ' -f1 /proc/loadavg))"
+echo "## bladec demos ($(nproc) cores, $K segments per demo; load average before: $(cut -d' ' -f1 /proc/loadavg), after: see below)"
 echo
 echo "| command | demos | input MiB | wall s | demos/s | CPU s | demos per CPU-s | peak RSS MiB |"
 echo "|---|---:|---:|---:|---:|---:|---:|---:|"
@@ -42,7 +42,10 @@ run "verify (N/10)" $((N / 10)) "$tmp/small.jsonl" ./target/release/bladec verif
 run "annotate -o labels.jsonl" "$N" "$tmp/big.jsonl" ./target/release/bladec annotate $DOMAIN "$tmp/big.jsonl" -o "$tmp/labels.jsonl"
 rows=$(wc -l < "$tmp/labels.jsonl")
 run "annotate (N/10)" $((N / 10)) "$tmp/small.jsonl" ./target/release/bladec annotate $DOMAIN "$tmp/small.jsonl" -o "$tmp/labels-small.jsonl"
+run "annotate -o labels.parquet" "$N" "$tmp/big.jsonl" ./target/release/bladec annotate $DOMAIN "$tmp/big.jsonl" -o "$tmp/labels.parquet"
+pq_mb=$(awk -v b="$(stat -c %s "$tmp/labels.parquet")" 'BEGIN {printf "%.0f", b/1048576}')
 run "annotate --first-last-only" "$N" "$tmp/big.jsonl" ./target/release/bladec annotate $DOMAIN "$tmp/big.jsonl" --first-last-only -o "$tmp/labels-fl.jsonl"
 rows_fl=$(wc -l < "$tmp/labels-fl.jsonl")
 echo
-echo "Label rows written: $rows with propagation, $rows_fl first/last only ($(awk -v b="$(stat -c %s "$tmp/labels.jsonl")" 'BEGIN {printf "%.0f", b/1048576}') MiB of JSONL)."
+echo "Label rows written: $rows with propagation, $rows_fl first/last only ($(awk -v b="$(stat -c %s "$tmp/labels.jsonl")" 'BEGIN {printf "%.0f", b/1048576}') MiB of JSONL, $pq_mb MiB of Parquet)."
+echo "Load average after: $(cut -d' ' -f1-3 /proc/loadavg)."

@@ -77,6 +77,16 @@ codes! {
     PrimitiveArity = "E0202", Error, "a contact primitive given more arguments than it takes";
     IllegalBodyShape = "E0203", Error, "a body that matches none of the legal body shapes";
     GripperViolation = "E0204", Error, "a body the gripper automaton cannot execute";
+    // Demonstration files (`bladec verify`, `annotate`, `segment`; docs/demos.md).
+    DemoMalformed = "E0300", Error, "a demonstration file bladec cannot use (the message says why)";
+    DemoSyntax = "E0301", Error, "a demo that is not valid JSON (in JSONL, each line must be one complete object)";
+    DemoField = "E0302", Error, "a demo field that is missing, given twice, or of the wrong type";
+    DemoFrames = "E0303", Error, "a frame range that is reversed or lies past the demo's last frame";
+    DemoOrder = "E0304", Error, "segments out of time order (they may share only a boundary frame)";
+    DemoBehavior = "E0305", Error, "a segment whose behavior the domain lacks, or with the wrong number of arguments";
+    DemoObject = "E0306", Error, "a demo object that is unknown, of the wrong type for its parameter, or of a type the domain lacks";
+    DemoAtom = "E0307", Error, "an `init` atom that is malformed, over an unknown predicate, or with the wrong number of arguments";
+    DemoStream = "E0308", Error, "a proprioception stream row that cannot be read (CSV or JSONL `t, gripper_width, contact`)";
     // Warnings.
     UnusedParameter = "W0001", Warning, "a parameter that nothing uses";
     UnusedPredicate = "W0002", Warning, "a predicate that no behavior, derived predicate or problem uses";

@@ -217,7 +217,7 @@ fn malformed_demos_are_located_and_skipped_only_with_keep_going() {
     let jsonl = write(&dir, "set.jsonl", &format!("{good}\n\n{bad_type}\n{bad_name}\n"));
     let r = bladec(&["verify", DOMAIN, &jsonl]);
     assert_eq!(r.code, 1);
-    assert!(r.stderr.contains(&format!("error: {jsonl}:3: field `segments[0].start`: invalid type: string \"0\" (expected u32)")), "{}", r.stderr);
+    assert!(r.stderr.contains(&format!("error[E0302]: {jsonl}:3: field `segments[0].start`: invalid type: string \"0\" (expected u32)")), "{}", r.stderr);
     assert!(!r.stdout.contains("Verified"), "no report after a malformed demo");
     let (code, v) = json(&["verify", DOMAIN, &jsonl, "--keep-going", "--format", "json"]);
     assert_eq!(code, 0);
@@ -226,12 +226,17 @@ fn malformed_demos_are_located_and_skipped_only_with_keep_going() {
     assert_eq!(skipped.len(), 2);
     assert_eq!((skipped[1]["line"].as_u64(), skipped[1]["field"].as_str()), (Some(4), Some("segments[0].behavior")));
     assert_eq!(skipped[1]["hint"], "did you mean `turn-on-led`?");
+    assert_eq!((skipped[0]["code"].as_str(), skipped[1]["code"].as_str()), (Some("E0302"), Some("E0305")));
+    // The codes are explained.
+    let explained = bladec(&["explain", "E0305"]);
+    assert_eq!(explained.code, 0);
+    assert!(explained.stdout.contains("a segment whose behavior the domain lacks") && explained.stdout.contains("docs/demos.md"), "{}", explained.stdout);
     let r = bladec(&["verify", DOMAIN, &jsonl, "--keep-going"]);
     snapshot("demos-verify-keep-going", r.stderr.replace(&jsonl, "set.jsonl"));
     // Unknown objects when the demo lists them, and arity.
     let e = write(&dir, "obj.json", r#"{"id":"o","frames":5,"objects":{"led":"item"},"segments":[{"behavior":"turn-on-lightbulb","args":["lightbulb"],"start":0,"end":4}]}"#);
     let r = bladec(&["verify", DOMAIN, &e]);
-    assert!(r.stderr.contains("field `segments[0].args[0]`: `lightbulb` is not an object of this demo"), "{}", r.stderr);
+    assert!(r.stderr.contains("error[E0306]:") && r.stderr.contains("field `segments[0].args[0]`: `lightbulb` is not an object of this demo"), "{}", r.stderr);
     let e = write(&dir, "arity.json", r#"{"id":"a","frames":5,"segments":[{"behavior":"turn-on-led","args":[],"start":0,"end":4}]}"#);
     let r = bladec(&["verify", DOMAIN, &e]);
     assert!(r.stderr.contains("`turn-on-led` takes 1 argument but 0 were given"), "{}", r.stderr);
@@ -381,7 +386,7 @@ fn segment_a_stream_then_resegment_a_rough_demo() {
     let bad = write(&dir, "bad.csv", "t,gripper_width,contact\n0,0.08,\n1,oops,\n");
     let r = bladec(&["segment", &bad]);
     assert_eq!(r.code, 1);
-    assert!(r.stderr.contains(&format!("error: {bad}:3: field `gripper_width`: `oops` is not a width")), "{}", r.stderr);
+    assert!(r.stderr.contains(&format!("error[E0308]: {bad}:3: field `gripper_width`: `oops` is not a width")), "{}", r.stderr);
 }
 
 #[test]

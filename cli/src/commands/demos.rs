@@ -102,7 +102,7 @@ impl Bad {
             Some(l) => format!("{}:{l}", self.file),
             None => self.file.clone(),
         };
-        let _ = writeln!(io.err, "error: {at}: {}", self.error);
+        let _ = writeln!(io.err, "error[{}]: {at}: {}", self.error.code, self.error);
         if let Some(h) = &self.error.hint {
             let _ = writeln!(io.err, "  = help: {h}");
         }

@@ -19,7 +19,9 @@ pub fn run(code: Option<&str>, io: &mut Io) -> u8 {
                     bladec_grammar::Severity::Warning => "warning",
                 };
                 let _ = writeln!(io.out, "{} ({sev}): {}", c.as_str(), c.title());
-                let _ = writeln!(io.out, "See docs/language.md for the rules behind it.");
+                // Demo-file codes are about the formats of docs/demos.md.
+                let doc = if c.as_str().starts_with("E03") { "docs/demos.md" } else { "docs/language.md" };
+                let _ = writeln!(io.out, "See {doc} for the rules behind it.");
                 EXIT_OK
             }
             None => {

@@ -4,6 +4,7 @@
 //! `docs/demo-trace.schema.json`.
 
 use super::view::DemoView;
+use bladec_grammar::Code;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -76,6 +77,9 @@ pub(crate) use super::view::call_text;
 /// The caller adds the file name and, for JSONL, the line offset.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize)]
 pub struct DemoError {
+    /// The class of problem (E0300-E0349; `bladec explain` explains it).
+    #[serde(serialize_with = "code_text")]
+    pub code: Code,
     /// A path into the document such as `segments[2].start`; empty when the
     /// text is not JSON at all.
     pub field: String,
@@ -89,7 +93,12 @@ pub struct DemoError {
 
 impl DemoError {
     pub fn new(field: impl Into<String>, message: impl Into<String>) -> Self {
-        DemoError { field: field.into(), message: message.into(), expected: None, hint: None, line: None, column: None }
+        DemoError { code: Code::DemoMalformed, field: field.into(), message: message.into(), expected: None, hint: None, line: None, column: None }
+    }
+
+    pub fn code(mut self, code: Code) -> Self {
+        self.code = code;
+        self
     }
 
     pub fn expected(mut self, e: impl Into<String>) -> Self {
@@ -101,6 +110,10 @@ impl DemoError {
         self.hint = Some(h.into());
         self
     }
+}
+
+fn code_text<S: serde::Serializer>(code: &Code, s: S) -> Result<S::Ok, S::Error> {
+    s.serialize_str(code.as_str())
 }
 
 impl std::fmt::Display for DemoError {
@@ -129,7 +142,8 @@ pub fn parse_demo(text: &str) -> Result<DemoTrace, DemoError> {
         let inner = e.into_inner();
         let field = if path == "." { String::new() } else { path };
         let (message, expected) = split_serde_message(&inner.to_string());
-        let mut err = DemoError::new(field, message);
+        let syntax = inner.is_eof() || inner.is_syntax();
+        let mut err = DemoError::new(field, message).code(if syntax { Code::DemoSyntax } else { Code::DemoField });
         err.expected = expected;
         err.line = Some(inner.line() as u32);
         err.column = Some(inner.column() as u32);
@@ -178,7 +192,7 @@ pub fn check_frames(demo: &DemoTrace) -> Result<(), DemoError> {
 /// [`check_frames`] on a view.
 pub fn check_view_frames(demo: &DemoView) -> Result<(), DemoError> {
     if demo.frames == 0 {
-        return Err(DemoError::new("frames", "a demo needs at least one frame").expected("a positive number of observations"));
+        return Err(DemoError::new("frames", "a demo needs at least one frame").expected("a positive number of observations").code(Code::DemoFrames));
     }
     let last = demo.frames - 1;
     let range = |field: &dyn Fn() -> String, start: u32, end: u32| -> Result<(), DemoError> {
@@ -187,10 +201,10 @@ pub fn check_view_frames(demo: &DemoView) -> Result<(), DemoError> {
         }
         let field = field();
         if start > end {
-            return Err(DemoError::new(field, format!("the range {start}..={end} is reversed")).expected("start <= end").hint("a segment covers frames start..=end, both inclusive"));
+            return Err(DemoError::new(field, format!("the range {start}..={end} is reversed")).expected("start <= end").hint("a segment covers frames start..=end, both inclusive").code(Code::DemoFrames));
         }
         if end > last {
-            return Err(DemoError::new(field, format!("frame {end} is past the last frame {last}")).expected(format!("frames in 0..={last}")).hint(format!("the demo has `\"frames\": {}`; frames are numbered from 0", demo.frames)));
+            return Err(DemoError::new(field, format!("frame {end} is past the last frame {last}")).expected(format!("frames in 0..={last}")).hint(format!("the demo has `\"frames\": {}`; frames are numbered from 0", demo.frames)).code(Code::DemoFrames));
         }
         Ok(())
     };
@@ -219,7 +233,8 @@ pub fn check_view_order(demo: &DemoView) -> Result<(), DemoError> {
         if w[1].start < w[0].end {
             return Err(DemoError::new(format!("segments[{}].start", i + 1), format!("segment {} starts at frame {} before segment {i} ends at frame {}", i + 1, w[1].start, w[0].end))
                 .expected(format!("a start frame >= {}", w[0].end))
-                .hint("segments must be in time order and may share only their boundary frame; re-segment rough annotations with `bladec segment --domain`"));
+                .hint("segments must be in time order and may share only their boundary frame; re-segment rough annotations with `bladec segment --domain`")
+                .code(Code::DemoOrder));
         }
     }
     Ok(())

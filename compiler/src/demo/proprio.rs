@@ -20,8 +20,10 @@ fn null_as_empty<'de, D: serde::Deserializer<'de>>(d: D) -> Result<String, D::Er
     Ok(Option::<String>::deserialize(d)?.unwrap_or_default())
 }
 
+/// Every stream error has a line, and the stream's code.
 fn at_line(mut e: DemoError, line: usize) -> DemoError {
     e.line = Some(line as u32);
+    e.code = bladec_grammar::Code::DemoStream;
     e
 }
 

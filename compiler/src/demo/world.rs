@@ -7,6 +7,7 @@ use super::view::DemoView;
 use crate::ir::{ActionId, Domain, PredId, Problem, TypeId};
 use crate::types::TypeTable;
 use bladec_grammar::suggest::closest;
+use bladec_grammar::Code;
 use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hasher};
 
@@ -120,7 +121,7 @@ impl<'d> DomainIndex<'d> {
     fn unknown_action(&self, field: String, name: &str) -> DemoError {
         let mut names: Vec<&str> = self.actions.keys().map(String::as_str).collect();
         names.sort_unstable(); // a deterministic choice among equally close names
-        let mut e = DemoError::new(field, format!("the domain has no behavior `{name}`")).expected("the name of a behavior of the domain");
+        let mut e = DemoError::new(field, format!("the domain has no behavior `{name}`")).expected("the name of a behavior of the domain").code(Code::DemoBehavior);
         if let Some(c) = closest(name, names.iter().copied()) {
             e = e.hint(format!("did you mean `{c}`?"));
         }
@@ -130,7 +131,7 @@ impl<'d> DomainIndex<'d> {
     fn unknown_predicate(&self, field: String, name: &str) -> DemoError {
         let mut names: Vec<&str> = self.predicates.keys().map(String::as_str).collect();
         names.sort_unstable();
-        let mut e = DemoError::new(field, format!("the domain has no predicate `{name}`")).expected("an atom over a predicate of the domain");
+        let mut e = DemoError::new(field, format!("the domain has no predicate `{name}`")).expected("an atom over a predicate of the domain").code(Code::DemoAtom);
         if let Some(c) = closest(name, names.iter().copied()) {
             e = e.hint(format!("did you mean `{c}`?"));
         }
@@ -407,7 +408,7 @@ pub fn resolve_view(ix: &DomainIndex, demo: &DemoView, reuse: &mut Reuse) -> Res
                 let Some(&t) = ix.type_names.get(ty).or_else(|| ix.type_names.get(&ty.to_ascii_lowercase())) else {
                     let mut names: Vec<&str> = ix.type_names.keys().map(String::as_str).collect();
                     names.sort_unstable();
-                    let mut e = DemoError::new(format!("objects.{name}"), format!("the domain has no type `{ty}`")).expected("a type of the domain");
+                    let mut e = DemoError::new(format!("objects.{name}"), format!("the domain has no type `{ty}`")).expected("a type of the domain").code(Code::DemoObject);
                     if let Some(c) = closest(ty, names.iter().copied()) {
                         e = e.hint(format!("did you mean `{c}`?"));
                     }
@@ -444,7 +445,8 @@ pub fn resolve_view(ix: &DomainIndex, demo: &DemoView, reuse: &mut Reuse) -> Res
             let sig: Vec<String> = params.iter().map(|p| domain.name_of(p.name).to_string()).collect();
             return Err(DemoError::new(format!("segments[{i}].args"), format!("`{}` takes {} argument{} but {} {} given", ix.action_name(action), params.len(), if params.len() == 1 { "" } else { "s" }, seg_args.len(), if seg_args.len() == 1 { "was" } else { "were" }))
                 .expected(format!("{} object names", params.len()))
-                .hint(format!("the behavior is declared as `({} {})`", ix.action_name(action), sig.join(" "))));
+                .hint(format!("the behavior is declared as `({} {})`", ix.action_name(action), sig.join(" ")))
+                .code(Code::DemoBehavior));
         }
         let mut args = Vec::with_capacity(params.len());
         for (k, (name, p)) in seg_args.iter().zip(params).enumerate() {
@@ -460,7 +462,7 @@ pub fn resolve_view(ix: &DomainIndex, demo: &DemoView, reuse: &mut Reuse) -> Res
             };
             if !world.types[o as usize].iter().any(|&t| p.types.iter().any(|&u| ix.types.is_subtype(t, u))) {
                 let want: Vec<&str> = p.types.iter().map(|t| domain.name_of(domain.types[t.index()].name)).collect();
-                return Err(DemoError::new(field(), format!("`{name}` is not of the type of parameter `{}`", domain.name_of(p.name))).expected(format!("an object of type {}", want.join(" or "))));
+                return Err(DemoError::new(field(), format!("`{name}` is not of the type of parameter `{}`", domain.name_of(p.name))).expected(format!("an object of type {}", want.join(" or "))).code(Code::DemoObject));
             }
             args.push(o);
         }
@@ -476,11 +478,11 @@ pub fn resolve_view(ix: &DomainIndex, demo: &DemoView, reuse: &mut Reuse) -> Res
     let mut key = Vec::new();
     for (i, text) in texts.iter().enumerate() {
         let field = || format!("init[{i}]");
-        let atom = parse_atom_text(text).map_err(|m| DemoError::new(field(), m).expected("an atom such as \"(is-on red-block table)\""))?;
+        let atom = parse_atom_text(text).map_err(|m| DemoError::new(field(), m).expected("an atom such as \"(is-on red-block table)\"").code(Code::DemoAtom))?;
         let Some(pred) = ix.predicate(atom.predicate) else { return Err(ix.unknown_predicate(field(), atom.predicate)) };
         let def = &domain.predicates[pred.index()];
         if def.params.len() != atom.args.len() {
-            return Err(DemoError::new(field(), format!("`{}` takes {} arguments but {} were given", atom.predicate, def.params.len(), atom.args.len())));
+            return Err(DemoError::new(field(), format!("`{}` takes {} arguments but {} were given", atom.predicate, def.params.len(), atom.args.len())).code(Code::DemoAtom));
         }
         key.clear();
         key.push(pred.0);
@@ -508,10 +510,12 @@ pub fn resolve_view(ix: &DomainIndex, demo: &DemoView, reuse: &mut Reuse) -> Res
 }
 
 fn unknown_object(world: &World, field: String, name: &str) -> DemoError {
-    let mut e = DemoError::new(field, format!("`{name}` is not an object of this demo")).expected(match world.source {
-        ObjectSource::Demo => "one of the names in the demo's `objects`",
-        _ => "an object of the problem given with --problem",
-    });
+    let mut e = DemoError::new(field, format!("`{name}` is not an object of this demo"))
+        .expected(match world.source {
+            ObjectSource::Demo => "one of the names in the demo's `objects`",
+            _ => "an object of the problem given with --problem",
+        })
+        .code(Code::DemoObject);
     if let Some(c) = closest(name, world.names.iter().map(String::as_str)) {
         e = e.hint(format!("did you mean `{c}`?"));
     }
