@@ -453,3 +453,45 @@ fn reusing_worlds_across_demos_changes_no_result() {
     }
     assert_eq!(findings, 2 * 13);
 }
+
+#[test]
+fn the_fast_reader_and_kept_worlds_give_the_serde_paths_results() {
+    use bladec_compiler::demo::verify::Options;
+    use bladec_compiler::demo::{annotate_demo, annotate_view, parse_demo, parse_view, verify_demo, verify_view, DomainIndex, Mode, Reuse};
+    use bladec_compiler::{check, FileId, Input};
+    let text = std::fs::read_to_string(repo_root().join(DOMAIN)).expect("domain");
+    let text = text.replacen("(and\n      (lifted ?block)\n      (not (is-on ?block ?table))", "(and\n      (not (is-on ?block ?table))", 1);
+    let a = check(Input { file: FileId(1), text: &text }, &[]);
+    let domain = a.domain.expect("domain");
+    let ix = DomainIndex::new(&domain, None);
+    let mut files: Vec<PathBuf> = std::fs::read_dir(repo_root().join(DEMOS)).expect("demos").filter_map(|e| e.ok().map(|e| e.path())).collect();
+    files.sort();
+    let mut texts: Vec<String> = files.iter().map(|f| std::fs::read_to_string(f).expect("readable")).collect();
+    // Variants whose init repeats its first atom k times: the same state
+    // written 20 ways, more init blocks than a world keeps.
+    let first: Value = serde_json::from_str(&texts[0]).expect("JSON");
+    for k in 1..=20 {
+        let mut v = first.clone();
+        let atom = v["init"][0].clone();
+        for _ in 0..k {
+            v["init"].as_array_mut().expect("init").push(atom.clone());
+        }
+        texts.push(v.to_string());
+    }
+    // Round robin over the six tasks (as generated JSONL comes), so that a
+    // thread meets several object sets and initial states in turn, then in
+    // reverse.
+    let mut order: Vec<usize> = (0..24).collect();
+    order.sort_by_key(|&i| (i % 4, i / 4));
+    order.extend(24..texts.len());
+    let mut reuse = Reuse::default();
+    for &i in order.iter().chain(order.iter().rev()).chain(order.iter()) {
+        let slow = parse_demo(&texts[i]).expect("valid");
+        let fast = parse_view(&texts[i]).expect("valid");
+        let (a, b) = (verify_demo(&ix, &slow, &Options::default()).expect("verifies"), verify_view(&ix, &fast, &Options::default(), &mut reuse).expect("verifies"));
+        assert_eq!((a.findings, a.occurrences), (b.findings, b.occurrences), "{}", slow.id);
+        for mode in [Mode::Propagate, Mode::FirstLastOnly] {
+            assert_eq!(annotate_demo(&ix, &slow, mode), annotate_view(&ix, &fast, mode, &mut reuse), "{}", slow.id);
+        }
+    }
+}
