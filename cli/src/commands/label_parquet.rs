@@ -92,3 +92,39 @@ impl<W: Write + Send> LabelWriter<W> {
         self.file.into_inner()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use parquet::file::reader::{FileReader, SerializedFileReader};
+    use parquet::record::RowAccessor;
+
+    #[test]
+    fn each_flush_is_a_row_group_and_rows_keep_their_order() {
+        let path = std::env::temp_dir().join(format!("bladec-label-parquet-{}.parquet", std::process::id()));
+        let file = std::fs::File::create(&path).expect("temp file");
+        let mut w = LabelWriter::new(file).expect("writer");
+        let (a, b) = (LabelWriter::<std::fs::File>::demo_value("a"), LabelWriter::<std::fs::File>::demo_value("b, \"quoted\""));
+        w.row(&a, "(p x)", true, 0, 4).expect("row");
+        w.row(&a, "(q x y)", false, 2, 2).expect("row");
+        w.flush().expect("first group");
+        w.flush().expect("an empty flush writes nothing");
+        w.row(&b, "(p é)", false, 7, u32::MAX).expect("row");
+        w.finish().expect("footer");
+        let reader = SerializedFileReader::new(std::fs::File::open(&path).expect("written")).expect("readable");
+        assert_eq!(reader.metadata().num_row_groups(), 2);
+        let rows: Vec<(String, String, bool, i64, i64)> = reader
+            .get_row_iter(None)
+            .expect("rows")
+            .map(|r| {
+                let r = r.expect("row");
+                (r.get_string(0).expect("demo").clone(), r.get_string(1).expect("atom").clone(), r.get_bool(2).expect("value"), r.get_long(3).expect("start"), r.get_long(4).expect("end"))
+            })
+            .collect();
+        let _ = std::fs::remove_file(&path);
+        assert_eq!(
+            rows,
+            [("a".into(), "(p x)".into(), true, 0, 4), ("a".into(), "(q x y)".into(), false, 2, 2), ("b, \"quoted\"".into(), "(p é)".into(), false, 7, u32::MAX as i64)]
+        );
+    }
+}
