@@ -209,7 +209,7 @@ enum Command {
         domain: PathBuf,
         #[arg(required = true)]
         demos: Vec<PathBuf>,
-        /// Write here (atomically); the format follows the extension (.jsonl, .csv).
+        /// Write here (atomically); the format follows the extension (.jsonl, .csv, .parquet).
         #[arg(long, short)]
         out: Option<PathBuf>,
         #[arg(long, value_enum)]
