@@ -239,7 +239,7 @@ fn write_rows(out: &mut Vec<u8>, demo: &str, ann: &Annotation, format: LabelForm
         if format == LabelFormat::Csv {
             out.extend_from_slice(demo_field.as_bytes());
             out.push(b',');
-            out.extend_from_slice(csv_field(atom).as_bytes());
+            push_csv(out, atom);
             out.push(b',');
             out.extend_from_slice(v);
             out.push(b',');
@@ -251,7 +251,7 @@ fn write_rows(out: &mut Vec<u8>, demo: &str, ann: &Annotation, format: LabelForm
             out.extend_from_slice(b"{\"demo\":");
             out.extend_from_slice(demo_field.as_bytes());
             out.extend_from_slice(b",\"atom\":");
-            out.extend_from_slice(json_str(atom).as_bytes());
+            push_json(out, atom);
             out.extend_from_slice(b",\"value\":");
             out.extend_from_slice(v);
             out.extend_from_slice(b",\"start\":");
@@ -277,6 +277,26 @@ impl Digits {
                 return &self.0[i..];
             }
         }
+    }
+}
+
+/// Appends `s` as a JSON string, without allocating for plain names.
+fn push_json(out: &mut Vec<u8>, s: &str) {
+    if s.bytes().any(|b| b == b'"' || b == b'\\' || b < 0x20) {
+        out.extend_from_slice(json_str(s).as_bytes());
+    } else {
+        out.push(b'"');
+        out.extend_from_slice(s.as_bytes());
+        out.push(b'"');
+    }
+}
+
+/// Appends `s` as a CSV field, without allocating for plain names.
+fn push_csv(out: &mut Vec<u8>, s: &str) {
+    if s.contains([',', '"', '\n', '\r']) {
+        out.extend_from_slice(csv_field(s).as_bytes());
+    } else {
+        out.extend_from_slice(s.as_bytes());
     }
 }
 
@@ -311,5 +331,11 @@ mod tests {
         assert_eq!(json_str("(p \"a\")"), "\"(p \\\"a\\\")\"");
         assert_eq!(csv_field("(p a,b)"), "\"(p a,b)\"");
         assert_eq!(csv_field("x"), "x");
+        for s in ["(p a)", "(p \"a\")", "(p a,b)", "x\ny"] {
+            let (mut j, mut c) = (Vec::new(), Vec::new());
+            push_json(&mut j, s);
+            push_csv(&mut c, s);
+            assert_eq!((j, c), (json_str(s).into_bytes(), csv_field(s).into_bytes()), "{s}");
+        }
     }
 }
