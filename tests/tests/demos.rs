@@ -217,7 +217,7 @@ fn malformed_demos_are_located_and_skipped_only_with_keep_going() {
     let jsonl = write(&dir, "set.jsonl", &format!("{good}\n\n{bad_type}\n{bad_name}\n"));
     let r = bladec(&["verify", DOMAIN, &jsonl]);
     assert_eq!(r.code, 1);
-    assert!(r.stderr.contains(&format!("error: {jsonl}:3: field `segments[0].start`: invalid type: string \"0\" (expected u32)")), "{}", r.stderr);
+    assert!(r.stderr.contains(&format!("error[E0302]: {jsonl}:3: field `segments[0].start`: invalid type: string \"0\" (expected u32)")), "{}", r.stderr);
     assert!(!r.stdout.contains("Verified"), "no report after a malformed demo");
     let (code, v) = json(&["verify", DOMAIN, &jsonl, "--keep-going", "--format", "json"]);
     assert_eq!(code, 0);
@@ -226,12 +226,17 @@ fn malformed_demos_are_located_and_skipped_only_with_keep_going() {
     assert_eq!(skipped.len(), 2);
     assert_eq!((skipped[1]["line"].as_u64(), skipped[1]["field"].as_str()), (Some(4), Some("segments[0].behavior")));
     assert_eq!(skipped[1]["hint"], "did you mean `turn-on-led`?");
+    assert_eq!((skipped[0]["code"].as_str(), skipped[1]["code"].as_str()), (Some("E0302"), Some("E0305")));
+    // The codes are explained.
+    let explained = bladec(&["explain", "E0305"]);
+    assert_eq!(explained.code, 0);
+    assert!(explained.stdout.contains("a segment whose behavior the domain lacks") && explained.stdout.contains("docs/demos.md"), "{}", explained.stdout);
     let r = bladec(&["verify", DOMAIN, &jsonl, "--keep-going"]);
     snapshot("demos-verify-keep-going", r.stderr.replace(&jsonl, "set.jsonl"));
     // Unknown objects when the demo lists them, and arity.
     let e = write(&dir, "obj.json", r#"{"id":"o","frames":5,"objects":{"led":"item"},"segments":[{"behavior":"turn-on-lightbulb","args":["lightbulb"],"start":0,"end":4}]}"#);
     let r = bladec(&["verify", DOMAIN, &e]);
-    assert!(r.stderr.contains("field `segments[0].args[0]`: `lightbulb` is not an object of this demo"), "{}", r.stderr);
+    assert!(r.stderr.contains("error[E0306]:") && r.stderr.contains("field `segments[0].args[0]`: `lightbulb` is not an object of this demo"), "{}", r.stderr);
     let e = write(&dir, "arity.json", r#"{"id":"a","frames":5,"segments":[{"behavior":"turn-on-led","args":[],"start":0,"end":4}]}"#);
     let r = bladec(&["verify", DOMAIN, &e]);
     assert!(r.stderr.contains("`turn-on-led` takes 1 argument but 0 were given"), "{}", r.stderr);
@@ -278,9 +283,63 @@ fn annotate_writes_jsonl_csv_and_per_frame_rows() {
     // The baseline labels fewer frames.
     let base = bladec(&["annotate", DOMAIN, &demos, "--first-last-only", "--per-frame"]);
     assert!(base.stdout.lines().count() < per.stdout.lines().count());
-    // Parquet is refused clearly.
-    let pq = bladec(&["annotate", DOMAIN, &demos, "-o", dir.join("l.parquet").to_str().unwrap_or("")]);
+    // Parquet needs a file to write.
+    let pq = bladec(&["annotate", DOMAIN, &demos, "--format", "parquet"]);
     assert_eq!(pq.code, 2);
+    assert!(pq.stderr.contains("-o labels.parquet"), "{}", pq.stderr);
+}
+
+/// The rows of a Parquet label file, as the JSONL rows would be.
+fn parquet_rows(path: &Path) -> Vec<Value> {
+    use parquet::file::reader::{FileReader, SerializedFileReader};
+    use parquet::record::RowAccessor;
+    let reader = SerializedFileReader::new(std::fs::File::open(path).expect("written")).expect("a Parquet file");
+    let fields: Vec<String> = reader.metadata().file_metadata().schema_descr().columns().iter().map(|c| c.name().to_string()).collect();
+    assert_eq!(fields, ["demo", "atom", "value", "start", "end"]);
+    reader
+        .get_row_iter(None)
+        .expect("rows")
+        .map(|r| {
+            let r = r.expect("a row");
+            serde_json::json!({"demo": r.get_string(0).expect("demo"), "atom": r.get_string(1).expect("atom"), "value": r.get_bool(2).expect("value"), "start": r.get_long(3).expect("start"), "end": r.get_long(4).expect("end")})
+        })
+        .collect()
+}
+
+#[test]
+fn annotate_writes_the_same_rows_as_parquet() {
+    let dir = scratch_dir("annotate-parquet");
+    for extra in [&[][..], &["--per-frame"], &["--first-last-only"]] {
+        let run = |out: &Path| {
+            let mut args = vec!["annotate", DOMAIN, DEMOS, "-o", out.to_str().unwrap_or("")];
+            args.extend_from_slice(extra);
+            let r = bladec(&args);
+            assert_eq!(r.code, 0, "{}", r.stderr);
+            r.stderr.lines().last().unwrap_or("").to_string()
+        };
+        let (jsonl, pq) = (dir.join("labels.jsonl"), dir.join("labels.parquet"));
+        let said = run(&jsonl);
+        let text = std::fs::read_to_string(&jsonl).expect("written");
+        let rows: Vec<Value> = text.lines().map(|l| serde_json::from_str(l).expect("JSON row")).collect();
+        assert!(rows.len() > 1000, "{extra:?}: {} rows", rows.len());
+        assert_eq!(run(&pq), said.replace("labels.jsonl", "labels.parquet"), "the same summary");
+        assert_eq!(parquet_rows(&pq), rows, "{extra:?}");
+    }
+    // `--format parquet` wins over the extension.
+    let odd = dir.join("labels.bin");
+    assert_eq!(bladec(&["annotate", DOMAIN, DEMOS, "--format", "parquet", "-o", odd.to_str().unwrap_or("")]).code, 0);
+    assert!(!parquet_rows(&odd).is_empty());
+}
+
+#[test]
+fn a_malformed_demo_leaves_no_parquet_file() {
+    let dir = scratch_dir("annotate-parquet-bad");
+    let demos = write(&dir, "d.jsonl", &format!("{FOUR}\n{{\"id\": \"x\"\n"));
+    let out = dir.join("labels.parquet");
+    let r = bladec(&["annotate", DOMAIN, &demos, "-o", out.to_str().unwrap_or("")]);
+    assert_eq!(r.code, 1);
+    assert!(!out.exists(), "no partial output");
+    assert_eq!(std::fs::read_dir(&dir).expect("dir").count(), 1, "no temporary left behind");
 }
 
 #[test]
@@ -327,7 +386,7 @@ fn segment_a_stream_then_resegment_a_rough_demo() {
     let bad = write(&dir, "bad.csv", "t,gripper_width,contact\n0,0.08,\n1,oops,\n");
     let r = bladec(&["segment", &bad]);
     assert_eq!(r.code, 1);
-    assert!(r.stderr.contains(&format!("error: {bad}:3: field `gripper_width`: `oops` is not a width")), "{}", r.stderr);
+    assert!(r.stderr.contains(&format!("error[E0308]: {bad}:3: field `gripper_width`: `oops` is not a width")), "{}", r.stderr);
 }
 
 #[test]
@@ -393,4 +452,46 @@ fn reusing_worlds_across_demos_changes_no_result() {
         assert_eq!(annotate_demo(&ix, d, Mode::Propagate), annotate_demo_with(&ix, d, Mode::Propagate, &mut reuse), "{}", d.id);
     }
     assert_eq!(findings, 2 * 13);
+}
+
+#[test]
+fn the_fast_reader_and_kept_worlds_give_the_serde_paths_results() {
+    use bladec_compiler::demo::verify::Options;
+    use bladec_compiler::demo::{annotate_demo, annotate_view, parse_demo, parse_view, verify_demo, verify_view, DomainIndex, Mode, Reuse};
+    use bladec_compiler::{check, FileId, Input};
+    let text = std::fs::read_to_string(repo_root().join(DOMAIN)).expect("domain");
+    let text = text.replacen("(and\n      (lifted ?block)\n      (not (is-on ?block ?table))", "(and\n      (not (is-on ?block ?table))", 1);
+    let a = check(Input { file: FileId(1), text: &text }, &[]);
+    let domain = a.domain.expect("domain");
+    let ix = DomainIndex::new(&domain, None);
+    let mut files: Vec<PathBuf> = std::fs::read_dir(repo_root().join(DEMOS)).expect("demos").filter_map(|e| e.ok().map(|e| e.path())).collect();
+    files.sort();
+    let mut texts: Vec<String> = files.iter().map(|f| std::fs::read_to_string(f).expect("readable")).collect();
+    // Variants whose init repeats its first atom k times: the same state
+    // written 20 ways, more init blocks than a world keeps.
+    let first: Value = serde_json::from_str(&texts[0]).expect("JSON");
+    for k in 1..=20 {
+        let mut v = first.clone();
+        let atom = v["init"][0].clone();
+        for _ in 0..k {
+            v["init"].as_array_mut().expect("init").push(atom.clone());
+        }
+        texts.push(v.to_string());
+    }
+    // Round robin over the six tasks (as generated JSONL comes), so that a
+    // thread meets several object sets and initial states in turn, then in
+    // reverse.
+    let mut order: Vec<usize> = (0..24).collect();
+    order.sort_by_key(|&i| (i % 4, i / 4));
+    order.extend(24..texts.len());
+    let mut reuse = Reuse::default();
+    for &i in order.iter().chain(order.iter().rev()).chain(order.iter()) {
+        let slow = parse_demo(&texts[i]).expect("valid");
+        let fast = parse_view(&texts[i]).expect("valid");
+        let (a, b) = (verify_demo(&ix, &slow, &Options::default()).expect("verifies"), verify_view(&ix, &fast, &Options::default(), &mut reuse).expect("verifies"));
+        assert_eq!((a.findings, a.occurrences), (b.findings, b.occurrences), "{}", slow.id);
+        for mode in [Mode::Propagate, Mode::FirstLastOnly] {
+            assert_eq!(annotate_demo(&ix, &slow, mode), annotate_view(&ix, &fast, mode, &mut reuse), "{}", slow.id);
+        }
+    }
 }

@@ -3,6 +3,8 @@
 //! located errors. Documented in `docs/demos.md` and
 //! `docs/demo-trace.schema.json`.
 
+use super::view::DemoView;
+use bladec_grammar::Code;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -68,23 +70,16 @@ impl Segment {
     }
 }
 
-pub(crate) fn call_text(name: &str, args: &[String]) -> String {
-    let mut s = String::with_capacity(name.len() + 2 + args.iter().map(|a| a.len() + 1).sum::<usize>());
-    s.push('(');
-    s.push_str(&name.to_ascii_lowercase());
-    for a in args {
-        s.push(' ');
-        s.push_str(&a.to_ascii_lowercase());
-    }
-    s.push(')');
-    s
-}
+pub(crate) use super::view::call_text;
 
 /// A problem in a demo file: where (a line and column inside the text given
 /// to the parser, when known), which field, what was expected, and a hint.
 /// The caller adds the file name and, for JSONL, the line offset.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize)]
 pub struct DemoError {
+    /// The class of problem (E0300-E0349; `bladec explain` explains it).
+    #[serde(serialize_with = "code_text")]
+    pub code: Code,
     /// A path into the document such as `segments[2].start`; empty when the
     /// text is not JSON at all.
     pub field: String,
@@ -98,7 +93,12 @@ pub struct DemoError {
 
 impl DemoError {
     pub fn new(field: impl Into<String>, message: impl Into<String>) -> Self {
-        DemoError { field: field.into(), message: message.into(), expected: None, hint: None, line: None, column: None }
+        DemoError { code: Code::DemoMalformed, field: field.into(), message: message.into(), expected: None, hint: None, line: None, column: None }
+    }
+
+    pub fn code(mut self, code: Code) -> Self {
+        self.code = code;
+        self
     }
 
     pub fn expected(mut self, e: impl Into<String>) -> Self {
@@ -110,6 +110,10 @@ impl DemoError {
         self.hint = Some(h.into());
         self
     }
+}
+
+fn code_text<S: serde::Serializer>(code: &Code, s: S) -> Result<S::Ok, S::Error> {
+    s.serialize_str(code.as_str())
 }
 
 impl std::fmt::Display for DemoError {
@@ -138,7 +142,8 @@ pub fn parse_demo(text: &str) -> Result<DemoTrace, DemoError> {
         let inner = e.into_inner();
         let field = if path == "." { String::new() } else { path };
         let (message, expected) = split_serde_message(&inner.to_string());
-        let mut err = DemoError::new(field, message);
+        let syntax = inner.is_eof() || inner.is_syntax();
+        let mut err = DemoError::new(field, message).code(if syntax { Code::DemoSyntax } else { Code::DemoField });
         err.expected = expected;
         err.line = Some(inner.line() as u32);
         err.column = Some(inner.column() as u32);
@@ -166,10 +171,28 @@ fn split_serde_message(msg: &str) -> (String, Option<String>) {
     }
 }
 
+/// Parses one demo into a [`DemoView`] that borrows its names from `text`:
+/// the hand-written reader where it applies, else [`parse_demo`] (the same
+/// demo, or its located error).
+pub fn parse_view(text: &str) -> Result<DemoView<'_>, DemoError> {
+    match super::scan::scan(text) {
+        Some(v) => {
+            check_view_frames(&v)?;
+            Ok(v)
+        }
+        None => parse_demo(text).map(DemoView::from_trace),
+    }
+}
+
 /// Every range lies inside `0..frames` with `start <= end`.
 pub fn check_frames(demo: &DemoTrace) -> Result<(), DemoError> {
+    check_view_frames(&DemoView::of(demo))
+}
+
+/// [`check_frames`] on a view.
+pub fn check_view_frames(demo: &DemoView) -> Result<(), DemoError> {
     if demo.frames == 0 {
-        return Err(DemoError::new("frames", "a demo needs at least one frame").expected("a positive number of observations"));
+        return Err(DemoError::new("frames", "a demo needs at least one frame").expected("a positive number of observations").code(Code::DemoFrames));
     }
     let last = demo.frames - 1;
     let range = |field: &dyn Fn() -> String, start: u32, end: u32| -> Result<(), DemoError> {
@@ -178,20 +201,20 @@ pub fn check_frames(demo: &DemoTrace) -> Result<(), DemoError> {
         }
         let field = field();
         if start > end {
-            return Err(DemoError::new(field, format!("the range {start}..={end} is reversed")).expected("start <= end").hint("a segment covers frames start..=end, both inclusive"));
+            return Err(DemoError::new(field, format!("the range {start}..={end} is reversed")).expected("start <= end").hint("a segment covers frames start..=end, both inclusive").code(Code::DemoFrames));
         }
         if end > last {
-            return Err(DemoError::new(field, format!("frame {end} is past the last frame {last}")).expected(format!("frames in 0..={last}")).hint(format!("the demo has `\"frames\": {}`; frames are numbered from 0", demo.frames)));
+            return Err(DemoError::new(field, format!("frame {end} is past the last frame {last}")).expected(format!("frames in 0..={last}")).hint(format!("the demo has `\"frames\": {}`; frames are numbered from 0", demo.frames)).code(Code::DemoFrames));
         }
         Ok(())
     };
     for (i, s) in demo.segments.iter().enumerate() {
         range(&|| format!("segments[{i}]"), s.start, s.end)?;
-        for (j, p) in s.primitives.iter().flatten().enumerate() {
+        for (j, p) in demo.segment_primitives(s).into_iter().flatten().enumerate() {
             range(&|| format!("segments[{i}].primitives[{j}]"), p.start, p.end)?;
         }
     }
-    for (j, p) in demo.primitives.iter().enumerate() {
+    for (j, p) in demo.top_primitives().iter().enumerate() {
         range(&|| format!("primitives[{j}]"), p.start, p.end)?;
     }
     Ok(())
@@ -201,11 +224,17 @@ pub fn check_frames(demo: &DemoTrace) -> Result<(), DemoError> {
 /// where the previous one ends). Verification and annotation need this;
 /// rough segments given to re-segmentation need not satisfy it.
 pub fn check_order(demo: &DemoTrace) -> Result<(), DemoError> {
+    check_view_order(&DemoView::of(demo))
+}
+
+/// [`check_order`] on a view.
+pub fn check_view_order(demo: &DemoView) -> Result<(), DemoError> {
     for (i, w) in demo.segments.windows(2).enumerate() {
         if w[1].start < w[0].end {
             return Err(DemoError::new(format!("segments[{}].start", i + 1), format!("segment {} starts at frame {} before segment {i} ends at frame {}", i + 1, w[1].start, w[0].end))
                 .expected(format!("a start frame >= {}", w[0].end))
-                .hint("segments must be in time order and may share only their boundary frame; re-segment rough annotations with `bladec segment --domain`"));
+                .hint("segments must be in time order and may share only their boundary frame; re-segment rough annotations with `bladec segment --domain`")
+                .code(Code::DemoOrder));
         }
     }
     Ok(())

@@ -3,9 +3,11 @@
 //! interned to dense ids.
 
 use super::format::{parse_atom_text, DemoError, DemoTrace};
+use super::view::DemoView;
 use crate::ir::{ActionId, Domain, PredId, Problem, TypeId};
 use crate::types::TypeTable;
 use bladec_grammar::suggest::closest;
+use bladec_grammar::Code;
 use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hasher};
 
@@ -19,7 +21,14 @@ impl Hasher for FxHasher {
         self.0
     }
     fn write(&mut self, bytes: &[u8]) {
-        for &b in bytes {
+        // Eight bytes a step: names are hashed on every lookup.
+        let mut chunks = bytes.chunks_exact(8);
+        for c in &mut chunks {
+            let mut w = [0u8; 8];
+            w.copy_from_slice(c);
+            self.write_u64(u64::from_le_bytes(w));
+        }
+        for &b in chunks.remainder() {
             self.write_u64(b as u64);
         }
     }
@@ -112,7 +121,7 @@ impl<'d> DomainIndex<'d> {
     fn unknown_action(&self, field: String, name: &str) -> DemoError {
         let mut names: Vec<&str> = self.actions.keys().map(String::as_str).collect();
         names.sort_unstable(); // a deterministic choice among equally close names
-        let mut e = DemoError::new(field, format!("the domain has no behavior `{name}`")).expected("the name of a behavior of the domain");
+        let mut e = DemoError::new(field, format!("the domain has no behavior `{name}`")).expected("the name of a behavior of the domain").code(Code::DemoBehavior);
         if let Some(c) = closest(name, names.iter().copied()) {
             e = e.hint(format!("did you mean `{c}`?"));
         }
@@ -122,7 +131,7 @@ impl<'d> DomainIndex<'d> {
     fn unknown_predicate(&self, field: String, name: &str) -> DemoError {
         let mut names: Vec<&str> = self.predicates.keys().map(String::as_str).collect();
         names.sort_unstable();
-        let mut e = DemoError::new(field, format!("the domain has no predicate `{name}`")).expected("an atom over a predicate of the domain");
+        let mut e = DemoError::new(field, format!("the domain has no predicate `{name}`")).expected("an atom over a predicate of the domain").code(Code::DemoAtom);
         if let Some(c) = closest(name, names.iter().copied()) {
             e = e.hint(format!("did you mean `{c}`?"));
         }
@@ -169,30 +178,70 @@ pub struct World {
 pub struct Grounded {
     pub conds: Vec<(u32, super::ground::Cond)>,
     pub updates: Vec<super::ground::Update>,
+    /// When no update has a condition: per atom, in order of first
+    /// update, (added, maybe added, deleted, maybe deleted), which then
+    /// does not depend on the state.
+    pub unconditional: Option<Vec<(u32, [bool; 4])>>,
 }
 
 /// Groundings kept per world before the cache is emptied (bounds memory on
 /// huge object sets).
 const MAX_GROUNDINGS: usize = 1 << 16;
 
-/// What one thread keeps from one demo to the next: the last world (its
-/// objects, atoms and groundings) and its init atoms, reused when the next
-/// demo has the same objects (and init). Results do not depend on it.
+/// Worlds one thread keeps (most recently used last), and init blocks
+/// kept per world: demos generated from a few tasks cycle through a few
+/// object sets and initial states.
+const KEPT_WORLDS: usize = 8;
+const KEPT_INITS: usize = 16;
+
+/// What one thread keeps from one demo to the next: the last few worlds
+/// (their objects, atoms and groundings) and, per world, the last few init
+/// blocks resolved to atoms, reused when a later demo has the same objects
+/// (and init). Results do not depend on it.
 #[derive(Default)]
 pub struct Reuse {
+    kept: Vec<Kept>,
+    /// The entry whose world the current demo borrows (or will add).
+    current: Option<Kept>,
+}
+
+struct Kept {
+    /// `None` while lent to a demo.
     world: Option<World>,
     /// The `objects` the world was built from (`None`: from the problem).
     objects: Option<Vec<(String, String)>>,
-    init_texts: Vec<String>,
-    init: Vec<(u32, bool)>,
+    inits: Vec<KeptInit>,
 }
 
+/// An init block's texts and the `(atom, value)` pairs they resolved to.
+type KeptInit = (Vec<String>, Vec<(u32, bool)>);
+
 impl Reuse {
-    /// Hands a world back after its demo, for the next one.
+    /// Hands a world back after its demo, for the next ones.
     pub fn recycle(&mut self, world: World) {
-        if world.source != ObjectSource::Inferred {
-            self.world = Some(world);
+        let Some(mut entry) = self.current.take() else { return };
+        if world.source == ObjectSource::Inferred {
+            return;
         }
+        entry.world = Some(world);
+        if self.kept.len() >= KEPT_WORLDS {
+            self.kept.remove(0);
+        }
+        self.kept.push(entry);
+    }
+
+    /// Takes out the kept world for these objects, if any.
+    fn take(&mut self, ix: &DomainIndex, demo: &DemoView) -> Option<World> {
+        self.current = None;
+        let i = self.kept.iter().position(|k| match (demo.objects(), &k.objects) {
+            (Some(objects), Some(prev)) => objects.len() == prev.len() && objects.zip(prev).all(|((a, b), (c, d))| a == c && b == d),
+            (None, None) => ix.problem_objects.is_some(),
+            _ => false,
+        })?;
+        let mut entry = self.kept.remove(i);
+        let world = entry.world.take();
+        self.current = Some(entry);
+        world
     }
 }
 
@@ -336,42 +385,39 @@ fn pack(key: &[u32]) -> Option<u128> {
 
 /// Resolves a demo's objects, segments and init atoms against the domain.
 pub fn resolve(ix: &DomainIndex, demo: &DemoTrace) -> Result<Resolved, DemoError> {
-    resolve_with(ix, demo, &mut Reuse::default())
+    resolve_view(ix, &DemoView::of(demo), &mut Reuse::default())
 }
 
-/// [`resolve`], starting from the world of the previous demo when it has
-/// the same objects.
+/// [`resolve`], starting from a kept world when the demo has the same
+/// objects as an earlier one.
 pub fn resolve_with(ix: &DomainIndex, demo: &DemoTrace, reuse: &mut Reuse) -> Result<Resolved, DemoError> {
+    resolve_view(ix, &DemoView::of(demo), reuse)
+}
+
+/// [`resolve_with`] on a view.
+pub fn resolve_view(ix: &DomainIndex, demo: &DemoView, reuse: &mut Reuse) -> Result<Resolved, DemoError> {
     let domain = ix.domain;
-    let same = match (&demo.objects, &reuse.objects, &reuse.world) {
-        (_, _, None) => false,
-        (Some(objects), Some(prev), Some(_)) => objects.len() == prev.len() && objects.iter().zip(prev).all(|((a, b), (c, d))| a == c && b == d),
-        (None, None, Some(w)) => w.source == ObjectSource::Problem && ix.problem_objects.is_some(),
-        _ => false,
-    };
-    let reused = if same { reuse.world.take() } else { None };
+    let reused = reuse.take(ix, demo);
     let fresh = reused.is_none();
-    if fresh {
-        reuse.world = None;
-        reuse.init_texts.clear();
-        reuse.objects = demo.objects.as_ref().map(|o| o.iter().map(|(a, b)| (a.clone(), b.clone())).collect());
-    }
-    let mut world = match (reused, &demo.objects, &ix.problem_objects) {
+    let mut world = match (reused, demo.objects(), &ix.problem_objects) {
         (Some(w), _, _) => w,
         (None, Some(objects), _) => {
             let mut w = World::new(ObjectSource::Demo);
+            let mut owned = Vec::with_capacity(objects.len());
             for (name, ty) in objects {
-                let Some(&t) = ix.type_names.get(ty.as_str()).or_else(|| ix.type_names.get(&ty.to_ascii_lowercase())) else {
+                let Some(&t) = ix.type_names.get(ty).or_else(|| ix.type_names.get(&ty.to_ascii_lowercase())) else {
                     let mut names: Vec<&str> = ix.type_names.keys().map(String::as_str).collect();
                     names.sort_unstable();
-                    let mut e = DemoError::new(format!("objects.{name}"), format!("the domain has no type `{ty}`")).expected("a type of the domain");
+                    let mut e = DemoError::new(format!("objects.{name}"), format!("the domain has no type `{ty}`")).expected("a type of the domain").code(Code::DemoObject);
                     if let Some(c) = closest(ty, names.iter().copied()) {
                         e = e.hint(format!("did you mean `{c}`?"));
                     }
                     return Err(e);
                 };
                 w.add(name, &[t]);
+                owned.push((name.to_string(), ty.to_string()));
             }
+            reuse.current = Some(Kept { world: None, objects: Some(owned), inits: Vec::new() });
             w
         }
         (None, None, Some(objects)) => {
@@ -379,6 +425,7 @@ pub fn resolve_with(ix: &DomainIndex, demo: &DemoTrace, reuse: &mut Reuse) -> Re
             for (name, types) in objects {
                 w.add(name, types);
             }
+            reuse.current = Some(Kept { world: None, objects: None, inits: Vec::new() });
             w
         }
         (None, None, None) => World::new(ObjectSource::Inferred),
@@ -390,17 +437,20 @@ pub fn resolve_with(ix: &DomainIndex, demo: &DemoTrace, reuse: &mut Reuse) -> Re
 
     let mut calls = Vec::with_capacity(demo.segments.len());
     for (i, seg) in demo.segments.iter().enumerate() {
-        let Some(action) = ix.action(&seg.behavior) else { return Err(ix.unknown_action(format!("segments[{i}].behavior"), &seg.behavior)) };
+        let (behavior, seg_args) = (demo.behavior(seg), demo.args(seg));
+        let Some(action) = ix.action(behavior) else { return Err(ix.unknown_action(format!("segments[{i}].behavior"), behavior)) };
         let def = &domain.actions[action.index()];
         let params = def.params();
-        if seg.args.len() != params.len() {
+        if seg_args.len() != params.len() {
             let sig: Vec<String> = params.iter().map(|p| domain.name_of(p.name).to_string()).collect();
-            return Err(DemoError::new(format!("segments[{i}].args"), format!("`{}` takes {} argument{} but {} {} given", ix.action_name(action), params.len(), if params.len() == 1 { "" } else { "s" }, seg.args.len(), if seg.args.len() == 1 { "was" } else { "were" }))
+            return Err(DemoError::new(format!("segments[{i}].args"), format!("`{}` takes {} argument{} but {} {} given", ix.action_name(action), params.len(), if params.len() == 1 { "" } else { "s" }, seg_args.len(), if seg_args.len() == 1 { "was" } else { "were" }))
                 .expected(format!("{} object names", params.len()))
-                .hint(format!("the behavior is declared as `({} {})`", ix.action_name(action), sig.join(" "))));
+                .hint(format!("the behavior is declared as `({} {})`", ix.action_name(action), sig.join(" ")))
+                .code(Code::DemoBehavior));
         }
         let mut args = Vec::with_capacity(params.len());
-        for (k, (name, p)) in seg.args.iter().zip(params).enumerate() {
+        for (k, (name, p)) in seg_args.iter().zip(params).enumerate() {
+            let name: &str = name;
             let field = || format!("segments[{i}].args[{k}]");
             let o = if closed {
                 match world.object(name) {
@@ -412,25 +462,27 @@ pub fn resolve_with(ix: &DomainIndex, demo: &DemoTrace, reuse: &mut Reuse) -> Re
             };
             if !world.types[o as usize].iter().any(|&t| p.types.iter().any(|&u| ix.types.is_subtype(t, u))) {
                 let want: Vec<&str> = p.types.iter().map(|t| domain.name_of(domain.types[t.index()].name)).collect();
-                return Err(DemoError::new(field(), format!("`{name}` is not of the type of parameter `{}`", domain.name_of(p.name))).expected(format!("an object of type {}", want.join(" or "))));
+                return Err(DemoError::new(field(), format!("`{name}` is not of the type of parameter `{}`", domain.name_of(p.name))).expected(format!("an object of type {}", want.join(" or "))).code(Code::DemoObject));
             }
             args.push(o);
         }
         calls.push(Call { action, args });
     }
 
-    if !fresh && reuse.init_texts == demo.init {
-        return Ok(Resolved { world, calls, init: reuse.init.clone() });
+    let texts = demo.init();
+    let kept = reuse.current.as_ref().and_then(|k| k.inits.iter().find(|(t, _)| t.len() == texts.len() && t.iter().zip(texts).all(|(a, b)| a == b)));
+    if let Some((_, init)) = kept {
+        return Ok(Resolved { world, calls, init: init.clone() });
     }
-    let mut init = Vec::with_capacity(demo.init.len());
+    let mut init = Vec::with_capacity(texts.len());
     let mut key = Vec::new();
-    for (i, text) in demo.init.iter().enumerate() {
+    for (i, text) in texts.iter().enumerate() {
         let field = || format!("init[{i}]");
-        let atom = parse_atom_text(text).map_err(|m| DemoError::new(field(), m).expected("an atom such as \"(is-on red-block table)\""))?;
+        let atom = parse_atom_text(text).map_err(|m| DemoError::new(field(), m).expected("an atom such as \"(is-on red-block table)\"").code(Code::DemoAtom))?;
         let Some(pred) = ix.predicate(atom.predicate) else { return Err(ix.unknown_predicate(field(), atom.predicate)) };
         let def = &domain.predicates[pred.index()];
         if def.params.len() != atom.args.len() {
-            return Err(DemoError::new(field(), format!("`{}` takes {} arguments but {} were given", atom.predicate, def.params.len(), atom.args.len())));
+            return Err(DemoError::new(field(), format!("`{}` takes {} arguments but {} were given", atom.predicate, def.params.len(), atom.args.len())).code(Code::DemoAtom));
         }
         key.clear();
         key.push(pred.0);
@@ -448,18 +500,22 @@ pub fn resolve_with(ix: &DomainIndex, demo: &DemoTrace, reuse: &mut Reuse) -> Re
         let a = world.atom(&key);
         init.push((a, atom.positive));
     }
-    if closed {
-        reuse.init_texts.clone_from(&demo.init);
-        reuse.init.clone_from(&init);
+    if let Some(k) = reuse.current.as_mut() {
+        if k.inits.len() >= KEPT_INITS {
+            k.inits.remove(0);
+        }
+        k.inits.push((texts.iter().map(|t| t.to_string()).collect(), init.clone()));
     }
     Ok(Resolved { world, calls, init })
 }
 
 fn unknown_object(world: &World, field: String, name: &str) -> DemoError {
-    let mut e = DemoError::new(field, format!("`{name}` is not an object of this demo")).expected(match world.source {
-        ObjectSource::Demo => "one of the names in the demo's `objects`",
-        _ => "an object of the problem given with --problem",
-    });
+    let mut e = DemoError::new(field, format!("`{name}` is not an object of this demo"))
+        .expected(match world.source {
+            ObjectSource::Demo => "one of the names in the demo's `objects`",
+            _ => "an object of the problem given with --problem",
+        })
+        .code(Code::DemoObject);
     if let Some(c) = closest(name, world.names.iter().map(String::as_str)) {
         e = e.hint(format!("did you mean `{c}`?"));
     }
