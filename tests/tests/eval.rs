@@ -78,10 +78,11 @@ fn any_domain_plain_pddl_included() {
     let o = &v["outcomes"];
     assert_eq!(o["goal"].as_u64().unwrap_or(0) + o["budget"].as_u64().unwrap_or(0) + o["dead_end"].as_u64().unwrap_or(0), 20);
     assert!(v["mean_replans"].as_f64().is_some_and(|r| r > 0.5), "a person re-stacks blocks: {v}");
-    // What the planner cannot ground is an error, not a silent failure.
+    // What the planner cannot ground (numeric fluents beyond action costs)
+    // is an error, not a silent failure.
     let run = bladec(&["eval", "tests/data/plans/lamps/domain.pddl", "tests/data/plans/lamps/p1.pddl"]);
     assert_eq!(run.code, 2);
-    assert!(run.stderr.contains("derived predicates"), "{}", run.stderr);
+    assert!(run.stderr.contains("numeric effects only as action costs"), "{}", run.stderr);
 }
 
 #[test]
