@@ -19,7 +19,7 @@ use bladec_compiler::demo::agreement::{compare, Agreement};
 use bladec_compiler::demo::proprio::{parse_csv, ProprioRow};
 use bladec_compiler::demo::resegment::resegment;
 use bladec_compiler::demo::segment::{segment, Thresholds};
-use bladec_compiler::demo::{parse_demo, DemoTrace, DomainIndex};
+use bladec_compiler::demo::{DemoTrace, DomainIndex};
 use bladec_runtime::rng::SplitMix64;
 use bladec_runtime::Vocabulary;
 use bladec_sim::demos::{generate, DemoOptions};
@@ -125,10 +125,8 @@ fn run() -> Result<(), String> {
     let mut demos = Vec::new();
     for i in 0..a.n {
         let d = generate(&scene, &vocabs, a.seed, i, &DemoOptions::default()).map_err(|e| format!("demo {i}: {e}"))?;
-        let json = serde_json::to_string(&d.trace).map_err(|e| e.to_string())?;
-        let trace = parse_demo(&json).map_err(|e| format!("demo {i}: {e}"))?;
         let rows = parse_csv(&d.proprio_csv()).map_err(|e| format!("demo {i}: {e}"))?;
-        demos.push((trace, rows));
+        demos.push((d.trace, rows));
     }
     let ix = DomainIndex::new(&vocabs[0].domain, None);
     let frames: usize = demos.iter().map(|(_, r)| r.len()).sum();

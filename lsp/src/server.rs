@@ -304,6 +304,10 @@ impl Server {
         self.outbox.push(msg.into());
     }
 
+    fn send_diagnostics(&mut self, uri: Url, diagnostics: Vec<Diagnostic>) {
+        self.send(Notification::new(notification::PublishDiagnostics::METHOD.to_string(), PublishDiagnosticsParams { uri, diagnostics, version: None }));
+    }
+
     fn log(&mut self, typ: MessageType, message: String) {
         self.send(Notification::new(
             notification::LogMessage::METHOD.to_string(),
@@ -533,14 +537,7 @@ impl Server {
                     None => self.world.remove(i),
                 }
                 self.published.remove(&i);
-                self.send(Notification::new(
-                    notification::PublishDiagnostics::METHOD.to_string(),
-                    PublishDiagnosticsParams {
-                        uri: p.text_document.uri,
-                        diagnostics: vec![],
-                        version: None,
-                    },
-                ));
+                self.send_diagnostics(p.text_document.uri, vec![]);
                 self.publish(None);
             }
             notification::DidChangeWatchedFiles::METHOD => {
@@ -553,14 +550,7 @@ impl Server {
                     if path.ends_with(".json") || path.ends_with(".jsonl") || path.ends_with(crate::config::FILE_NAME) {
                         demos_changed = true;
                         if change.typ == FileChangeType::DELETED && self.configs.remove(&change.uri) {
-                            self.send(Notification::new(
-                                notification::PublishDiagnostics::METHOD.to_string(),
-                                PublishDiagnosticsParams {
-                                    uri: change.uri,
-                                    diagnostics: vec![],
-                                    version: None,
-                                },
-                            ));
+                            self.send_diagnostics(change.uri, vec![]);
                         }
                         continue;
                     }
@@ -622,14 +612,7 @@ impl Server {
         if !diags.is_empty() {
             self.configs.insert(uri.clone());
         }
-        self.send(Notification::new(
-            notification::PublishDiagnostics::METHOD.to_string(),
-            PublishDiagnosticsParams {
-                uri,
-                diagnostics: diags,
-                version: None,
-            },
-        ));
+        self.send_diagnostics(uri, diags);
     }
 
     /// Asks the client to report changes of workspace files the server
@@ -685,14 +668,7 @@ impl Server {
             }
             self.published.insert(i, diags.clone());
             let uri = self.world.files[i].uri.clone();
-            self.send(Notification::new(
-                notification::PublishDiagnostics::METHOD.to_string(),
-                PublishDiagnosticsParams {
-                    uri,
-                    diagnostics: diags,
-                    version: None,
-                },
-            ));
+            self.send_diagnostics(uri, diags);
         }
     }
 }

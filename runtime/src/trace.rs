@@ -5,8 +5,11 @@
 //! ignore: `plans` (every plan made, when and why), `faults` (what the
 //! environment injected) and `outcome`.
 //!
-//! These are the runtime's own serde structs, matching the demo format
-//! field for field; they will be unified with the compiler's demo types.
+//! These are the runtime's own serde structs rather than the compiler's
+//! demo types because a trace's segments carry execution fields
+//! (`finished`, `for_precondition`) and its frame counter is the
+//! executor's; every demo field is spelled as the demo format spells it,
+//! and `tests/tests/eval.rs` runs `bladec verify` on written traces.
 
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;

@@ -38,36 +38,9 @@ use bladec_runtime::{Environment, Policies, Vocabulary};
 use serde::Serialize;
 use std::collections::BTreeMap;
 
-#[derive(Clone, Debug, Serialize)]
-pub struct Primitive {
-    pub name: String,
-    pub args: Vec<String>,
-    pub start: u64,
-    pub end: u64,
-}
-
-#[derive(Clone, Debug, Serialize)]
-pub struct DemoSegment {
-    pub behavior: String,
-    pub args: Vec<String>,
-    pub start: u64,
-    pub end: u64,
-    pub language: String,
-    pub primitives: Vec<Primitive>,
-}
-
-/// One demo in the demo-trace format.
-#[derive(Clone, Debug, Serialize)]
-pub struct DemoTrace {
-    pub id: String,
-    pub frames: u64,
-    pub objects: BTreeMap<String, String>,
-    pub init: Vec<String>,
-    pub segments: Vec<DemoSegment>,
-    /// The true primitive stream of the whole demo (the reference for
-    /// `bladec segment --reference`).
-    pub primitives: Vec<Primitive>,
-}
+/// Demos are written in the compiler's demo-trace types, so what the
+/// simulator writes is by construction what `bladec verify` reads.
+pub use bladec_compiler::demo::{DemoTrace, PrimitiveCall as Primitive, Segment as DemoSegment};
 
 /// One proprioception row.
 #[derive(Clone, Debug, Serialize)]
@@ -304,10 +277,10 @@ pub fn generate(scene: &SceneSpec, vocabs: &[Vocabulary], seed: u64, index: u64,
         b.apply(&mut predicted);
         let args: Vec<String> = b.call.args.iter().map(|&o| vocab.object_name(o)).collect();
         let name = vocab.action_name(b.call.action);
-        let body: Vec<Primitive> = policies.log.borrow().entries.iter().map(|(n, a, s, e)| Primitive { name: n.clone(), args: a.clone(), start: *s, end: *e }).collect();
+        let body: Vec<Primitive> = policies.log.borrow().entries.iter().map(|(n, a, s, e)| Primitive { name: n.clone(), args: a.clone(), start: *s as u32, end: *e as u32 }).collect();
         log.extend(body.iter().cloned());
         last = Some(b.call.text(vocab));
-        segments.push(DemoSegment { language: language(&name, &args), behavior: name, args, start, end: obs.frame, primitives: body });
+        segments.push(DemoSegment { language: Some(language(&name, &args)), behavior: name, args, start: start as u32, end: obs.frame as u32, primitives: Some(body) });
     }
     // Each segment takes the run of the true stream its body consumed; a
     // behavior whose body did not happen as written (a grasp that caught
@@ -322,11 +295,11 @@ pub fn generate(scene: &SceneSpec, vocabs: &[Vocabulary], seed: u64, index: u64,
                 proprio.truncate(keep);
                 grips.truncate(keep);
                 feats.truncate(keep);
-                log.retain(|p| p.end < keep as u64);
+                log.retain(|p| (p.end as usize) < keep);
             }
         }
     };
-    let frames = proprio.len() as u64;
+    let frames = proprio.len() as u32;
     jitter(&mut segments, frames, opts.boundary_noise, &mut rng);
     let objects = vocab
         .problem
@@ -338,7 +311,7 @@ pub fn generate(scene: &SceneSpec, vocabs: &[Vocabulary], seed: u64, index: u64,
             (vocab.object_name(bladec_compiler::ir::ObjectId(i as u32)), ty)
         })
         .collect();
-    let trace = DemoTrace { id: format!("{}-demo-{index:05}", scene.name), frames, objects, init: truth0.iter().map(|a| vocab.atom_text(a)).collect(), segments, primitives: stream };
+    let trace = DemoTrace { id: format!("{}-demo-{index:05}", scene.name), frames, objects: Some(objects), init: truth0.iter().map(|a| vocab.atom_text(a)).collect(), segments, primitives: stream };
     Ok(Demo { trace, proprio, features: feats })
 }
 
@@ -365,7 +338,7 @@ fn reference(grips: &[GripTruth], log: &[LogEntry], names: &Names, max_width: f3
         None => State::Between,
     };
     // Frame r was produced by the controller primitive that issued the command at r-1.
-    let producer = |r: usize| log.iter().find(|p| p.start < r as u64 && r as u64 <= p.end);
+    let producer = |r: usize| log.iter().find(|p| (p.start as usize) < r && r <= p.end as usize);
     let arg_of = |r: usize, name: &str, k: usize| producer(r).filter(|p| p.name == name).and_then(|p| p.args.get(k).cloned());
     let n = grips.len();
     // A width change while holding is no event unless it releases.
@@ -387,7 +360,7 @@ fn reference(grips: &[GripTruth], log: &[LogEntry], names: &Names, max_width: f3
                 _ if after.width > before.width => ("open", vec![]),
                 _ => ("close", vec![]),
             };
-            out.push(Primitive { name: name.into(), args, start: from as u64, end: r as u64 });
+            out.push(Primitive { name: name.into(), args, start: from as u32, end: r as u32 });
         } else {
             let s = state(&grips[r]);
             while r + 1 < n && !event(r + 1) && state(&grips[r + 1]) == s {
@@ -400,8 +373,8 @@ fn reference(grips: &[GripTruth], log: &[LogEntry], names: &Names, max_width: f3
                 _ => ("move-to", vec![]),
             };
             match out.last_mut() {
-                Some(p) if p.name == name && p.args == args && p.end + 1 == from as u64 => p.end = r as u64,
-                _ => out.push(Primitive { name: name.into(), args, start: from as u64, end: r as u64 }),
+                Some(p) if p.name == name && p.args == args && p.end as usize + 1 == from => p.end = r as u32,
+                _ => out.push(Primitive { name: name.into(), args, start: from as u32, end: r as u32 }),
             }
         }
         r += 1;
@@ -427,7 +400,7 @@ fn reference(grips: &[GripTruth], log: &[LogEntry], names: &Names, max_width: f3
 fn consume(segments: &mut [DemoSegment], stream: &[Primitive]) -> Option<usize> {
     let mut cursor = 0;
     for (i, seg) in segments.iter_mut().enumerate() {
-        let body = &seg.primitives;
+        let body = seg.primitives.as_deref().unwrap_or_default();
         let n = body.len();
         let fits = |j: usize| {
             j + n <= stream.len()
@@ -437,7 +410,7 @@ fn consume(segments: &mut [DemoSegment], stream: &[Primitive]) -> Option<usize> 
         };
         match (cursor..stream.len()).find(|&j| fits(j)) {
             Some(j) if n > 0 => {
-                seg.primitives = stream[j..j + n].to_vec();
+                seg.primitives = Some(stream[j..j + n].to_vec());
                 cursor = j + n;
             }
             _ => return Some(i),
@@ -448,13 +421,13 @@ fn consume(segments: &mut [DemoSegment], stream: &[Primitive]) -> Option<usize> 
 
 /// Moves each annotated boundary by up to `noise` frames, keeping the
 /// segments ordered, non-empty and inside the demo. Primitive frames stay exact.
-fn jitter(segments: &mut [DemoSegment], frames: u64, noise: u64, rng: &mut SplitMix64) {
+fn jitter(segments: &mut [DemoSegment], frames: u32, noise: u64, rng: &mut SplitMix64) {
     if noise == 0 || frames == 0 {
         return;
     }
-    let shift = |x: u64, rng: &mut SplitMix64| -> u64 {
+    let shift = |x: u32, rng: &mut SplitMix64| -> u32 {
         let d = rng.below(2 * noise as usize + 1) as i64 - noise as i64;
-        (x as i64 + d).clamp(0, frames as i64 - 1) as u64
+        (x as i64 + d).clamp(0, frames as i64 - 1) as u32
     };
     let n = segments.len();
     for i in 0..n {

@@ -57,8 +57,8 @@ fn demos_follow_the_domain_and_the_gripper_automaton() {
     for i in 0..3 {
         let d = bladec_sim::demos::generate(&scene, &vocabs, 11, i, &opts).expect("demo");
         let v = &vocabs[0];
-        assert_eq!(d.proprio.len() as u64, d.trace.frames);
-        assert_eq!(d.features.len() as u64, d.trace.frames);
+        assert_eq!(d.proprio.len(), d.trace.frames as usize);
+        assert_eq!(d.features.len(), d.trace.frames as usize);
         assert!(d.proprio.iter().enumerate().all(|(k, r)| r.t == k as u64));
         // Replay: every segment's preconditions hold in the state predicted
         // from `init` and the earlier segments' effects (Algorithm 1).
@@ -79,8 +79,9 @@ fn demos_follow_the_domain_and_the_gripper_automaton() {
             // The primitives are the behavior's body, in order, and drive the
             // gripper automaton legally.
             let body: Vec<String> = v.domain.actions[b.call.action.index()].body.as_ref().expect("body").steps.iter().map(|st| v.domain.name_of(v.domain.primitives.primitives[st.primitive.index()].name).to_string()).collect();
-            assert_eq!(s.primitives.iter().map(|p| p.name.clone()).collect::<Vec<_>>(), body);
-            for p in &s.primitives {
+            let prims = s.primitives.as_deref().unwrap_or_default();
+            assert_eq!(prims.iter().map(|p| p.name.clone()).collect::<Vec<_>>(), body);
+            for p in prims {
                 let def = v.domain.primitives.primitives.iter().find(|d| v.domain.name_of(d.name) == p.name).expect("primitive");
                 let from: Vec<&str> = def.from.iter().map(|st| v.domain.name_of(v.domain.primitives.states[st.index()])).collect();
                 assert!(from.contains(&gripper.as_str()), "{} from {gripper}", p.name);

@@ -357,7 +357,7 @@ fn demos(args: &DemosArgs, io: &mut Io) -> Result<u8, u8> {
         write(&stem.with_extension("proprio.csv"), &csv, io)?;
         write(&stem.with_extension("features.jsonl"), &jsonl, io)?;
         segments += d.trace.segments.len();
-        frames += d.trace.frames;
+        frames += u64::from(d.trace.frames);
         if (i + 1) % 100 == 0 {
             let _ = writeln!(io.err, "{} / {} demos", i + 1, args.n);
         }
