@@ -7,7 +7,7 @@
 # under explicit flags. Prints a Markdown table (no timings, so the dev
 # profile, whose dependencies are optimised, is used).
 #
-#   bench/segment.sh [--scene domains/calvin] [--n 200] [--seed 1] [--noise 0,0.001,0.002,0.003]
+#   bench/segment.sh [--scene domains/calvin] [--n 200] [--seed 1] [--noise 0,0.001,0.002]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo run -q -p bladec-bench --bin segment-agreement -- "$@"

@@ -36,7 +36,6 @@ use bladec_runtime::planning::problem_with_init;
 use bladec_runtime::rng::SplitMix64;
 use bladec_runtime::{Environment, Policies, Vocabulary};
 use serde::Serialize;
-use std::collections::BTreeMap;
 
 /// Demos are written in the compiler's demo-trace types, so what the
 /// simulator writes is by construction what `bladec verify` reads.
