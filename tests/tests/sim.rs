@@ -115,6 +115,10 @@ fn a_missing_task_and_bad_noise_are_usage_errors() {
     let run = bladec(&["run", "--scene", "calvin", "--task", "99"]);
     assert_eq!(run.code, 2);
     assert!(run.stderr.contains("task99.bpddl does not exist"), "{}", run.stderr);
+    // A scene name that is not shipped lists the ones that are.
+    let run = bladec(&["run", "--scene", "kitchen", "--task", "1"]);
+    assert_eq!(run.code, 2);
+    assert!(run.stderr.contains("domains/kitchen/scene.toml") && run.stderr.contains("help: scenes under domains/: boil-water, calvin, make-tea;"), "{}", run.stderr);
     let run = bladec(&["sim", "eval", "--noise", "1.5"]);
     assert_eq!(run.code, 2);
     assert!(run.stderr.contains("must be probabilities in [0, 1]"), "{}", run.stderr);

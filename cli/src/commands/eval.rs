@@ -34,6 +34,8 @@ pub enum FaultArg {
 
 #[derive(Args)]
 pub struct EvalArgs {
+    /// `--env sim` runs `bladec sim eval` instead (a scene's tasks in the
+    /// simulator; DOMAIN and PROBLEM are then not given).
     #[arg(long, value_enum, default_value = "symbolic")]
     pub env: EnvArg,
     pub domain: PathBuf,

@@ -137,10 +137,29 @@ fn scene(arg: &SceneArg, io: &mut Io) -> Result<Scene, u8> {
     let path = if arg.scene.ends_with(".toml") || arg.scene.contains('/') { PathBuf::from(&arg.scene) } else { Path::new("domains").join(&arg.scene).join("scene.toml") };
     let spec = SceneSpec::load(&path).map_err(|e| {
         let _ = writeln!(io.err, "error: {e}");
+        if !path.exists() {
+            let shipped = shipped_scenes();
+            if !shipped.is_empty() {
+                let _ = writeln!(io.err, "help: scenes under domains/: {}; or give a path to a scene.toml", shipped.join(", "));
+            }
+        }
         EXIT_USAGE
     })?;
     let dir = path.parent().map(Path::to_path_buf).unwrap_or_else(|| PathBuf::from("."));
     Ok(Scene { spec, dir })
+}
+
+/// Names of the folders under `domains/` that hold a scene, sorted.
+fn shipped_scenes() -> Vec<String> {
+    let mut names: Vec<String> = std::fs::read_dir("domains")
+        .into_iter()
+        .flatten()
+        .flatten()
+        .filter(|e| e.path().join("scene.toml").is_file())
+        .filter_map(|e| e.file_name().into_string().ok())
+        .collect();
+    names.sort();
+    names
 }
 
 fn task(scene: &Scene, n: u32, io: &mut Io) -> Result<TaskSpec, u8> {
