@@ -15,7 +15,7 @@
 //! given flags (default `--open-width 0.08 --closed-width 0 --tolerance
 //! 0.008 --min-rows 1`, the simulated gripper's widths).
 
-use bladec_compiler::demo::agreement::{compare, Agreement};
+use bladec_compiler::demo::agreement::{compare, Agreement, SegmentBoundaries};
 use bladec_compiler::demo::proprio::{parse_csv, ProprioRow};
 use bladec_compiler::demo::resegment::resegment;
 use bladec_compiler::demo::segment::{segment, Thresholds};
@@ -84,10 +84,8 @@ fn gauss(rng: &mut SplitMix64) -> f64 {
 
 #[derive(Default)]
 struct Reseg {
-    segments: usize,
     unmatched: usize,
-    exact: usize,
-    error_sum: u64,
+    boundaries: SegmentBoundaries,
 }
 
 fn score(demos: &[(DemoTrace, Vec<ProprioRow>)], ix: &DomainIndex, sigma: f64, th: &Thresholds, seed: u64) -> Result<(Agreement, Reseg), String> {
@@ -100,14 +98,7 @@ fn score(demos: &[(DemoTrace, Vec<ProprioRow>)], ix: &DomainIndex, sigma: f64, t
         total.add(&compare(&trace.primitives, &got).agreement);
         let r = resegment(ix, trace, &got).map_err(|e| e.to_string())?;
         re.unmatched += r.unmatched.len();
-        for (seg, truth) in r.demo.segments.iter().zip(&trace.segments) {
-            let prims = truth.primitives.as_deref().unwrap_or_default();
-            let (Some(first), Some(last)) = (prims.first(), prims.last()) else { continue };
-            re.segments += 1;
-            let err = u64::from(seg.start.abs_diff(first.start)) + u64::from(seg.end.abs_diff(last.end));
-            re.error_sum += err;
-            re.exact += usize::from(err == 0);
-        }
+        re.boundaries.add(&r.demo.segments, &trace.segments);
     }
     Ok((total, re))
 }
@@ -148,8 +139,8 @@ fn run() -> Result<(), String> {
                 g.mean_boundary_error(),
                 g.max_boundary_error,
                 100.0 * g.exact_boundary_share(),
-                re.exact,
-                re.segments,
+                re.boundaries.exact,
+                re.boundaries.segments,
                 re.unmatched
             );
         }

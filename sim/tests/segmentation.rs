@@ -6,7 +6,7 @@
 //! segments' true primitive runs. The default thresholds also hold when
 //! the width readings are noisier than the simulator's.
 
-use bladec_compiler::demo::agreement::{compare, Agreement};
+use bladec_compiler::demo::agreement::{compare, Agreement, SegmentBoundaries};
 use bladec_compiler::demo::proprio::{parse_csv, ProprioRow};
 use bladec_compiler::demo::resegment::resegment;
 use bladec_compiler::demo::segment::{segment, Thresholds};
@@ -36,15 +36,6 @@ fn scenes() -> Vec<(SceneSpec, Vec<Vocabulary>)> {
         .collect()
 }
 
-/// Boundary errors of re-segmented segments against their true runs.
-#[derive(Default)]
-struct Reseg {
-    segments: usize,
-    unmatched: usize,
-    exact: usize,
-    error_sum: u64,
-}
-
 #[test]
 fn simulator_demos_segment_back_into_their_primitives() {
     let all = scenes();
@@ -60,7 +51,7 @@ fn check_scene(scene: &SceneSpec, vocabs: &[Vocabulary]) {
     let mut total = Agreement::default();
     let mut noisy_total = Agreement::default();
     let mut rng = bladec_runtime::rng::SplitMix64::new(17);
-    let mut reseg = Reseg::default();
+    let (mut reseg, mut unmatched) = (SegmentBoundaries::default(), 0);
     let mut behaviors = std::collections::BTreeSet::new();
     for i in 0..16 {
         let d = generate(scene, vocabs, 3, i, &DemoOptions::default()).expect("demo");
@@ -78,20 +69,13 @@ fn check_scene(scene: &SceneSpec, vocabs: &[Vocabulary]) {
         let noisy: Vec<ProprioRow> = rows.iter().map(|r| ProprioRow { gripper_width: r.gripper_width + 0.003 * ((rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64 - 0.5), ..r.clone() }).collect();
         noisy_total.add(&compare(&trace.primitives, &segment(&noisy, &Thresholds::default()).expect("segments")).agreement);
         let r = resegment(&ix, &trace, &got).expect("re-segments");
-        for (seg, truth) in r.demo.segments.iter().zip(&trace.segments) {
-            behaviors.insert(seg.behavior.clone());
-            let prims = truth.primitives.as_deref().unwrap_or_default();
-            let (Some(first), Some(last)) = (prims.first(), prims.last()) else { continue };
-            reseg.segments += 1;
-            let err = u64::from(seg.start.abs_diff(first.start)) + u64::from(seg.end.abs_diff(last.end));
-            reseg.error_sum += err;
-            reseg.exact += usize::from(err == 0);
-        }
-        reseg.unmatched += r.unmatched.len();
+        behaviors.extend(r.demo.segments.iter().map(|seg| seg.behavior.clone()));
+        reseg.add(&r.demo.segments, &trace.segments);
+        unmatched += r.unmatched.len();
     }
     let name = &scene.name;
     eprintln!("{name}: {}", total.to_json());
-    eprintln!("{name}: re-segmentation: {} segments, {} exact, {} unmatched, {} frames off in all; behaviors {behaviors:?}", reseg.segments, reseg.exact, reseg.unmatched, reseg.error_sum);
+    eprintln!("{name}: re-segmentation: {} segments, {} exact, {} unmatched, {} frames off in all; behaviors {behaviors:?}", reseg.segments, reseg.exact, unmatched, reseg.error_sum);
     assert!(2 * behaviors.len() >= domain.actions.len().min(16), "{name}: too few behaviors covered: {behaviors:?}");
     assert!(total.reference >= 60, "{name}: {}", total.reference);
     assert!(total.name_agreement() > 0.95, "{name}: name agreement {}", total.name_agreement());

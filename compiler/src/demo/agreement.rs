@@ -16,7 +16,7 @@
 //! [`Agreement`] values add up, so a corpus is scored as the sum of its
 //! demos (distances over summed lengths, not a mean of ratios).
 
-use super::format::PrimitiveCall;
+use super::format::{PrimitiveCall, Segment};
 use serde::Serialize;
 
 /// One step of the alignment; indices into the reference (`r`) and the
@@ -194,12 +194,49 @@ pub fn compare(reference: &[PrimitiveCall], segmented: &[PrimitiveCall]) -> Comp
     Comparison { agreement: a, alignment }
 }
 
+/// Segment boundaries after re-segmentation against the true primitive
+/// runs of the same segments: a segment is exact when it starts on its
+/// run's first frame and ends on its last. Adds up over demos.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct SegmentBoundaries {
+    /// Segments whose truth has a primitive run.
+    pub segments: usize,
+    pub exact: usize,
+    /// Frames off at both ends, summed.
+    pub error_sum: u64,
+}
+
+impl SegmentBoundaries {
+    /// Scores `resegmented` against `truth`, segment by segment in order.
+    pub fn add(&mut self, resegmented: &[Segment], truth: &[Segment]) {
+        for (seg, t) in resegmented.iter().zip(truth) {
+            let run = t.primitives.as_deref().unwrap_or_default();
+            let (Some(first), Some(last)) = (run.first(), run.last()) else { continue };
+            let err = u64::from(seg.start.abs_diff(first.start)) + u64::from(seg.end.abs_diff(last.end));
+            self.segments += 1;
+            self.error_sum += err;
+            self.exact += usize::from(err == 0);
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
     fn p(name: &str, args: &[&str], start: u32, end: u32) -> PrimitiveCall {
         PrimitiveCall { name: name.into(), args: args.iter().map(|s| s.to_string()).collect(), start, end }
+    }
+
+    #[test]
+    fn segment_boundaries_count_frames_off_at_both_ends_of_the_true_run() {
+        let seg = |start, end, run: Option<Vec<PrimitiveCall>>| Segment { behavior: "b".into(), args: vec![], start, end, language: None, primitives: run };
+        let truth = [seg(0, 9, Some(vec![p("grasp", &[], 2, 4), p("move", &[], 5, 8)])), seg(10, 20, Some(vec![p("place", &[], 12, 15)])), seg(21, 30, None)];
+        let got = [seg(2, 8, None), seg(11, 17, None), seg(21, 30, None)];
+        let mut b = SegmentBoundaries::default();
+        b.add(&got, &truth);
+        // The third segment has no true run and is not scored.
+        assert_eq!(b, SegmentBoundaries { segments: 2, exact: 1, error_sum: 3 });
     }
 
     #[test]
