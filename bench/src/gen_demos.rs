@@ -13,7 +13,7 @@
 //! `domains/calvin/demos/` is made by
 //! `gen-demos --domain domains/calvin/domain.bpddl --problems domains/calvin/problems/*.bpddl --out domains/calvin/demos --count 24 --segments 8`.
 
-use bladec_compiler::demo::{DemoTrace, PrimitiveCall, Segment};
+use bladec_demo::{DemoTrace, PrimitiveCall, Segment};
 use bladec_compiler::ir::{Domain, Problem, Term};
 use bladec_compiler::{check, FileId, Input};
 use bladec_planner::successors::{apply, Successors};

@@ -224,10 +224,10 @@ fn main() {
     // The demos beside the domain, as the server finds them.
     let mut demo_paths: Vec<std::path::PathBuf> = std::fs::read_dir(dir.join("demos")).map(|r| r.flatten().map(|e| e.path()).filter(|p| p.extension().is_some_and(|x| x == "json" || x == "jsonl")).collect()).unwrap_or_default();
     demo_paths.sort();
-    let demo_files: Vec<db::DemoFile> = demo_paths.iter().filter_map(|p| Some(db::DemoFile::new(&db, p.display().to_string(), std::fs::read_to_string(p).ok()?))).collect();
-    let demos = (!demo_files.is_empty()).then(|| db::DemoSet::new(&db, demo_files, 0.2, true));
+    let demo_files: Vec<bladec_demo::db::DemoFile> = demo_paths.iter().filter_map(|p| Some(bladec_demo::db::DemoFile::new(&db, p.display().to_string(), std::fs::read_to_string(p).ok()?))).collect();
+    let demos = (!demo_files.is_empty()).then(|| bladec_demo::db::DemoSet::new(&db, demo_files, 0.2, true));
     if let Some(set) = demos {
-        let _ = db::demo_findings(&db, ws, file, set);
+        let _ = bladec_demo::db::demo_findings(&db, ws, file, set);
     }
     for k in 0..edits.min(100) {
         file.set_text(&mut db).to(if k % 2 == 0 { edited.clone() } else { text.clone() });
@@ -239,7 +239,7 @@ fn main() {
         check_t.push(t.elapsed());
         if let Some(set) = demos {
             let t = Instant::now();
-            let _ = db::demo_findings(&db, ws, file, set);
+            let _ = bladec_demo::db::demo_findings(&db, ws, file, set);
             verify_t.push(t.elapsed());
         }
     }

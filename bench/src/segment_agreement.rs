@@ -15,11 +15,11 @@
 //! given flags (default `--open-width 0.08 --closed-width 0 --tolerance
 //! 0.008 --min-rows 1`, the simulated gripper's widths).
 
-use bladec_compiler::demo::agreement::{compare, Agreement, SegmentBoundaries};
-use bladec_compiler::demo::proprio::{parse_csv, ProprioRow};
-use bladec_compiler::demo::resegment::resegment;
-use bladec_compiler::demo::segment::{segment, Thresholds};
-use bladec_compiler::demo::{DemoTrace, DomainIndex};
+use bladec_demo::agreement::{compare, Agreement, SegmentBoundaries};
+use bladec_demo::proprio::{parse_csv, ProprioRow};
+use bladec_demo::resegment::resegment;
+use bladec_demo::segment::{segment, Thresholds};
+use bladec_demo::{DemoTrace, DomainIndex};
 use bladec_runtime::rng::SplitMix64;
 use bladec_runtime::Vocabulary;
 use bladec_sim::demos::{generate, DemoOptions};

@@ -349,7 +349,7 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>, io: &mut
             commands::annotate::run(&commands::annotate::AnnotateOptions { domain, demos, problem, out, format, per_frame, first_last_only, keep_going, progress }, io)
         }
         Command::Segment { stream, domain, demo, out, id, open_width, closed_width, tolerance, min_rows, reference, format } => {
-            let thresholds = bladec_compiler::demo::segment::Thresholds { open_width, closed_width, tolerance, min_rows };
+            let thresholds = bladec_demo::segment::Thresholds { open_width, closed_width, tolerance, min_rows };
             commands::segment::run(&commands::segment::SegmentOptions { stream, domain, demo, out, id, thresholds, reference, format }, io)
         }
         Command::Lsp { stdio: _ } => match bladec_lsp::run_stdio(io.out) {

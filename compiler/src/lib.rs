@@ -8,8 +8,8 @@
 //! `stdlib` (the primitive library), `types` (hierarchy), `resolve` (terms,
 //! atoms, formulas, effects), `body` (primitive sequences), `domain` and
 //! `problem` (lowering), `lints` (whole-domain checks), `strata`
-//! (derived-predicate stratification), `ir` (the output);
-//! `demo` (demonstrations: formats, verification, annotation, segmentation).
+//! (derived-predicate stratification), `ir` (the output). Demonstrations
+//! live a floor up, in `bladec-demo`.
 //! `db` holds the same pipeline as incremental salsa queries keyed by file
 //! (what the language server runs; `bladec check` runs [`check`] directly,
 //! and both end in [`check_parsed`], so they agree).
@@ -17,7 +17,6 @@
 mod analysis;
 mod body;
 pub mod db;
-pub mod demo;
 mod domain;
 pub mod deps;
 pub mod fmt;

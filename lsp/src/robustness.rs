@@ -3,7 +3,7 @@
 
 use crate::world::World;
 use crate::{actions, complete, demos, diagnostics, hover, nav, outline, search, tokens};
-use bladec_compiler::db::{DemoFile, DemoSet};
+use bladec_demo::db::{DemoFile, DemoSet};
 use lsp_types::{Position, Range, Url};
 use proptest::prelude::*;
 

@@ -4,7 +4,8 @@
 
 use crate::lines::Lines;
 use crate::symbols::{self, FileSymbols, Key};
-use bladec_compiler::db::{self, Database, DemoFile, SourceFile, Workspace};
+use bladec_compiler::db::{self, Database, SourceFile, Workspace};
+use bladec_demo::db::DemoFile;
 use bladec_grammar::ast::{self, Document};
 use bladec_grammar::{FileId, Span};
 use lsp_types::{Location, Position, Url};

@@ -39,7 +39,7 @@ use serde::Serialize;
 
 /// Demos are written in the compiler's demo-trace types, so what the
 /// simulator writes is by construction what `bladec verify` reads.
-pub use bladec_compiler::demo::{DemoTrace, PrimitiveCall as Primitive, Segment as DemoSegment};
+pub use bladec_demo::{DemoTrace, PrimitiveCall as Primitive, Segment as DemoSegment};
 
 /// One proprioception row.
 #[derive(Clone, Debug, Serialize)]

@@ -6,11 +6,11 @@
 //! segments' true primitive runs. The default thresholds also hold when
 //! the width readings are noisier than the simulator's.
 
-use bladec_compiler::demo::agreement::{compare, Agreement, SegmentBoundaries};
-use bladec_compiler::demo::proprio::{parse_csv, ProprioRow};
-use bladec_compiler::demo::resegment::resegment;
-use bladec_compiler::demo::segment::{segment, Thresholds};
-use bladec_compiler::demo::{parse_demo, DomainIndex};
+use bladec_demo::agreement::{compare, Agreement, SegmentBoundaries};
+use bladec_demo::proprio::{parse_csv, ProprioRow};
+use bladec_demo::resegment::resegment;
+use bladec_demo::segment::{segment, Thresholds};
+use bladec_demo::{parse_demo, DomainIndex};
 use bladec_runtime::Vocabulary;
 use bladec_sim::demos::{generate, DemoOptions};
 use bladec_sim::SceneSpec;
@@ -61,7 +61,7 @@ fn check_scene(scene: &SceneSpec, vocabs: &[Vocabulary]) {
         let got = segment(&rows, &Thresholds::default()).expect("segments");
         let c = compare(&trace.primitives, &got);
         if c.agreement.edit_distance > 0 {
-            let show = |p: &[bladec_compiler::demo::PrimitiveCall]| p.iter().map(|p| format!("{}@{}-{}", p.text(), p.start, p.end)).collect::<Vec<_>>().join(" ");
+            let show = |p: &[bladec_demo::PrimitiveCall]| p.iter().map(|p| format!("{}@{}-{}", p.text(), p.start, p.end)).collect::<Vec<_>>().join(" ");
             eprintln!("{}:\n  true {}\n  got  {}", trace.id, show(&trace.primitives), show(&got));
         }
         total.add(&c.agreement);

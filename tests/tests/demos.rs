@@ -429,8 +429,8 @@ fn the_json_schema_matches_the_format() {
 
 #[test]
 fn reusing_worlds_across_demos_changes_no_result() {
-    use bladec_compiler::demo::verify::Options;
-    use bladec_compiler::demo::{annotate_demo, annotate_demo_with, parse_demo, verify_demo, verify_demo_with, DomainIndex, Mode, Reuse};
+    use bladec_demo::verify::Options;
+    use bladec_demo::{annotate_demo, annotate_demo_with, parse_demo, verify_demo, verify_demo_with, DomainIndex, Mode, Reuse};
     use bladec_compiler::{check, FileId, Input};
     let text = std::fs::read_to_string(repo_root().join(DOMAIN)).expect("domain");
     // A dropped effect, so that there are findings to compare.
@@ -456,8 +456,8 @@ fn reusing_worlds_across_demos_changes_no_result() {
 
 #[test]
 fn the_fast_reader_and_kept_worlds_give_the_serde_paths_results() {
-    use bladec_compiler::demo::verify::Options;
-    use bladec_compiler::demo::{annotate_demo, annotate_view, parse_demo, parse_view, verify_demo, verify_view, DomainIndex, Mode, Reuse};
+    use bladec_demo::verify::Options;
+    use bladec_demo::{annotate_demo, annotate_view, parse_demo, parse_view, verify_demo, verify_view, DomainIndex, Mode, Reuse};
     use bladec_compiler::{check, FileId, Input};
     let text = std::fs::read_to_string(repo_root().join(DOMAIN)).expect("domain");
     let text = text.replacen("(and\n      (lifted ?block)\n      (not (is-on ?block ?table))", "(and\n      (not (is-on ?block ?table))", 1);

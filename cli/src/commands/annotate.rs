@@ -11,7 +11,7 @@ use super::label_parquet::LabelWriter;
 use crate::atomic::AtomicFile;
 use super::{EXIT_ERRORS, EXIT_OK, EXIT_USAGE};
 use crate::Io;
-use bladec_compiler::demo::{annotate_view, parse_view, Annotation, DomainIndex, Mode, Reuse};
+use bladec_demo::{annotate_view, parse_view, Annotation, DomainIndex, Mode, Reuse};
 use rayon::prelude::*;
 use std::io::Write;
 use std::path::PathBuf;

@@ -7,7 +7,7 @@
 use super::EXIT_USAGE;
 use crate::files::Files;
 use crate::Io;
-use bladec_compiler::demo::DemoError;
+use bladec_demo::DemoError;
 use bladec_compiler::ir::{Domain, Problem};
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};

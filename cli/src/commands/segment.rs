@@ -17,11 +17,11 @@
 use super::demos::{self, Bad, Item};
 use super::{EXIT_ERRORS, EXIT_OK, EXIT_USAGE};
 use crate::{Format, Io};
-use bladec_compiler::demo::agreement::{compare, Comparison, Step};
-use bladec_compiler::demo::proprio::{parse_csv, parse_jsonl};
-use bladec_compiler::demo::resegment::resegment;
-use bladec_compiler::demo::segment::{segment, Thresholds};
-use bladec_compiler::demo::{parse_demo, DemoTrace, DomainIndex, PrimitiveCall};
+use bladec_demo::agreement::{compare, Comparison, Step};
+use bladec_demo::proprio::{parse_csv, parse_jsonl};
+use bladec_demo::resegment::resegment;
+use bladec_demo::segment::{segment, Thresholds};
+use bladec_demo::{parse_demo, DemoTrace, DomainIndex, PrimitiveCall};
 use std::path::PathBuf;
 
 pub struct SegmentOptions {

@@ -9,8 +9,8 @@
 use super::demos::{self, Bad, Batch};
 use super::{EXIT_ERRORS, EXIT_OK};
 use crate::{Format, Io};
-use bladec_compiler::demo::verify::Options;
-use bladec_compiler::demo::{parse_view, verify_view, BehaviorStat, DomainIndex, Finding, ObjectSource, Reuse, Tally};
+use bladec_demo::verify::Options;
+use bladec_demo::{parse_view, verify_view, BehaviorStat, DomainIndex, Finding, ObjectSource, Reuse, Tally};
 use rayon::prelude::*;
 use std::path::PathBuf;
 

@@ -8,7 +8,7 @@
 //! equality is decided at once, and numeric comparisons are unknown.
 
 use super::world::{DomainIndex, World};
-use crate::ir::{ActionDef, Effect, EffectKind, Formula, FormulaKind, Term, VarId};
+use bladec_compiler::ir::{ActionDef, Effect, EffectKind, Formula, FormulaKind, Term, VarId};
 
 /// A truth value that may be unknown.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -400,7 +400,7 @@ impl<'a> Scanner<'a> {
 
 #[cfg(test)]
 mod tests {
-    use super::super::format::{parse_demo, parse_view, DemoTrace, PrimitiveCall, Segment};
+    use crate::format::{parse_demo, parse_view, DemoTrace, PrimitiveCall, Segment};
     use super::scan;
     use proptest::prelude::*;
     use std::collections::BTreeMap;

@@ -1,9 +1,12 @@
-//! The demo side of BLADE (paper, Sec. 4.1-4.2 and appendix): the
-//! demonstration formats, abstract verification (Algorithm 1), automatic
-//! predicate annotation (Algorithm 2), and temporal segmentation with
-//! re-segmentation by body. Like the rest of the compiler it does no IO:
-//! functions take texts or parsed values and return values or located
-//! [`DemoError`]s; the CLI walks files, runs demos in parallel and writes.
+//! `bladec-demo`: the demo side of BLADE (paper, Sec. 4.1-4.2 and
+//! appendix): the one demonstration and trace format, abstract
+//! verification (Algorithm 1), automatic predicate annotation
+//! (Algorithm 2), and temporal segmentation with re-segmentation by body.
+//! Floor 3, beside the planner: it may depend on `bladec-compiler` (the
+//! typed IR it checks demos against) and `bladec-grammar`, nothing above.
+//! It does no IO: functions take texts or parsed values and return values
+//! or located [`DemoError`]s; the CLI walks files, runs demos in parallel
+//! and writes.
 //!
 //! Modules: `format` (serde types of a demo trace), `view` (a demo over
 //! borrowed names) and `scan` (its fast reader, with the serde path as
@@ -14,10 +17,13 @@
 //! `verify`, `findings` (verification summarised per behavior, for the
 //! editor), `annotate`, `segment` (stream -> primitives), `resegment`
 //! (segment boundaries moved onto the body's primitives) and `agreement`
-//! (a segmentation scored against the primitives that really happened).
+//! (a segmentation scored against the primitives that really happened);
+//! `db` (verification as salsa queries over the compiler's database, for
+//! the language server).
 
 pub mod agreement;
 pub mod annotate;
+pub mod db;
 pub mod episode;
 pub mod findings;
 pub mod format;

@@ -13,7 +13,7 @@
 
 use super::format::{DemoError, DemoTrace, PrimitiveCall};
 use super::world::DomainIndex;
-use crate::ir::Term;
+use bladec_compiler::ir::Term;
 use serde::Serialize;
 
 /// A segment that kept its rough boundaries, and why.

@@ -7,7 +7,7 @@ use super::format::{check_view_order, DemoError, DemoTrace};
 use super::ground::Tri;
 use super::view::{DemoView, PrimitiveView};
 use super::world::{resolve_view, DomainIndex, ObjectSource, Reuse, World};
-use crate::ir::{ActionDef, Term};
+use bladec_compiler::ir::{ActionDef, Term};
 use serde::Serialize;
 
 /// What kind of check a finding comes from.
@@ -349,7 +349,7 @@ impl Tally {
             .map(|i| {
                 let (occ, err) = (self.occurrences[i], self.erroneous[i]);
                 let rate = if occ == 0 { 0.0 } else { err as f64 / occ as f64 };
-                BehaviorStat { name: ix.action_name(crate::ir::ActionId(i as u32)), occurrences: occ, erroneous: err, error_rate: rate, regenerate: rate > threshold }
+                BehaviorStat { name: ix.action_name(bladec_compiler::ir::ActionId(i as u32)), occurrences: occ, erroneous: err, error_rate: rate, regenerate: rate > threshold }
             })
             .collect()
     }

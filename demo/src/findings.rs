@@ -8,7 +8,7 @@
 use super::format::{parse_demo, DemoError, DemoTrace};
 use super::verify::{verify_demo_with, BehaviorStat, Finding, Options, Tally};
 use super::world::{DomainIndex, Reuse};
-use crate::ir::{ActionId, Domain, Formula, FormulaKind};
+use bladec_compiler::ir::{ActionId, Domain, Formula, FormulaKind};
 use bladec_grammar::Span;
 
 /// Findings kept per behavior (the editor shows the first ones; the CLI
@@ -145,7 +145,7 @@ fn atoms_of(f: &Formula, negated: bool, pred: usize, out: &mut Vec<(Span, bool)>
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::{check, Input};
+    use bladec_compiler::{check, Input};
     use bladec_grammar::FileId;
 
     const DOMAIN: &str = "(define (domain d) (:requirements :strips :negative-preconditions)\n (:predicates (open ?x) (closed ?x))\n (:action open-it :parameters (?x) :precondition (and (closed ?x) (not (open ?x))) :effect (and (open ?x) (not (closed ?x))))\n (:action close-it :parameters (?x) :precondition (open ?x) :effect (and (closed ?x) (not (open ?x)))))\n";

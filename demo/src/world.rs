@@ -4,8 +4,8 @@
 
 use super::format::{parse_atom_text, DemoError, DemoTrace};
 use super::view::DemoView;
-use crate::ir::{ActionId, Domain, PredId, Problem, TypeId};
-use crate::types::TypeTable;
+use bladec_compiler::ir::{ActionId, Domain, PredId, Problem, TypeId};
+use bladec_compiler::types::TypeTable;
 use bladec_grammar::suggest::closest;
 use bladec_grammar::Code;
 use std::collections::HashMap;

@@ -7,12 +7,12 @@ use super::format::{parse_demo, PrimitiveCall};
 use super::resegment::resegment;
 use super::verify::{verify_demo, Options};
 use super::world::DomainIndex;
-use crate::ir::Domain;
-use crate::{check, FileId, Input};
+use bladec_compiler::ir::Domain;
+use bladec_compiler::{check, FileId, Input};
 use std::collections::BTreeMap;
 
 fn calvin() -> Domain {
-    let text = include_str!("../../../domains/calvin/domain.bpddl");
+    let text = include_str!("../../domains/calvin/domain.bpddl");
     let a = check(Input { file: FileId(1), text }, &[]);
     assert_eq!(a.error_count(), 0, "{:?}", a.diagnostics);
     a.domain.expect("the shipped domain lowers")
