@@ -1,6 +1,3 @@
 fn main() {
-    lalrpop::Configuration::new()
-        .use_cargo_dir_conventions()
-        .process()
-        .expect("lalrpop grammar must compile");
+    lalrpop::Configuration::new().use_cargo_dir_conventions().process().expect("lalrpop grammar must compile");
 }

@@ -46,10 +46,16 @@ pub fn ipc_suites() -> Vec<(PathBuf, Vec<PathBuf>)> {
 pub fn shipped_domains() -> Vec<(PathBuf, Vec<PathBuf>)> {
     let mut out = Vec::new();
     let root = repo_root().join("domains");
-    let mut dirs: Vec<PathBuf> = std::fs::read_dir(&root).into_iter().flatten().filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.join("domain.bpddl").exists()).collect();
+    let mut dirs: Vec<PathBuf> =
+        std::fs::read_dir(&root).into_iter().flatten().filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.join("domain.bpddl").exists()).collect();
     dirs.sort();
     for dir in dirs {
-        let mut problems: Vec<PathBuf> = std::fs::read_dir(dir.join("problems")).into_iter().flatten().filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.extension().is_some_and(|x| x == "bpddl")).collect();
+        let mut problems: Vec<PathBuf> = std::fs::read_dir(dir.join("problems"))
+            .into_iter()
+            .flatten()
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().is_some_and(|x| x == "bpddl"))
+            .collect();
         problems.sort();
         out.push((dir.join("domain.bpddl"), problems));
     }

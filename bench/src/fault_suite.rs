@@ -46,7 +46,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let domain_file = domain_dir.join("domain.bpddl");
         let Ok(domain_src) = std::fs::read_to_string(&domain_file) else { continue };
         for problem in sorted(&domain_dir.join("problems")) {
-            let name = format!("{}/{}", domain_dir.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default(), problem.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default());
+            let name = format!(
+                "{}/{}",
+                domain_dir.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default(),
+                problem.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default()
+            );
             let vocab = load(&domain_src, &std::fs::read_to_string(&problem)?).map_err(|e| format!("{name}: {e}"))?;
             let truth_file = domain_dir.join("truth").join(problem.file_name().unwrap_or_default());
             let truth = match std::fs::read_to_string(&truth_file) {
@@ -55,7 +59,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             };
             print!("| {name} |");
             for kind in faults {
-                let config = EvalConfig { episodes, seed, faults: Faults { kind, rate: if kind == FaultKind::None { 0.0 } else { rate } }, executor: ExecutorConfig::default(), truth: truth.clone(), events: vec![] };
+                let config = EvalConfig {
+                    episodes,
+                    seed,
+                    faults: Faults { kind, rate: if kind == FaultKind::None { 0.0 } else { rate } },
+                    executor: ExecutorConfig::default(),
+                    truth: truth.clone(),
+                    events: vec![],
+                };
                 let s = evaluate(&vocab, &config, |_, _| {})?;
                 total += episodes;
                 print!(" {:.0}% / {:.2} / {:.2} |", s.success_rate * 100.0, s.mean_replans, s.mean_steps);

@@ -13,9 +13,9 @@
 //! `domains/calvin/demos/` is made by
 //! `gen-demos --domain domains/calvin/domain.bpddl --problems domains/calvin/problems/*.bpddl --out domains/calvin/demos --count 24 --segments 8`.
 
-use bladec_demo::{DemoTrace, PrimitiveCall, Segment};
 use bladec_compiler::ir::{Domain, Problem, Term};
 use bladec_compiler::{check, FileId, Input};
+use bladec_demo::{DemoTrace, PrimitiveCall, Segment};
 use bladec_planner::successors::{apply, Successors};
 use bladec_planner::task::AtomKey;
 use bladec_planner::{ground, GroundOptions, Task};
@@ -172,7 +172,9 @@ fn one_demo(domain: &Domain, p: &Prepared, n: usize, args: &Args, rng: &mut Rng,
         ops.retain(|&op| {
             let o = &task.ops[op.index()];
             o.action.is_some()
-                && o.higher_levels.iter().all(|(_, dnf)| dnf.iter().any(|conj| conj.iter().all(|l| p.facts.get(&l.atom).is_some_and(|&f| has(&state, f)) == l.positive)))
+                && o.higher_levels
+                    .iter()
+                    .all(|(_, dnf)| dnf.iter().any(|conj| conj.iter().all(|l| p.facts.get(&l.atom).is_some_and(|&f| has(&state, f)) == l.positive)))
         });
         if ops.is_empty() {
             break;
@@ -210,7 +212,16 @@ fn one_demo(domain: &Domain, p: &Prepared, n: usize, args: &Args, rng: &mut Rng,
         std::mem::swap(&mut state, &mut next);
     }
     let pb = &p.problem;
-    let objects: BTreeMap<String, String> = pb.objects.iter().map(|o| (pb.symbols.resolve(o.name).to_ascii_lowercase(), o.types.first().map_or("object".into(), |t| domain.name_of(domain.types[t.index()].name).to_ascii_lowercase()))).collect();
+    let objects: BTreeMap<String, String> = pb
+        .objects
+        .iter()
+        .map(|o| {
+            (
+                pb.symbols.resolve(o.name).to_ascii_lowercase(),
+                o.types.first().map_or("object".into(), |t| domain.name_of(domain.types[t.index()].name).to_ascii_lowercase()),
+            )
+        })
+        .collect();
     let init = pb
         .init
         .iter()

@@ -152,7 +152,10 @@ fn main() {
     send(&mut stdin, &json!({"jsonrpc": "2.0", "id": 1, "method": "initialize", "params": {"capabilities": {}, "rootUri": root}}));
     send(&mut stdin, &json!({"jsonrpc": "2.0", "method": "initialized", "params": {}}));
     let t0 = Instant::now();
-    send(&mut stdin, &json!({"jsonrpc": "2.0", "method": "textDocument/didOpen", "params": {"textDocument": {"uri": uri, "languageId": "bpddl", "version": 1, "text": text}}}));
+    send(
+        &mut stdin,
+        &json!({"jsonrpc": "2.0", "method": "textDocument/didOpen", "params": {"textDocument": {"uri": uri, "languageId": "bpddl", "version": 1, "text": text}}}),
+    );
     let Some((opened, _)) = wait_diags(&rx) else {
         eprintln!("error: no diagnostics after didOpen");
         std::process::exit(1);
@@ -175,7 +178,10 @@ fn main() {
         let new = if k % 2 == 0 { &typo } else { &original };
         let change = json!({"range": {"start": {"line": line, "character": 0}, "end": {"line": line, "character": width}}, "text": new});
         let start = Instant::now();
-        send(&mut stdin, &json!({"jsonrpc": "2.0", "method": "textDocument/didChange", "params": {"textDocument": {"uri": uri, "version": k + 2}, "contentChanges": [change]}}));
+        send(
+            &mut stdin,
+            &json!({"jsonrpc": "2.0", "method": "textDocument/didChange", "params": {"textDocument": {"uri": uri, "version": k + 2}, "contentChanges": [change]}}),
+        );
         let Some((at, n)) = wait_diags(&rx) else {
             eprintln!("error: no diagnostics after edit {k}");
             std::process::exit(1);
@@ -202,7 +208,14 @@ fn main() {
     }
     times.sort();
     let median = percentile(&times, 0.5);
-    println!("{} domain: {} lines, {} KiB; {} edits of line {}", if given.is_some() { "the" } else { "generated" }, all.len(), text.len() / 1024, edits, line + 1);
+    println!(
+        "{} domain: {} lines, {} KiB; {} edits of line {}",
+        if given.is_some() { "the" } else { "generated" },
+        all.len(),
+        text.len() / 1024,
+        edits,
+        line + 1
+    );
     println!();
     println!("| measure | value |");
     println!("|---|---:|");
@@ -222,9 +235,12 @@ fn main() {
     let ws = db::Workspace::new(&db, vec![file]);
     let _ = db::file_diagnostics(&db, ws, file);
     // The demos beside the domain, as the server finds them.
-    let mut demo_paths: Vec<std::path::PathBuf> = std::fs::read_dir(dir.join("demos")).map(|r| r.flatten().map(|e| e.path()).filter(|p| p.extension().is_some_and(|x| x == "json" || x == "jsonl")).collect()).unwrap_or_default();
+    let mut demo_paths: Vec<std::path::PathBuf> = std::fs::read_dir(dir.join("demos"))
+        .map(|r| r.flatten().map(|e| e.path()).filter(|p| p.extension().is_some_and(|x| x == "json" || x == "jsonl")).collect())
+        .unwrap_or_default();
     demo_paths.sort();
-    let demo_files: Vec<bladec_demo::db::DemoFile> = demo_paths.iter().filter_map(|p| Some(bladec_demo::db::DemoFile::new(&db, p.display().to_string(), std::fs::read_to_string(p).ok()?))).collect();
+    let demo_files: Vec<bladec_demo::db::DemoFile> =
+        demo_paths.iter().filter_map(|p| Some(bladec_demo::db::DemoFile::new(&db, p.display().to_string(), std::fs::read_to_string(p).ok()?))).collect();
     let demos = (!demo_files.is_empty()).then(|| bladec_demo::db::DemoSet::new(&db, demo_files, 0.2, true));
     if let Some(set) = demos {
         let _ = bladec_demo::db::demo_findings(&db, ws, file, set);

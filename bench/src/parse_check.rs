@@ -22,11 +22,17 @@ struct Suite {
 }
 
 fn load(dir: &PathBuf) -> Vec<Suite> {
-    let mut dirs: Vec<PathBuf> = std::fs::read_dir(dir).into_iter().flatten().filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.join("domain.pddl").exists()).collect();
+    let mut dirs: Vec<PathBuf> =
+        std::fs::read_dir(dir).into_iter().flatten().filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.join("domain.pddl").exists()).collect();
     dirs.sort();
     dirs.into_iter()
         .map(|d| {
-            let mut ps: Vec<PathBuf> = std::fs::read_dir(&d).into_iter().flatten().filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.extension().is_some_and(|x| x == "pddl") && !p.ends_with("domain.pddl")).collect();
+            let mut ps: Vec<PathBuf> = std::fs::read_dir(&d)
+                .into_iter()
+                .flatten()
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|p| p.extension().is_some_and(|x| x == "pddl") && !p.ends_with("domain.pddl"))
+                .collect();
             ps.sort();
             Suite {
                 name: d.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default(),
@@ -45,11 +51,15 @@ fn median(mut xs: Vec<f64>) -> f64 {
 
 fn time(runs: usize, mut f: impl FnMut()) -> f64 {
     f();
-    median((0..runs).map(|_| {
-        let t = Instant::now();
-        f();
-        t.elapsed().as_secs_f64()
-    }).collect())
+    median(
+        (0..runs)
+            .map(|_| {
+                let t = Instant::now();
+                f();
+                t.elapsed().as_secs_f64()
+            })
+            .collect(),
+    )
 }
 
 fn main() {

@@ -35,7 +35,13 @@ struct Args {
 }
 
 fn parse_args() -> Result<Args, String> {
-    let mut a = Args { scene: "domains/calvin".into(), n: 200, seed: 1, noise: vec![0.0, 0.001, 0.002], flags: Thresholds { open_width: Some(0.08), closed_width: Some(0.0), tolerance: Some(0.008), min_rows: 1 } };
+    let mut a = Args {
+        scene: "domains/calvin".into(),
+        n: 200,
+        seed: 1,
+        noise: vec![0.0, 0.001, 0.002],
+        flags: Thresholds { open_width: Some(0.08), closed_width: Some(0.0), tolerance: Some(0.008), min_rows: 1 },
+    };
     let mut it = std::env::args().skip(1);
     let val = |v: Option<String>, f: &str| v.ok_or(format!("{f} needs a value"));
     let num = |v: Option<String>, f: &str| val(v, f)?.parse::<f64>().map_err(|e| format!("{f}: {e}"));
@@ -58,7 +64,12 @@ fn parse_args() -> Result<Args, String> {
 fn load(dir: &std::path::Path) -> Result<(SceneSpec, Vec<Vocabulary>), String> {
     let scene = SceneSpec::load(&dir.join("scene.toml")).map_err(|e| format!("{}: {e:?}", dir.join("scene.toml").display()))?;
     let domain = std::fs::read_to_string(dir.join("domain.bpddl")).map_err(|e| format!("{}: {e}", dir.join("domain.bpddl").display()))?;
-    let mut problems: Vec<PathBuf> = std::fs::read_dir(dir.join("problems")).map_err(|e| format!("{}: {e}", dir.join("problems").display()))?.filter_map(|e| e.ok()).map(|e| e.path()).filter(|p| p.file_name().is_some_and(|n| n.to_string_lossy().starts_with("task"))).collect();
+    let mut problems: Vec<PathBuf> = std::fs::read_dir(dir.join("problems"))
+        .map_err(|e| format!("{}: {e}", dir.join("problems").display()))?
+        .filter_map(|e| e.ok())
+        .map(|e| e.path())
+        .filter(|p| p.file_name().is_some_and(|n| n.to_string_lossy().starts_with("task")))
+        .collect();
     problems.sort();
     let vocabs = problems
         .iter()
@@ -127,7 +138,8 @@ fn run() -> Result<(), String> {
     println!("|---|---|---|---|---|---|---|---|");
     let f = &a.flags;
     let flag = |name: &str, v: Option<f64>| v.map(|v| format!("--{name} {v} ")).unwrap_or_default();
-    let flags = format!("{}{}{}--min-rows {}", flag("open-width", f.open_width), flag("closed-width", f.closed_width), flag("tolerance", f.tolerance), f.min_rows);
+    let flags =
+        format!("{}{}{}--min-rows {}", flag("open-width", f.open_width), flag("closed-width", f.closed_width), flag("tolerance", f.tolerance), f.min_rows);
     for &sigma in &a.noise {
         for (label, th) in [("defaults", Thresholds::default()), (flags.as_str(), a.flags)] {
             let (g, re) = score(&demos, &ix, sigma, &th, a.seed)?;

@@ -56,7 +56,8 @@ impl Files {
 
     pub fn read(&mut self, path: &Path) -> Result<FileId, ReadError> {
         let bytes = std::fs::read(path).map_err(|error| ReadError { path: path.to_owned(), error })?;
-        let text = String::from_utf8(bytes).map_err(|e| ReadError { path: path.to_owned(), error: std::io::Error::new(std::io::ErrorKind::InvalidData, e.utf8_error()) })?;
+        let text = String::from_utf8(bytes)
+            .map_err(|e| ReadError { path: path.to_owned(), error: std::io::Error::new(std::io::ErrorKind::InvalidData, e.utf8_error()) })?;
         Ok(self.add(path.display().to_string(), text))
     }
 

@@ -13,9 +13,9 @@ pub mod files;
 pub mod render;
 
 use clap::{Parser, Subcommand, ValueEnum};
-use std::path::PathBuf;
 use std::ffi::OsString;
 use std::io::Write;
+use std::path::PathBuf;
 
 #[derive(Parser)]
 #[command(name = "bladec", version, about = "Toolchain for BLADE behavior libraries (.bpddl, a superset of PDDL)")]
@@ -330,7 +330,20 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>, io: &mut
                 HeuristicCostsArg::Unit => bladec_planner::HeuristicCosts::Unit,
                 HeuristicCostsArg::PlusOne => bladec_planner::HeuristicCosts::PlusOne,
             };
-            let opts = commands::plan::PlanOptions { domain, problem, algorithm, heuristic, heuristic_costs, time_limit, memory_limit_mb: memory_limit, out, format, all_levels, explain, keep_redundant };
+            let opts = commands::plan::PlanOptions {
+                domain,
+                problem,
+                algorithm,
+                heuristic,
+                heuristic_costs,
+                time_limit,
+                memory_limit_mb: memory_limit,
+                out,
+                format,
+                all_levels,
+                explain,
+                keep_redundant,
+            };
             commands::plan::run(&opts, io)
         }
         Command::Graph { domain, format, out } => commands::graph::run(&domain, format, out.as_ref(), io),
@@ -342,11 +355,17 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>, io: &mut
         Command::Explain { code } => commands::explain::run(code.as_deref(), io),
         Command::Verify { domain, demos, problem, threshold, format, keep_going, no_primitives, max_findings, no_progress } => {
             let progress = !no_progress && io.err_is_terminal;
-            commands::verify::run(&commands::verify::VerifyOptions { domain, demos, problem, threshold, format, keep_going, no_primitives, max_findings, progress }, io)
+            commands::verify::run(
+                &commands::verify::VerifyOptions { domain, demos, problem, threshold, format, keep_going, no_primitives, max_findings, progress },
+                io,
+            )
         }
         Command::Annotate { domain, demos, out, format, per_frame, first_last_only, problem, keep_going, no_progress } => {
             let progress = !no_progress && io.err_is_terminal;
-            commands::annotate::run(&commands::annotate::AnnotateOptions { domain, demos, problem, out, format, per_frame, first_last_only, keep_going, progress }, io)
+            commands::annotate::run(
+                &commands::annotate::AnnotateOptions { domain, demos, problem, out, format, per_frame, first_last_only, keep_going, progress },
+                io,
+            )
         }
         Command::Segment { stream, domain, demo, out, id, open_width, closed_width, tolerance, min_rows, reference, format } => {
             let thresholds = bladec_demo::segment::Thresholds { open_width, closed_width, tolerance, min_rows };

@@ -19,11 +19,21 @@ fn cli_diagnostics(files: &[&Path]) -> Vec<Value> {
 
 /// code, message, 1-based line and column, as the CLI reports them.
 fn summary_lsp(d: &Value) -> (String, String, u64, u64) {
-    (d["code"].as_str().unwrap_or("").to_string(), d["message"].as_str().unwrap_or("").to_string(), d["range"]["start"]["line"].as_u64().unwrap_or(0) + 1, d["range"]["start"]["character"].as_u64().unwrap_or(0) + 1)
+    (
+        d["code"].as_str().unwrap_or("").to_string(),
+        d["message"].as_str().unwrap_or("").to_string(),
+        d["range"]["start"]["line"].as_u64().unwrap_or(0) + 1,
+        d["range"]["start"]["character"].as_u64().unwrap_or(0) + 1,
+    )
 }
 
 fn summary_cli(d: &Value) -> (String, String, u64, u64) {
-    (d["code"].as_str().unwrap_or("").to_string(), d["message"].as_str().unwrap_or("").to_string(), d["line"].as_u64().unwrap_or(0), d["column"].as_u64().unwrap_or(0))
+    (
+        d["code"].as_str().unwrap_or("").to_string(),
+        d["message"].as_str().unwrap_or("").to_string(),
+        d["line"].as_u64().unwrap_or(0),
+        d["column"].as_u64().unwrap_or(0),
+    )
 }
 
 fn problems(dir: &Path) -> Vec<std::path::PathBuf> {
@@ -216,7 +226,10 @@ fn definition_and_references_cross_files() {
 
     // References of a predicate: declaration, domain uses and every problem's uses.
     let decl = pos(&dtext, "(is-lightbulb ?x - item)", 0, 2);
-    let refs = c.ok("textDocument/references", json!({"textDocument": {"uri": du}, "position": {"line": decl.0, "character": decl.1}, "context": {"includeDeclaration": true}}));
+    let refs = c.ok(
+        "textDocument/references",
+        json!({"textDocument": {"uri": du}, "position": {"line": decl.0, "character": decl.1}, "context": {"includeDeclaration": true}}),
+    );
     let refs = refs.as_array().cloned().unwrap_or_default();
     let in_domain = dtext.matches("(is-lightbulb ").count();
     let mut in_problems = 0;
@@ -225,7 +238,10 @@ fn definition_and_references_cross_files() {
     }
     assert_eq!(refs.len(), in_domain + in_problems, "{refs:?}");
     assert!(refs.iter().any(|r| r["uri"] == tu.as_str()));
-    let without = c.ok("textDocument/references", json!({"textDocument": {"uri": du}, "position": {"line": decl.0, "character": decl.1}, "context": {"includeDeclaration": false}}));
+    let without = c.ok(
+        "textDocument/references",
+        json!({"textDocument": {"uri": du}, "position": {"line": decl.0, "character": decl.1}, "context": {"includeDeclaration": false}}),
+    );
     assert_eq!(without.as_array().map(|a| a.len()), Some(refs.len() - 1));
     c.shutdown();
 }
@@ -392,7 +408,10 @@ fn code_actions_fix_near_misses_and_declare_predicates() {
 fn action(c: &mut Client, u: &str, line: u32, prefix: &str) -> Value {
     let range = json!({"start": {"line": line, "character": 0}, "end": {"line": line, "character": 200}});
     let acts = c.ok("textDocument/codeAction", json!({"textDocument": {"uri": u}, "range": range, "context": {"diagnostics": []}}));
-    acts.as_array().and_then(|a| a.iter().find(|x| x["title"].as_str().is_some_and(|t| t.starts_with(prefix)))).cloned().unwrap_or_else(|| panic!("no `{prefix}` action: {acts}"))
+    acts.as_array()
+        .and_then(|a| a.iter().find(|x| x["title"].as_str().is_some_and(|t| t.starts_with(prefix))))
+        .cloned()
+        .unwrap_or_else(|| panic!("no `{prefix}` action: {acts}"))
 }
 
 #[test]

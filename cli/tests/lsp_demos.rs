@@ -12,7 +12,11 @@ use support::{at, pos, uri, workspace, Client};
 /// `bladec verify --format json DOMAIN DEMOS`, in-process: per behavior
 /// that occurs, (erroneous, occurrences, regenerate).
 fn cli_verify(domain: &Path, demos: &Path) -> BTreeMap<String, (u64, u64, bool)> {
-    let args: Vec<String> = ["bladec", "verify", "--format", "json", "--keep-going"].iter().map(|s| s.to_string()).chain([domain.display().to_string(), demos.display().to_string()]).collect();
+    let args: Vec<String> = ["bladec", "verify", "--format", "json", "--keep-going"]
+        .iter()
+        .map(|s| s.to_string())
+        .chain([domain.display().to_string(), demos.display().to_string()])
+        .collect();
     let (mut out, mut err) = (Vec::new(), Vec::new());
     bladec::run(args, &mut bladec::Io { out: &mut out, err: &mut err, err_is_terminal: false });
     let v: Value = serde_json::from_slice(&out).unwrap_or_else(|e| panic!("verify's JSON ({e}): {}", String::from_utf8_lossy(&err)));
@@ -22,7 +26,12 @@ fn cli_verify(domain: &Path, demos: &Path) -> BTreeMap<String, (u64, u64, bool)>
         .unwrap_or_default()
         .iter()
         .filter(|b| b["occurrences"].as_u64() > Some(0))
-        .map(|b| (b["name"].as_str().unwrap_or("").to_string(), (b["erroneous"].as_u64().unwrap_or(0), b["occurrences"].as_u64().unwrap_or(0), b["regenerate"].as_bool().unwrap_or(false))))
+        .map(|b| {
+            (
+                b["name"].as_str().unwrap_or("").to_string(),
+                (b["erroneous"].as_u64().unwrap_or(0), b["occurrences"].as_u64().unwrap_or(0), b["regenerate"].as_bool().unwrap_or(false)),
+            )
+        })
         .collect()
 }
 
@@ -44,7 +53,13 @@ fn lsp_verify(diags: &[Value]) -> BTreeMap<String, (u64, u64, bool)> {
             let e = words.next().and_then(|w| w.parse().ok()).unwrap_or(u64::MAX);
             let o = words.nth(1).and_then(|w| w.parse().ok()).unwrap_or(u64::MAX);
             let regenerate = d["code"] == "W0100";
-            let expected = if regenerate { 2 } else if e > 0 { 3 } else { 4 };
+            let expected = if regenerate {
+                2
+            } else if e > 0 {
+                3
+            } else {
+                4
+            };
             assert_eq!(d["severity"], expected, "warning to regenerate, information for some errors, hint for none: {d}");
             (name, (e, o, regenerate))
         })
@@ -72,12 +87,24 @@ fn findings_agree_with_verify_and_follow_edits() {
     let expected = cli_verify(&domain, &demos);
     assert!(expected.len() > 10, "{expected:?}");
     assert_eq!(lsp_verify(&diags), expected, "one diagnostic per behavior the demos exercise, with verify's numbers");
-    let d = diags.iter().find(|d| d["message"].as_str().is_some_and(|m| m.starts_with("`open-drawer` agrees with the demos: error rate 0.000"))).expect("open-drawer's finding");
+    let d = diags
+        .iter()
+        .find(|d| d["message"].as_str().is_some_and(|m| m.starts_with("`open-drawer` agrees with the demos: error rate 0.000")))
+        .expect("open-drawer's finding");
     let p = pos(&text, "(:behavior open-drawer", 0, "(:behavior ".len());
-    assert_eq!((d["range"]["start"]["line"].as_u64(), d["range"]["start"]["character"].as_u64()), (Some(p.0 as u64), Some(p.1 as u64)), "on the behavior's name");
+    assert_eq!(
+        (d["range"]["start"]["line"].as_u64(), d["range"]["start"]["character"].as_u64()),
+        (Some(p.0 as u64), Some(p.1 as u64)),
+        "on the behavior's name"
+    );
 
     let h = c.ok("textDocument/hover", at(&u, p));
-    assert!(h["contents"]["value"].as_str().is_some_and(|v| v.ends_with(&format!("demos: error rate 0.000 (0 of {} occurrences erroneous)", expected["open-drawer"].1))), "the hover of a behavior says how it fares: {h}");
+    assert!(
+        h["contents"]["value"]
+            .as_str()
+            .is_some_and(|v| v.ends_with(&format!("demos: error rate 0.000 (0 of {} occurrences erroneous)", expected["open-drawer"].1))),
+        "the hover of a behavior says how it fares: {h}"
+    );
 
     // Require the drawer not closed: every demo that opens a closed drawer contradicts.
     let lit = pos(&text, "(is-close ?drawer)", 0, 0);
@@ -92,7 +119,8 @@ fn findings_agree_with_verify_and_follow_edits() {
     assert!(m.starts_with("`open-drawer` disagrees with the demos: error rate "), "{m}");
     assert!(m.contains("needs (not (is-close drawer)), but (is-close drawer) is true"), "the first contradicting literal: {m}");
     let related = w["relatedInformation"].as_array().cloned().unwrap_or_default();
-    let in_demo = related.iter().find(|r| r["location"]["uri"].as_str().is_some_and(|x| x.contains("/demos/") && x.ends_with(".json"))).expect("a link to the demo");
+    let in_demo =
+        related.iter().find(|r| r["location"]["uri"].as_str().is_some_and(|x| x.contains("/demos/") && x.ends_with(".json"))).expect("a link to the demo");
     let rm = in_demo["message"].as_str().unwrap_or("");
     assert!(rm.contains("(not (is-close drawer)): expected false, found true"), "{rm}");
     // The link points at the segment of the demo that runs open-drawer.
@@ -123,7 +151,8 @@ fn bad_demos_and_settings_are_reported_and_demos_can_live_elsewhere() {
     let u = uri(&domain);
     // A demo that is not JSON, and one naming a behavior the domain lacks.
     std::fs::write(dir.join("demos").join("broken.json"), "{\"id\": \"broken\", \"frames\": ").expect("write");
-    std::fs::write(dir.join("demos").join("alien.json"), r#"{"id":"alien","frames":2,"segments":[{"behavior":"fly-away","args":[],"start":0,"end":1}]}"#).expect("write");
+    std::fs::write(dir.join("demos").join("alien.json"), r#"{"id":"alien","frames":2,"segments":[{"behavior":"fly-away","args":[],"start":0,"end":1}]}"#)
+        .expect("write");
     let mut c = Client::start(&dir);
     let diags = c.open(&u, &text);
     assert_eq!(lsp_verify(&diags), cli_verify(&domain, &dir.join("demos")), "the other demos are verified as `verify --keep-going` does");
@@ -143,7 +172,10 @@ fn bad_demos_and_settings_are_reported_and_demos_can_live_elsewhere() {
     let t = c.diagnostics(&tu);
     let messages: Vec<&str> = t.iter().filter_map(|d| d["message"].as_str()).collect();
     assert_eq!(t.len(), 3, "{messages:?}");
-    assert!(messages[0].contains("`nowhere` does not exist") && messages[1].contains("not 3") && messages[2].contains("unknown setting `colour`"), "{messages:?}");
+    assert!(
+        messages[0].contains("`nowhere` does not exist") && messages[1].contains("not 3") && messages[2].contains("unknown setting `colour`"),
+        "{messages:?}"
+    );
     assert_eq!((t[0]["range"]["start"]["line"].as_u64(), t[1]["range"]["start"]["line"].as_u64()), (Some(0), Some(1)));
 
     // Demos elsewhere, in one JSONL file, with a lower threshold.
@@ -166,7 +198,11 @@ fn bad_demos_and_settings_are_reported_and_demos_can_live_elsewhere() {
     let lit = pos(&text, "(is-close ?drawer)", 0, 0);
     let diags = c.change(&u, 3, lit, (lit.0, lit.1 + "(is-close ?drawer)".len() as u32), "(not (is-close ?drawer))");
     let w = diags.iter().find(|d| d["code"] == "W0100").expect("open-drawer to regenerate");
-    let link = w["relatedInformation"].as_array().and_then(|r| r.iter().find(|r| r["location"]["uri"].as_str().is_some_and(|x| x.ends_with("more.jsonl")))).cloned().expect("a link into more.jsonl");
+    let link = w["relatedInformation"]
+        .as_array()
+        .and_then(|r| r.iter().find(|r| r["location"]["uri"].as_str().is_some_and(|x| x.ends_with("more.jsonl"))))
+        .cloned()
+        .expect("a link into more.jsonl");
     assert!(link["message"].as_str().is_some_and(|m| m.starts_with("task1-000 (more.jsonl:1) segment 4")), "{link}");
     assert_eq!(link["location"]["range"]["start"]["line"].as_u64(), Some(0));
     // Deleting the settings clears what was shown on them.

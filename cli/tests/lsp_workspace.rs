@@ -34,7 +34,11 @@ fn primitives_in_a_body_go_to_the_stdlib_and_hover() {
     let file = path_of(&defs[0]["uri"]);
     assert_eq!(std::fs::read_to_string(&file).expect("the file exists"), STDLIB, "{file} holds the embedded library");
     assert!(line_of(&file, &defs[0]["range"]).contains("(:primitive grasp "), "{defs:?}");
-    assert_eq!(defs[0]["range"]["end"]["character"].as_u64().unwrap_or(0) - defs[0]["range"]["start"]["character"].as_u64().unwrap_or(0), 5, "the range is the name");
+    assert_eq!(
+        defs[0]["range"]["end"]["character"].as_u64().unwrap_or(0) - defs[0]["range"]["start"]["character"].as_u64().unwrap_or(0),
+        5,
+        "the range is the name"
+    );
     let h = c.ok("textDocument/hover", at(&u, p));
     let v = h["contents"]["value"].as_str().unwrap_or("");
     assert!(v.contains("(grasp ?x ?y)") && v.contains("gripper: open -> holding") && v.contains("Grasp ?x, which rests on or in ?y."), "{v}");

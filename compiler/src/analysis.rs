@@ -102,7 +102,10 @@ pub fn check_parsed(domain_input: ParsedInput, problems: &[ParsedInput]) -> Anal
             }
         }
         if !found && !diags.iter().any(|d| d.primary.span.file == input.file && d.is_error()) {
-            diags.push(Diagnostic::new(Code::NoDefinition, Span::new(input.file, 0, 0), "this file contains no problem").label("expected `(define (problem NAME) ...)`"));
+            diags.push(
+                Diagnostic::new(Code::NoDefinition, Span::new(input.file, 0, 0), "this file contains no problem")
+                    .label("expected `(define (problem NAME) ...)`"),
+            );
         }
     }
     let problems: Vec<Problem> = problem_asts.iter().map(|p| problem::lower(p, &domain, &mut uses, &mut diags)).collect();

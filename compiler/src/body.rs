@@ -45,7 +45,8 @@ pub(crate) fn check_body(r: &mut Resolver, scope: &mut Scope, lib: &PrimitiveLib
         let Some(pid) = lib.primitives.iter().position(|p| Some(p.name) == sym) else {
             all_known = false;
             let names: Vec<&str> = lib.primitives.iter().map(|p| r.symbols.resolve(p.name)).collect();
-            let mut d = Diagnostic::new(Code::UnknownPrimitive, s.name.span, format!("unknown contact primitive `{}`", s.name.text)).label("not a contact primitive");
+            let mut d =
+                Diagnostic::new(Code::UnknownPrimitive, s.name.span, format!("unknown contact primitive `{}`", s.name.text)).label("not a contact primitive");
             let all = names.join(", ");
             if let Some(c) = closest(&s.name.text, names.iter().copied()) {
                 let c = c.to_string();
@@ -73,17 +74,25 @@ pub(crate) fn check_body(r: &mut Resolver, scope: &mut Scope, lib: &PrimitiveLib
         if s.args.len() > arity {
             let extra = s.args[arity].span().to(s.args[s.args.len() - 1].span());
             r.diags.push(
-                Diagnostic::new(Code::PrimitiveArity, extra, format!("`{pname}` takes {arity} argument{} but {} were given", if arity == 1 { "" } else { "s" }, s.args.len()))
-                    .label("extra arguments")
-                    .with_label(prim.span, format!("declared as `{sig}`"))
-                    .help(format!("write `{sig}`")),
+                Diagnostic::new(
+                    Code::PrimitiveArity,
+                    extra,
+                    format!("`{pname}` takes {arity} argument{} but {} were given", if arity == 1 { "" } else { "s" }, s.args.len()),
+                )
+                .label("extra arguments")
+                .with_label(prim.span, format!("declared as `{sig}`"))
+                .help(format!("write `{sig}`")),
             );
         } else if s.args.len() < arity {
             let missing: Vec<&str> = prim.params[s.args.len()..].iter().map(|p| r.symbols.resolve(*p)).collect();
             r.diags.push(
-                Diagnostic::new(Code::OmittedArgument, s.span, format!("`{pname}` is missing argument{} `{}`", if missing.len() == 1 { "" } else { "s" }, missing.join(" ")))
-                    .label(format!("`{pname}` is declared as `{sig}`"))
-                    .help("the paper allows leaving arguments out, but then segmentation and verification cannot tie this step to an object"),
+                Diagnostic::new(
+                    Code::OmittedArgument,
+                    s.span,
+                    format!("`{pname}` is missing argument{} `{}`", if missing.len() == 1 { "" } else { "s" }, missing.join(" ")),
+                )
+                .label(format!("`{pname}` is declared as `{sig}`"))
+                .help("the paper allows leaving arguments out, but then segmentation and verification cannot tie this step to an object"),
             );
         }
         steps.push(Step { primitive: crate::ir::PrimId(pid as u32), args, span: s.span });
@@ -109,7 +118,8 @@ fn gripper_ok(r: &mut Resolver, lib: &PrimitiveLib, def: &BodyDef, src: &[ast::S
         if current & from == 0 {
             let name = r.symbols.resolve(prim.name).to_string();
             let needs = state_list(lib, r.symbols, prim.from.iter().map(|s| s.index()));
-            let mut d = Diagnostic::new(Code::GripperViolation, src[i].span, format!("`{name}` cannot come here: it needs the gripper {needs}")).label(format!("`{name}` needs the gripper {needs}"));
+            let mut d = Diagnostic::new(Code::GripperViolation, src[i].span, format!("`{name}` cannot come here: it needs the gripper {needs}"))
+                .label(format!("`{name}` needs the gripper {needs}"));
             if i > 0 {
                 let prev = &lib.primitives[def.steps[i - 1].primitive.index()];
                 let prev_name = r.symbols.resolve(prev.name).to_string();
@@ -119,7 +129,11 @@ fn gripper_ok(r: &mut Resolver, lib: &PrimitiveLib, def: &BodyDef, src: &[ast::S
                 // Name a primitive that would bridge the two states, if one exists.
                 let bridge = lib.primitives.iter().find(|p| p.from.contains(&prev.to) && from & (1 << p.to.index()) != 0);
                 let hint = match bridge {
-                    Some(b) => format!("after `{prev_name}` the gripper is `{after}`, but `{name}` needs it {needs}; insert `({}{})` between them, or split the behavior", r.symbols.resolve(b.name), if b.params.is_empty() { "" } else { " ..." }),
+                    Some(b) => format!(
+                        "after `{prev_name}` the gripper is `{after}`, but `{name}` needs it {needs}; insert `({}{})` between them, or split the behavior",
+                        r.symbols.resolve(b.name),
+                        if b.params.is_empty() { "" } else { " ..." }
+                    ),
                     None => format!("after `{prev_name}` the gripper is `{after}`, but `{name}` needs it {needs}"),
                 };
                 d = d.help(hint);
@@ -154,7 +168,13 @@ fn match_shape(r: &mut Resolver, scope: &Scope, lib: &PrimitiveLib, def: &BodyDe
                 let (Some(&arg), Some(ast_arg)) = (def.steps[j].args.get(k), src[j].args.get(k)) else { continue };
                 match bound[v as usize] {
                     Some((t, first)) if t != arg => {
-                        conflict = Some((ast_arg.span(), r.symbols.resolve(shape.var_names[v as usize]).to_string(), first, term_text(r, scope, t), term_text(r, scope, arg)));
+                        conflict = Some((
+                            ast_arg.span(),
+                            r.symbols.resolve(shape.var_names[v as usize]).to_string(),
+                            first,
+                            term_text(r, scope, t),
+                            term_text(r, scope, arg),
+                        ));
                         break 'steps;
                     }
                     Some(_) => {}

@@ -56,11 +56,15 @@ pub fn dependency_graph(d: &Domain) -> DependencyGraph {
     let types = TypeTable::new(&d.types);
     let mut g = DependencyGraph::new();
     let nodes: Vec<NodeIndex> = (0..d.actions.len()).map(|i| g.add_node(ActionId(i as u32))).collect();
-    let effects: Vec<Vec<(&Atom, bool)>> = d.actions.iter().map(|a| {
-        let mut v = Vec::new();
-        achieved(&a.effect, &mut v);
-        v
-    }).collect();
+    let effects: Vec<Vec<(&Atom, bool)>> = d
+        .actions
+        .iter()
+        .map(|a| {
+            let mut v = Vec::new();
+            achieved(&a.effect, &mut v);
+            v
+        })
+        .collect();
     for (bi, b) in d.actions.iter().enumerate() {
         let mut needs = Vec::new();
         for c in &b.preconditions {
@@ -96,7 +100,10 @@ pub fn dependency_graph(d: &Domain) -> DependencyGraph {
 pub fn to_dot(d: &Domain, g: &DependencyGraph) -> String {
     let escape = |s: &str| s.replace('\\', "\\\\").replace('"', "\\\"");
     let quote = |s: &str| format!("\"{}\"", escape(s));
-    let mut out = format!("digraph {} {{\n  rankdir=LR;\n  node [shape=box, style=rounded, fontname=\"Helvetica\"];\n  edge [fontname=\"Helvetica\", fontsize=10];\n", quote(d.name_of(d.name)));
+    let mut out = format!(
+        "digraph {} {{\n  rankdir=LR;\n  node [shape=box, style=rounded, fontname=\"Helvetica\"];\n  edge [fontname=\"Helvetica\", fontsize=10];\n",
+        quote(d.name_of(d.name))
+    );
     for n in g.node_indices() {
         let a = &d.actions[g[n].index()];
         let shape = a.body.as_ref().and_then(|b| b.shape.clone()).map(|s| format!("\\nbody {s}")).unwrap_or_default();
@@ -105,10 +112,17 @@ pub fn to_dot(d: &Domain, g: &DependencyGraph) -> String {
     for e in g.edge_indices() {
         let Some((from, to)) = g.edge_endpoints(e) else { continue };
         let deps = &g[e];
-        let label: Vec<String> = deps.iter().map(|x| {
-            let name = d.name_of(d.predicates[x.predicate.index()].name);
-            if x.positive { name.to_string() } else { format!("not {name}") }
-        }).collect();
+        let label: Vec<String> = deps
+            .iter()
+            .map(|x| {
+                let name = d.name_of(d.predicates[x.predicate.index()].name);
+                if x.positive {
+                    name.to_string()
+                } else {
+                    format!("not {name}")
+                }
+            })
+            .collect();
         let style = if deps.iter().all(|x| x.level >= 2) { ", style=dashed" } else { "" };
         out.push_str(&format!("  n{} -> n{} [label={}{style}];\n", from.index(), to.index(), quote(&label.join(", "))));
     }

@@ -49,7 +49,8 @@ pub(crate) fn check_requirements(reqs: &[ast::Name], diags: &mut Vec<Diagnostic>
     for r in reqs {
         let lower = r.text.to_ascii_lowercase();
         if !KNOWN_REQUIREMENTS.contains(&lower.as_str()) {
-            let mut d = Diagnostic::new(Code::UnknownRequirement, r.span, format!("unknown requirement `{}`", r.text)).label("bladec does not know this flag and ignores it");
+            let mut d = Diagnostic::new(Code::UnknownRequirement, r.span, format!("unknown requirement `{}`", r.text))
+                .label("bladec does not know this flag and ignores it");
             if let Some(s) = closest(&lower, KNOWN_REQUIREMENTS.iter().copied()) {
                 d = d.help(format!("did you mean `{s}`?")).suggest(r.span, s);
             }
@@ -84,7 +85,8 @@ fn declare_types(d: &ast::Domain, symbols: &mut Interner, diags: &mut Vec<Diagno
     let mut edge_spans: HashMap<(TypeId, TypeId), Span> = HashMap::new();
     for t in &d.types {
         let child = declare(&t.name, &mut defs, symbols);
-        let parents: Vec<TypeId> = if t.ty.names.is_empty() { vec![TypeId::OBJECT] } else { t.ty.names.iter().map(|p| declare(p, &mut defs, symbols)).collect() };
+        let parents: Vec<TypeId> =
+            if t.ty.names.is_empty() { vec![TypeId::OBJECT] } else { t.ty.names.iter().map(|p| declare(p, &mut defs, symbols)).collect() };
         for &p in &parents {
             edge_spans.entry((child, p)).or_insert(t.name.span);
         }
@@ -161,15 +163,23 @@ fn break_cycles(defs: &mut [TypeDef], edge_spans: &HashMap<(TypeId, TypeId), Spa
 fn params(r: &mut Resolver, list: &[ast::Typed]) -> Vec<Param> {
     let mut scope = Scope::default();
     let ids = r.bind_checked(&mut scope, list, false);
-    ids.into_iter().map(|v| {
-        let def = &scope.vars[v.index()];
-        Param { name: def.name, types: def.types.clone(), span: def.span }
-    }).collect()
+    ids.into_iter()
+        .map(|v| {
+            let def = &scope.vars[v.index()];
+            Param { name: def.name, types: def.types.clone(), span: def.span }
+        })
+        .collect()
 }
 
 /// Declares each item under its name; a name given twice is reported and
 /// the second item skipped.
-fn declare_unique<T, D>(r: &mut Resolver, what: &str, items: &[T], name_of: impl Fn(&T) -> &ast::Name, mut make: impl FnMut(&mut Resolver, Symbol, &T) -> D) -> Vec<D> {
+fn declare_unique<T, D>(
+    r: &mut Resolver,
+    what: &str,
+    items: &[T],
+    name_of: impl Fn(&T) -> &ast::Name,
+    mut make: impl FnMut(&mut Resolver, Symbol, &T) -> D,
+) -> Vec<D> {
     let mut seen: HashMap<Symbol, Span> = HashMap::new();
     let mut out = Vec::with_capacity(items.len());
     for item in items {
@@ -203,8 +213,20 @@ pub(crate) fn lower(d: &ast::Domain, lib: &ast::PrimitiveLib, diags: &mut Vec<Di
         let mut r = Resolver { symbols: &mut symbols, t: &t, diags, pred_uses: &mut no_uses };
         (
             declare_unique(&mut r, "constant", &d.constants, |c| &c.name, |r, name, c| ObjectDef { name, types: r.type_spec(&c.ty), span: c.name.span }),
-            declare_unique(&mut r, "predicate", &d.predicates, |p| &p.name, |r, name, p| PredicateDef { name, params: params(r, &p.params), kind: p.kind, derived: false, doc: p.doc.clone(), span: p.span }),
-            declare_unique(&mut r, "function", &d.functions, |f| &f.name, |r, name, f| FunctionDef { name, params: params(r, &f.params), doc: f.doc.clone(), span: f.span }),
+            declare_unique(
+                &mut r,
+                "predicate",
+                &d.predicates,
+                |p| &p.name,
+                |r, name, p| PredicateDef { name, params: params(r, &p.params), kind: p.kind, derived: false, doc: p.doc.clone(), span: p.span },
+            ),
+            declare_unique(
+                &mut r,
+                "function",
+                &d.functions,
+                |f| &f.name,
+                |r, name, f| FunctionDef { name, params: params(r, &f.params), doc: f.doc.clone(), span: f.span },
+            ),
         )
     };
     t.object_index = by_name(&constants, |o| o.name, ObjectId);
@@ -252,9 +274,19 @@ pub(crate) fn lower(d: &ast::Domain, lib: &ast::PrimitiveLib, diags: &mut Vec<Di
         if x.params.len() != decl_arity {
             let decl_span = r.t.preds[pid.index()].span;
             r.diags.push(
-                Diagnostic::new(Code::WrongArity, x.name.span, format!("derived predicate `{}` has {} parameter{} here but {} in its declaration", x.name.text, x.params.len(), if x.params.len() == 1 { "" } else { "s" }, decl_arity))
-                    .label("parameter count differs")
-                    .with_label(decl_span, "declared here"),
+                Diagnostic::new(
+                    Code::WrongArity,
+                    x.name.span,
+                    format!(
+                        "derived predicate `{}` has {} parameter{} here but {} in its declaration",
+                        x.name.text,
+                        x.params.len(),
+                        if x.params.len() == 1 { "" } else { "s" },
+                        decl_arity
+                    ),
+                )
+                .label("parameter count differs")
+                .with_label(decl_span, "declared here"),
             );
             continue;
         }

@@ -108,15 +108,39 @@ pub struct Formula {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "op", rename_all = "lowercase")]
 pub enum FormulaKind {
-    And { args: Vec<Formula> },
-    Or { args: Vec<Formula> },
-    Not { arg: Box<Formula> },
-    Imply { premise: Box<Formula>, conclusion: Box<Formula> },
-    Exists { vars: Vec<VarId>, body: Box<Formula> },
-    Forall { vars: Vec<VarId>, body: Box<Formula> },
-    Atom { atom: Atom },
-    Equal { left: Term, right: Term },
-    Compare { cmp: CompareOp, left: NumExpr, right: NumExpr },
+    And {
+        args: Vec<Formula>,
+    },
+    Or {
+        args: Vec<Formula>,
+    },
+    Not {
+        arg: Box<Formula>,
+    },
+    Imply {
+        premise: Box<Formula>,
+        conclusion: Box<Formula>,
+    },
+    Exists {
+        vars: Vec<VarId>,
+        body: Box<Formula>,
+    },
+    Forall {
+        vars: Vec<VarId>,
+        body: Box<Formula>,
+    },
+    Atom {
+        atom: Atom,
+    },
+    Equal {
+        left: Term,
+        right: Term,
+    },
+    Compare {
+        cmp: CompareOp,
+        left: NumExpr,
+        right: NumExpr,
+    },
     /// Stands for input that did not resolve (already reported); evaluates to false.
     Invalid,
 }

@@ -17,8 +17,8 @@
 mod analysis;
 mod body;
 pub mod db;
-mod domain;
 pub mod deps;
+mod domain;
 pub mod fmt;
 pub mod intern;
 pub mod ir;

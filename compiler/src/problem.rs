@@ -14,11 +14,15 @@ pub(crate) fn lower(p: &ast::Problem, domain: &Domain, pred_uses: &mut [u32], di
         Some(n) => {
             if !n.text.eq_ignore_ascii_case(symbols.resolve(domain.name)) {
                 diags.push(
-                    Diagnostic::new(Code::DomainMismatch, n.span, format!("problem `{}` is for domain `{}`, but it is checked against domain `{}`", p.name.text, n.text, symbols.resolve(domain.name)))
-                        .label(format!("expected `{}`", symbols.resolve(domain.name)))
-                        .with_label(domain.name_span, "the domain it is checked against")
-                        .help("pass this problem together with its own domain, or fix `(:domain ...)`")
-                        .suggest(n.span, symbols.resolve(domain.name).to_string()),
+                    Diagnostic::new(
+                        Code::DomainMismatch,
+                        n.span,
+                        format!("problem `{}` is for domain `{}`, but it is checked against domain `{}`", p.name.text, n.text, symbols.resolve(domain.name)),
+                    )
+                    .label(format!("expected `{}`", symbols.resolve(domain.name)))
+                    .with_label(domain.name_span, "the domain it is checked against")
+                    .help("pass this problem together with its own domain, or fix `(:domain ...)`")
+                    .suggest(n.span, symbols.resolve(domain.name).to_string()),
                 );
             }
             symbols.intern(&n.text)
@@ -44,13 +48,19 @@ pub(crate) fn lower(p: &ast::Problem, domain: &Domain, pred_uses: &mut [u32], di
                 let constant = &r.t.objects[c.index()];
                 if !r.t.types.always_within(&types, &constant.types) {
                     let msg = format!("object `{}` is also a constant of the domain, with type {}", o.name.text, type_names(r.symbols, r.t, &constant.types));
-                    let d = Diagnostic::new(Code::Duplicate, o.name.span, msg).label(format!("declared here as {}", type_names(r.symbols, r.t, &types))).with_label(constant.span, "the domain's constant").help("drop it from `:objects`: constants are objects of every problem");
+                    let d = Diagnostic::new(Code::Duplicate, o.name.span, msg)
+                        .label(format!("declared here as {}", type_names(r.symbols, r.t, &types)))
+                        .with_label(constant.span, "the domain's constant")
+                        .help("drop it from `:objects`: constants are objects of every problem");
                     r.diags.push(d);
                 }
                 continue;
             }
             if let Some(prev) = new_objects.iter().find(|x: &&ObjectDef| x.name == sym) {
-                let d = Diagnostic::new(Code::Duplicate, o.name.span, format!("object `{}` is declared twice", o.name.text)).label("second declaration").with_label(prev.span, "first declared here").help("remove one of them");
+                let d = Diagnostic::new(Code::Duplicate, o.name.span, format!("object `{}` is declared twice", o.name.text))
+                    .label("second declaration")
+                    .with_label(prev.span, "first declared here")
+                    .help("remove one of them");
                 r.diags.push(d);
                 continue;
             }
@@ -65,10 +75,12 @@ pub(crate) fn lower(p: &ast::Problem, domain: &Domain, pred_uses: &mut [u32], di
     let mut init = Vec::new();
     let mut init_values = Vec::new();
     let ground = |args: &[Term]| -> Option<Vec<ObjectId>> {
-        args.iter().map(|a| match a {
-            Term::Object(o) => Some(*o),
-            Term::Var(_) => None,
-        }).collect()
+        args.iter()
+            .map(|a| match a {
+                Term::Object(o) => Some(*o),
+                Term::Var(_) => None,
+            })
+            .collect()
     };
     for item in &p.init {
         let mut scope = Scope::default();
@@ -90,7 +102,11 @@ pub(crate) fn lower(p: &ast::Problem, domain: &Domain, pred_uses: &mut [u32], di
                     ast::NumExpr::Number(x, _) => Some(*x),
                     ast::NumExpr::Error(_) => None,
                     other => {
-                        r.diags.push(Diagnostic::new(Code::NumericMisuse, other.span(), "initial values must be numbers").label("expected a number like `5`").help("the initial state assigns constants: `(= (f a) 5)`"));
+                        r.diags.push(
+                            Diagnostic::new(Code::NumericMisuse, other.span(), "initial values must be numbers")
+                                .label("expected a number like `5`")
+                                .help("the initial state assigns constants: `(= (f a) 5)`"),
+                        );
                         None
                     }
                 };
@@ -106,7 +122,11 @@ pub(crate) fn lower(p: &ast::Problem, domain: &Domain, pred_uses: &mut [u32], di
     let goal = match &p.goal {
         Some(g) => r.formula(&mut scope, g, Place::Goal),
         None => {
-            r.diags.push(Diagnostic::new(Code::MissingPart, p.name.span, format!("problem `{}` has no goal", p.name.text)).label("no `(:goal ...)`").help("add `(:goal (and ...))`"));
+            r.diags.push(
+                Diagnostic::new(Code::MissingPart, p.name.span, format!("problem `{}` has no goal", p.name.text))
+                    .label("no `(:goal ...)`")
+                    .help("add `(:goal (and ...))`"),
+            );
             Formula { kind: FormulaKind::And { args: vec![] }, span: p.span }
         }
     };

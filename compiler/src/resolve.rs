@@ -180,9 +180,19 @@ impl Resolver<'_> {
                     return Some(Term::Var(v));
                 }
                 let (code, msg, help) = match place {
-                    Place::Init => (Code::FreeVariable, format!("variable `{}` in the initial state", n.text), "the initial state lists ground facts: use an object name".to_string()),
-                    Place::Goal => (Code::UndeclaredVariable, format!("unbound variable `{}`", n.text), format!("bind it with `(exists ({} - type) ...)` or use an object", n.text)),
-                    _ => (Code::UndeclaredVariable, format!("undeclared variable `{}`", n.text), format!("add it to `:parameters`, e.g. `({} - type)`", n.text)),
+                    Place::Init => (
+                        Code::FreeVariable,
+                        format!("variable `{}` in the initial state", n.text),
+                        "the initial state lists ground facts: use an object name".to_string(),
+                    ),
+                    Place::Goal => (
+                        Code::UndeclaredVariable,
+                        format!("unbound variable `{}`", n.text),
+                        format!("bind it with `(exists ({} - type) ...)` or use an object", n.text),
+                    ),
+                    _ => {
+                        (Code::UndeclaredVariable, format!("undeclared variable `{}`", n.text), format!("add it to `:parameters`, e.g. `({} - type)`", n.text))
+                    }
                 };
                 let mut d = Diagnostic::new(code, n.span, msg).label("not bound here");
                 let names: Vec<&str> = scope.in_scope_names(self.symbols).collect();
@@ -239,7 +249,12 @@ impl Resolver<'_> {
                     let d = Diagnostic::new(
                         Code::TypeMismatch,
                         a.span(),
-                        format!("type mismatch: `{}` is {}, but {what} `{name}` expects {} here", a.name().text, type_names(self.symbols, t, types), type_names(self.symbols, t, &p.types)),
+                        format!(
+                            "type mismatch: `{}` is {}, but {what} `{name}` expects {} here",
+                            a.name().text,
+                            type_names(self.symbols, t, types),
+                            type_names(self.symbols, t, &p.types)
+                        ),
                     )
                     .label(format!("has type {}", type_names(self.symbols, t, types)))
                     .with_label(p.span, format!("parameter {} declared here", i + 1))
@@ -253,10 +268,20 @@ impl Resolver<'_> {
         if args.len() != decl.len() {
             let sig = decl.iter().map(|p| self.symbols.resolve(p.name).to_string()).collect::<Vec<_>>().join(" ");
             self.err(
-                Diagnostic::new(Code::WrongArity, span, format!("{what} `{name}` takes {} argument{} but {} {} given", decl.len(), if decl.len() == 1 { "" } else { "s" }, args.len(), if args.len() == 1 { "was" } else { "were" }))
-                    .label(format!("expected {} argument{}", decl.len(), if decl.len() == 1 { "" } else { "s" }))
-                    .with_label(decl_span, format!("declared here as `({name}{}{sig})`", if sig.is_empty() { "" } else { " " }))
-                    .help(format!("write `({name}{}{sig})`", if sig.is_empty() { "" } else { " " })),
+                Diagnostic::new(
+                    Code::WrongArity,
+                    span,
+                    format!(
+                        "{what} `{name}` takes {} argument{} but {} {} given",
+                        decl.len(),
+                        if decl.len() == 1 { "" } else { "s" },
+                        args.len(),
+                        if args.len() == 1 { "was" } else { "were" }
+                    ),
+                )
+                .label(format!("expected {} argument{}", decl.len(), if decl.len() == 1 { "" } else { "s" }))
+                .with_label(decl_span, format!("declared here as `({name}{}{sig})`", if sig.is_empty() { "" } else { " " }))
+                .help(format!("write `({name}{}{sig})`", if sig.is_empty() { "" } else { " " })),
             );
             ok = false;
         }
@@ -266,7 +291,8 @@ impl Resolver<'_> {
     pub fn atom(&mut self, scope: &mut Scope, a: &ast::AtomicFormula, place: Place) -> Option<Atom> {
         let name = &a.predicate;
         let Some(&pid) = self.symbols.get(&name.text).and_then(|s| self.t.pred_index.get(&s)) else {
-            let mut d = Diagnostic::new(Code::UndeclaredPredicate, name.span, format!("undeclared predicate `{}`", name.text)).label("not declared in `:predicates`");
+            let mut d =
+                Diagnostic::new(Code::UndeclaredPredicate, name.span, format!("undeclared predicate `{}`", name.text)).label("not declared in `:predicates`");
             let sym = self.symbols.get(&name.text);
             let candidates: Vec<&str> = self.t.preds.iter().map(|p| self.symbols.resolve(p.name)).collect();
             // An exact name of another kind of thing explains more than a near miss.
@@ -305,10 +331,18 @@ impl Resolver<'_> {
             }
         }
         if decl.derived && matches!(place, Place::Effect | Place::Init) {
-            let d = Diagnostic::new(Code::DerivedMisuse, name.span, format!("derived predicate `{}` cannot be {}", name.text, if place == Place::Effect { "changed by an effect" } else { "listed in the initial state" }))
-                .label("derived predicates are computed from their rule")
-                .with_label(decl.span, "declared here")
-                .help("change the basic predicates its `:derived` rule reads instead");
+            let d = Diagnostic::new(
+                Code::DerivedMisuse,
+                name.span,
+                format!(
+                    "derived predicate `{}` cannot be {}",
+                    name.text,
+                    if place == Place::Effect { "changed by an effect" } else { "listed in the initial state" }
+                ),
+            )
+            .label("derived predicates are computed from their rule")
+            .with_label(decl.span, "declared here")
+            .help("change the basic predicates its `:derived` rule reads instead");
             self.err(d);
         }
         let sig = Signature { what: "predicate", name: &name.text, params: &decl.params, span: decl.span };
@@ -319,7 +353,8 @@ impl Resolver<'_> {
     pub fn fluent(&mut self, scope: &mut Scope, f: &ast::FluentTerm, place: Place) -> Option<Fluent> {
         let name = &f.function;
         let Some(&fid) = self.symbols.get(&name.text).and_then(|s| self.t.func_index.get(&s)) else {
-            let mut d = Diagnostic::new(Code::UndeclaredFunction, name.span, format!("undeclared function `{}`", name.text)).label("not declared in `:functions`");
+            let mut d =
+                Diagnostic::new(Code::UndeclaredFunction, name.span, format!("undeclared function `{}`", name.text)).label("not declared in `:functions`");
             let candidates: Vec<&str> = self.t.funcs.iter().map(|p| self.symbols.resolve(p.name)).collect();
             if let Some(s) = closest(&name.text, candidates) {
                 d = d.help(format!("did you mean `{s}`?")).suggest(name.span, s);
@@ -357,7 +392,9 @@ impl Resolver<'_> {
             ast::Formula::And(xs, _) => FormulaKind::And { args: xs.iter().map(|x| self.formula(scope, x, place)).collect() },
             ast::Formula::Or(xs, _) => FormulaKind::Or { args: xs.iter().map(|x| self.formula(scope, x, place)).collect() },
             ast::Formula::Not(x, _) => FormulaKind::Not { arg: Box::new(self.formula(scope, x, place)) },
-            ast::Formula::Imply(a, b, _) => FormulaKind::Imply { premise: Box::new(self.formula(scope, a, place)), conclusion: Box::new(self.formula(scope, b, place)) },
+            ast::Formula::Imply(a, b, _) => {
+                FormulaKind::Imply { premise: Box::new(self.formula(scope, a, place)), conclusion: Box::new(self.formula(scope, b, place)) }
+            }
             ast::Formula::Exists(vars, body, _) | ast::Formula::Forall(vars, body, _) => {
                 let depth = scope.depth();
                 let ids = self.bind(scope, vars);
@@ -377,7 +414,9 @@ impl Resolver<'_> {
                 (Some(l), Some(r)) => FormulaKind::Equal { left: l, right: r },
                 _ => FormulaKind::Invalid,
             },
-            ast::Formula::Compare(op, a, b, _) => FormulaKind::Compare { cmp: *op, left: self.num_expr(scope, a, place), right: self.num_expr(scope, b, place) },
+            ast::Formula::Compare(op, a, b, _) => {
+                FormulaKind::Compare { cmp: *op, left: self.num_expr(scope, a, place), right: self.num_expr(scope, b, place) }
+            }
             ast::Formula::Error(_) => FormulaKind::Invalid,
         };
         Formula { kind, span }

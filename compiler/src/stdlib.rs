@@ -25,7 +25,13 @@ pub fn builtin_ast() -> &'static ast::PrimitiveLib {
                 Document::Primitives(p) => Some(p),
                 _ => None,
             })
-            .unwrap_or_else(|| ast::PrimitiveLib { name: ast::Name { text: "contact".into(), span: Default::default() }, span: Default::default(), states: vec![], primitives: vec![], shapes: vec![] })
+            .unwrap_or_else(|| ast::PrimitiveLib {
+                name: ast::Name { text: "contact".into(), span: Default::default() },
+                span: Default::default(),
+                states: vec![],
+                primitives: vec![],
+                shapes: vec![],
+            })
     })
 }
 
@@ -44,20 +50,29 @@ pub fn lower(lib: &ast::PrimitiveLib, symbols: &mut Interner, diags: &mut Vec<Di
     for p in &lib.primitives {
         let name = symbols.intern(&p.name.text);
         if let Some(prev) = primitives.iter().find(|q| q.name == name) {
-            diags.push(Diagnostic::new(Code::Duplicate, p.name.span, format!("primitive `{}` is declared twice", p.name.text)).with_label(prev.span, "first declared here"));
+            diags.push(
+                Diagnostic::new(Code::Duplicate, p.name.span, format!("primitive `{}` is declared twice", p.name.text))
+                    .with_label(prev.span, "first declared here"),
+            );
             continue;
         }
         let from: Vec<StateId> = p.from.iter().filter_map(|n| state(n, symbols, diags)).collect();
         let to = match &p.to {
             Some(n) => state(n, symbols, diags),
             None => {
-                diags.push(Diagnostic::new(Code::MissingPart, p.name.span, format!("primitive `{}` has no `:to` state", p.name.text)).label("gripper state after the primitive is missing"));
+                diags.push(
+                    Diagnostic::new(Code::MissingPart, p.name.span, format!("primitive `{}` has no `:to` state", p.name.text))
+                        .label("gripper state after the primitive is missing"),
+                );
                 None
             }
         };
         let (Some(to), false) = (to, from.is_empty()) else {
             if p.from.is_empty() {
-                diags.push(Diagnostic::new(Code::MissingPart, p.name.span, format!("primitive `{}` has no `:from` states", p.name.text)).label("gripper states before the primitive are missing"));
+                diags.push(
+                    Diagnostic::new(Code::MissingPart, p.name.span, format!("primitive `{}` has no `:from` states", p.name.text))
+                        .label("gripper states before the primitive are missing"),
+                );
             }
             continue;
         };
@@ -70,7 +85,11 @@ pub fn lower(lib: &ast::PrimitiveLib, symbols: &mut Interner, diags: &mut Vec<Di
         for step in &s.body.steps {
             let sym = symbols.intern(&step.name.text);
             let Some(pid) = primitives.iter().position(|p| p.name == sym) else {
-                diags.push(Diagnostic::new(Code::UnknownPrimitive, step.name.span, format!("shape `{}` uses unknown primitive `{}`", s.name.text, step.name.text)));
+                diags.push(Diagnostic::new(
+                    Code::UnknownPrimitive,
+                    step.name.span,
+                    format!("shape `{}` uses unknown primitive `{}`", s.name.text, step.name.text),
+                ));
                 continue 'shapes;
             };
             let mut vars = Vec::new();

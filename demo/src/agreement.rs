@@ -172,7 +172,8 @@ pub fn align(reference: &[PrimitiveCall], segmented: &[PrimitiveCall]) -> Vec<St
 /// Scores `segmented` against `reference` (one demo).
 pub fn compare(reference: &[PrimitiveCall], segmented: &[PrimitiveCall]) -> Comparison {
     let alignment = align(reference, segmented);
-    let mut a = Agreement { demos: 1, reference: reference.len(), segmented: segmented.len(), longest: reference.len().max(segmented.len()), ..Agreement::default() };
+    let mut a =
+        Agreement { demos: 1, reference: reference.len(), segmented: segmented.len(), longest: reference.len().max(segmented.len()), ..Agreement::default() };
     for step in &alignment {
         match *step {
             Step::Match { r, s } => {

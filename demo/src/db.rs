@@ -57,7 +57,8 @@ pub fn demo_findings(db: &dyn salsa::Database, ws: Workspace, domain: SourceFile
     }
     let ir = a.domain.as_ref()?;
     let parsed: Vec<Arc<ParsedDemos>> = demos.files(db).iter().map(|&f| parse_demo_file(db, f)).collect();
-    let all = parsed.iter().enumerate().flat_map(|(i, p)| p.iter().filter_map(move |(line, r)| r.as_ref().ok().map(|d| (Place { file: i as u32, line: *line }, d))));
+    let all =
+        parsed.iter().enumerate().flat_map(|(i, p)| p.iter().filter_map(move |(line, r)| r.as_ref().ok().map(|d| (Place { file: i as u32, line: *line }, d))));
     Some(Arc::new(summarize(ir, all, &Options { primitives: demos.primitives(db) }, demos.threshold(db))))
 }
 

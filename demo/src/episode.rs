@@ -85,7 +85,10 @@ pub enum Check {
     Set,
     Agrees,
     /// The map held `found`, set by `origin`.
-    Disagrees { found: bool, origin: Origin },
+    Disagrees {
+        found: bool,
+        origin: Origin,
+    },
 }
 
 #[derive(Clone, Debug)]
@@ -226,7 +229,17 @@ impl<'a, 'd> Episode<'a, 'd> {
                     Tri::Unknown => false,
                 },
             };
-            let slot = if u.value { if sure { 0 } else { 1 } } else if sure { 2 } else { 3 };
+            let slot = if u.value {
+                if sure {
+                    0
+                } else {
+                    1
+                }
+            } else if sure {
+                2
+            } else {
+                3
+            };
             record(&mut outcome, u.atom, slot);
         }
         for &(atom, [add, maybe_add, del, maybe_del]) in &outcome {

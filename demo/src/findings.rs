@@ -151,7 +151,8 @@ mod tests {
     const DOMAIN: &str = "(define (domain d) (:requirements :strips :negative-preconditions)\n (:predicates (open ?x) (closed ?x))\n (:action open-it :parameters (?x) :precondition (and (closed ?x) (not (open ?x))) :effect (and (open ?x) (not (closed ?x))))\n (:action close-it :parameters (?x) :precondition (open ?x) :effect (and (closed ?x) (not (open ?x)))))\n";
 
     fn demo(id: &str, init: &str, segments: &[&str]) -> String {
-        let segs: Vec<String> = segments.iter().enumerate().map(|(i, b)| format!(r#"{{"behavior":"{b}","args":["door"],"start":{},"end":{}}}"#, i * 2, i * 2 + 1)).collect();
+        let segs: Vec<String> =
+            segments.iter().enumerate().map(|(i, b)| format!(r#"{{"behavior":"{b}","args":["door"],"start":{},"end":{}}}"#, i * 2, i * 2 + 1)).collect();
         format!(r#"{{"id":"{id}","frames":{},"init":[{init}],"segments":[{}]}}"#, segments.len() * 2, segs.join(","))
     }
 

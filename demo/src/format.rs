@@ -201,10 +201,16 @@ pub fn check_view_frames(demo: &DemoView) -> Result<(), DemoError> {
         }
         let field = field();
         if start > end {
-            return Err(DemoError::new(field, format!("the range {start}..={end} is reversed")).expected("start <= end").hint("a segment covers frames start..=end, both inclusive").code(Code::DemoFrames));
+            return Err(DemoError::new(field, format!("the range {start}..={end} is reversed"))
+                .expected("start <= end")
+                .hint("a segment covers frames start..=end, both inclusive")
+                .code(Code::DemoFrames));
         }
         if end > last {
-            return Err(DemoError::new(field, format!("frame {end} is past the last frame {last}")).expected(format!("frames in 0..={last}")).hint(format!("the demo has `\"frames\": {}`; frames are numbered from 0", demo.frames)).code(Code::DemoFrames));
+            return Err(DemoError::new(field, format!("frame {end} is past the last frame {last}"))
+                .expected(format!("frames in 0..={last}"))
+                .hint(format!("the demo has `\"frames\": {}`; frames are numbered from 0", demo.frames))
+                .code(Code::DemoFrames));
         }
         Ok(())
     };
@@ -231,10 +237,13 @@ pub fn check_order(demo: &DemoTrace) -> Result<(), DemoError> {
 pub fn check_view_order(demo: &DemoView) -> Result<(), DemoError> {
     for (i, w) in demo.segments.windows(2).enumerate() {
         if w[1].start < w[0].end {
-            return Err(DemoError::new(format!("segments[{}].start", i + 1), format!("segment {} starts at frame {} before segment {i} ends at frame {}", i + 1, w[1].start, w[0].end))
-                .expected(format!("a start frame >= {}", w[0].end))
-                .hint("segments must be in time order and may share only their boundary frame; re-segment rough annotations with `bladec segment --domain`")
-                .code(Code::DemoOrder));
+            return Err(DemoError::new(
+                format!("segments[{}].start", i + 1),
+                format!("segment {} starts at frame {} before segment {i} ends at frame {}", i + 1, w[1].start, w[0].end),
+            )
+            .expected(format!("a start frame >= {}", w[0].end))
+            .hint("segments must be in time order and may share only their boundary frame; re-segment rough annotations with `bladec segment --domain`")
+            .code(Code::DemoOrder));
         }
     }
     Ok(())
@@ -305,7 +314,10 @@ mod tests {
 
     #[test]
     fn overlapping_segments_are_out_of_order() {
-        let d = parse_demo(r#"{"id":"d","frames":9,"segments":[{"behavior":"a","start":0,"end":4},{"behavior":"b","start":4,"end":6},{"behavior":"c","start":5,"end":8}]}"#).expect("ranges fine");
+        let d = parse_demo(
+            r#"{"id":"d","frames":9,"segments":[{"behavior":"a","start":0,"end":4},{"behavior":"b","start":4,"end":6},{"behavior":"c","start":5,"end":8}]}"#,
+        )
+        .expect("ranges fine");
         let e = check_order(&d).expect_err("segment 2 overlaps segment 1");
         assert_eq!(e.field, "segments[2].start");
     }

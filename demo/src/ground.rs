@@ -32,9 +32,16 @@ impl Tri {
 #[derive(Clone, Debug, PartialEq)]
 pub enum Cond {
     /// `atom` must have `value`.
-    Lit { atom: u32, value: bool },
+    Lit {
+        atom: u32,
+        value: bool,
+    },
     /// `(= left right)` (or its negation when `!value`), already decided.
-    Eq { left: u32, right: u32, value: bool },
+    Eq {
+        left: u32,
+        right: u32,
+        value: bool,
+    },
     /// A numeric comparison: never known from the demo.
     Numeric,
     And(Vec<Cond>),

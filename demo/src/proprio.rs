@@ -56,11 +56,17 @@ fn csv_fields(line: &str) -> Result<Vec<String>, String> {
 /// optional). Lines are numbered from 1, the header being line 1.
 pub fn parse_csv(text: &str) -> Result<Vec<ProprioRow>, DemoError> {
     let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty());
-    let Some((hline, header)) = lines.next() else { return Err(DemoError::new("", "the stream is empty").expected("a header `t,gripper_width,contact[,support]` and one row per frame")) };
+    let Some((hline, header)) = lines.next() else {
+        return Err(DemoError::new("", "the stream is empty").expected("a header `t,gripper_width,contact[,support]` and one row per frame"));
+    };
     let header = csv_fields(header).map_err(|m| at_line(DemoError::new("", m), hline + 1))?;
     let col = |name: &str| header.iter().position(|h| h.eq_ignore_ascii_case(name));
     let (Some(ct), Some(cw), Some(cc)) = (col("t"), col("gripper_width"), col("contact")) else {
-        return Err(at_line(DemoError::new("header", format!("the header `{}` lacks a required column", header.join(","))).expected("columns t, gripper_width and contact (and optionally support)"), hline + 1));
+        return Err(at_line(
+            DemoError::new("header", format!("the header `{}` lacks a required column", header.join(",")))
+                .expected("columns t, gripper_width and contact (and optionally support)"),
+            hline + 1,
+        ));
     };
     let cs = col("support");
     let mut rows = Vec::new();
@@ -68,10 +74,20 @@ pub fn parse_csv(text: &str) -> Result<Vec<ProprioRow>, DemoError> {
         let n = i + 1;
         let f = csv_fields(line).map_err(|m| at_line(DemoError::new("", m), n))?;
         if f.len() != header.len() {
-            return Err(at_line(DemoError::new("", format!("{} fields, but the header has {}", f.len(), header.len())).expected(format!("{} comma-separated fields", header.len())), n));
+            return Err(at_line(
+                DemoError::new("", format!("{} fields, but the header has {}", f.len(), header.len()))
+                    .expected(format!("{} comma-separated fields", header.len())),
+                n,
+            ));
         }
-        let t = f[ct].parse::<u32>().map_err(|_| at_line(DemoError::new("t", format!("`{}` is not a frame index", f[ct])).expected("a non-negative integer"), n))?;
-        let w = f[cw].parse::<f64>().ok().filter(|w| w.is_finite()).ok_or_else(|| at_line(DemoError::new("gripper_width", format!("`{}` is not a width", f[cw])).expected("a finite number"), n))?;
+        let t = f[ct]
+            .parse::<u32>()
+            .map_err(|_| at_line(DemoError::new("t", format!("`{}` is not a frame index", f[ct])).expected("a non-negative integer"), n))?;
+        let w = f[cw]
+            .parse::<f64>()
+            .ok()
+            .filter(|w| w.is_finite())
+            .ok_or_else(|| at_line(DemoError::new("gripper_width", format!("`{}` is not a width", f[cw])).expected("a finite number"), n))?;
         rows.push(ProprioRow { t, gripper_width: w, contact: f[cc].to_ascii_lowercase(), support: cs.map(|c| f[c].to_ascii_lowercase()).unwrap_or_default() });
         check_time(&rows, n)?;
     }
@@ -107,7 +123,12 @@ pub fn parse_jsonl(text: &str) -> Result<Vec<ProprioRow>, DemoError> {
 fn check_time(rows: &[ProprioRow], line: usize) -> Result<(), DemoError> {
     if let [.., a, b] = rows {
         if b.t <= a.t {
-            return Err(at_line(DemoError::new("t", format!("frame {} follows frame {}", b.t, a.t)).expected("strictly increasing frame indices").hint("rows must be sorted by t, one per frame"), line));
+            return Err(at_line(
+                DemoError::new("t", format!("frame {} follows frame {}", b.t, a.t))
+                    .expected("strictly increasing frame indices")
+                    .hint("rows must be sorted by t, one per frame"),
+                line,
+            ));
         }
     }
     Ok(())
@@ -136,7 +157,9 @@ mod tests {
 
     #[test]
     fn jsonl_rows() {
-        let rows = parse_jsonl("{\"t\":0,\"gripper_width\":0.08,\"contact\":null}\n\n{\"t\":1,\"gripper_width\":0.05,\"contact\":\"b\",\"support\":\"table\"}\n").expect("valid");
+        let rows =
+            parse_jsonl("{\"t\":0,\"gripper_width\":0.08,\"contact\":null}\n\n{\"t\":1,\"gripper_width\":0.05,\"contact\":\"b\",\"support\":\"table\"}\n")
+                .expect("valid");
         assert_eq!(rows[1].support, "table");
         let e = parse_jsonl("{\"t\":0,\"gripper_width\":\"x\",\"contact\":\"\"}").expect_err("bad");
         assert_eq!((e.line, e.field.as_str()), (Some(1), "gripper_width"));

@@ -34,7 +34,8 @@ pub struct Resegmented {
 pub fn resegment(ix: &DomainIndex, demo: &DemoTrace, primitives: &[PrimitiveCall]) -> Result<Resegmented, DemoError> {
     let stream: &[PrimitiveCall] = if primitives.is_empty() { &demo.primitives } else { primitives };
     if stream.is_empty() {
-        return Err(DemoError::new("primitives", "there is no primitive stream to re-segment over").hint("give the demo a top-level `primitives` list, or a proprioception stream to segment"));
+        return Err(DemoError::new("primitives", "there is no primitive stream to re-segment over")
+            .hint("give the demo a top-level `primitives` list, or a proprioception stream to segment"));
     }
     let domain = ix.domain;
     let mut out = demo.clone();
@@ -43,7 +44,8 @@ pub fn resegment(ix: &DomainIndex, demo: &DemoTrace, primitives: &[PrimitiveCall
     let mut cursor = 0usize;
     for (i, seg) in demo.segments.iter().enumerate() {
         let Some(a) = ix.action(&seg.behavior) else {
-            return Err(DemoError::new(format!("segments[{i}].behavior"), format!("the domain has no behavior `{}`", seg.behavior)).expected("the name of a behavior of the domain"));
+            return Err(DemoError::new(format!("segments[{i}].behavior"), format!("the domain has no behavior `{}`", seg.behavior))
+                .expected("the name of a behavior of the domain"));
         };
         let action = &domain.actions[a.index()];
         let miss = |reason: String| Unmatched { segment: i as u32, behavior: ix.action_name(a), reason };
@@ -82,7 +84,11 @@ pub fn resegment(ix: &DomainIndex, demo: &DemoTrace, primitives: &[PrimitiveCall
                 0
             }
         };
-        let best = (cursor..=stream.len().saturating_sub(n)).filter(|&j| j + n <= stream.len() && fits(j)).map(|j| (overlap(j), j)).filter(|&(o, _)| o > 0).max_by_key(|&(o, j)| (o, std::cmp::Reverse(j)));
+        let best = (cursor..=stream.len().saturating_sub(n))
+            .filter(|&j| j + n <= stream.len() && fits(j))
+            .map(|j| (overlap(j), j))
+            .filter(|&(o, _)| o > 0)
+            .max_by_key(|&(o, j)| (o, std::cmp::Reverse(j)));
         match best {
             Some((_, j)) => {
                 let s = &mut out.segments[i];
@@ -92,7 +98,10 @@ pub fn resegment(ix: &DomainIndex, demo: &DemoTrace, primitives: &[PrimitiveCall
                 cursor = j + n;
             }
             None => {
-                let body_text: Vec<String> = steps.iter().map(|(name, args)| super::format::call_text(name, &args.iter().map(|a| a.clone().unwrap_or_else(|| "_".into())).collect::<Vec<_>>())).collect();
+                let body_text: Vec<String> = steps
+                    .iter()
+                    .map(|(name, args)| super::format::call_text(name, &args.iter().map(|a| a.clone().unwrap_or_else(|| "_".into())).collect::<Vec<_>>()))
+                    .collect();
                 unmatched.push(miss(format!("no run of primitives (then {}) overlaps frames {}..={}", body_text.join(" "), seg.start, seg.end)));
             }
         }

@@ -363,7 +363,14 @@ impl<'a> Scanner<'a> {
             Some(())
         })?;
         let at = v.mark();
-        v.segments.push(SegmentView { behavior: behavior?, args: args.unwrap_or(at..at), start: start?, end: end?, language: language.flatten(), primitives: prims.flatten() });
+        v.segments.push(SegmentView {
+            behavior: behavior?,
+            args: args.unwrap_or(at..at),
+            start: start?,
+            end: end?,
+            language: language.flatten(),
+            primitives: prims.flatten(),
+        });
         Some(())
     }
 
@@ -400,8 +407,8 @@ impl<'a> Scanner<'a> {
 
 #[cfg(test)]
 mod tests {
-    use crate::format::{parse_demo, parse_view, DemoTrace, PrimitiveCall, Segment};
     use super::scan;
+    use crate::format::{parse_demo, parse_view, DemoTrace, PrimitiveCall, Segment};
     use proptest::prelude::*;
     use std::collections::BTreeMap;
 
@@ -427,16 +434,55 @@ mod tests {
     }
 
     fn demo() -> impl Strategy<Value = DemoTrace> {
-        let segment = (name(), prop::collection::vec(name(), 0..3), 0u32..40, 0u32..40, prop::option::of(name()), prop::option::of(prop::collection::vec(prim(), 0..3)))
-            .prop_map(|(behavior, args, start, end, language, primitives)| Segment { behavior, args, start, end, language, primitives });
-        (name(), 0u32..50, prop::option::of(prop::collection::btree_map(name(), name(), 0..4)), prop::collection::vec(name(), 0..3), prop::collection::vec(segment, 0..4), prop::collection::vec(prim(), 0..2))
+        let segment =
+            (name(), prop::collection::vec(name(), 0..3), 0u32..40, 0u32..40, prop::option::of(name()), prop::option::of(prop::collection::vec(prim(), 0..3)))
+                .prop_map(|(behavior, args, start, end, language, primitives)| Segment { behavior, args, start, end, language, primitives });
+        (
+            name(),
+            0u32..50,
+            prop::option::of(prop::collection::btree_map(name(), name(), 0..4)),
+            prop::collection::vec(name(), 0..3),
+            prop::collection::vec(segment, 0..4),
+            prop::collection::vec(prim(), 0..2),
+        )
             .prop_map(|(id, frames, objects, init, segments, primitives)| DemoTrace { id, frames, objects, init, segments, primitives })
     }
 
     /// Pieces a broken or unusual demo file might contain.
     const TOKENS: &[&str] = &[
-        "\"", "\\", ",", ":", "{", "}", "[", "]", " ", "\n", "null", "true", "0", "01", "-1", "1.5", "1e3", "4294967296", "\"x\":1,", "\"extra\":{\"a\":[1,2.5e-3,null,\"\\u00e9\"]},",
-        "\"frames\":3,", "\"id\":\"dup\",", "\"objects\":{\"b\":\"t\",\"a\":\"u\",\"b\":\"v\"},", "\"objects\":null,", "\"language\":null,", "\"primitives\":null,", "\"args\":null,", "\\u0041", "\\ud83d\\ude00", "\\ud800", "\\x", "\u{1}", "é",
+        "\"",
+        "\\",
+        ",",
+        ":",
+        "{",
+        "}",
+        "[",
+        "]",
+        " ",
+        "\n",
+        "null",
+        "true",
+        "0",
+        "01",
+        "-1",
+        "1.5",
+        "1e3",
+        "4294967296",
+        "\"x\":1,",
+        "\"extra\":{\"a\":[1,2.5e-3,null,\"\\u00e9\"]},",
+        "\"frames\":3,",
+        "\"id\":\"dup\",",
+        "\"objects\":{\"b\":\"t\",\"a\":\"u\",\"b\":\"v\"},",
+        "\"objects\":null,",
+        "\"language\":null,",
+        "\"primitives\":null,",
+        "\"args\":null,",
+        "\\u0041",
+        "\\ud83d\\ude00",
+        "\\ud800",
+        "\\x",
+        "\u{1}",
+        "é",
     ];
 
     fn mutate(text: &str, edits: &[(usize, usize, usize)]) -> String {

@@ -278,13 +278,24 @@ mod tests {
         // up to +-3 mm of reading noise: with the stream's largest width as
         // the open level, some open rows would read as moving.
         let mut clean = Vec::new();
-        let plan: &[(usize, f64, &str)] = &[(6, 0.08, ""), (1, 0.04, ""), (6, 0.0, "drawer"), (1, 0.04, ""), (6, 0.08, ""), (2, 0.05, ""), (6, 0.02, "red-block"), (2, 0.05, ""), (6, 0.08, "")];
+        let plan: &[(usize, f64, &str)] = &[
+            (6, 0.08, ""),
+            (1, 0.04, ""),
+            (6, 0.0, "drawer"),
+            (1, 0.04, ""),
+            (6, 0.08, ""),
+            (2, 0.05, ""),
+            (6, 0.02, "red-block"),
+            (2, 0.05, ""),
+            (6, 0.08, ""),
+        ];
         for &(n, w, c) in plan {
             for _ in 0..n {
                 clean.push(row(clean.len() as u32, w, c, ""));
             }
         }
-        let noisy: Vec<ProprioRow> = clean.iter().map(|r| ProprioRow { gripper_width: r.gripper_width + 0.003 * (((r.t * 7919) % 13) as f64 / 6.0 - 1.0), ..r.clone() }).collect();
+        let noisy: Vec<ProprioRow> =
+            clean.iter().map(|r| ProprioRow { gripper_width: r.gripper_width + 0.003 * (((r.t * 7919) % 13) as f64 / 6.0 - 1.0), ..r.clone() }).collect();
         let want = names(&segment(&clean, &Thresholds::default()).expect("segments"));
         assert_eq!(want.len(), 9, "{want:?}");
         assert_eq!(names(&segment(&noisy, &Thresholds::default()).expect("segments")), want);
@@ -296,7 +307,15 @@ mod tests {
 
     #[test]
     fn events_without_transition_rows_take_the_first_frame_and_noise_is_dropped() {
-        let rows = vec![row(0, 1.0, "", ""), row(1, 1.0, "", ""), row(2, 0.0, "", ""), row(3, 1.0, "", ""), row(4, 0.0, "", ""), row(5, 0.0, "lightbulb", ""), row(6, 1.0, "", "")];
+        let rows = vec![
+            row(0, 1.0, "", ""),
+            row(1, 1.0, "", ""),
+            row(2, 0.0, "", ""),
+            row(3, 1.0, "", ""),
+            row(4, 0.0, "", ""),
+            row(5, 0.0, "lightbulb", ""),
+            row(6, 1.0, "", ""),
+        ];
         let th = Thresholds { min_rows: 2, ..Thresholds::default() };
         let p = segment(&rows, &th).expect("segments");
         // The closed row 2, the open row 3 and the final open row are

@@ -169,7 +169,13 @@ fn resegmentation_unifies_arguments_and_reports_what_it_cannot_place() {
     )
     .expect("valid");
     // Only the second grasp is of the blue block; no push of the drawer exists.
-    let stream = vec![prim("grasp", &["red-block", "table"], 0, 4), prim("move", &["red-block"], 5, 9), prim("place", &["red-block", "table"], 10, 14), prim("grasp", &["blue-block"], 15, 19), prim("move", &[], 20, 29)];
+    let stream = vec![
+        prim("grasp", &["red-block", "table"], 0, 4),
+        prim("move", &["red-block"], 5, 9),
+        prim("place", &["red-block", "table"], 10, 14),
+        prim("grasp", &["blue-block"], 15, 19),
+        prim("move", &[], 20, 29),
+    ];
     let r = resegment(&ix, &demo, &stream).expect("resegments");
     assert_eq!((r.demo.segments[0].start, r.demo.segments[0].end), (15, 29));
     assert_eq!(r.unmatched.len(), 1);

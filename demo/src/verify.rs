@@ -199,7 +199,8 @@ fn check_body(ix: &DomainIndex, world: &World, action: &ActionDef, args: &[u32],
     };
     let matches = body.steps.len() == prims.len()
         && body.steps.iter().zip(prims).all(|(step, p)| {
-            same_name(ix.domain.name_of(lib.primitives[step.primitive.index()].name), demo.prim_name(p)) && step.args.iter().zip(demo.prim_args(p)).all(|(t, a)| object(t).is_none_or(|o| same_name(o, a)))
+            same_name(ix.domain.name_of(lib.primitives[step.primitive.index()].name), demo.prim_name(p))
+                && step.args.iter().zip(demo.prim_args(p)).all(|(t, a)| object(t).is_none_or(|o| same_name(o, a)))
         });
     if matches {
         return None;
@@ -255,7 +256,14 @@ fn gripper(ix: &DomainIndex, demo: &DemoView, findings: &mut Vec<Finding>) {
         let Some(def) = ix.primitive(name).map(|i| &lib.primitives[i]) else {
             let i = owner(p, seg);
             let names: Vec<&str> = lib.primitives.iter().map(|d| ix.domain.name_of(d.name)).collect();
-            findings.push(gripper_finding(demo, i, p, Value::Text(format!("one of the primitives {}", names.join(", "))), Value::Text(name.to_ascii_lowercase()), format!("`{name}` is not a contact primitive")));
+            findings.push(gripper_finding(
+                demo,
+                i,
+                p,
+                Value::Text(format!("one of the primitives {}", names.join(", "))),
+                Value::Text(name.to_ascii_lowercase()),
+                format!("`{name}` is not a contact primitive"),
+            ));
             current = all;
             prev = Some(p);
             continue;
@@ -349,7 +357,13 @@ impl Tally {
             .map(|i| {
                 let (occ, err) = (self.occurrences[i], self.erroneous[i]);
                 let rate = if occ == 0 { 0.0 } else { err as f64 / occ as f64 };
-                BehaviorStat { name: ix.action_name(bladec_compiler::ir::ActionId(i as u32)), occurrences: occ, erroneous: err, error_rate: rate, regenerate: rate > threshold }
+                BehaviorStat {
+                    name: ix.action_name(bladec_compiler::ir::ActionId(i as u32)),
+                    occurrences: occ,
+                    erroneous: err,
+                    error_rate: rate,
+                    regenerate: rate > threshold,
+                }
             })
             .collect()
     }

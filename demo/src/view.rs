@@ -187,7 +187,13 @@ impl<'a> DemoView<'a> {
         v
     }
 
-    fn fill(&mut self, objects: Option<impl Iterator<Item = (Cow<'a, str>, Cow<'a, str>)>>, init: impl Iterator<Item = Cow<'a, str>>, segments: impl Iterator<Item = SegmentParts<'a>>, top: impl Iterator<Item = PrimParts<'a>>) {
+    fn fill(
+        &mut self,
+        objects: Option<impl Iterator<Item = (Cow<'a, str>, Cow<'a, str>)>>,
+        init: impl Iterator<Item = Cow<'a, str>>,
+        segments: impl Iterator<Item = SegmentParts<'a>>,
+        top: impl Iterator<Item = PrimParts<'a>>,
+    ) {
         if let Some(objects) = objects {
             let from = self.mark();
             for (n, t) in objects {

@@ -121,7 +121,8 @@ impl<'d> DomainIndex<'d> {
     fn unknown_action(&self, field: String, name: &str) -> DemoError {
         let mut names: Vec<&str> = self.actions.keys().map(String::as_str).collect();
         names.sort_unstable(); // a deterministic choice among equally close names
-        let mut e = DemoError::new(field, format!("the domain has no behavior `{name}`")).expected("the name of a behavior of the domain").code(Code::DemoBehavior);
+        let mut e =
+            DemoError::new(field, format!("the domain has no behavior `{name}`")).expected("the name of a behavior of the domain").code(Code::DemoBehavior);
         if let Some(c) = closest(name, names.iter().copied()) {
             e = e.hint(format!("did you mean `{c}`?"));
         }
@@ -131,7 +132,8 @@ impl<'d> DomainIndex<'d> {
     fn unknown_predicate(&self, field: String, name: &str) -> DemoError {
         let mut names: Vec<&str> = self.predicates.keys().map(String::as_str).collect();
         names.sort_unstable();
-        let mut e = DemoError::new(field, format!("the domain has no predicate `{name}`")).expected("an atom over a predicate of the domain").code(Code::DemoAtom);
+        let mut e =
+            DemoError::new(field, format!("the domain has no predicate `{name}`")).expected("an atom over a predicate of the domain").code(Code::DemoAtom);
         if let Some(c) = closest(name, names.iter().copied()) {
             e = e.hint(format!("did you mean `{c}`?"));
         }
@@ -255,7 +257,21 @@ pub struct Resolved {
 
 impl World {
     fn new(source: ObjectSource) -> Self {
-        let mut w = World { names: Vec::new(), types: Vec::new(), source, index: FxMap::default(), constants: Vec::new(), arena: Vec::with_capacity(512), offsets: Vec::with_capacity(160), packed: FxMap::with_capacity_and_hasher(128, Default::default()), long: FxMap::default(), by_type: Vec::new(), grounded: FxMap::default(), grounded_long: FxMap::default(), groundings: Vec::new() };
+        let mut w = World {
+            names: Vec::new(),
+            types: Vec::new(),
+            source,
+            index: FxMap::default(),
+            constants: Vec::new(),
+            arena: Vec::with_capacity(512),
+            offsets: Vec::with_capacity(160),
+            packed: FxMap::with_capacity_and_hasher(128, Default::default()),
+            long: FxMap::default(),
+            by_type: Vec::new(),
+            grounded: FxMap::default(),
+            grounded_long: FxMap::default(),
+            groundings: Vec::new(),
+        };
         w.offsets.push(0);
         w
     }
@@ -408,7 +424,9 @@ pub fn resolve_view(ix: &DomainIndex, demo: &DemoView, reuse: &mut Reuse) -> Res
                 let Some(&t) = ix.type_names.get(ty).or_else(|| ix.type_names.get(&ty.to_ascii_lowercase())) else {
                     let mut names: Vec<&str> = ix.type_names.keys().map(String::as_str).collect();
                     names.sort_unstable();
-                    let mut e = DemoError::new(format!("objects.{name}"), format!("the domain has no type `{ty}`")).expected("a type of the domain").code(Code::DemoObject);
+                    let mut e = DemoError::new(format!("objects.{name}"), format!("the domain has no type `{ty}`"))
+                        .expected("a type of the domain")
+                        .code(Code::DemoObject);
                     if let Some(c) = closest(ty, names.iter().copied()) {
                         e = e.hint(format!("did you mean `{c}`?"));
                     }
@@ -443,10 +461,20 @@ pub fn resolve_view(ix: &DomainIndex, demo: &DemoView, reuse: &mut Reuse) -> Res
         let params = def.params();
         if seg_args.len() != params.len() {
             let sig: Vec<String> = params.iter().map(|p| domain.name_of(p.name).to_string()).collect();
-            return Err(DemoError::new(format!("segments[{i}].args"), format!("`{}` takes {} argument{} but {} {} given", ix.action_name(action), params.len(), if params.len() == 1 { "" } else { "s" }, seg_args.len(), if seg_args.len() == 1 { "was" } else { "were" }))
-                .expected(format!("{} object names", params.len()))
-                .hint(format!("the behavior is declared as `({} {})`", ix.action_name(action), sig.join(" ")))
-                .code(Code::DemoBehavior));
+            return Err(DemoError::new(
+                format!("segments[{i}].args"),
+                format!(
+                    "`{}` takes {} argument{} but {} {} given",
+                    ix.action_name(action),
+                    params.len(),
+                    if params.len() == 1 { "" } else { "s" },
+                    seg_args.len(),
+                    if seg_args.len() == 1 { "was" } else { "were" }
+                ),
+            )
+            .expected(format!("{} object names", params.len()))
+            .hint(format!("the behavior is declared as `({} {})`", ix.action_name(action), sig.join(" ")))
+            .code(Code::DemoBehavior));
         }
         let mut args = Vec::with_capacity(params.len());
         for (k, (name, p)) in seg_args.iter().zip(params).enumerate() {
@@ -462,7 +490,9 @@ pub fn resolve_view(ix: &DomainIndex, demo: &DemoView, reuse: &mut Reuse) -> Res
             };
             if !world.types[o as usize].iter().any(|&t| p.types.iter().any(|&u| ix.types.is_subtype(t, u))) {
                 let want: Vec<&str> = p.types.iter().map(|t| domain.name_of(domain.types[t.index()].name)).collect();
-                return Err(DemoError::new(field(), format!("`{name}` is not of the type of parameter `{}`", domain.name_of(p.name))).expected(format!("an object of type {}", want.join(" or "))).code(Code::DemoObject));
+                return Err(DemoError::new(field(), format!("`{name}` is not of the type of parameter `{}`", domain.name_of(p.name)))
+                    .expected(format!("an object of type {}", want.join(" or ")))
+                    .code(Code::DemoObject));
             }
             args.push(o);
         }
@@ -478,11 +508,13 @@ pub fn resolve_view(ix: &DomainIndex, demo: &DemoView, reuse: &mut Reuse) -> Res
     let mut key = Vec::new();
     for (i, text) in texts.iter().enumerate() {
         let field = || format!("init[{i}]");
-        let atom = parse_atom_text(text).map_err(|m| DemoError::new(field(), m).expected("an atom such as \"(is-on red-block table)\"").code(Code::DemoAtom))?;
+        let atom =
+            parse_atom_text(text).map_err(|m| DemoError::new(field(), m).expected("an atom such as \"(is-on red-block table)\"").code(Code::DemoAtom))?;
         let Some(pred) = ix.predicate(atom.predicate) else { return Err(ix.unknown_predicate(field(), atom.predicate)) };
         let def = &domain.predicates[pred.index()];
         if def.params.len() != atom.args.len() {
-            return Err(DemoError::new(field(), format!("`{}` takes {} arguments but {} were given", atom.predicate, def.params.len(), atom.args.len())).code(Code::DemoAtom));
+            return Err(DemoError::new(field(), format!("`{}` takes {} arguments but {} were given", atom.predicate, def.params.len(), atom.args.len()))
+                .code(Code::DemoAtom));
         }
         key.clear();
         key.push(pred.0);

@@ -76,9 +76,13 @@ pub fn balance(file: FileId, text: &str, tokens: Vec<Token>, diags: &mut Vec<Dia
         match tok.kind {
             Tok::LParen if stack.len() >= MAX_DEPTH => {
                 diags.push(
-                    Diagnostic::new(Code::TooDeep, Span::new(file, tok.start as usize, tok.end as usize), format!("expressions are nested more than {MAX_DEPTH} levels deep"))
-                        .label("this expression is skipped")
-                        .help("no PDDL construct needs this much nesting; check for a generated file gone wrong"),
+                    Diagnostic::new(
+                        Code::TooDeep,
+                        Span::new(file, tok.start as usize, tok.end as usize),
+                        format!("expressions are nested more than {MAX_DEPTH} levels deep"),
+                    )
+                    .label("this expression is skipped")
+                    .help("no PDDL construct needs this much nesting; check for a generated file gone wrong"),
                 );
                 skip_depth = 1;
             }

@@ -88,9 +88,7 @@ impl<'a> Builder<'a> {
     /// The head keyword or name of a list, lowercased for matching.
     fn head(&self, l: &List) -> Option<(String, Atom)> {
         match l.items.first() {
-            Some(SExpr::Atom(a)) if matches!(a.kind, Tok::Keyword | Tok::Name | Tok::Operator | Tok::Dash) => {
-                Some((self.text(a).to_ascii_lowercase(), *a))
-            }
+            Some(SExpr::Atom(a)) if matches!(a.kind, Tok::Keyword | Tok::Name | Tok::Operator | Tok::Dash) => Some((self.text(a).to_ascii_lowercase(), *a)),
             _ => None,
         }
     }
@@ -167,7 +165,8 @@ impl<'a> Builder<'a> {
                     );
                 }
                 _ => {
-                    let d = self.expected(list.span, "`(define ...)`", form).help("a PDDL file is `(define (domain NAME) ...)` or `(define (problem NAME) ...)`");
+                    let d =
+                        self.expected(list.span, "`(define ...)`", form).help("a PDDL file is `(define (domain NAME) ...)` or `(define (problem NAME) ...)`");
                     self.err(d);
                 }
             }
@@ -522,7 +521,8 @@ impl<'a> Builder<'a> {
                 return None;
             }
         };
-        let mut action = Action { keyword, name, params: vec![], preconditions: vec![], effect: None, body: None, doc: self.doc_before(list.span.start), span: list.span };
+        let mut action =
+            Action { keyword, name, params: vec![], preconditions: vec![], effect: None, body: None, doc: self.doc_before(list.span.start), span: list.span };
         let mut seen: Vec<(String, Span)> = Vec::new();
         let items = &list.items[2..];
         let mut i = 0;
@@ -530,7 +530,9 @@ impl<'a> Builder<'a> {
             let key = match &items[i] {
                 SExpr::Atom(a) if a.kind == Tok::Keyword => *a,
                 other => {
-                    let d = self.expected(other.span(), "a keyword such as `:precondition`", other).help(format!("the parts of a behavior are {}", ACTION_KEYS.join(", ")));
+                    let d = self
+                        .expected(other.span(), "a keyword such as `:precondition`", other)
+                        .help(format!("the parts of a behavior are {}", ACTION_KEYS.join(", ")));
                     self.err(d);
                     i += 1;
                     continue;
@@ -538,7 +540,8 @@ impl<'a> Builder<'a> {
             };
             let k = self.text(&key).to_ascii_lowercase();
             if !ACTION_KEYS.contains(&k.as_str()) {
-                let mut d = Diagnostic::new(Code::UnknownKeyword, key.span, format!("unknown keyword `{k}` in `{} {}`", self.text(&head), action.name.text)).label("not part of a behavior");
+                let mut d = Diagnostic::new(Code::UnknownKeyword, key.span, format!("unknown keyword `{k}` in `{} {}`", self.text(&head), action.name.text))
+                    .label("not part of a behavior");
                 if let Some(s) = crate::suggest::closest(&k, ACTION_KEYS.iter().copied()) {
                     d = d.help(format!("did you mean `{s}`?")).suggest(key.span, s);
                 } else {
@@ -594,15 +597,13 @@ impl<'a> Builder<'a> {
             }
             seen.push((dup_key, key_span));
             let Some(value) = items.get(i + 1) else {
-                self.err(
-                    Diagnostic::new(Code::MissingPart, key_span, format!("`{k}` has no value"))
-                        .label("value missing after this keyword")
-                        .help(match k.as_str() {
-                            ":parameters" => "write `:parameters (?x - type ...)`",
-                            ":body" => "write `:body (then (grasp ?x ?y) (move ?x))`",
-                            _ => "write a formula in parentheses, e.g. `(and (p ?x))`",
-                        }),
-                );
+                self.err(Diagnostic::new(Code::MissingPart, key_span, format!("`{k}` has no value")).label("value missing after this keyword").help(
+                    match k.as_str() {
+                        ":parameters" => "write `:parameters (?x - type ...)`",
+                        ":body" => "write `:body (then (grasp ?x ?y) (move ?x))`",
+                        _ => "write a formula in parentheses, e.g. `(and (p ?x))`",
+                    },
+                ));
                 break;
             };
             if let SExpr::Atom(a) = value {
@@ -653,7 +654,11 @@ impl<'a> Builder<'a> {
 
     fn derived(&mut self, head: Atom, list: &List) -> Option<Derived> {
         let Some(h) = list.items.get(1) else {
-            self.err(Diagnostic::new(Code::MissingPart, head.span, "`:derived` needs a head and a formula").label("empty derived predicate").help("write `(:derived (p ?x) (formula))`"));
+            self.err(
+                Diagnostic::new(Code::MissingPart, head.span, "`:derived` needs a head and a formula")
+                    .label("empty derived predicate")
+                    .help("write `(:derived (p ?x) (formula))`"),
+            );
             return None;
         };
         let (name, params, _) = self.skeleton(h, "the derived predicate, e.g. `(above ?x ?y)`")?;
@@ -867,7 +872,10 @@ impl<'a> Builder<'a> {
             NumExpr::Fluent(f) => Some(f),
             NumExpr::Error(_) => None,
             other => {
-                self.err(Diagnostic::new(Code::NumericMisuse, other.span(), "expected a function term like `(total-cost)`").label("only a function can be assigned to"));
+                self.err(
+                    Diagnostic::new(Code::NumericMisuse, other.span(), "expected a function term like `(total-cost)`")
+                        .label("only a function can be assigned to"),
+                );
                 None
             }
         }
@@ -1160,7 +1168,8 @@ impl<'a> Builder<'a> {
                         self.err(Diagnostic::new(Code::MissingPart, head.span, "`:primitive` needs a name").label("name missing"));
                         continue;
                     };
-                    let mut p = PrimitiveDecl { name: self.name(n), params: vec![], from: vec![], to: None, doc: self.doc_before(list.span.start), span: list.span };
+                    let mut p =
+                        PrimitiveDecl { name: self.name(n), params: vec![], from: vec![], to: None, doc: self.doc_before(list.span.start), span: list.span };
                     let mut i = 1;
                     while i + 1 < rest.len() {
                         let key = rest[i].as_atom().map(|a| self.text(a).to_ascii_lowercase());

@@ -7,9 +7,7 @@ use crate::symbols::Key;
 use crate::world::{Idx, World};
 use bladec_grammar::cst::SExpr;
 use bladec_grammar::{parse_cst, Code};
-use lsp_types::{
-    CodeAction, CodeActionKind, CodeActionOrCommand, Range, TextEdit, Url, WorkspaceEdit,
-};
+use lsp_types::{CodeAction, CodeActionKind, CodeActionOrCommand, Range, TextEdit, Url, WorkspaceEdit};
 use std::collections::HashMap;
 
 fn overlaps(a: Range, b: Range) -> bool {
@@ -17,10 +15,7 @@ fn overlaps(a: Range, b: Range) -> bool {
 }
 
 fn edit(uri: Url, range: Range, new_text: String) -> WorkspaceEdit {
-    WorkspaceEdit {
-        changes: Some(HashMap::from([(uri, vec![TextEdit { range, new_text }])])),
-        ..WorkspaceEdit::default()
-    }
+    WorkspaceEdit { changes: Some(HashMap::from([(uri, vec![TextEdit { range, new_text }])])), ..WorkspaceEdit::default() }
 }
 
 pub fn actions(world: &World, i: Idx, range: Range) -> Vec<CodeActionOrCommand> {
@@ -48,10 +43,7 @@ pub fn actions(world: &World, i: Idx, range: Range) -> Vec<CodeActionOrCommand> 
         }
         if d.code == Code::UndeclaredPredicate {
             if let Some(a) = declare_predicate(world, i, d.primary.span.start) {
-                out.push(CodeActionOrCommand::CodeAction(CodeAction {
-                    diagnostics: Some(vec![lsp_diag]),
-                    ..a
-                }));
+                out.push(CodeActionOrCommand::CodeAction(CodeAction { diagnostics: Some(vec![lsp_diag]), ..a }));
             }
         }
     }
@@ -74,69 +66,40 @@ fn declare_predicate(world: &World, i: Idx, offset: u32) -> Option<CodeAction> {
             None => format!("?x{}", k + 1),
         })
         .collect();
-    let decl = format!(
-        "({name}{}{})",
-        if params.is_empty() { "" } else { " " },
-        params.join(" ")
-    );
+    let decl = format!("({name}{}{})", if params.is_empty() { "" } else { " " }, params.join(" "));
     let d = world.domain_file(i)?;
     let text = world.text(d);
     let (cst, _, _) = parse_cst(bladec_grammar::FileId(0), text);
-    let define = cst.iter().filter_map(SExpr::as_list).find(|l| {
-        l.items
-            .first()
-            .and_then(SExpr::as_atom)
-            .is_some_and(|a| a.text(text).eq_ignore_ascii_case("define"))
-    })?;
-    let head_is = |e: &SExpr, kw: &str| {
-        e.as_list()
-            .and_then(|l| l.items.first())
-            .and_then(SExpr::as_atom)
-            .is_some_and(|a| a.text(text).eq_ignore_ascii_case(kw))
-    };
+    let define = cst
+        .iter()
+        .filter_map(SExpr::as_list)
+        .find(|l| l.items.first().and_then(SExpr::as_atom).is_some_and(|a| a.text(text).eq_ignore_ascii_case("define")))?;
+    let head_is =
+        |e: &SExpr, kw: &str| e.as_list().and_then(|l| l.items.first()).and_then(SExpr::as_atom).is_some_and(|a| a.text(text).eq_ignore_ascii_case(kw));
     let lines = world.lines(d);
     let col = |off: u32| lines.position(text, off).character as usize;
     let (at, new_text) = match define.items.iter().find(|e| head_is(e, ":predicates")) {
         Some(SExpr::List(preds)) => {
             let last = preds.items.last()?;
             let indent = match preds.items.get(1) {
-                Some(first)
-                    if lines.position(text, first.span().start).line
-                        != lines.position(text, preds.span.start).line =>
-                {
-                    col(first.span().start)
-                }
+                Some(first) if lines.position(text, first.span().start).line != lines.position(text, preds.span.start).line => col(first.span().start),
                 _ => col(preds.span.start) + 2,
             };
             (last.span().end, format!("\n{}{decl}", " ".repeat(indent)))
         }
         _ => {
             // No `:predicates` yet: add one after the sections that precede it.
-            let before = define.items.iter().rev().find(|e| {
-                head_is(e, "domain")
-                    || head_is(e, ":requirements")
-                    || head_is(e, ":types")
-                    || head_is(e, ":constants")
-            })?;
+            let before =
+                define.items.iter().rev().find(|e| head_is(e, "domain") || head_is(e, ":requirements") || head_is(e, ":types") || head_is(e, ":constants"))?;
             let indent = col(before.span().start);
-            (
-                before.span().end,
-                format!("\n{}(:predicates {decl})", " ".repeat(indent)),
-            )
+            (before.span().end, format!("\n{}(:predicates {decl})", " ".repeat(indent)))
         }
     };
     let pos = lines.position(text, at);
     Some(CodeAction {
         title: format!("declare predicate `{decl}`"),
         kind: Some(CodeActionKind::QUICKFIX),
-        edit: Some(edit(
-            world.files[d].uri.clone(),
-            Range {
-                start: pos,
-                end: pos,
-            },
-            new_text,
-        )),
+        edit: Some(edit(world.files[d].uri.clone(), Range { start: pos, end: pos }, new_text)),
         ..CodeAction::default()
     })
 }

@@ -9,14 +9,10 @@ use bladec_compiler::KNOWN_REQUIREMENTS;
 use bladec_grammar::ast::Document;
 use bladec_grammar::lexer::{lex, Tok};
 use bladec_grammar::{FileId, ACTION_KEYS, DOMAIN_SECTIONS, PROBLEM_SECTIONS};
-use lsp_types::{
-    CompletionItem, CompletionItemKind, CompletionTextEdit, InsertTextFormat, Range, TextEdit,
-};
+use lsp_types::{CompletionItem, CompletionItemKind, CompletionTextEdit, InsertTextFormat, Range, TextEdit};
 
 const CONDITION_HEADS: &[&str] = &["and", "or", "not", "imply", "exists", "forall", "="];
-const EFFECT_HEADS: &[&str] = &[
-    "and", "not", "forall", "when", "increase", "decrease", "assign",
-];
+const EFFECT_HEADS: &[&str] = &["and", "not", "forall", "when", "increase", "decrease", "assign"];
 
 #[derive(Default, Clone)]
 struct Frame {
@@ -36,12 +32,7 @@ pub enum Context {
     /// The first element of a list inside the given section.
     Head { ctx: Option<String> },
     /// A later element of a list with the given head.
-    Arg {
-        head: Option<String>,
-        ctx: Option<String>,
-        dash: bool,
-        keyword: bool,
-    },
+    Arg { head: Option<String>, ctx: Option<String>, dash: bool, keyword: bool },
 }
 
 /// The context at `offset` and the byte where the word being typed starts.
@@ -67,20 +58,9 @@ pub fn context(text: &str, offset: usize) -> (Context, usize) {
         match t.kind {
             Tok::LParen => {
                 let p = &stack[top];
-                let ctx = p
-                    .last_kw
-                    .clone()
-                    .or_else(|| {
-                        p.head
-                            .clone()
-                            .filter(|h| h.starts_with(':') || h == "define")
-                    })
-                    .or_else(|| p.ctx.clone());
+                let ctx = p.last_kw.clone().or_else(|| p.head.clone().filter(|h| h.starts_with(':') || h == "define")).or_else(|| p.ctx.clone());
                 stack[top].dash = false;
-                stack.push(Frame {
-                    ctx,
-                    ..Frame::default()
-                });
+                stack.push(Frame { ctx, ..Frame::default() });
             }
             Tok::RParen => {
                 if stack.len() > 1 {
@@ -112,26 +92,13 @@ pub fn context(text: &str, offset: usize) -> (Context, usize) {
     }
     let f = stack.pop().unwrap_or_default();
     if stack.is_empty() {
-        return (
-            Context::Arg {
-                head: None,
-                ctx: None,
-                dash: false,
-                keyword: prefix_is_kw,
-            },
-            prefix_start,
-        );
+        return (Context::Arg { head: None, ctx: None, dash: false, keyword: prefix_is_kw }, prefix_start);
     }
     let ctx = match f.head {
         None => Context::Head { ctx: f.ctx },
         Some(head) => {
             let ctx = f.last_kw.clone().or(f.ctx.clone());
-            Context::Arg {
-                head: Some(head),
-                ctx,
-                dash: f.dash,
-                keyword: prefix_is_kw,
-            }
+            Context::Arg { head: Some(head), ctx, dash: f.dash, keyword: prefix_is_kw }
         }
     };
     (ctx, prefix_start)
@@ -144,18 +111,8 @@ struct Out {
 }
 
 impl Out {
-    fn add(
-        &mut self,
-        label: &str,
-        kind: CompletionItemKind,
-        detail: Option<String>,
-        snippet: Option<String>,
-    ) {
-        if self
-            .items
-            .iter()
-            .any(|i| i.label.eq_ignore_ascii_case(label))
-        {
+    fn add(&mut self, label: &str, kind: CompletionItemKind, detail: Option<String>, snippet: Option<String>) {
+        if self.items.iter().any(|i| i.label.eq_ignore_ascii_case(label)) {
             return;
         }
         let (text, format) = match snippet.filter(|_| self.snippets) {
@@ -167,10 +124,7 @@ impl Out {
             kind: Some(kind),
             detail,
             insert_text_format: Some(format),
-            text_edit: Some(CompletionTextEdit::Edit(TextEdit {
-                range: self.range,
-                new_text: text,
-            })),
+            text_edit: Some(CompletionTextEdit::Edit(TextEdit { range: self.range, new_text: text })),
             ..CompletionItem::default()
         });
     }
@@ -183,22 +137,14 @@ impl Out {
 }
 
 fn is_formula_ctx(ctx: &str) -> bool {
-    ctx.starts_with(":precondition")
-        || ctx == ":goal"
-        || ctx == ":effect"
-        || ctx == ":init"
-        || ctx == ":derived"
+    ctx.starts_with(":precondition") || ctx == ":goal" || ctx == ":effect" || ctx == ":init" || ctx == ":derived"
 }
 
 pub fn complete(world: &World, i: Idx, offset: u32, snippets: bool) -> Vec<CompletionItem> {
     let text = world.text(i);
     let (cx, start) = context(text, offset as usize);
     let lines = world.lines(i);
-    let mut out = Out {
-        items: Vec::new(),
-        range: lines.range(text, start as u32, offset),
-        snippets,
-    };
+    let mut out = Out { items: Vec::new(), range: lines.range(text, start as u32, offset), snippets };
     let domain = world.domain_ast(i);
     let d = domain.as_ref().and_then(|(_, p)| first_domain(p));
     let own = world.documents(i);
@@ -208,34 +154,11 @@ pub fn complete(world: &World, i: Idx, offset: u32, snippets: bool) -> Vec<Compl
             let params: Vec<String> = p
                 .params
                 .iter()
-                .map(|t| {
-                    if typed_placeholders {
-                        t.ty.names
-                            .first()
-                            .map_or("object".to_string(), |n| n.text.to_string())
-                    } else {
-                        t.name.text.to_string()
-                    }
-                })
+                .map(|t| if typed_placeholders { t.ty.names.first().map_or("object".to_string(), |n| n.text.to_string()) } else { t.name.text.to_string() })
                 .collect();
-            let sig = format!(
-                "({}{}{})",
-                p.name.text,
-                if p.params.is_empty() { "" } else { " " },
-                params.join(" ")
-            );
-            let snippet = params
-                .iter()
-                .enumerate()
-                .fold(p.name.text.to_string(), |s, (k, a)| {
-                    format!("{s} ${{{}:{}}}", k + 1, a.replace('$', ""))
-                });
-            out.add(
-                &p.name.text,
-                CompletionItemKind::FUNCTION,
-                Some(sig),
-                Some(snippet),
-            );
+            let sig = format!("({}{}{})", p.name.text, if p.params.is_empty() { "" } else { " " }, params.join(" "));
+            let snippet = params.iter().enumerate().fold(p.name.text.to_string(), |s, (k, a)| format!("{s} ${{{}:{}}}", k + 1, a.replace('$', "")));
+            out.add(&p.name.text, CompletionItemKind::FUNCTION, Some(sig), Some(snippet));
         }
     };
     match cx {
@@ -244,33 +167,14 @@ pub fn complete(world: &World, i: Idx, offset: u32, snippets: bool) -> Vec<Compl
                 if own.documents.is_empty() {
                     out.keywords(&["domain", "problem"]);
                 }
-                out.keywords(if in_problem {
-                    PROBLEM_SECTIONS
-                } else {
-                    DOMAIN_SECTIONS
-                });
+                out.keywords(if in_problem { PROBLEM_SECTIONS } else { DOMAIN_SECTIONS });
             }
             Some(":body") => {
-                out.add(
-                    "then",
-                    CompletionItemKind::KEYWORD,
-                    Some("a sequence of primitives".to_string()),
-                    None,
-                );
+                out.add("then", CompletionItemKind::KEYWORD, Some("a sequence of primitives".to_string()), None);
                 for p in &builtin_ast().primitives {
                     let params: Vec<&str> = p.params.iter().map(|n| n.text.as_str()).collect();
-                    let snippet = params
-                        .iter()
-                        .enumerate()
-                        .fold(p.name.text.to_string(), |s, (k, a)| {
-                            format!("{s} ${{{}:{a}}}", k + 1)
-                        });
-                    out.add(
-                        &p.name.text,
-                        CompletionItemKind::OPERATOR,
-                        Some(format!("({} {})", p.name.text, params.join(" "))),
-                        Some(snippet),
-                    );
+                    let snippet = params.iter().enumerate().fold(p.name.text.to_string(), |s, (k, a)| format!("{s} ${{{}:{a}}}", k + 1));
+                    out.add(&p.name.text, CompletionItemKind::OPERATOR, Some(format!("({} {})", p.name.text, params.join(" "))), Some(snippet));
                 }
             }
             Some(c) if is_formula_ctx(c) => {
@@ -283,12 +187,7 @@ pub fn complete(world: &World, i: Idx, offset: u32, snippets: bool) -> Vec<Compl
             }
             _ => {}
         },
-        Context::Arg {
-            head,
-            ctx,
-            dash,
-            keyword,
-        } => {
+        Context::Arg { head, ctx, dash, keyword } => {
             let head = head.unwrap_or_default();
             if keyword {
                 match head.as_str() {
@@ -297,12 +196,7 @@ pub fn complete(world: &World, i: Idx, offset: u32, snippets: bool) -> Vec<Compl
                     _ => {}
                 }
             } else if dash || head == "either" {
-                out.add(
-                    "object",
-                    CompletionItemKind::CLASS,
-                    Some("the root type".to_string()),
-                    None,
-                );
+                out.add("object", CompletionItemKind::CLASS, Some("the root type".to_string()), None);
                 for t in d.map(|d| d.types.as_slice()).unwrap_or_default() {
                     out.add(&t.name.text, CompletionItemKind::CLASS, None, None);
                 }
@@ -312,48 +206,30 @@ pub fn complete(world: &World, i: Idx, offset: u32, snippets: bool) -> Vec<Compl
                         continue;
                     }
                     if let Some(dom) = first_domain(&world.documents(f)) {
-                        out.add(
-                            &dom.name.text,
-                            CompletionItemKind::MODULE,
-                            Some(world.files[f].uri.to_string()),
-                            None,
-                        );
+                        out.add(&dom.name.text, CompletionItemKind::MODULE, Some(world.files[f].uri.to_string()), None);
                     }
                 }
             } else if head.starts_with(':') || head == "(" || head == "define" {
                 // A section's own elements (declarations), or a list head: nothing to offer.
-            } else if ctx
-                .as_deref()
-                .is_some_and(|c| is_formula_ctx(c) || c == ":body")
-            {
+            } else if ctx.as_deref().is_some_and(|c| is_formula_ctx(c) || c == ":body") {
                 if in_problem {
                     for doc in &own.documents {
                         if let Document::Problem(p) = doc {
                             for o in &p.objects {
-                                out.add(
-                                    &o.name.text,
-                                    CompletionItemKind::CONSTANT,
-                                    o.ty.names.first().map(|n| n.text.to_string()),
-                                    None,
-                                );
+                                out.add(&o.name.text, CompletionItemKind::CONSTANT, o.ty.names.first().map(|n| n.text.to_string()), None);
                             }
                         }
                     }
                 } else {
                     // Variables bound before the cursor inside the same behavior.
-                    let action = d.and_then(|d| {
-                        d.actions
-                            .iter()
-                            .find(|a| a.span.start <= offset && offset <= a.span.end)
-                    });
+                    let action = d.and_then(|d| d.actions.iter().find(|a| a.span.start <= offset && offset <= a.span.end));
                     if let Some(a) = action {
                         let syms = world.symbols(i);
-                        for o in syms.occurrences.iter().filter(|o| {
-                            o.def
-                                && matches!(o.key, Key::Variable(_))
-                                && o.span.start >= a.span.start
-                                && o.span.end <= offset
-                        }) {
+                        for o in syms
+                            .occurrences
+                            .iter()
+                            .filter(|o| o.def && matches!(o.key, Key::Variable(_)) && o.span.start >= a.span.start && o.span.end <= offset)
+                        {
                             if let Some(name) = world.source_of(o.span) {
                                 out.add(name, CompletionItemKind::VARIABLE, None, None);
                             }
@@ -361,12 +237,7 @@ pub fn complete(world: &World, i: Idx, offset: u32, snippets: bool) -> Vec<Compl
                     }
                 }
                 for k in d.map(|d| d.constants.as_slice()).unwrap_or_default() {
-                    out.add(
-                        &k.name.text,
-                        CompletionItemKind::CONSTANT,
-                        Some("constant".to_string()),
-                        None,
-                    );
+                    out.add(&k.name.text, CompletionItemKind::CONSTANT, Some("constant".to_string()), None);
                 }
             }
         }
@@ -386,46 +257,13 @@ mod tests {
 
     #[test]
     fn contexts() {
-        assert_eq!(
-            ctx_at("(define (domain d) (:action a :precondition (and (|"),
-            Context::Head {
-                ctx: Some(":precondition".into())
-            }
-        );
-        assert_eq!(
-            ctx_at("(define (domain d) (:action a :precondition (and (on|"),
-            Context::Head {
-                ctx: Some(":precondition".into())
-            }
-        );
-        assert_eq!(
-            ctx_at("(define (domain d) (:action a :body (then (gr|"),
-            Context::Head {
-                ctx: Some(":body".into())
-            }
-        );
-        assert_eq!(
-            ctx_at("(define (problem p) (:init (on a b) (|"),
-            Context::Head {
-                ctx: Some(":init".into())
-            }
-        );
-        assert_eq!(
-            ctx_at("(define (domain d) (|"),
-            Context::Head {
-                ctx: Some("define".into())
-            }
-        );
-        assert!(matches!(
-            ctx_at("(define (domain d) (:action a :parameters (?x - |"),
-            Context::Arg { dash: true, .. }
-        ));
-        assert!(matches!(
-            ctx_at("(define (domain d) (:action a :par|"),
-            Context::Arg { keyword: true, .. }
-        ));
-        assert!(
-            matches!(ctx_at("(define (problem p) (:goal (on |"), Context::Arg { ctx: Some(c), .. } if c == ":goal")
-        );
+        assert_eq!(ctx_at("(define (domain d) (:action a :precondition (and (|"), Context::Head { ctx: Some(":precondition".into()) });
+        assert_eq!(ctx_at("(define (domain d) (:action a :precondition (and (on|"), Context::Head { ctx: Some(":precondition".into()) });
+        assert_eq!(ctx_at("(define (domain d) (:action a :body (then (gr|"), Context::Head { ctx: Some(":body".into()) });
+        assert_eq!(ctx_at("(define (problem p) (:init (on a b) (|"), Context::Head { ctx: Some(":init".into()) });
+        assert_eq!(ctx_at("(define (domain d) (|"), Context::Head { ctx: Some("define".into()) });
+        assert!(matches!(ctx_at("(define (domain d) (:action a :parameters (?x - |"), Context::Arg { dash: true, .. }));
+        assert!(matches!(ctx_at("(define (domain d) (:action a :par|"), Context::Arg { keyword: true, .. }));
+        assert!(matches!(ctx_at("(define (problem p) (:goal (on |"), Context::Arg { ctx: Some(c), .. } if c == ":goal"));
     }
 }

@@ -72,7 +72,11 @@ pub fn parse(path: &Path, text: &str) -> Config {
         if p.exists() {
             c.demos = Some(p);
         } else {
-            c.problems.push(Problem { range: d.span(), message: format!("`{}` does not exist (relative to this file: {})", d.get_ref(), p.display()), error: true });
+            c.problems.push(Problem {
+                range: d.span(),
+                message: format!("`{}` does not exist (relative to this file: {})", d.get_ref(), p.display()),
+                error: true,
+            });
         }
     }
     if let Some(t) = raw.threshold {

@@ -52,7 +52,8 @@ pub struct Found {
 /// `.json` and `.jsonl` files of `dir`, sorted (as `bladec verify DIR`).
 fn demo_files_in(dir: &Path) -> Vec<PathBuf> {
     let Ok(entries) = std::fs::read_dir(dir) else { return Vec::new() };
-    let mut found: Vec<PathBuf> = entries.flatten().map(|e| e.path()).filter(|p| p.is_file() && p.extension().is_some_and(|x| x == "json" || x == "jsonl")).collect();
+    let mut found: Vec<PathBuf> =
+        entries.flatten().map(|e| e.path()).filter(|p| p.is_file() && p.extension().is_some_and(|x| x == "json" || x == "jsonl")).collect();
     found.sort();
     found
 }
@@ -81,7 +82,11 @@ pub fn discover(world: &mut World, i: Idx) -> Found {
     };
     let mut listed = if source.is_dir() { demo_files_in(&source) } else { vec![source.clone()] };
     if listed.len() > MAX_FILES {
-        found.logs.push(format!("bladec: {} holds {} demo files; only the first {MAX_FILES} are verified in the editor (`bladec verify` takes them all)", source.display(), listed.len()));
+        found.logs.push(format!(
+            "bladec: {} holds {} demo files; only the first {MAX_FILES} are verified in the editor (`bladec verify` takes them all)",
+            source.display(),
+            listed.len()
+        ));
         listed.truncate(MAX_FILES);
     }
     let (mut files, mut paths, mut bytes) = (Vec::new(), Vec::new(), 0u64);
@@ -89,7 +94,11 @@ pub fn discover(world: &mut World, i: Idx) -> Found {
         let size = std::fs::metadata(&p).map(|m| m.len()).unwrap_or(0);
         let jsonl = p.extension().is_some_and(|x| x == "jsonl");
         if bytes + size > MAX_BYTES && !(jsonl && bytes < MAX_BYTES) {
-            found.logs.push(format!("bladec: demos past {} MiB are not verified in the editor, from {} on (`bladec verify` takes them all)", MAX_BYTES >> 20, p.display()));
+            found.logs.push(format!(
+                "bladec: demos past {} MiB are not verified in the editor, from {} on (`bladec verify` takes them all)",
+                MAX_BYTES >> 20,
+                p.display()
+            ));
             break;
         }
         let text = match std::fs::read(&p).map(String::from_utf8) {
@@ -109,7 +118,12 @@ pub fn discover(world: &mut World, i: Idx) -> Found {
         if bytes + text.len() as u64 > MAX_BYTES {
             let room = (MAX_BYTES - bytes) as usize;
             let cut = text.as_bytes()[..room.min(text.len())].iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
-            found.logs.push(format!("bladec: only the first {} lines of {} are verified in the editor (the demos past {} MiB; `bladec verify` takes them all)", text[..cut].matches('\n').count(), p.display(), MAX_BYTES >> 20));
+            found.logs.push(format!(
+                "bladec: only the first {} lines of {} are verified in the editor (the demos past {} MiB; `bladec verify` takes them all)",
+                text[..cut].matches('\n').count(),
+                p.display(),
+                MAX_BYTES >> 20
+            ));
             text.truncate(cut);
         }
         bytes += text.len() as u64;
@@ -146,7 +160,13 @@ pub fn discover(world: &mut World, i: Idx) -> Found {
             set
         }
         _ => {
-            found.logs.push(format!("bladec: {} is verified against {} demo file{} in {}", world.files[i].uri, files.len(), if files.len() == 1 { "" } else { "s" }, source.display()));
+            found.logs.push(format!(
+                "bladec: {} is verified against {} demo file{} in {}",
+                world.files[i].uri,
+                files.len(),
+                if files.len() == 1 { "" } else { "s" },
+                source.display()
+            ));
             DemoSet::new(&world.db, files, threshold, primitives)
         }
     };
@@ -199,7 +219,16 @@ fn file_name(setup: &Setup, place: Place) -> String {
 
 fn example_text(setup: &Setup, e: &Example) -> String {
     let f = &e.finding;
-    format!("{} ({}) segment {}, frame {}: {}: expected {}, found {}", f.demo, file_name(setup, e.place), f.segment, f.frame, f.literal, value(&f.expected), value(&f.found))
+    format!(
+        "{} ({}) segment {}, frame {}: {}: expected {}, found {}",
+        f.demo,
+        file_name(setup, e.place),
+        f.segment,
+        f.frame,
+        f.literal,
+        value(&f.expected),
+        value(&f.found)
+    )
 }
 
 /// The demo diagnostics of file `i` (none unless it defines a domain with
@@ -215,7 +244,10 @@ pub fn diagnostics(world: &World, i: Idx) -> (Vec<Diagnostic>, Vec<String>) {
     let Some(summary) = db::demo_findings(&world.db, world.ws, source, setup.set) else { return (out, logs) };
     for (place, e) in summary.skipped.iter().take(MAX_LOGGED) {
         let hint = e.hint.as_ref().map(|h| format!(" (help: {h})")).unwrap_or_default();
-        logs.push(format!("bladec: demo {} does not fit the domain: {e}{hint}; skipped", at_text(setup, Place { line: e.line.map(|l| l + place.line.unwrap_or(1) - 1).or(place.line), ..*place })));
+        logs.push(format!(
+            "bladec: demo {} does not fit the domain: {e}{hint}; skipped",
+            at_text(setup, Place { line: e.line.map(|l| l + place.line.unwrap_or(1) - 1).or(place.line), ..*place })
+        ));
     }
     let parsed = world.documents(i);
     let Some(ast) = first_domain(&parsed) else { return (out, logs) };
@@ -228,7 +260,14 @@ pub fn diagnostics(world: &World, i: Idx) -> (Vec<Diagnostic>, Vec<String>) {
         }
         let Some(name) = ast.actions.iter().find(|a| a.name.text.eq_ignore_ascii_case(&s.name)).map(|a| a.name.span) else { continue };
         let range = lines.range(text, name.start, name.end);
-        let rate = format!("error rate {:.3} ({} of {} occurrence{} in the demos, threshold {})", s.error_rate, s.erroneous, s.occurrences, if s.occurrences == 1 { "" } else { "s" }, summary.threshold);
+        let rate = format!(
+            "error rate {:.3} ({} of {} occurrence{} in the demos, threshold {})",
+            s.error_rate,
+            s.erroneous,
+            s.occurrences,
+            if s.occurrences == 1 { "" } else { "s" },
+            summary.threshold
+        );
         let mut message = if s.regenerate {
             format!("`{}` disagrees with the demos: {rate}; regenerate it or fix the literal", s.name)
         } else if s.erroneous > 0 {
@@ -245,7 +284,10 @@ pub fn diagnostics(world: &World, i: Idx) -> (Vec<Diagnostic>, Vec<String>) {
                 related.push(DiagnosticRelatedInformation { location, message: example_text(setup, e) });
             }
             if let Some(span) = e.literal.filter(|sp| sp.file == world.files[i].source.file(&world.db)) {
-                related.push(DiagnosticRelatedInformation { location: Location { uri: uri.clone(), range: lines.range(text, span.start, span.end) }, message: format!("the literal {} contradicts", e.finding.literal) });
+                related.push(DiagnosticRelatedInformation {
+                    location: Location { uri: uri.clone(), range: lines.range(text, span.start, span.end) },
+                    message: format!("the literal {} contradicts", e.finding.literal),
+                });
             }
         }
         let code = if s.regenerate { Code::DemoRegenerate } else { Code::DemoVerified };
@@ -278,7 +320,13 @@ pub fn stat_line(world: &World, d: Idx, name: &str) -> Option<String> {
     Some(if s.occurrences == 0 {
         format!("demos: not exercised by any of the {} verified demos", summary.demos)
     } else {
-        format!("demos: error rate {:.3} ({} of {} occurrences erroneous){}", s.error_rate, s.erroneous, s.occurrences, if s.regenerate { "; regenerate" } else { "" })
+        format!(
+            "demos: error rate {:.3} ({} of {} occurrences erroneous){}",
+            s.error_rate,
+            s.erroneous,
+            s.occurrences,
+            if s.regenerate { "; regenerate" } else { "" }
+        )
     })
 }
 

@@ -5,39 +5,25 @@
 use crate::world::{Idx, World};
 use bladec_compiler::db;
 use bladec_grammar::Severity;
-use lsp_types::{
-    Diagnostic, DiagnosticRelatedInformation, DiagnosticSeverity, Location, NumberOrString,
-};
+use lsp_types::{Diagnostic, DiagnosticRelatedInformation, DiagnosticSeverity, Location, NumberOrString};
 
 pub const SOURCE: &str = "bladec";
 
 pub fn convert(world: &World, i: Idx, d: &bladec_grammar::Diagnostic) -> Diagnostic {
     let (text, lines) = (world.text(i), world.lines(i));
     let range = lines.range(text, d.primary.span.start, d.primary.span.end);
-    let here = Location {
-        uri: world.files[i].uri.clone(),
-        range,
-    };
+    let here = Location { uri: world.files[i].uri.clone(), range };
     let mut related = Vec::new();
     if !d.primary.message.is_empty() {
-        related.push(DiagnosticRelatedInformation {
-            location: here.clone(),
-            message: d.primary.message.clone(),
-        });
+        related.push(DiagnosticRelatedInformation { location: here.clone(), message: d.primary.message.clone() });
     }
     for l in &d.labels {
         if let Some(location) = world.location(l.span) {
-            related.push(DiagnosticRelatedInformation {
-                location,
-                message: l.message.clone(),
-            });
+            related.push(DiagnosticRelatedInformation { location, message: l.message.clone() });
         }
     }
     if let Some(h) = &d.help {
-        related.push(DiagnosticRelatedInformation {
-            location: here,
-            message: format!("help: {h}"),
-        });
+        related.push(DiagnosticRelatedInformation { location: here, message: format!("help: {h}") });
     }
     Diagnostic {
         range,
@@ -55,11 +41,7 @@ pub fn convert(world: &World, i: Idx, d: &bladec_grammar::Diagnostic) -> Diagnos
 
 /// What the editor shows for file `i`.
 pub fn for_file(world: &World, i: Idx) -> Vec<Diagnostic> {
-    let mut out: Vec<Diagnostic> = world
-        .diagnostics(i)
-        .iter()
-        .map(|d| convert(world, i, d))
-        .collect();
+    let mut out: Vec<Diagnostic> = world.diagnostics(i).iter().map(|d| convert(world, i, d)).collect();
     // A problem whose domain is nowhere to be found is checked for syntax
     // only; say so, or the silence reads as "no errors".
     let header = db::header(&world.db, world.files[i].source);

@@ -21,15 +21,7 @@ fn typed_list(list: &[ast::Typed]) -> String {
         .map(|t| match t.ty.names.as_slice() {
             [] => t.name.text.to_string(),
             [one] if !t.ty.either => format!("{} - {}", t.name.text, one.text),
-            names => format!(
-                "{} - (either {})",
-                t.name.text,
-                names
-                    .iter()
-                    .map(|n| n.text.as_str())
-                    .collect::<Vec<_>>()
-                    .join(" ")
-            ),
+            names => format!("{} - (either {})", t.name.text, names.iter().map(|n| n.text.as_str()).collect::<Vec<_>>().join(" ")),
         })
         .collect::<Vec<_>>()
         .join(" ")
@@ -53,14 +45,9 @@ fn binder_type(text: &str, binder: Span) -> String {
             Tok::Variable => continue,
             Tok::Dash => {
                 return match iter.next() {
-                    Some(n) if n.kind == Tok::Name => {
-                        rest[n.start as usize..n.end as usize].to_string()
-                    }
+                    Some(n) if n.kind == Tok::Name => rest[n.start as usize..n.end as usize].to_string(),
                     Some(n) if n.kind == Tok::LParen => {
-                        let close = toks
-                            .iter()
-                            .find(|c| c.kind == Tok::RParen && c.start > n.start)
-                            .map_or(rest.len(), |c| c.end as usize);
+                        let close = toks.iter().find(|c| c.kind == Tok::RParen && c.start > n.start).map_or(rest.len(), |c| c.end as usize);
                         rest[n.start as usize..close].to_string()
                     }
                     _ => "object".to_string(),
@@ -75,9 +62,7 @@ fn binder_type(text: &str, binder: Span) -> String {
 fn kind_text(k: PredicateKind) -> &'static str {
     match k {
         PredicateKind::Ordinary => "ordinary predicate (planned over)",
-        PredicateKind::Geometric => {
-            "geometric predicate (evaluated from the scene; levels >= 2, effects and goals only)"
-        }
+        PredicateKind::Geometric => "geometric predicate (evaluated from the scene; levels >= 2, effects and goals only)",
         PredicateKind::Visibility => "visibility predicate (whether an object can be observed)",
     }
 }
@@ -108,12 +93,7 @@ fn type_hover(d: &ast::Domain, name: &str) -> String {
     if parents.len() > 1 {
         s.push_str(&format!("\n\nsupertypes: {}", parents.join(", ")));
     }
-    let subs: Vec<&str> = d
-        .types
-        .iter()
-        .filter(|t| t.ty.names.iter().any(|p| eq(&p.text, name)))
-        .map(|t| t.name.text.as_str())
-        .collect();
+    let subs: Vec<&str> = d.types.iter().filter(|t| t.ty.names.iter().any(|p| eq(&p.text, name))).map(|t| t.name.text.as_str()).collect();
     if !subs.is_empty() {
         s.push_str(&format!("\n\nsubtypes: {}", subs.join(", ")));
     }
@@ -126,33 +106,13 @@ fn action_hover(world: &World, a: &ast::Action) -> String {
         ast::ActionKeyword::Behavior => "behavior",
         ast::ActionKeyword::Mechanism => "mechanism",
     };
-    let mut s = code(&format!(
-        "(:{kw} {} :parameters ({}))",
-        a.name.text,
-        typed_list(&a.params)
-    ));
-    let levels: Vec<String> = a
-        .preconditions
-        .iter()
-        .map(|p| p.level.to_string())
-        .collect();
-    s.push_str(&format!(
-        "\n\nprecondition levels: {}",
-        if levels.is_empty() {
-            "none".to_string()
-        } else {
-            levels.join(", ")
-        }
-    ));
+    let mut s = code(&format!("(:{kw} {} :parameters ({}))", a.name.text, typed_list(&a.params)));
+    let levels: Vec<String> = a.preconditions.iter().map(|p| p.level.to_string()).collect();
+    s.push_str(&format!("\n\nprecondition levels: {}", if levels.is_empty() { "none".to_string() } else { levels.join(", ") }));
     match &a.body {
         Some(body) => {
             let text = world.source_of(body.span).unwrap_or("");
-            s.push_str(&format!(
-                "\n\nbody ({} step{}):\n{}",
-                body.steps.len(),
-                if body.steps.len() == 1 { "" } else { "s" },
-                code(text)
-            ));
+            s.push_str(&format!("\n\nbody ({} step{}):\n{}", body.steps.len(), if body.steps.len() == 1 { "" } else { "s" }, code(text)));
         }
         None => s.push_str("\n\nno `:body`"),
     }
@@ -168,28 +128,13 @@ pub fn hover(world: &World, i: Idx, offset: u32) -> Option<(Span, String)> {
         Key::Predicate(name) => {
             let p = d?.predicates.iter().find(|p| eq(&p.name.text, name))?;
             let derived = d?.derived.iter().any(|r| eq(&r.name.text, name));
-            let sig = format!(
-                "({}{}{})",
-                p.name.text,
-                if p.params.is_empty() { "" } else { " " },
-                typed_list(&p.params)
-            );
-            let what = if derived {
-                format!("{} defined by a `:derived` rule", kind_text(p.kind))
-            } else {
-                kind_text(p.kind).to_string()
-            };
+            let sig = format!("({}{}{})", p.name.text, if p.params.is_empty() { "" } else { " " }, typed_list(&p.params));
+            let what = if derived { format!("{} defined by a `:derived` rule", kind_text(p.kind)) } else { kind_text(p.kind).to_string() };
             with_doc(format!("{}\n\n{what}", code(&sig)), &p.doc)
         }
         Key::Function(name) => {
             let f = d?.functions.iter().find(|f| eq(&f.name.text, name))?;
-            with_doc(
-                format!(
-                    "{}\n\nnumeric function",
-                    code(&format!("({} {})", f.name.text, typed_list(&f.params)))
-                ),
-                &f.doc,
-            )
+            with_doc(format!("{}\n\nnumeric function", code(&format!("({} {})", f.name.text, typed_list(&f.params)))), &f.doc)
         }
         Key::Action(name) => {
             let mut s = action_hover(world, d?.actions.iter().find(|a| eq(&a.name.text, name))?);
@@ -209,9 +154,7 @@ pub fn hover(world: &World, i: Idx, offset: u32) -> Option<(Span, String)> {
         Key::Object(problem, name) => {
             let parsed = world.documents(i);
             let o = parsed.documents.iter().find_map(|doc| match doc {
-                Document::Problem(p) if p.span == *problem => {
-                    p.objects.iter().find(|o| eq(&o.name.text, name))
-                }
+                Document::Problem(p) if p.span == *problem => p.objects.iter().find(|o| eq(&o.name.text, name)),
                 _ => None,
             })?;
             format!("object {}", code(&typed_list(std::slice::from_ref(o))))
@@ -219,13 +162,7 @@ pub fn hover(world: &World, i: Idx, offset: u32) -> Option<(Span, String)> {
         Key::Variable(binder) => {
             let bi = world.idx_of(binder.file)?;
             let name = world.source_of(*binder)?;
-            format!(
-                "variable {}",
-                code(&format!(
-                    "{name} - {}",
-                    binder_type(world.text(bi), *binder)
-                ))
-            )
+            format!("variable {}", code(&format!("{name} - {}", binder_type(world.text(bi), *binder))))
         }
         Key::Primitive(name) => {
             let lib = builtin_ast();
@@ -233,31 +170,12 @@ pub fn hover(world: &World, i: Idx, offset: u32) -> Option<(Span, String)> {
             let params: Vec<&str> = p.params.iter().map(|n| n.text.as_str()).collect();
             let from: Vec<&str> = p.from.iter().map(|n| n.text.as_str()).collect();
             let to = p.to.as_ref().map_or("?", |n| n.text.as_str());
-            let sig = format!(
-                "({}{}{})",
-                p.name.text,
-                if params.is_empty() { "" } else { " " },
-                params.join(" ")
-            );
-            with_doc(
-                format!(
-                    "{}\n\ncontact primitive of `{}`; gripper: {} -> {to}",
-                    code(&sig),
-                    lib.name.text,
-                    from.join(" | ")
-                ),
-                &p.doc,
-            )
+            let sig = format!("({}{}{})", p.name.text, if params.is_empty() { "" } else { " " }, params.join(" "));
+            with_doc(format!("{}\n\ncontact primitive of `{}`; gripper: {} -> {to}", code(&sig), lib.name.text, from.join(" | ")), &p.doc)
         }
         Key::Domain(name) => {
             let d = d.filter(|d| eq(&d.name.text, name))?;
-            format!(
-                "domain `{}`: {} behaviors, {} predicates, {} types",
-                d.name.text,
-                d.actions.len(),
-                d.predicates.len(),
-                d.types.len()
-            )
+            format!("domain `{}`: {} behaviors, {} predicates, {} types", d.name.text, d.actions.len(), d.predicates.len(), d.types.len())
         }
     };
     Some((occ.span, text))

@@ -13,16 +13,16 @@ const DEMO: &str = include_str!("../../domains/calvin/demos/task4-001.json");
 
 fn exercise(domain: &str, problem: &str, offsets: &[usize]) {
     let mut w = World::new();
-    let (Ok(du), Ok(pu)) = (
-        Url::parse("file:///ws/domain.bpddl"),
-        Url::parse("file:///ws/problems/p.bpddl"),
-    ) else {
+    let (Ok(du), Ok(pu)) = (Url::parse("file:///ws/domain.bpddl"), Url::parse("file:///ws/problems/p.bpddl")) else {
         return;
     };
     let d = w.set(&du, domain.to_string());
     let p = w.set(&pu, problem.to_string());
     // The domain is verified against a shipped demo and a cut-off copy.
-    let files = vec![DemoFile::new(&w.db, "/ws/demos/a.json".into(), DEMO.into()), DemoFile::new(&w.db, "/ws/demos/b.jsonl".into(), DEMO[..DEMO.len() / 2].replace('\n', " "))];
+    let files = vec![
+        DemoFile::new(&w.db, "/ws/demos/a.json".into(), DEMO.into()),
+        DemoFile::new(&w.db, "/ws/demos/b.jsonl".into(), DEMO[..DEMO.len() / 2].replace('\n', " ")),
+    ];
     let set = DemoSet::new(&w.db, files, 0.2, true);
     w.demos.insert(d, Some(demos::Setup { set, paths: vec!["/ws/demos/a.json".into(), "/ws/demos/b.jsonl".into()] }));
     let _ = search::symbols(&w, "a");
@@ -31,10 +31,7 @@ fn exercise(domain: &str, problem: &str, offsets: &[usize]) {
         let _ = demos::diagnostics(&w, i);
         let _ = outline::outline(&w, i);
         let _ = tokens::tokens(&w, i);
-        let whole = Range {
-            start: Position::new(0, 0),
-            end: Position::new(u32::MAX, 0),
-        };
+        let whole = Range { start: Position::new(0, 0), end: Position::new(u32::MAX, 0) };
         let _ = actions::actions(&w, i, whole);
         let len = w.text(i).len();
         for &o in offsets {

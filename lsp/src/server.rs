@@ -26,10 +26,7 @@ struct Failure {
 
 impl Failure {
     fn invalid(message: impl Into<String>) -> Self {
-        Failure {
-            code: ErrorCode::InvalidParams as i32,
-            message: message.into(),
-        }
+        Failure { code: ErrorCode::InvalidParams as i32, message: message.into() }
     }
 }
 
@@ -54,21 +51,16 @@ pub struct Server {
 
 fn capabilities() -> ServerCapabilities {
     ServerCapabilities {
-        text_document_sync: Some(TextDocumentSyncCapability::Options(
-            TextDocumentSyncOptions {
-                open_close: Some(true),
-                change: Some(TextDocumentSyncKind::INCREMENTAL),
-                save: Some(TextDocumentSyncSaveOptions::Supported(true)),
-                ..TextDocumentSyncOptions::default()
-            },
-        )),
+        text_document_sync: Some(TextDocumentSyncCapability::Options(TextDocumentSyncOptions {
+            open_close: Some(true),
+            change: Some(TextDocumentSyncKind::INCREMENTAL),
+            save: Some(TextDocumentSyncSaveOptions::Supported(true)),
+            ..TextDocumentSyncOptions::default()
+        })),
         hover_provider: Some(HoverProviderCapability::Simple(true)),
         definition_provider: Some(OneOf::Left(true)),
         references_provider: Some(OneOf::Left(true)),
-        rename_provider: Some(OneOf::Right(RenameOptions {
-            prepare_provider: Some(true),
-            work_done_progress_options: WorkDoneProgressOptions::default(),
-        })),
+        rename_provider: Some(OneOf::Right(RenameOptions { prepare_provider: Some(true), work_done_progress_options: WorkDoneProgressOptions::default() })),
         completion_provider: Some(CompletionOptions {
             trigger_characters: Some(vec!["(".into(), ":".into(), "?".into(), "-".into()]),
             ..CompletionOptions::default()
@@ -77,14 +69,12 @@ fn capabilities() -> ServerCapabilities {
         workspace_symbol_provider: Some(OneOf::Left(true)),
         document_formatting_provider: Some(OneOf::Left(true)),
         code_action_provider: Some(CodeActionProviderCapability::Simple(true)),
-        semantic_tokens_provider: Some(SemanticTokensServerCapabilities::SemanticTokensOptions(
-            SemanticTokensOptions {
-                legend: tokens::legend(),
-                full: Some(SemanticTokensFullOptions::Bool(true)),
-                range: None,
-                work_done_progress_options: WorkDoneProgressOptions::default(),
-            },
-        )),
+        semantic_tokens_provider: Some(SemanticTokensServerCapabilities::SemanticTokensOptions(SemanticTokensOptions {
+            legend: tokens::legend(),
+            full: Some(SemanticTokensFullOptions::Bool(true)),
+            range: None,
+            work_done_progress_options: WorkDoneProgressOptions::default(),
+        })),
         ..ServerCapabilities::default()
     }
 }
@@ -111,51 +101,27 @@ pub fn serve(input: &mut dyn BufRead, output: &mut dyn Write) -> Result<(), Stri
         };
         let mut outbox = Vec::new();
         match (msg, server.as_mut()) {
-            (Message::Notification(n), _) if n.method == notification::Exit::METHOD => {
-                return Ok(())
-            }
-            (Message::Request(req), None) if req.method == request::Initialize::METHOD => {
-                match serde_json::from_value::<InitializeParams>(req.params) {
-                    Ok(init) => {
-                        let result = InitializeResult {
-                            capabilities: capabilities(),
-                            server_info: Some(ServerInfo {
-                                name: "bladec".to_string(),
-                                version: Some(env!("CARGO_PKG_VERSION").to_string()),
-                            }),
-                        };
-                        outbox.push(Response::new_ok(req.id, result).into());
-                        let mut s = Server::new(&init);
-                        s.scan(&init);
-                        outbox.append(&mut s.outbox);
-                        server = Some(s);
-                    }
-                    Err(e) => outbox.push(
-                        Response::new_err(
-                            req.id,
-                            ErrorCode::InvalidParams as i32,
-                            format!("bad initialize parameters: {e}"),
-                        )
-                        .into(),
-                    ),
+            (Message::Notification(n), _) if n.method == notification::Exit::METHOD => return Ok(()),
+            (Message::Request(req), None) if req.method == request::Initialize::METHOD => match serde_json::from_value::<InitializeParams>(req.params) {
+                Ok(init) => {
+                    let result = InitializeResult {
+                        capabilities: capabilities(),
+                        server_info: Some(ServerInfo { name: "bladec".to_string(), version: Some(env!("CARGO_PKG_VERSION").to_string()) }),
+                    };
+                    outbox.push(Response::new_ok(req.id, result).into());
+                    let mut s = Server::new(&init);
+                    s.scan(&init);
+                    outbox.append(&mut s.outbox);
+                    server = Some(s);
                 }
+                Err(e) => outbox.push(Response::new_err(req.id, ErrorCode::InvalidParams as i32, format!("bad initialize parameters: {e}")).into()),
+            },
+            (Message::Request(req), None) => {
+                outbox.push(Response::new_err(req.id, ErrorCode::ServerNotInitialized as i32, "the server is not initialized yet".to_string()).into())
             }
-            (Message::Request(req), None) => outbox.push(
-                Response::new_err(
-                    req.id,
-                    ErrorCode::ServerNotInitialized as i32,
-                    "the server is not initialized yet".to_string(),
-                )
-                .into(),
-            ),
-            (Message::Request(req), Some(_)) if shut_down => outbox.push(
-                Response::new_err(
-                    req.id,
-                    ErrorCode::InvalidRequest as i32,
-                    "the server is shutting down".to_string(),
-                )
-                .into(),
-            ),
+            (Message::Request(req), Some(_)) if shut_down => {
+                outbox.push(Response::new_err(req.id, ErrorCode::InvalidRequest as i32, "the server is shutting down".to_string()).into())
+            }
             (Message::Request(req), Some(_)) if req.method == request::Shutdown::METHOD => {
                 shut_down = true;
                 outbox.push(Response::new_ok(req.id, ()).into());
@@ -171,20 +137,14 @@ pub fn serve(input: &mut dyn BufRead, output: &mut dyn Write) -> Result<(), Stri
             (Message::Notification(_) | Message::Response(_), _) => {}
         }
         for m in outbox {
-            m.write(&mut &mut *output)
-                .map_err(|e| format!("cannot write a message: {e}"))?;
+            m.write(&mut &mut *output).map_err(|e| format!("cannot write a message: {e}"))?;
         }
-        output
-            .flush()
-            .map_err(|e| format!("cannot write a message: {e}"))?;
+        output.flush().map_err(|e| format!("cannot write a message: {e}"))?;
     }
 }
 
 fn panic_text(p: &(dyn std::any::Any + Send)) -> String {
-    p.downcast_ref::<&str>()
-        .map(|s| s.to_string())
-        .or_else(|| p.downcast_ref::<String>().cloned())
-        .unwrap_or_else(|| "panic".to_string())
+    p.downcast_ref::<&str>().map(|s| s.to_string()).or_else(|| p.downcast_ref::<String>().cloned()).unwrap_or_else(|| "panic".to_string())
 }
 
 fn params<P: serde::de::DeserializeOwned>(v: Value) -> Result<P, Failure> {
@@ -192,10 +152,7 @@ fn params<P: serde::de::DeserializeOwned>(v: Value) -> Result<P, Failure> {
 }
 
 fn to_value(v: impl serde::Serialize) -> Answer {
-    serde_json::to_value(v).map_err(|e| Failure {
-        code: ErrorCode::InternalError as i32,
-        message: e.to_string(),
-    })
+    serde_json::to_value(v).map_err(|e| Failure { code: ErrorCode::InternalError as i32, message: e.to_string() })
 }
 
 /// At most this many directory entries are looked at (a workspace opened
@@ -220,11 +177,7 @@ fn collect(dir: &Path, out: &mut Vec<std::path::PathBuf>, depth: usize, budget: 
         }
         if p.is_dir() {
             collect(&p, out, depth + 1, budget);
-        } else if matches!(
-            p.extension().and_then(|e| e.to_str()),
-            Some("bpddl" | "pddl")
-        ) && out.len() < MAX_FILES
-        {
+        } else if matches!(p.extension().and_then(|e| e.to_str()), Some("bpddl" | "pddl")) && out.len() < MAX_FILES {
             out.push(p);
         }
     }
@@ -270,12 +223,7 @@ impl Server {
     /// problem finds its domain without the domain being open.
     #[allow(deprecated)] // root_uri: older clients send only that
     fn scan(&mut self, init: &InitializeParams) {
-        let mut roots: Vec<Url> = init
-            .workspace_folders
-            .iter()
-            .flatten()
-            .map(|f| f.uri.clone())
-            .collect();
+        let mut roots: Vec<Url> = init.workspace_folders.iter().flatten().map(|f| f.uri.clone()).collect();
         if roots.is_empty() {
             roots.extend(init.root_uri.clone());
         }
@@ -291,13 +239,7 @@ impl Server {
                 self.world.set(&uri, text);
             }
         }
-        self.log(
-            MessageType::INFO,
-            format!(
-                "bladec: {} BPDDL/PDDL files in the workspace",
-                self.world.files.len()
-            ),
-        );
+        self.log(MessageType::INFO, format!("bladec: {} BPDDL/PDDL files in the workspace", self.world.files.len()));
     }
 
     fn send(&mut self, msg: impl Into<Message>) {
@@ -309,10 +251,7 @@ impl Server {
     }
 
     fn log(&mut self, typ: MessageType, message: String) {
-        self.send(Notification::new(
-            notification::LogMessage::METHOD.to_string(),
-            LogMessageParams { typ, message },
-        ));
+        self.send(Notification::new(notification::LogMessage::METHOD.to_string(), LogMessageParams { typ, message }));
     }
 
     /// Logs `message` unless it was logged before (the memory of what was
@@ -344,17 +283,12 @@ impl Server {
     fn notification(&mut self, n: Notification) {
         let method = n.method.clone();
         if let Err(p) = catch_unwind(AssertUnwindSafe(|| self.notify(n))) {
-            self.log(
-                MessageType::ERROR,
-                format!("internal error in `{method}`: {}", panic_text(&*p)),
-            );
+            self.log(MessageType::ERROR, format!("internal error in `{method}`: {}", panic_text(&*p)));
         }
     }
 
     fn file(&self, doc: &TextDocumentIdentifier) -> Result<Idx, Failure> {
-        self.world
-            .lookup(&doc.uri)
-            .ok_or_else(|| Failure::invalid(format!("unknown document {}", doc.uri)))
+        self.world.lookup(&doc.uri).ok_or_else(|| Failure::invalid(format!("unknown document {}", doc.uri)))
     }
 
     fn at(&self, p: &TextDocumentPositionParams) -> Result<(Idx, u32), Failure> {
@@ -369,10 +303,7 @@ impl Server {
                 let p: HoverParams = params(req.params)?;
                 let (i, off) = self.at(&p.text_document_position_params)?;
                 let answer = hover::hover(w, i, off).map(|(span, text)| Hover {
-                    contents: HoverContents::Markup(MarkupContent {
-                        kind: MarkupKind::Markdown,
-                        value: text,
-                    }),
+                    contents: HoverContents::Markup(MarkupContent { kind: MarkupKind::Markdown, value: text }),
                     range: Some(w.lines(i).range(w.text(i), span.start, span.end)),
                 });
                 to_value(answer)
@@ -390,26 +321,17 @@ impl Server {
             request::PrepareRenameRequest::METHOD => {
                 let p: TextDocumentPositionParams = params(req.params)?;
                 let (i, off) = self.at(&p)?;
-                nav::prepare(w, i, off)
-                    .map_err(Failure::invalid)
-                    .and_then(|r| to_value(PrepareRenameResponse::Range(r)))
+                nav::prepare(w, i, off).map_err(Failure::invalid).and_then(|r| to_value(PrepareRenameResponse::Range(r)))
             }
             request::Rename::METHOD => {
                 let p: RenameParams = params(req.params)?;
                 let (i, off) = self.at(&p.text_document_position)?;
-                nav::rename(w, i, off, &p.new_name)
-                    .map_err(Failure::invalid)
-                    .and_then(to_value)
+                nav::rename(w, i, off, &p.new_name).map_err(Failure::invalid).and_then(to_value)
             }
             request::Completion::METHOD => {
                 let p: CompletionParams = params(req.params)?;
                 let (i, off) = self.at(&p.text_document_position)?;
-                to_value(CompletionResponse::Array(complete::complete(
-                    w,
-                    i,
-                    off,
-                    self.snippets,
-                )))
+                to_value(CompletionResponse::Array(complete::complete(w, i, off, self.snippets)))
             }
             request::DocumentSymbolRequest::METHOD => {
                 let p: DocumentSymbolParams = params(req.params)?;
@@ -424,18 +346,12 @@ impl Server {
                 let p: DocumentFormattingParams = params(req.params)?;
                 let i = self.file(&p.text_document)?;
                 let text = w.text(i);
-                let opts = FormatOptions {
-                    indent: (p.options.tab_size as usize).clamp(1, 8),
-                    ..FormatOptions::default()
-                };
+                let opts = FormatOptions { indent: (p.options.tab_size as usize).clamp(1, 8), ..FormatOptions::default() };
                 match format_file(w.files[i].source.file(&w.db), text, &opts) {
                     Ok(formatted) if formatted == text => to_value(Vec::<TextEdit>::new()),
                     Ok(formatted) => {
                         let range = w.lines(i).range(text, 0, text.len() as u32);
-                        to_value(vec![TextEdit {
-                            range,
-                            new_text: formatted,
-                        }])
+                        to_value(vec![TextEdit { range, new_text: formatted }])
                     }
                     Err(e) => {
                         // Never rewrite a file that does not parse (as `bladec fmt`).
@@ -447,10 +363,7 @@ impl Server {
             request::SemanticTokensFullRequest::METHOD => {
                 let p: SemanticTokensParams = params(req.params)?;
                 let i = self.file(&p.text_document)?;
-                to_value(SemanticTokensResult::Tokens(SemanticTokens {
-                    result_id: None,
-                    data: tokens::tokens(w, i),
-                }))
+                to_value(SemanticTokensResult::Tokens(SemanticTokens { result_id: None, data: tokens::tokens(w, i) }))
             }
             request::CodeActionRequest::METHOD => {
                 let p: CodeActionParams = params(req.params)?;
@@ -460,10 +373,7 @@ impl Server {
             "bladec/crash" if self.allow_crash => {
                 panic!("crash requested by the client (BLADEC_LSP_ALLOW_CRASH is set)")
             }
-            m => Err(Failure {
-                code: ErrorCode::MethodNotFound as i32,
-                message: format!("unsupported request `{m}`"),
-            }),
+            m => Err(Failure { code: ErrorCode::MethodNotFound as i32, message: format!("unsupported request `{m}`") }),
         }
     }
 
@@ -524,13 +434,7 @@ impl Server {
                 };
                 self.world.files[i].open = false;
                 // Back to what is on disk (or out of the workspace when nothing is).
-                match p
-                    .text_document
-                    .uri
-                    .to_file_path()
-                    .ok()
-                    .and_then(|path| read_small(&path))
-                {
+                match p.text_document.uri.to_file_path().ok().and_then(|path| read_small(&path)) {
                     Some(text) => {
                         self.world.set(&p.text_document.uri, text);
                     }
@@ -557,19 +461,11 @@ impl Server {
                     if !(path.ends_with(".bpddl") || path.ends_with(".pddl")) {
                         continue;
                     }
-                    let open = self
-                        .world
-                        .lookup(&change.uri)
-                        .is_some_and(|i| self.world.files[i].open);
+                    let open = self.world.lookup(&change.uri).is_some_and(|i| self.world.files[i].open);
                     if open {
                         continue;
                     }
-                    match change
-                        .uri
-                        .to_file_path()
-                        .ok()
-                        .and_then(|path| read_small(&path))
-                    {
+                    match change.uri.to_file_path().ok().and_then(|path| read_small(&path)) {
                         Some(text) => {
                             self.world.set(&change.uri, text);
                         }
@@ -621,13 +517,8 @@ impl Server {
         if !self.can_watch {
             return;
         }
-        let glob = |p: &str| FileSystemWatcher {
-            glob_pattern: GlobPattern::String(p.to_string()),
-            kind: None,
-        };
-        let options = DidChangeWatchedFilesRegistrationOptions {
-            watchers: vec![glob("**/*.{bpddl,pddl,json,jsonl}"), glob("**/bladec.toml")],
-        };
+        let glob = |p: &str| FileSystemWatcher { glob_pattern: GlobPattern::String(p.to_string()), kind: None };
+        let options = DidChangeWatchedFilesRegistrationOptions { watchers: vec![glob("**/*.{bpddl,pddl,json,jsonl}"), glob("**/bladec.toml")] };
         let registration = Registration {
             id: "bladec-watch".to_string(),
             method: notification::DidChangeWatchedFiles::METHOD.to_string(),
@@ -636,27 +527,20 @@ impl Server {
         self.send(Request::new(
             lsp_server::RequestId::from("bladec-watch".to_string()),
             request::RegisterCapability::METHOD.to_string(),
-            RegistrationParams {
-                registrations: vec![registration],
-            },
+            RegistrationParams { registrations: vec![registration] },
         ));
     }
 
     /// Sends the diagnostics of `changed` and of every other open file
     /// whose diagnostics changed with it.
     fn publish(&mut self, changed: Option<Idx>) {
-        let open: Vec<Idx> = (0..self.world.files.len())
-            .filter(|&i| self.world.files[i].open)
-            .collect();
+        let open: Vec<Idx> = (0..self.world.files.len()).filter(|&i| self.world.files[i].open).collect();
         for &i in &open {
             if self.world.domain_file(i) == Some(i) && !self.world.demos.contains_key(&i) {
                 self.discover(i);
             }
         }
-        for i in changed
-            .into_iter()
-            .chain(open.into_iter().filter(|&i| Some(i) != changed))
-        {
+        for i in changed.into_iter().chain(open.into_iter().filter(|&i| Some(i) != changed)) {
             let mut diags = diagnostics::for_file(&self.world, i);
             let (found, logs) = demos::diagnostics(&self.world, i);
             diags.extend(found);

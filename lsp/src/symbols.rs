@@ -54,10 +54,7 @@ impl FileSymbols {
     pub fn at(&self, offset: u32) -> Option<&Occurrence> {
         let hit = |o: &&Occurrence| o.span.start <= offset && offset < o.span.end;
         let touch = |o: &&Occurrence| o.span.start <= offset && offset <= o.span.end;
-        self.occurrences
-            .iter()
-            .find(hit)
-            .or_else(|| self.occurrences.iter().find(touch))
+        self.occurrences.iter().find(hit).or_else(|| self.occurrences.iter().find(touch))
     }
 
     pub fn of<'a>(&'a self, key: &'a Key) -> impl Iterator<Item = &'a Occurrence> + 'a {
@@ -76,14 +73,7 @@ fn type_text(t: &ast::TypeSpec) -> Option<String> {
     match t.names.as_slice() {
         [] => None,
         [one] if !t.either => Some(one.text.to_string()),
-        names => Some(format!(
-            "(either {})",
-            names
-                .iter()
-                .map(|n| n.text.as_str())
-                .collect::<Vec<_>>()
-                .join(" ")
-        )),
+        names => Some(format!("(either {})", names.iter().map(|n| n.text.as_str()).collect::<Vec<_>>().join(" "))),
     }
 }
 
@@ -95,12 +85,7 @@ struct Walker {
 
 impl Walker {
     fn push(&mut self, key: Key, span: Span, def: bool) {
-        self.out.push(Occurrence {
-            key,
-            span,
-            def,
-            arg_types: Vec::new(),
-        });
+        self.out.push(Occurrence { key, span, def, arg_types: Vec::new() });
     }
 
     fn types(&mut self, t: &ast::TypeSpec) {
@@ -128,9 +113,7 @@ impl Walker {
             Term::Const(n) => {
                 let name = lower(&n.text);
                 let key = match &self.objects {
-                    Some((problem, objects)) if objects.contains(&name) => {
-                        Key::Object(*problem, name)
-                    }
+                    Some((problem, objects)) if objects.contains(&name) => Key::Object(*problem, name),
                     _ => Key::Constant(name),
                 };
                 self.push(key, n.span, false);
@@ -141,21 +124,13 @@ impl Walker {
 
     fn atom(&mut self, scope: &Scope, a: &ast::AtomicFormula) {
         let at = self.out.len();
-        self.push(
-            Key::Predicate(lower(&a.predicate.text)),
-            a.predicate.span,
-            false,
-        );
+        self.push(Key::Predicate(lower(&a.predicate.text)), a.predicate.span, false);
         let types: Vec<Option<String>> = a.args.iter().map(|t| self.term(scope, t)).collect();
         self.out[at].arg_types = types;
     }
 
     fn fluent(&mut self, scope: &Scope, f: &ast::FluentTerm) {
-        self.push(
-            Key::Function(lower(&f.function.text)),
-            f.function.span,
-            false,
-        );
+        self.push(Key::Function(lower(&f.function.text)), f.function.span, false);
         for t in &f.args {
             self.term(scope, t);
         }
@@ -175,9 +150,7 @@ impl Walker {
 
     fn formula(&mut self, scope: &mut Scope, f: &Formula) {
         match f {
-            Formula::And(args, _) | Formula::Or(args, _) => {
-                args.iter().for_each(|a| self.formula(scope, a))
-            }
+            Formula::And(args, _) | Formula::Or(args, _) => args.iter().for_each(|a| self.formula(scope, a)),
             Formula::Not(a, _) => self.formula(scope, a),
             Formula::Imply(a, b, _) => {
                 self.formula(scope, a);
@@ -254,11 +227,7 @@ impl Walker {
             }
             if let Some(body) = &a.body {
                 for step in &body.steps {
-                    self.push(
-                        Key::Primitive(lower(&step.name.text)),
-                        step.name.span,
-                        false,
-                    );
+                    self.push(Key::Primitive(lower(&step.name.text)), step.name.span, false);
                     for t in &step.args {
                         self.term(&scope, t);
                     }
@@ -306,10 +275,7 @@ impl Walker {
 
 /// Indexes every document of one parsed file.
 pub fn index(documents: &[Document]) -> FileSymbols {
-    let mut w = Walker {
-        out: Vec::new(),
-        objects: None,
-    };
+    let mut w = Walker { out: Vec::new(), objects: None };
     for doc in documents {
         match doc {
             Document::Domain(d) => w.domain(d),
@@ -331,22 +297,14 @@ mod tests {
         let text = "(define (domain d) (:predicates (p ?x))\n (:action a :parameters (?x) :precondition (and (p ?x) (exists (?x) (p ?x))) :effect (p ?x)))";
         let syms = index(&parse(FileId(1), text).documents);
         let var_at = |needle: &str, nth: usize| {
-            let off = text
-                .match_indices(needle)
-                .nth(nth)
-                .map(|(i, _)| i as u32)
-                .unwrap_or(0);
+            let off = text.match_indices(needle).nth(nth).map(|(i, _)| i as u32).unwrap_or(0);
             syms.at(off).map(|o| o.key.clone())
         };
         let param = var_at("?x", 1);
         assert!(matches!(param, Some(Key::Variable(_))));
         assert_eq!(var_at("?x", 2), param, "use in the precondition");
         assert_ne!(var_at("?x", 4), param, "the exists binds its own ?x");
-        assert_eq!(
-            var_at("?x", 5),
-            param,
-            "the effect sees the parameter again"
-        );
+        assert_eq!(var_at("?x", 5), param, "the effect sees the parameter again");
     }
 
     #[test]
@@ -356,17 +314,7 @@ mod tests {
         let keys: Vec<&Key> = syms.occurrences.iter().map(|o| &o.key).collect();
         assert!(keys.contains(&&Key::Domain("d".into())));
         assert!(keys.contains(&&Key::Constant("b".into())));
-        assert_eq!(
-            keys.iter()
-                .filter(|k| matches!(k, Key::Object(_, n) if n == "a"))
-                .count(),
-            3
-        );
-        assert_eq!(
-            keys.iter()
-                .filter(|k| ***k == Key::Predicate("p".into()))
-                .count(),
-            2
-        );
+        assert_eq!(keys.iter().filter(|k| matches!(k, Key::Object(_, n) if n == "a")).count(), 3);
+        assert_eq!(keys.iter().filter(|k| ***k == Key::Predicate("p".into())).count(), 2);
     }
 }

@@ -26,13 +26,7 @@ const DECLARATION: u32 = 1;
 const DEFAULT_LIBRARY: u32 = 2;
 
 pub fn legend() -> SemanticTokensLegend {
-    SemanticTokensLegend {
-        token_types: TYPES.to_vec(),
-        token_modifiers: vec![
-            SemanticTokenModifier::DECLARATION,
-            SemanticTokenModifier::DEFAULT_LIBRARY,
-        ],
-    }
+    SemanticTokensLegend { token_types: TYPES.to_vec(), token_modifiers: vec![SemanticTokenModifier::DECLARATION, SemanticTokenModifier::DEFAULT_LIBRARY] }
 }
 
 fn index(t: &SemanticTokenType) -> u32 {
@@ -73,9 +67,7 @@ pub fn tokens(world: &World, i: Idx) -> Vec<SemanticToken> {
         while occ.peek().is_some_and(|o| o.span.start < t.start) {
             occ.next();
         }
-        let here = occ
-            .peek()
-            .filter(|o| o.span.start == t.start && o.span.end == t.end);
+        let here = occ.peek().filter(|o| o.span.start == t.start && o.span.end == t.end);
         let (ty, mods) = match (t.kind, here) {
             (Tok::Keyword, _) => (SemanticTokenType::KEYWORD, 0),
             (Tok::Number, _) => (SemanticTokenType::NUMBER, 0),
@@ -91,24 +83,11 @@ pub fn tokens(world: &World, i: Idx) -> Vec<SemanticToken> {
                     Key::Primitive(_) => SemanticTokenType::MACRO,
                     Key::Variable(_) => SemanticTokenType::PARAMETER,
                 };
-                let lib =
-                    if matches!(o.key, Key::Primitive(_)) || o.key == Key::Type("object".into()) {
-                        DEFAULT_LIBRARY
-                    } else {
-                        0
-                    };
+                let lib = if matches!(o.key, Key::Primitive(_)) || o.key == Key::Type("object".into()) { DEFAULT_LIBRARY } else { 0 };
                 (ty, if o.def { DECLARATION } else { 0 } | lib)
             }
             (Tok::Variable, None) => (SemanticTokenType::PARAMETER, 0),
-            (Tok::Name, None)
-                if KEYWORDS.contains(
-                    &text[t.start as usize..t.end as usize]
-                        .to_ascii_lowercase()
-                        .as_str(),
-                ) =>
-            {
-                (SemanticTokenType::KEYWORD, 0)
-            }
+            (Tok::Name, None) if KEYWORDS.contains(&text[t.start as usize..t.end as usize].to_ascii_lowercase().as_str()) => (SemanticTokenType::KEYWORD, 0),
             _ => continue,
         };
         raw.push((t.start, t.end, index(&ty), mods));
@@ -126,18 +105,8 @@ pub fn tokens(world: &World, i: Idx) -> Vec<SemanticToken> {
             continue;
         }
         let delta_line = a.line - prev_line;
-        let delta_start = if delta_line == 0 {
-            a.character - prev_col
-        } else {
-            a.character
-        };
-        out.push(SemanticToken {
-            delta_line,
-            delta_start,
-            length: b.character - a.character,
-            token_type: ty,
-            token_modifiers_bitset: mods,
-        });
+        let delta_start = if delta_line == 0 { a.character - prev_col } else { a.character };
+        out.push(SemanticToken { delta_line, delta_start, length: b.character - a.character, token_type: ty, token_modifiers_bitset: mods });
         (prev_line, prev_col) = (a.line, a.character);
     }
     out

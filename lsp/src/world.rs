@@ -52,14 +52,7 @@ impl World {
     pub fn new() -> Self {
         let db = Database::default();
         let ws = Workspace::new(&db, Vec::new());
-        World {
-            db,
-            ws,
-            files: Vec::new(),
-            by_uri: HashMap::new(),
-            demos: HashMap::new(),
-            demo_files: HashMap::new(),
-        }
+        World { db, ws, files: Vec::new(), by_uri: HashMap::new(), demos: HashMap::new(), demo_files: HashMap::new() }
     }
 
     pub fn lookup(&self, uri: &Url) -> Option<Idx> {
@@ -77,24 +70,14 @@ impl World {
         }
         let i = self.files.len();
         let source = SourceFile::new(&self.db, FileId(i as u32 + 1), uri.to_string(), text);
-        self.files.push(Entry {
-            uri: uri.clone(),
-            source,
-            open: false,
-            removed: false,
-        });
+        self.files.push(Entry { uri: uri.clone(), source, open: false, removed: false });
         self.by_uri.insert(uri.clone(), i);
         self.update_workspace();
         i
     }
 
     fn update_workspace(&mut self) {
-        let list: Vec<SourceFile> = self
-            .files
-            .iter()
-            .filter(|e| !e.removed)
-            .map(|e| e.source)
-            .collect();
+        let list: Vec<SourceFile> = self.files.iter().filter(|e| !e.removed).map(|e| e.source).collect();
         self.ws.set_files(&mut self.db).to(list);
     }
 
@@ -102,10 +85,7 @@ impl World {
     pub fn remove(&mut self, i: Idx) {
         // Ids stay stable: the entry keeps its slot but leaves the workspace.
         self.files[i].removed = true;
-        self.files[i]
-            .source
-            .set_text(&mut self.db)
-            .to(String::new());
+        self.files[i].source.set_text(&mut self.db).to(String::new());
         self.update_workspace();
         self.by_uri.remove(&self.files[i].uri);
     }
@@ -131,9 +111,7 @@ impl World {
     }
 
     pub fn idx_of(&self, file: FileId) -> Option<Idx> {
-        (file.0 as usize)
-            .checked_sub(1)
-            .filter(|&i| i < self.files.len())
+        (file.0 as usize).checked_sub(1).filter(|&i| i < self.files.len())
     }
 
     /// The byte offset of an LSP position in file `i`.
@@ -144,10 +122,7 @@ impl World {
     /// An editor location for a span (`None` in the stdlib).
     pub fn location(&self, span: Span) -> Option<Location> {
         let i = self.idx_of(span.file)?;
-        Some(Location {
-            uri: self.files[i].uri.clone(),
-            range: self.lines(i).range(self.text(i), span.start, span.end),
-        })
+        Some(Location { uri: self.files[i].uri.clone(), range: self.lines(i).range(self.text(i), span.start, span.end) })
     }
 
     pub fn source_of(&self, span: Span) -> Option<&str> {
@@ -165,11 +140,7 @@ impl World {
     pub fn domain_ast(&self, i: Idx) -> Option<(Idx, Arc<db::ParsedFile>)> {
         let d = self.domain_file(i)?;
         let parsed = self.documents(d);
-        parsed
-            .documents
-            .iter()
-            .any(|doc| matches!(doc, Document::Domain(_)))
-            .then_some((d, parsed))
+        parsed.documents.iter().any(|doc| matches!(doc, Document::Domain(_))).then_some((d, parsed))
     }
 
     /// `i`, its domain file and every problem file linked to that domain.
@@ -189,11 +160,7 @@ impl World {
 
     /// Every occurrence of `key` visible from file `i`: (file, occurrence span, is definition).
     pub fn occurrences(&self, i: Idx, key: &Key) -> Vec<(Idx, Span, bool)> {
-        let files = if key.is_global() {
-            self.family(i)
-        } else {
-            vec![i]
-        };
+        let files = if key.is_global() { self.family(i) } else { vec![i] };
         let mut out = Vec::new();
         for f in files {
             out.extend(self.symbols(f).of(key).map(|o| (f, o.span, o.def)));

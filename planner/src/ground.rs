@@ -237,7 +237,14 @@ impl<'a> Grounder<'a> {
     }
 
     /// Expands `vars` over their objects, combining the instances of `body` with `combine`.
-    fn quantify(&self, vars: &[VarId], var_defs: &[VarDef], binding: &mut Vec<ObjectId>, body: &mut QuantifiedBody, combine: fn(Vec<G>) -> G) -> Result<G, GroundError> {
+    fn quantify(
+        &self,
+        vars: &[VarId],
+        var_defs: &[VarDef],
+        binding: &mut Vec<ObjectId>,
+        body: &mut QuantifiedBody,
+        combine: fn(Vec<G>) -> G,
+    ) -> Result<G, GroundError> {
         let Some((&first, rest)) = vars.split_first() else { return body(binding) };
         let mut parts = Vec::new();
         for o in self.candidates(&var_defs[first.index()].types) {
@@ -318,7 +325,11 @@ impl<'a> Grounder<'a> {
             NumExpr::Number { value, .. } => Some(*value),
             NumExpr::Fluent { fluent } => {
                 if Some(fluent.function) == self.total_cost {
-                    return Err(unsupported("`total-cost` can only be increased, not read", fluent.span, "use `(increase (total-cost) N)` in effects and `(:metric minimize (total-cost))`"));
+                    return Err(unsupported(
+                        "`total-cost` can only be increased, not read",
+                        fluent.span,
+                        "use `(increase (total-cost) N)` in effects and `(:metric minimize (total-cost))`",
+                    ));
                 }
                 let key = (fluent.function, fluent.args.iter().map(|&t| Self::term(t, binding)).collect::<Box<[_]>>());
                 self.values.get(&key).copied()
@@ -337,7 +348,15 @@ impl<'a> Grounder<'a> {
         })
     }
 
-    fn effects(&self, e: &Effect, vars: &[VarDef], binding: &mut Vec<ObjectId>, condition: &G, out: &mut Vec<LitEffect>, cost: &mut f64) -> Result<(), GroundError> {
+    fn effects(
+        &self,
+        e: &Effect,
+        vars: &[VarDef],
+        binding: &mut Vec<ObjectId>,
+        condition: &G,
+        out: &mut Vec<LitEffect>,
+        cost: &mut f64,
+    ) -> Result<(), GroundError> {
         match &e.kind {
             EffectKind::And { args } => {
                 for x in args {
@@ -369,7 +388,13 @@ impl<'a> Grounder<'a> {
                 }
                 match self.number(value, binding)? {
                     Some(v) => *cost += v,
-                    None => return Err(unsupported("an action cost is undefined in the initial state", e.span, "give the cost function a value in `:init`, e.g. `(= (road-length a b) 5)`")),
+                    None => {
+                        return Err(unsupported(
+                            "an action cost is undefined in the initial state",
+                            e.span,
+                            "give the cost function a value in `:init`, e.g. `(= (road-length a b) 5)`",
+                        ))
+                    }
                 }
             }
             EffectKind::Invalid => {}
@@ -378,7 +403,16 @@ impl<'a> Grounder<'a> {
     }
 
     #[allow(clippy::too_many_arguments)]
-    fn forall_effects(&self, qv: &[VarId], body: &Effect, vars: &[VarDef], binding: &mut Vec<ObjectId>, condition: &G, out: &mut Vec<LitEffect>, cost: &mut f64) -> Result<(), GroundError> {
+    fn forall_effects(
+        &self,
+        qv: &[VarId],
+        body: &Effect,
+        vars: &[VarDef],
+        binding: &mut Vec<ObjectId>,
+        condition: &G,
+        out: &mut Vec<LitEffect>,
+        cost: &mut f64,
+    ) -> Result<(), GroundError> {
         let Some((&first, rest)) = qv.split_first() else { return self.effects(body, vars, binding, condition, out, cost) };
         for o in self.candidates(&vars[first.index()].types) {
             binding[first.index()] = o;
@@ -540,11 +574,16 @@ impl Join<'_> {
 pub fn ground(domain: &Domain, problem: &Problem, opts: &GroundOptions) -> Result<Grounded, GroundError> {
     let strata = bladec_compiler::strata::strata(domain).map_err(|p| {
         let span = domain.derived.iter().find(|r| r.predicate == p).map_or_else(Span::default, |r| r.span);
-        unsupported(format!("derived predicate `{}` depends on its own negation", domain.name_of(domain.predicates[p.index()].name)), span, "PDDL requires derived predicates to be stratified: no rule may read, under `not`, a predicate that depends on the rule's own head")
+        unsupported(
+            format!("derived predicate `{}` depends on its own negation", domain.name_of(domain.predicates[p.index()].name)),
+            span,
+            "PDDL requires derived predicates to be stratified: no rule may read, under `not`, a predicate that depends on the rule's own head",
+        )
     })?;
     let g = Grounder::new(domain, problem, opts);
     let n_obj = problem.objects.len();
-    let sources: Vec<Source> = (0..domain.actions.len()).map(|a| Source::Action(ActionId(a as u32))).chain((0..domain.derived.len()).map(|r| Source::Rule(r as u32))).collect();
+    let sources: Vec<Source> =
+        (0..domain.actions.len()).map(|a| Source::Action(ActionId(a as u32))).chain((0..domain.derived.len()).map(|r| Source::Rule(r as u32))).collect();
     let schemas: Vec<Schema> = sources
         .iter()
         .map(|&src| {
@@ -552,13 +591,16 @@ pub fn ground(domain: &Domain, problem: &Problem, opts: &GroundOptions) -> Resul
             for f in g.condition(domain, src).0 {
                 join_atoms(f, &mut atoms);
             }
-            let allowed = source_params(domain, src).iter().map(|p| {
-                let mut v = vec![false; n_obj];
-                for o in g.candidates(&p.types) {
-                    v[o.index()] = true;
-                }
-                v
-            }).collect();
+            let allowed = source_params(domain, src)
+                .iter()
+                .map(|p| {
+                    let mut v = vec![false; n_obj];
+                    for o in g.candidates(&p.types) {
+                        v[o.index()] = true;
+                    }
+                    v
+                })
+                .collect();
             Schema { atoms, allowed }
         })
         .collect();
@@ -624,7 +666,18 @@ pub fn ground(domain: &Domain, problem: &Problem, opts: &GroundOptions) -> Resul
             for pivot in 0..schema.atoms.len() {
                 let mut order = vec![pivot];
                 order.extend((0..schema.atoms.len()).filter(|&i| i != pivot));
-                let ranges = order.iter().map(|&i| if i == pivot { (old_end, new_end) } else if i < pivot { (0, old_end) } else { (0, new_end) }).collect();
+                let ranges = order
+                    .iter()
+                    .map(|&i| {
+                        if i == pivot {
+                            (old_end, new_end)
+                        } else if i < pivot {
+                            (0, old_end)
+                        } else {
+                            (0, new_end)
+                        }
+                    })
+                    .collect();
                 let join = Join { store: &store, schema, order, ranges };
                 join.run(0, &mut binding, &mut emit);
             }
@@ -684,10 +737,18 @@ pub fn ground(domain: &Domain, problem: &Problem, opts: &GroundOptions) -> Resul
             other => other.clone(),
         }
     }
-    let too_complex = |span: Span| unsupported("a precondition has too many alternatives after grounding", span, "split the behavior into simpler ones; its disjunctions multiply out to more than 4096 cases");
+    let too_complex = |span: Span| {
+        unsupported(
+            "a precondition has too many alternatives after grounding",
+            span,
+            "split the behavior into simpler ones; its disjunctions multiply out to more than 4096 cases",
+        )
+    };
     let mut negated_used: HashSet<FactId> = HashSet::new();
     type Lits = Vec<(FactId, bool)>;
-    let to_lits = |conj: Vec<(AtomKey, bool)>, fact_of: &HashMap<AtomKey, FactId>| -> Lits { conj.into_iter().filter_map(|(k, p)| fact_of.get(&k).map(|&f| (f, p))).collect() };
+    let to_lits = |conj: Vec<(AtomKey, bool)>, fact_of: &HashMap<AtomKey, FactId>| -> Lits {
+        conj.into_iter().filter_map(|(k, p)| fact_of.get(&k).map(|&f| (f, p))).collect()
+    };
     struct RawOp {
         action: ActionId,
         args: Box<[ObjectId]>,
@@ -743,7 +804,11 @@ pub fn ground(domain: &Domain, problem: &Problem, opts: &GroundOptions) -> Resul
                 continue;
             }
             if c == G::True {
-                if l.add { add.push(f) } else { del.push(f) }
+                if l.add {
+                    add.push(f)
+                } else {
+                    del.push(f)
+                }
                 continue;
             }
             for conj in dnf(&c).map_err(|_| too_complex(action.span))? {
@@ -835,14 +900,34 @@ pub fn ground(domain: &Domain, problem: &Problem, opts: &GroundOptions) -> Resul
     };
     for r in raw {
         let (add, del) = with_complements(&r.add, &r.del);
-        let cond = r.cond.iter().map(|(c, a, d)| {
-            let (add, del) = with_complements(a, d);
-            CondEffect { condition: positive(c), add, del }
-        }).collect();
-        let mut touched: Vec<(FactId, FactId)> = r.add.iter().chain(&r.del).chain(r.cond.iter().flat_map(|(_, a, d)| a.iter().chain(d))).filter_map(|f| complement.get(f).map(|&c| (*f, c))).collect();
+        let cond = r
+            .cond
+            .iter()
+            .map(|(c, a, d)| {
+                let (add, del) = with_complements(a, d);
+                CondEffect { condition: positive(c), add, del }
+            })
+            .collect();
+        let mut touched: Vec<(FactId, FactId)> = r
+            .add
+            .iter()
+            .chain(&r.del)
+            .chain(r.cond.iter().flat_map(|(_, a, d)| a.iter().chain(d)))
+            .filter_map(|f| complement.get(f).map(|&c| (*f, c)))
+            .collect();
         touched.sort();
         touched.dedup();
-        task.ops.push(Operator { action: Some(r.action), args: r.args.into_vec(), pre: positive(&r.pre), add, del, cond, cost: r.cost, complements: touched, higher_levels: r.higher });
+        task.ops.push(Operator {
+            action: Some(r.action),
+            args: r.args.into_vec(),
+            pre: positive(&r.pre),
+            add,
+            del,
+            cond,
+            cost: r.cost,
+            complements: touched,
+            higher_levels: r.higher,
+        });
     }
     let is_derived = |f: FactId| task.facts[f.index()].atom.as_ref().is_some_and(|a| domain.predicates[a.predicate.index()].derived);
     let derived: Vec<(usize, FactId, Option<FactId>)> = (0..task.facts.len() as u32)
@@ -850,7 +935,8 @@ pub fn ground(domain: &Domain, problem: &Problem, opts: &GroundOptions) -> Resul
         .filter(|&f| !task.facts[f.index()].negated && is_derived(f))
         .map(|f| (task.facts[f.index()].atom.as_ref().map_or(0, |a| strata[a.predicate.index()]), f, complement.get(&f).copied()))
         .collect();
-    let init_set: HashSet<FactId> = problem.init.iter().filter_map(|a| fact_of.get(&AtomKey { predicate: a.predicate, args: a.args.clone().into_boxed_slice() }).copied()).collect();
+    let init_set: HashSet<FactId> =
+        problem.init.iter().filter_map(|a| fact_of.get(&AtomKey { predicate: a.predicate, args: a.args.clone().into_boxed_slice() }).copied()).collect();
     task.init = init_set.iter().copied().collect();
     for (&f, &c) in &complement {
         // Derived complements come from the axioms, in `initial_state`.
@@ -867,7 +953,17 @@ pub fn ground(domain: &Domain, problem: &Problem, opts: &GroundOptions) -> Resul
         let gf = FactId(task.facts.len() as u32);
         task.facts.push(Fact { atom: None, negated: false });
         for c in &goal_lits {
-            task.ops.push(Operator { action: None, args: vec![], pre: positive(c), add: vec![gf], del: vec![], cond: vec![], cost: 0, complements: vec![], higher_levels: vec![] });
+            task.ops.push(Operator {
+                action: None,
+                args: vec![],
+                pre: positive(c),
+                add: vec![gf],
+                del: vec![],
+                cond: vec![],
+                cost: 0,
+                complements: vec![],
+                higher_levels: vec![],
+            });
         }
         task.goal = vec![gf];
     }

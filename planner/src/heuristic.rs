@@ -200,7 +200,14 @@ impl Heuristic {
             }
         }
         for ax in task.axioms.rules() {
-            relaxed.push(Relaxed { op: AXIOM, cost: 0, pre_start: pre_data.len() as u32, pre_len: ax.body.len() as u32, eff_start: eff_data.len() as u32, eff_len: 1 });
+            relaxed.push(Relaxed {
+                op: AXIOM,
+                cost: 0,
+                pre_start: pre_data.len() as u32,
+                pre_len: ax.body.len() as u32,
+                eff_start: eff_data.len() as u32,
+                eff_len: 1,
+            });
             pre_data.extend_from_slice(&ax.body);
             eff_data.push(ax.head);
         }

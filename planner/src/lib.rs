@@ -45,7 +45,14 @@ pub struct Config {
 
 impl Default for Config {
     fn default() -> Self {
-        Config { algorithm: Algorithm::Ff, heuristic: HeuristicKind::Ff, heuristic_costs: HeuristicCosts::Auto, ground: GroundOptions::default(), limits: Limits { time: None, memory: None }, eliminate_redundant: true }
+        Config {
+            algorithm: Algorithm::Ff,
+            heuristic: HeuristicKind::Ff,
+            heuristic_costs: HeuristicCosts::Auto,
+            ground: GroundOptions::default(),
+            limits: Limits { time: None, memory: None },
+            eliminate_redundant: true,
+        }
     }
 }
 
@@ -83,7 +90,11 @@ pub fn plan(domain: &Domain, problem: &Problem, config: &Config) -> Result<Outco
     let t1 = Instant::now();
     if config.heuristic == HeuristicKind::LmCut {
         if let Some(why) = lmcut::unsupported(&grounded.task) {
-            return Err(GroundError { message: format!("the lmcut heuristic is not admissible here: {why}"), span: None, help: Some("use `--heuristic max` for optimal plans on this task, or `--heuristic ff` for fast ones".to_string()) });
+            return Err(GroundError {
+                message: format!("the lmcut heuristic is not admissible here: {why}"),
+                span: None,
+                help: Some("use `--heuristic max` for optimal plans on this task, or `--heuristic ff` for fast ones".to_string()),
+            });
         }
     }
     let (status, search_stats) = if grounded.unsolvable {

@@ -2,8 +2,8 @@
 //! Nothing here refers back to the lifted IR except for printing (the
 //! action and object ids of each operator).
 
-use bladec_compiler::ir::{ActionId, ObjectId, PredId};
 use crate::axioms::Axioms;
+use bladec_compiler::ir::{ActionId, ObjectId, PredId};
 use serde::Serialize;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]

@@ -195,16 +195,48 @@ pub struct LevelNote {
 #[derive(Clone, Debug, PartialEq, Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Failure {
-    UnknownAction { step: usize, name: String, suggestion: Option<String> },
-    WrongArity { step: usize, action: String, expected: usize, found: usize },
-    UnknownObject { step: usize, arg_index: usize, name: String, suggestion: Option<String> },
-    ArgumentType { step: usize, arg_index: usize, param: String, object: String, expected_type: String, object_type: String },
+    UnknownAction {
+        step: usize,
+        name: String,
+        suggestion: Option<String>,
+    },
+    WrongArity {
+        step: usize,
+        action: String,
+        expected: usize,
+        found: usize,
+    },
+    UnknownObject {
+        step: usize,
+        arg_index: usize,
+        name: String,
+        suggestion: Option<String>,
+    },
+    ArgumentType {
+        step: usize,
+        arg_index: usize,
+        param: String,
+        object: String,
+        expected_type: String,
+        object_type: String,
+    },
     /// A precondition is false; `unsatisfied` lists the false literals of the
     /// grounded condition (e.g. `(not (lifted red-block))`).
-    Precondition { step: usize, level: u32, unsatisfied: Vec<String>, explanation: String },
+    Precondition {
+        step: usize,
+        level: u32,
+        unsatisfied: Vec<String>,
+        explanation: String,
+    },
     /// An effect could not be computed (an undefined fluent, a division by zero).
-    Numeric { step: usize, message: String },
-    GoalNotReached { unsatisfied: Vec<String>, explanation: String },
+    Numeric {
+        step: usize,
+        message: String,
+    },
+    GoalNotReached {
+        unsatisfied: Vec<String>,
+        explanation: String,
+    },
 }
 
 impl Failure {
@@ -440,11 +472,8 @@ impl<'a> Sim<'a> {
             .collect();
         let atoms = problem.init.iter().map(|a| (a.predicate, a.args.clone())).collect();
         let values = problem.init_values.iter().map(|v| ((v.function, v.args.clone()), v.value)).collect();
-        let total_cost = domain
-            .functions
-            .iter()
-            .position(|f| f.params.is_empty() && domain.name_of(f.name).eq_ignore_ascii_case("total-cost"))
-            .map(|i| FuncId(i as u32));
+        let total_cost =
+            domain.functions.iter().position(|f| f.params.is_empty() && domain.name_of(f.name).eq_ignore_ascii_case("total-cost")).map(|i| FuncId(i as u32));
         let mut sim = Sim {
             domain,
             problem,

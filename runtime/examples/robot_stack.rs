@@ -9,7 +9,10 @@
 //!
 //! `cargo run -p bladec-runtime --example robot_stack`
 
-use bladec_runtime::{Action, AtomReading, BehaviorCall, Environment, Executor, ExecutorConfig, Observation, Parts, Perception, Policies, Policy, PolicyStep, RuntimeError, Tensor, Vocabulary};
+use bladec_runtime::{
+    Action, AtomReading, BehaviorCall, Environment, Executor, ExecutorConfig, Observation, Parts, Perception, Policies, Policy, PolicyStep, RuntimeError,
+    Tensor, Vocabulary,
+};
 
 const DOMAIN: &str = r#"
 (define (domain drawer-bot)

@@ -69,7 +69,15 @@ impl GroundBehavior {
             pre: o.pre.iter().filter_map(|&f| fact_lit(task, f)).collect(),
             add: atoms_of(task, &o.add),
             del: atoms_of(task, &o.del),
-            cond: o.cond.iter().map(|c| CondEffectLits { condition: c.condition.iter().filter_map(|&f| fact_lit(task, f)).collect(), add: atoms_of(task, &c.add), del: atoms_of(task, &c.del) }).collect(),
+            cond: o
+                .cond
+                .iter()
+                .map(|c| CondEffectLits {
+                    condition: c.condition.iter().filter_map(|&f| fact_lit(task, f)).collect(),
+                    add: atoms_of(task, &c.add),
+                    del: atoms_of(task, &c.del),
+                })
+                .collect(),
             higher: o.higher_levels.iter().map(|(l, dnf)| (*l, from_ground_literals(dnf))).collect(),
         })
     }

@@ -23,11 +23,25 @@ pub trait ModelLoader {
 
 /// Loads `path` and checks, with one forward pass on zeros, that the model
 /// maps `input_size` values to `output_size` (the manifest's shapes).
-fn load_checked(loader: &mut dyn ModelLoader, path: &Path, input_size: usize, output_size: usize, what: &str, manifest: &Manifest) -> Result<Box<dyn Model>, RuntimeError> {
+fn load_checked(
+    loader: &mut dyn ModelLoader,
+    path: &Path,
+    input_size: usize,
+    output_size: usize,
+    what: &str,
+    manifest: &Manifest,
+) -> Result<Box<dyn Model>, RuntimeError> {
     let mut m = loader.load(path)?;
-    let y = m.forward(&vec![0.0; input_size], &[1, input_size]).map_err(|e| RuntimeError::new(format!("{}: {what}: {} does not accept input_shape [{input_size}]: {e}", manifest.path.display(), path.display())))?;
+    let y = m
+        .forward(&vec![0.0; input_size], &[1, input_size])
+        .map_err(|e| RuntimeError::new(format!("{}: {what}: {} does not accept input_shape [{input_size}]: {e}", manifest.path.display(), path.display())))?;
     if y.len() != output_size {
-        return Err(RuntimeError::new(format!("{}: {what}: {} outputs {} values, the manifest declares {output_size}", manifest.path.display(), path.display(), y.len())));
+        return Err(RuntimeError::new(format!(
+            "{}: {what}: {} outputs {} values, the manifest declares {output_size}",
+            manifest.path.display(),
+            path.display(),
+            y.len()
+        )));
     }
     Ok(m)
 }
@@ -41,7 +55,11 @@ fn gather(obs: &Observation, templates: &[String], args: &[String], manifest: &M
         let Some(tensor) = obs.features.get(&name) else { return Ok(None) };
         let expected = manifest.fields.get(t).copied().unwrap_or(tensor.data.len());
         if tensor.data.len() != expected {
-            return Err(RuntimeError::new(format!("observation field `{name}` has {} values; {} declares {expected} for `{t}`", tensor.data.len(), manifest.path.display())));
+            return Err(RuntimeError::new(format!(
+                "observation field `{name}` has {} values; {} declares {expected} for `{t}`",
+                tensor.data.len(),
+                manifest.path.display()
+            )));
         }
         out.extend_from_slice(&tensor.data);
     }
@@ -149,7 +167,12 @@ impl Policy for ArtifactPolicy {
         };
         let y = self.model.borrow_mut().forward(&input, &[1, self.spec.input_size])?;
         if y.len() != self.spec.command_size + 1 {
-            return Err(RuntimeError::new(format!("policy {} returned {} values, expected {}", self.spec.model.display(), y.len(), self.spec.command_size + 1)));
+            return Err(RuntimeError::new(format!(
+                "policy {} returned {} values, expected {}",
+                self.spec.model.display(),
+                y.len(),
+                self.spec.command_size + 1
+            )));
         }
         let done = y[self.spec.command_size] >= self.spec.done_threshold;
         // A policy without command values acts at the symbolic level.
@@ -164,6 +187,12 @@ impl Policies for ManifestPolicies {
         let (Some(spec), Some(model)) = (self.manifest.behaviors.get(&name), self.models.get(&name)) else {
             return Err(RuntimeError::new(format!("behavior `{name}` has no policy artifact in {}", self.manifest.path.display())));
         };
-        Ok(Box::new(ArtifactPolicy { call: call.clone(), args: call.args.iter().map(|&o| vocab.object_name(o)).collect(), spec: spec.clone(), manifest: self.manifest.clone(), model: model.clone() }))
+        Ok(Box::new(ArtifactPolicy {
+            call: call.clone(),
+            args: call.args.iter().map(|&o| vocab.object_name(o)).collect(),
+            spec: spec.clone(),
+            manifest: self.manifest.clone(),
+            model: model.clone(),
+        }))
     }
 }

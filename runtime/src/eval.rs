@@ -56,13 +56,17 @@ pub fn episode_seed(seed: u64, i: usize) -> u64 {
 }
 
 pub fn run_episode(vocab: &Vocabulary, config: &EvalConfig, i: usize) -> Result<Episode, RuntimeError> {
-    let truth = config.truth.clone().unwrap_or_else(|| vocab.problem.init.iter().map(|a| bladec_planner::task::AtomKey { predicate: a.predicate, args: a.args.clone().into_boxed_slice() }).collect());
+    let truth = config.truth.clone().unwrap_or_else(|| {
+        vocab.problem.init.iter().map(|a| bladec_planner::task::AtomKey { predicate: a.predicate, args: a.args.clone().into_boxed_slice() }).collect()
+    });
     let mut env = SymbolicEnv::new(vocab, truth, config.faults, episode_seed(config.seed, i))?.with_events(config.events.clone());
     let mut perception = ReadingsPerception;
     let mut policies = SymbolicPolicies;
     let mut exec = Executor::new(vocab, config.executor.clone());
-    let mut report = exec.run(Parts { environment: &mut env, perception: &mut perception, policies: &mut policies, geometry: None }, &format!("episode-{i}"))?;
-    let success = report.stop == crate::executor::Stop::Goal && formula::eval(&vocab.problem.goal, &vocab.problem.goal_vars, vocab, env.truth()).unwrap_or(false);
+    let mut report =
+        exec.run(Parts { environment: &mut env, perception: &mut perception, policies: &mut policies, geometry: None }, &format!("episode-{i}"))?;
+    let success =
+        report.stop == crate::executor::Stop::Goal && formula::eval(&vocab.problem.goal, &vocab.problem.goal_vars, vocab, env.truth()).unwrap_or(false);
     report.trace.faults = env.log.clone();
     Ok(Episode { report, success, faults: env.log })
 }
@@ -84,7 +88,14 @@ pub fn evaluate(vocab: &Vocabulary, config: &EvalConfig, mut each: impl FnMut(us
         each(i, &e);
     }
     let n = config.episodes.max(1) as f64;
-    Ok(Summary { episodes: config.episodes, successes, success_rate: successes as f64 / n, mean_replans: replans as f64 / n, mean_steps: steps as f64 / n, outcomes })
+    Ok(Summary {
+        episodes: config.episodes,
+        successes,
+        success_rate: successes as f64 / n,
+        mean_replans: replans as f64 / n,
+        mean_steps: steps as f64 / n,
+        outcomes,
+    })
 }
 
 /// The initial state of `truth` (another problem over the same objects) as

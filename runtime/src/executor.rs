@@ -185,7 +185,11 @@ impl<'v> Executor<'v> {
         let mut readings = run.parts.perception.perceive(obs, self.vocab)?;
         if let Some(g) = run.parts.geometry.as_deref_mut() {
             if self.geometric_atoms.is_empty() {
-                self.geometric_atoms = (0..self.vocab.domain.predicates.len() as u32).map(bladec_compiler::ir::PredId).filter(|&p| self.vocab.kind(p) == PredicateKind::Geometric).flat_map(|p| self.vocab.atoms_of(p)).collect();
+                self.geometric_atoms = (0..self.vocab.domain.predicates.len() as u32)
+                    .map(bladec_compiler::ir::PredId)
+                    .filter(|&p| self.vocab.kind(p) == PredicateKind::Geometric)
+                    .flat_map(|p| self.vocab.atoms_of(p))
+                    .collect();
             }
             for atom in &self.geometric_atoms {
                 if let Some(value) = g.evaluate(atom, obs, self.vocab) {
@@ -253,13 +257,29 @@ impl<'v> Executor<'v> {
         let text = self.dnf_text(&dnf);
         let name = b.call.text(self.vocab);
         // The literals that fail, in the disjunct closest to holding.
-        let failing = dnf.iter().map(|c| c.iter().filter(|l| !crate::behavior::holds(l, &run.belief)).cloned().collect::<Vec<Lit>>()).min_by_key(|f| f.len()).unwrap_or_default();
+        let failing = dnf
+            .iter()
+            .map(|c| c.iter().filter(|l| !crate::behavior::holds(l, &run.belief)).cloned().collect::<Vec<Lit>>())
+            .min_by_key(|f| f.len())
+            .unwrap_or_default();
         let failing_text = self.dnf_text(&[failing]);
         if depth >= self.config.budgets.max_depth {
-            return Ok(Chosen::Stop(Stop::Budget(BudgetKind::Depth(format!("level-{level} precondition {text} of {name} still fails at subplan depth {depth}")))));
+            return Ok(Chosen::Stop(Stop::Budget(BudgetKind::Depth(format!(
+                "level-{level} precondition {text} of {name} still fails at subplan depth {depth}"
+            )))));
         }
-        let r = self.planner.plan(self.vocab, &run.belief, &Goal::Literals(dnf.clone())).map_err(|e| RuntimeError::new(format!("grounding failed: {}", e.message)))?;
-        self.record(run, depth + 1, text.clone(), format!("level-{level} precondition of {name} fails in the current state: {failing_text}"), &r.status, r.reused_grounding);
+        let r = self
+            .planner
+            .plan(self.vocab, &run.belief, &Goal::Literals(dnf.clone()))
+            .map_err(|e| RuntimeError::new(format!("grounding failed: {}", e.message)))?;
+        self.record(
+            run,
+            depth + 1,
+            text.clone(),
+            format!("level-{level} precondition of {name} fails in the current state: {failing_text}"),
+            &r.status,
+            r.reused_grounding,
+        );
         match r.status {
             PlanStatus::Solved(p) => match p.into_iter().next() {
                 Some(first) => self.resolve(run, first, depth + 1, Some(failing_text)),
@@ -282,17 +302,37 @@ impl<'v> Executor<'v> {
     /// Runs one episode.
     pub fn run(&mut self, parts: Parts<'_>, id: &str) -> Result<RunReport, RuntimeError> {
         let initial: AtomSet = self.vocab.problem.init.iter().map(|a| AtomKey { predicate: a.predicate, args: a.args.clone().into_boxed_slice() }).collect();
-        let mut run = Run { parts, start: Instant::now(), belief: initial.clone(), obs: Observation::default(), plans: Vec::new(), segments: Vec::new(), replans: 0, steps: 0 };
+        let mut run = Run {
+            parts,
+            start: Instant::now(),
+            belief: initial.clone(),
+            obs: Observation::default(),
+            plans: Vec::new(),
+            segments: Vec::new(),
+            replans: 0,
+            steps: 0,
+        };
         let obs = run.parts.environment.observe(self.vocab)?;
         run.belief = self.update(&mut run, &obs, &initial, initial.clone())?;
         run.obs = obs;
         let init_frame = run.obs.frame;
         let init_atoms: Vec<String> = run.belief.iter().map(|a| self.vocab.atom_text(a)).collect();
         let stop = self.run_loop(&mut run)?;
-        let objects: BTreeMap<String, String> = self.vocab.problem.objects.iter().enumerate().map(|(i, o)| {
-            let ty = o.types.first().map(|t| self.vocab.domain.name_of(self.vocab.domain.types[t.index()].name).to_ascii_lowercase()).unwrap_or_else(|| "object".into());
-            (self.vocab.object_name(bladec_compiler::ir::ObjectId(i as u32)), ty)
-        }).collect();
+        let objects: BTreeMap<String, String> = self
+            .vocab
+            .problem
+            .objects
+            .iter()
+            .enumerate()
+            .map(|(i, o)| {
+                let ty = o
+                    .types
+                    .first()
+                    .map(|t| self.vocab.domain.name_of(self.vocab.domain.types[t.index()].name).to_ascii_lowercase())
+                    .unwrap_or_else(|| "object".into());
+                (self.vocab.object_name(bladec_compiler::ir::ObjectId(i as u32)), ty)
+            })
+            .collect();
         let behaviors = run.segments.len();
         let trace = Trace {
             id: id.to_string(),
@@ -347,7 +387,8 @@ impl<'v> Executor<'v> {
                 if reason.is_empty() {
                     reason = "the plan ran out but the goal does not hold".into();
                 }
-                let r = self.planner.plan(self.vocab, &run.belief, &Goal::Problem).map_err(|e| RuntimeError::new(format!("grounding failed: {}", e.message)))?;
+                let r =
+                    self.planner.plan(self.vocab, &run.belief, &Goal::Problem).map_err(|e| RuntimeError::new(format!("grounding failed: {}", e.message)))?;
                 self.record(run, 0, "the problem's goal".into(), std::mem::take(&mut reason), &r.status, r.reused_grounding);
                 match r.status {
                     PlanStatus::Solved(p) if !p.is_empty() => {

@@ -21,10 +21,17 @@ use std::collections::BTreeMap;
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(rename_all = "lowercase", tag = "kind")]
 pub enum ShapeSpec {
-    Cuboid { half_extents: [f32; 3] },
-    Ball { radius: f32 },
+    Cuboid {
+        half_extents: [f32; 3],
+    },
+    Ball {
+        radius: f32,
+    },
     /// Axis along local y.
-    Cylinder { half_height: f32, radius: f32 },
+    Cylinder {
+        half_height: f32,
+        radius: f32,
+    },
 }
 
 impl ShapeSpec {
@@ -186,13 +193,29 @@ impl Scene {
 pub enum Relation {
     /// Argument `obstacle` is in the region swept by the named object
     /// `mover` (a door), or by argument `mover_arg`.
-    Blocks { obstacle: usize, mover: Option<String>, mover_arg: Option<usize> },
+    Blocks {
+        obstacle: usize,
+        mover: Option<String>,
+        mover_arg: Option<usize>,
+    },
     /// Something stands on argument `surface`.
-    Occupied { surface: usize },
-    On { top: usize, bottom: usize },
-    Inside { inner: usize, outer: usize },
+    Occupied {
+        surface: usize,
+    },
+    On {
+        top: usize,
+        bottom: usize,
+    },
+    Inside {
+        inner: usize,
+        outer: usize,
+    },
     /// Argument `object` is within `radius` of the point `base`.
-    Reachable { object: usize, base: [f32; 3], radius: f32 },
+    Reachable {
+        object: usize,
+        base: [f32; 3],
+        radius: f32,
+    },
 }
 
 /// A [`GeometryOracle`] over a [`Scene`]: predicate name -> relation.

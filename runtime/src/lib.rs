@@ -31,5 +31,7 @@ pub mod trace;
 pub mod vocab;
 
 pub use executor::{Budgets, Executor, ExecutorConfig, Parts, RunReport, Stop};
-pub use interfaces::{Action, AtomReading, BehaviorCall, Environment, GeometryOracle, Observation, Perception, Policies, Policy, PolicyStep, RuntimeError, Tensor};
+pub use interfaces::{
+    Action, AtomReading, BehaviorCall, Environment, GeometryOracle, Observation, Perception, Policies, Policy, PolicyStep, RuntimeError, Tensor,
+};
 pub use vocab::Vocabulary;

@@ -184,7 +184,9 @@ impl Ctx<'_> {
 
     fn dtype(&self, d: &Option<Spanned<String>>) -> Result<(), ManifestError> {
         match d {
-            Some(d) if d.get_ref() != "f32" => Err(self.err(d.span(), format!("unsupported dtype `{}`", d.get_ref()), Some("artifacts exchange `f32` tensors".into()))),
+            Some(d) if d.get_ref() != "f32" => {
+                Err(self.err(d.span(), format!("unsupported dtype `{}`", d.get_ref()), Some("artifacts exchange `f32` tensors".into())))
+            }
             _ => Ok(()),
         }
     }
@@ -193,18 +195,32 @@ impl Ctx<'_> {
         let base = self.path.parent().unwrap_or(Path::new("."));
         let p = base.join(m.get_ref());
         if !p.is_file() {
-            return Err(self.err(m.span(), format!("model file `{}` does not exist", p.display()), Some("paths are relative to the manifest's directory".into())));
+            return Err(self.err(
+                m.span(),
+                format!("model file `{}` does not exist", p.display()),
+                Some("paths are relative to the manifest's directory".into()),
+            ));
         }
         Ok(p)
     }
 
     /// The inputs' total size, checked against `input_shape`.
-    fn inputs(&self, inputs: &[Spanned<String>], fields: &BTreeMap<String, usize>, shape: &Spanned<Vec<usize>>, arity: usize) -> Result<(Vec<String>, usize), ManifestError> {
+    fn inputs(
+        &self,
+        inputs: &[Spanned<String>],
+        fields: &BTreeMap<String, usize>,
+        shape: &Spanned<Vec<usize>>,
+        arity: usize,
+    ) -> Result<(Vec<String>, usize), ManifestError> {
         let mut total = 0;
         for i in inputs {
             let Some(&n) = fields.get(i.get_ref()) else {
                 let known: Vec<&String> = fields.keys().collect();
-                return Err(self.err(i.span(), format!("input `{}` is not a declared field", i.get_ref()), Some(format!("declare it under [fields]; declared: {known:?}"))));
+                return Err(self.err(
+                    i.span(),
+                    format!("input `{}` is not a declared field", i.get_ref()),
+                    Some(format!("declare it under [fields]; declared: {known:?}")),
+                ));
             };
             for k in placeholders(i.get_ref()) {
                 if k >= arity {
@@ -215,7 +231,11 @@ impl Ctx<'_> {
         }
         let declared: usize = shape.get_ref().iter().product();
         if declared != total {
-            return Err(self.err(shape.span(), format!("input_shape {:?} has {declared} values but the inputs provide {total}", shape.get_ref()), Some("input_shape must equal the concatenated input fields".into())));
+            return Err(self.err(
+                shape.span(),
+                format!("input_shape {:?} has {declared} values but the inputs provide {total}", shape.get_ref()),
+                Some("input_shape must equal the concatenated input fields".into()),
+            ));
         }
         Ok((inputs.iter().map(|s| s.get_ref().clone()).collect(), total))
     }
@@ -250,7 +270,13 @@ pub fn instantiate(template: &str, args: &[String]) -> String {
 
 impl Manifest {
     pub fn load(path: &Path, vocab: &Vocabulary) -> Result<Manifest, ManifestError> {
-        let text = std::fs::read_to_string(path).map_err(|e| ManifestError { file: path.to_path_buf(), line: 1, column: 1, message: format!("cannot read the manifest: {e}"), help: None })?;
+        let text = std::fs::read_to_string(path).map_err(|e| ManifestError {
+            file: path.to_path_buf(),
+            line: 1,
+            column: 1,
+            message: format!("cannot read the manifest: {e}"),
+            help: None,
+        })?;
         Manifest::parse(path, &text, vocab)
     }
 
@@ -263,7 +289,11 @@ impl Manifest {
             cx.err(span, e.message().to_string(), None)
         })?;
         if *raw.version.get_ref() != 1 {
-            return Err(cx.err(raw.version.span(), format!("unsupported manifest version {}", raw.version.get_ref()), Some("this runtime reads `version = 1`".into())));
+            return Err(cx.err(
+                raw.version.span(),
+                format!("unsupported manifest version {}", raw.version.get_ref()),
+                Some("this runtime reads `version = 1`".into()),
+            ));
         }
         let mut fields = BTreeMap::new();
         for (name, spec) in &raw.fields {
@@ -290,21 +320,41 @@ impl Manifest {
                     if let Some(m) = &p.model {
                         return Err(cx.err(m.span(), format!("`model` is only for source = \"model\" (predicate `{name}`)"), None));
                     }
-                    if *p.source.get_ref() == Source::Geometry { Binding::Geometry } else { Binding::Sensor }
+                    if *p.source.get_ref() == Source::Geometry {
+                        Binding::Geometry
+                    } else {
+                        Binding::Sensor
+                    }
                 }
                 Source::Model => {
-                    let Some(m) = &p.model else { return Err(cx.err(p.source.span(), format!("predicate `{name}` has source = \"model\" but no `model`"), Some("add `model = \"path/to/classifier.pt\"`".into()))) };
+                    let Some(m) = &p.model else {
+                        return Err(cx.err(
+                            p.source.span(),
+                            format!("predicate `{name}` has source = \"model\" but no `model`"),
+                            Some("add `model = \"path/to/classifier.pt\"`".into()),
+                        ));
+                    };
                     let model = cx.model_file(m)?;
                     cx.dtype(&p.dtype)?;
                     let Some(shape) = &p.input_shape else { return Err(cx.err(p.name.span(), format!("predicate `{name}` needs `input_shape`"), None)) };
                     let (inputs, input_size) = cx.inputs(&p.inputs, &fields, shape, arity)?;
                     if let Some(o) = &p.output_shape {
                         if o.get_ref().iter().product::<usize>() != 1 {
-                            return Err(cx.err(o.span(), format!("a classifier outputs one probability; output_shape {:?} has {} values", o.get_ref(), o.get_ref().iter().product::<usize>()), Some("use output_shape = [1]".into())));
+                            return Err(cx.err(
+                                o.span(),
+                                format!(
+                                    "a classifier outputs one probability; output_shape {:?} has {} values",
+                                    o.get_ref(),
+                                    o.get_ref().iter().product::<usize>()
+                                ),
+                                Some("use output_shape = [1]".into()),
+                            ));
                         }
                     }
                     let threshold = match &p.threshold {
-                        Some(t) if !(0.0..=1.0).contains(t.get_ref()) => return Err(cx.err(t.span(), format!("threshold {} is not in [0, 1]", t.get_ref()), None)),
+                        Some(t) if !(0.0..=1.0).contains(t.get_ref()) => {
+                            return Err(cx.err(t.span(), format!("threshold {} is not in [0, 1]", t.get_ref()), None))
+                        }
                         Some(t) => *t.get_ref() as f32,
                         None => 0.5,
                     };
@@ -317,7 +367,11 @@ impl Manifest {
         for (i, p) in vocab.domain.predicates.iter().enumerate() {
             let name = vocab.domain.name_of(p.name).to_ascii_lowercase();
             if fluent[i] && !predicates.contains_key(&name) {
-                return Err(cx.err(first_entry_span.clone().unwrap_or(0..0), format!("predicate `{name}` has no source"), Some(format!("add a [[predicate]] with name = \"{name}\" and source = \"model\", \"geometry\" or \"sensor\""))));
+                return Err(cx.err(
+                    first_entry_span.clone().unwrap_or(0..0),
+                    format!("predicate `{name}` has no source"),
+                    Some(format!("add a [[predicate]] with name = \"{name}\" and source = \"model\", \"geometry\" or \"sensor\"")),
+                ));
             }
         }
         let mut behaviors = BTreeMap::new();
@@ -335,7 +389,15 @@ impl Manifest {
             let (inputs, input_size) = cx.inputs(&b.inputs, &fields, &b.input_shape, arity)?;
             let out: usize = b.output_shape.get_ref().iter().product();
             if out != b.command_size + 1 {
-                return Err(cx.err(b.output_shape.span(), format!("output_shape {:?} has {out} values; a policy outputs command_size ({}) values and a done probability", b.output_shape.get_ref(), b.command_size), Some(format!("use output_shape = [{}]", b.command_size + 1))));
+                return Err(cx.err(
+                    b.output_shape.span(),
+                    format!(
+                        "output_shape {:?} has {out} values; a policy outputs command_size ({}) values and a done probability",
+                        b.output_shape.get_ref(),
+                        b.command_size
+                    ),
+                    Some(format!("use output_shape = [{}]", b.command_size + 1)),
+                ));
             }
             let done_threshold = b.done_threshold.as_ref().map_or(0.5, |t| *t.get_ref() as f32);
             behaviors.insert(name, PolicyArtifact { model, inputs, input_size, command_size: b.command_size, done_threshold });

@@ -12,7 +12,7 @@
 
 use crate::behavior::{AtomSet, GroundBehavior, Lit};
 use crate::vocab::Vocabulary;
-use bladec_compiler::ir::{EffectKind, Effect, GroundAtom, Problem};
+use bladec_compiler::ir::{Effect, EffectKind, GroundAtom, Problem};
 use bladec_planner::search::search;
 use bladec_planner::task::{AtomKey, Fact, FactId, OpId, Operator, Task};
 use bladec_planner::{ground, Config, GroundError, Status};
@@ -231,7 +231,17 @@ fn retarget(c: &Cached, belief: &AtomSet, dnf: &[Vec<Lit>], fluent: &[bool]) -> 
             let gf = FactId(task.facts.len() as u32);
             task.facts.push(Fact { atom: None, negated: false });
             for d in disjuncts {
-                task.ops.push(Operator { action: None, args: vec![], pre: d, add: vec![gf], del: vec![], cond: vec![], cost: 0, complements: vec![], higher_levels: vec![] });
+                task.ops.push(Operator {
+                    action: None,
+                    args: vec![],
+                    pre: d,
+                    add: vec![gf],
+                    del: vec![],
+                    cond: vec![],
+                    cost: 0,
+                    complements: vec![],
+                    higher_levels: vec![],
+                });
             }
             task.goal = vec![gf];
             Some(task)

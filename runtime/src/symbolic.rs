@@ -90,7 +90,10 @@ impl ScriptedEvent {
     pub fn parse(text: &str, vocab: &Vocabulary) -> Result<Self, String> {
         let (head, edits) = text.split_once(':').ok_or_else(|| format!("`{text}`: expected `BEHAVIOR[#N]: -(atom) +(atom) ...`"))?;
         let (name, occurrence) = match head.trim().split_once('#') {
-            Some((n, k)) => (n.trim(), k.trim().parse::<usize>().ok().filter(|&k| k > 0).ok_or_else(|| format!("`{head}`: the occurrence after `#` must be a positive number"))?),
+            Some((n, k)) => (
+                n.trim(),
+                k.trim().parse::<usize>().ok().filter(|&k| k > 0).ok_or_else(|| format!("`{head}`: the occurrence after `#` must be a positive number"))?,
+            ),
             None => (head.trim(), 1),
         };
         let after = vocab.domain.action_by_name(name).ok_or_else(|| format!("`{name}` is not a behavior of the domain"))?;
@@ -104,7 +107,11 @@ impl ScriptedEvent {
             let body = &rest[1..];
             let end = body.find(')').ok_or_else(|| format!("`{rest}`: unclosed atom"))?;
             let atom = vocab.parse_atom(&body[..=end])?;
-            if sign == '+' { add.push(atom) } else { del.push(atom) }
+            if sign == '+' {
+                add.push(atom)
+            } else {
+                del.push(atom)
+            }
             rest = body[end + 1..].trim_start();
         }
         if add.is_empty() && del.is_empty() {
@@ -144,7 +151,8 @@ impl SymbolicEnv {
     pub fn new(vocab: &Vocabulary, truth: AtomSet, faults: Faults, seed: u64) -> Result<Self, RuntimeError> {
         let mut union = truth.clone();
         union.extend(vocab.problem.init.iter().map(|a| AtomKey { predicate: a.predicate, args: a.args.clone().into_boxed_slice() }));
-        let g = ground(&vocab.domain, &problem_with_init(vocab, &union), &GroundOptions::default()).map_err(|e| RuntimeError::new(format!("cannot ground the world: {}", e.message)))?;
+        let g = ground(&vocab.domain, &problem_with_init(vocab, &union), &GroundOptions::default())
+            .map_err(|e| RuntimeError::new(format!("cannot ground the world: {}", e.message)))?;
         let mut behaviors: HashMap<BehaviorCall, Vec<GroundBehavior>> = HashMap::new();
         for i in 0..g.task.ops.len() {
             if let Some(b) = GroundBehavior::from_task(&g.task, bladec_planner::OpId(i as u32)) {
@@ -169,7 +177,20 @@ impl SymbolicEnv {
             b.higher.iter().flat_map(|(_, d)| d.iter().flatten()).for_each(|(a, _)| track(a));
         }
         union.iter().for_each(&mut track);
-        Ok(SymbolicEnv { truth, behaviors, calls, world_atoms, tracked, faults, rng: SplitMix64::new(seed), events: Vec::new(), runs: HashMap::new(), frame: 0, features: false, log: Vec::new() })
+        Ok(SymbolicEnv {
+            truth,
+            behaviors,
+            calls,
+            world_atoms,
+            tracked,
+            faults,
+            rng: SplitMix64::new(seed),
+            events: Vec::new(),
+            runs: HashMap::new(),
+            frame: 0,
+            features: false,
+            log: Vec::new(),
+        })
     }
 
     pub fn with_events(mut self, events: Vec<ScriptedEvent>) -> Self {
@@ -221,7 +242,8 @@ impl SymbolicEnv {
         for (a, value) in &effects {
             if self.is_visibility(a) && *value && hidden.contains(&a.args[0]) {
                 let o = a.args[0];
-                let claims_hold = effects.iter().filter(|(x, v)| *v && x != a && !self.is_visibility(x) && x.args.contains(&o)).all(|(x, _)| self.truth.contains(x));
+                let claims_hold =
+                    effects.iter().filter(|(x, v)| *v && x != a && !self.is_visibility(x) && x.args.contains(&o)).all(|(x, _)| self.truth.contains(x));
                 if claims_hold {
                     next.insert(a.clone());
                 }
@@ -271,7 +293,12 @@ impl SymbolicEnv {
             return;
         }
         let hidden = self.hidden();
-        let candidates: Vec<GroundBehavior> = self.calls.iter().filter(|c| *c != last).filter_map(|c| self.behaviors[c].iter().find(|b| all_hold(&b.pre, &self.truth) && self.applicable(b, &hidden)).cloned()).collect();
+        let candidates: Vec<GroundBehavior> = self
+            .calls
+            .iter()
+            .filter(|c| *c != last)
+            .filter_map(|c| self.behaviors[c].iter().find(|b| all_hold(&b.pre, &self.truth) && self.applicable(b, &hidden)).cloned())
+            .collect();
         if candidates.is_empty() {
             return;
         }
@@ -282,7 +309,12 @@ impl SymbolicEnv {
 
     fn observation(&mut self, vocab: &Vocabulary) -> Observation {
         let hidden = self.hidden();
-        let mut atoms: Vec<AtomReading> = self.world_atoms.iter().filter(|a| self.is_visibility(a) || !self.about_hidden(a, &hidden)).map(|a| AtomReading { atom: a.clone(), value: self.truth.contains(a), confidence: 1.0 }).collect();
+        let mut atoms: Vec<AtomReading> = self
+            .world_atoms
+            .iter()
+            .filter(|a| self.is_visibility(a) || !self.about_hidden(a, &hidden))
+            .map(|a| AtomReading { atom: a.clone(), value: self.truth.contains(a), confidence: 1.0 })
+            .collect();
         if self.faults.kind == FaultKind::Flip && !atoms.is_empty() && self.rng.chance(self.faults.rate) {
             let i = self.rng.below(atoms.len());
             atoms[i].value = !atoms[i].value;
@@ -292,7 +324,13 @@ impl SymbolicEnv {
         if self.features {
             for a in &self.world_atoms {
                 let observable = self.is_visibility(a) || !self.about_hidden(a, &hidden);
-                let value = if !observable { 0.5 } else if self.truth.contains(a) { 1.0 } else { 0.0 };
+                let value = if !observable {
+                    0.5
+                } else if self.truth.contains(a) {
+                    1.0
+                } else {
+                    0.0
+                };
                 let text = vocab.atom_text(a);
                 let name = format!("truth {}", &text[1..text.len() - 1]);
                 features.insert(name, Tensor::vector(vec![value, if observable { 1.0 } else { 0.0 }]));

@@ -22,7 +22,8 @@ impl Vocabulary {
     pub fn new(domain: Domain, problem: Problem) -> Self {
         let types = TypeTable::new(&domain.types);
         let pred_by_name = domain.predicates.iter().enumerate().map(|(i, p)| (domain.name_of(p.name).to_ascii_lowercase(), PredId(i as u32))).collect();
-        let object_by_name = problem.objects.iter().enumerate().map(|(i, o)| (problem.symbols.resolve(o.name).to_ascii_lowercase(), ObjectId(i as u32))).collect();
+        let object_by_name =
+            problem.objects.iter().enumerate().map(|(i, o)| (problem.symbols.resolve(o.name).to_ascii_lowercase(), ObjectId(i as u32))).collect();
         Vocabulary { domain, problem, types, pred_by_name, object_by_name }
     }
 
@@ -108,18 +109,26 @@ impl Vocabulary {
         let mut out = vec![Vec::new()];
         for param in params {
             let objs = self.objects_of(&param.types);
-            out = out.into_iter().flat_map(|prefix: Vec<ObjectId>| objs.iter().map(move |&o| {
-                let mut v = prefix.clone();
-                v.push(o);
-                v
-            })).collect();
+            out = out
+                .into_iter()
+                .flat_map(|prefix: Vec<ObjectId>| {
+                    objs.iter().map(move |&o| {
+                        let mut v = prefix.clone();
+                        v.push(o);
+                        v
+                    })
+                })
+                .collect();
         }
         out.into_iter().map(|args| AtomKey { predicate: p, args: args.into_boxed_slice() }).collect()
     }
 
     /// The unary visibility predicates (`(:visibility-predicates (is-visible ?x))`).
     pub fn visibility_predicates(&self) -> Vec<PredId> {
-        (0..self.domain.predicates.len() as u32).map(PredId).filter(|&p| self.kind(p) == PredicateKind::Visibility && self.domain.predicates[p.index()].params.len() == 1).collect()
+        (0..self.domain.predicates.len() as u32)
+            .map(PredId)
+            .filter(|&p| self.kind(p) == PredicateKind::Visibility && self.domain.predicates[p.index()].params.len() == 1)
+            .collect()
     }
 }
 

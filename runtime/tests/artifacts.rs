@@ -78,7 +78,8 @@ fn learned_artifacts_drive_make_tea_end_to_end() {
 fn torchscript_artifacts_drive_make_tea_end_to_end() {
     use bladec_runtime::torch::TorchLoader;
     // The committed models reproduce their recorded outputs.
-    let cases: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(Path::new(DIR).join("models/expected.json")).expect("expected.json")).expect("JSON");
+    let cases: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(Path::new(DIR).join("models/expected.json")).expect("expected.json")).expect("JSON");
     let mut loader = TorchLoader;
     for c in cases.as_array().expect("cases") {
         let mut m = loader.load(&Path::new(DIR).join("models").join(c["model"].as_str().expect("model"))).expect("loads");
@@ -126,18 +127,32 @@ fn error_for(from: &str, to: &str) -> String {
 fn bad_manifests_name_the_line() {
     let f = "tests/data/make-tea/artifacts.toml";
     assert_eq!(error_for("name = \"is-drawer-open\"", "name = \"is-drawer-opened\""), format!("{f}:46:8: the domain has no predicate `is-drawer-opened`"));
-    assert_eq!(error_for("model = \"models/atom_classifier.pt\"\ninputs = [\"truth holding {0}\"]", "model = \"models/missing.pt\"\ninputs = [\"truth holding {0}\"]"), format!("{f}:56:9: model file `tests/data/make-tea/models/missing.pt` does not exist\n  help: paths are relative to the manifest's directory"));
-    assert_eq!(error_for("inputs = [\"truth is-visible {0}\"]\ninput_shape = [2]", "inputs = [\"truth is-visible {0}\"]\ninput_shape = [3]"), format!("{f}:66:15: input_shape [3] has 3 values but the inputs provide 2\n  help: input_shape must equal the concatenated input fields"));
-    assert!(error_for("inputs = [\"truth holding {0}\"]", "inputs = [\"truth holding {1}\"]").starts_with(&format!("{f}:57:11: input `truth holding {{1}}` is not a declared field")));
+    assert_eq!(
+        error_for("model = \"models/atom_classifier.pt\"\ninputs = [\"truth holding {0}\"]", "model = \"models/missing.pt\"\ninputs = [\"truth holding {0}\"]"),
+        format!("{f}:56:9: model file `tests/data/make-tea/models/missing.pt` does not exist\n  help: paths are relative to the manifest's directory")
+    );
+    assert_eq!(
+        error_for("inputs = [\"truth is-visible {0}\"]\ninput_shape = [2]", "inputs = [\"truth is-visible {0}\"]\ninput_shape = [3]"),
+        format!("{f}:66:15: input_shape [3] has 3 values but the inputs provide 2\n  help: input_shape must equal the concatenated input fields")
+    );
+    assert!(error_for("inputs = [\"truth holding {0}\"]", "inputs = [\"truth holding {1}\"]")
+        .starts_with(&format!("{f}:57:11: input `truth holding {{1}}` is not a declared field")));
     assert_eq!(error_for("dtype = \"f32\"", "dtype = \"f16\""), format!("{f}:26:9: unsupported dtype `f16`\n  help: artifacts exchange `f32` tensors"));
-    assert!(error_for("threshold = 0.5", "threshold = 0.5\nthreshhold = 0.4").starts_with(&format!("{f}:28:1: unknown field `threshhold`")), "{}", error_for("threshold = 0.5", "threshold = 0.5\nthreshhold = 0.4"));
+    assert!(
+        error_for("threshold = 0.5", "threshold = 0.5\nthreshhold = 0.4").starts_with(&format!("{f}:28:1: unknown field `threshhold`")),
+        "{}",
+        error_for("threshold = 0.5", "threshold = 0.5\nthreshhold = 0.4")
+    );
     let syntax = error_for("threshold = 0.5", "threshold = 0.5.5");
     assert!(syntax.starts_with(&format!("{f}:27:")), "{syntax}");
     assert_eq!(error_for("version = 1", "version = 2"), format!("{f}:8:11: unsupported manifest version 2\n  help: this runtime reads `version = 1`"));
     // A fluent predicate without a source.
     let e = error_for("[[predicate]]\nname = \"holding\"\nsource = \"model\"\nmodel = \"models/atom_classifier.pt\"\ninputs = [\"truth holding {0}\"]\ninput_shape = [2]\noutput_shape = [1]\n", "");
     assert_eq!(e, format!("{f}:20:8: predicate `holding` has no source\n  help: add a [[predicate]] with name = \"holding\" and source = \"model\", \"geometry\" or \"sensor\""));
-    assert_eq!(error_for("output_shape = [1]\ncommand_size = 0", "output_shape = [2]\ncommand_size = 0"), format!("{f}:82:16: output_shape [2] has 2 values; a policy outputs command_size (0) values and a done probability\n  help: use output_shape = [1]"));
+    assert_eq!(
+        error_for("output_shape = [1]\ncommand_size = 0", "output_shape = [2]\ncommand_size = 0"),
+        format!("{f}:82:16: output_shape [2] has 2 values; a policy outputs command_size (0) values and a done probability\n  help: use output_shape = [1]")
+    );
     assert_eq!(error_for("name = \"open-drawer\"", "name = \"open-drawers\""), format!("{f}:121:8: the domain has no behavior `open-drawers`"));
 }
 
@@ -162,7 +177,10 @@ fn models_whose_shapes_disagree_with_the_manifest_are_refused_at_load() {
     let vocab = world("task6");
     let m = Manifest::load(&manifest_path(), &vocab).expect("valid");
     let e = ManifestPerception::new(m.clone(), &vocab, &mut Wide).expect_err("refused");
-    assert_eq!(e.message, "tests/data/make-tea/artifacts.toml: predicate `holding`: tests/data/make-tea/models/atom_classifier.pt outputs 2 values, the manifest declares 1");
+    assert_eq!(
+        e.message,
+        "tests/data/make-tea/artifacts.toml: predicate `holding`: tests/data/make-tea/models/atom_classifier.pt outputs 2 values, the manifest declares 1"
+    );
     let e = ManifestPolicies::new(m, &mut Wide).expect_err("refused");
     assert!(e.message.contains("outputs 2 values, the manifest declares 1"), "{}", e.message);
 }

@@ -2,7 +2,7 @@
 //! executor in the symbolic environment.
 
 use bladec_runtime::behavior::AtomSet;
-use bladec_runtime::eval::{run_episode, EvalConfig, Episode};
+use bladec_runtime::eval::{run_episode, Episode, EvalConfig};
 use bladec_runtime::symbolic::{FaultKind, Faults, ScriptedEvent};
 use bladec_runtime::{ExecutorConfig, Stop, Vocabulary};
 
@@ -54,7 +54,11 @@ fn blocked_cabinet_door_is_cleared_only_because_the_level_2_check_fails() {
     assert!(!first.plan.iter().any(|s| s.starts_with("(move-teapot-away")), "{first:?}");
     let sub = &e.report.trace.plans[1];
     assert_eq!(sub.depth, 1);
-    assert!(sub.reason.contains("level-2 precondition of (open-left-cabinet-door left-door left-cabinet)") || sub.reason.contains("level-2 precondition of (open-right-cabinet-door"), "{sub:?}");
+    assert!(
+        sub.reason.contains("level-2 precondition of (open-left-cabinet-door left-door left-cabinet)")
+            || sub.reason.contains("level-2 precondition of (open-right-cabinet-door"),
+        "{sub:?}"
+    );
     assert_eq!(b.len(), 6, "{b:?}");
 
     let mut clear = world("make-tea", "task6");
@@ -121,7 +125,8 @@ fn hidden_kettle_is_searched_for_until_seen() {
 fn kettle_moved_back_to_the_table_by_a_person() {
     let v = world("boil-water", "task2");
     let after = v.domain.action_by_name("turn-faucet-head-towards-sink").expect("behavior");
-    let events = vec![ScriptedEvent { after, occurrence: 1, del: atoms(&v, &["(is-placed-in kettle sink)"]), add: atoms(&v, &["(is-placed-on kettle table)"]) }];
+    let events =
+        vec![ScriptedEvent { after, occurrence: 1, del: atoms(&v, &["(is-placed-in kettle sink)"]), add: atoms(&v, &["(is-placed-on kettle table)"]) }];
     let e = run(&v, &EvalConfig { events, ..config() });
     assert!(e.success, "{:#?}", e.report.trace);
     assert!(e.faults.iter().any(|f| f.contains("event after (turn-faucet-head-towards-sink")));
@@ -219,7 +224,8 @@ fn replans_reuse_the_grounding_while_it_stays_sound() {
     let v = world("boil-water", "task3");
     let mut env = SymbolicEnv::new(&v, init(&v), Faults::NONE, 0).expect("world");
     let mut exec = Executor::new(&v, ExecutorConfig::default());
-    let r = exec.run(Parts { environment: &mut env, perception: &mut ReadingsPerception, policies: &mut SymbolicPolicies, geometry: None }, "t3").expect("runs");
+    let r =
+        exec.run(Parts { environment: &mut env, perception: &mut ReadingsPerception, policies: &mut SymbolicPolicies, geometry: None }, "t3").expect("runs");
     assert_eq!(r.stop, Stop::Goal);
     let (groundings, reuses) = exec.grounding_stats();
     assert_eq!(groundings, 1, "one grounding for the whole episode");
@@ -272,7 +278,9 @@ fn the_geometry_oracle_decides_geometric_predicates() {
     let mut env = SymbolicEnv::new(&v, init(&v), Faults::NONE, 0).expect("world");
     let mut oracle = TeapotInTheWay { asked: 0 };
     let mut exec = Executor::new(&v, ExecutorConfig::default());
-    let r = exec.run(Parts { environment: &mut env, perception: &mut ReadingsPerception, policies: &mut SymbolicPolicies, geometry: Some(&mut oracle) }, "oracle").expect("runs");
+    let r = exec
+        .run(Parts { environment: &mut env, perception: &mut ReadingsPerception, policies: &mut SymbolicPolicies, geometry: Some(&mut oracle) }, "oracle")
+        .expect("runs");
     assert_eq!(r.stop, Stop::Goal, "{:#?}", r.trace);
     assert_eq!(r.trace.segments[0].behavior, "move-teapot-away");
     assert!(r.trace.segments[0].for_precondition.is_some());

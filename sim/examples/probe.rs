@@ -22,7 +22,9 @@ fn main() -> Result<(), String> {
         for _ in 0..300 {
             let p = w.gripper.position;
             let dd = [to[0] - p.x, to[1] - p.y, to[2] - p.z];
-            if (dd[0] * dd[0] + dd[1] * dd[1] + dd[2] * dd[2]).sqrt() < 1e-3 { break; }
+            if (dd[0] * dd[0] + dd[1] * dd[1] + dd[2] * dd[2]).sqrt() < 1e-3 {
+                break;
+            }
             w.command(&[dd[0], dd[1], dd[2], 0.0, width]);
         }
     };
@@ -32,7 +34,9 @@ fn main() -> Result<(), String> {
     for k in 0..40 {
         let p = w.gripper.position;
         w.command(&[0.0, -0.006, 0.0, 0.0, 0.0]);
-        if k % 5 == 0 { println!("g.y={:.3} q={:?} dpos={:?}", p.y, w.joint(d), w.position(d)); }
+        if k % 5 == 0 {
+            println!("g.y={:.3} q={:?} dpos={:?}", p.y, w.joint(d), w.position(d));
+        }
     }
     Ok(())
 }

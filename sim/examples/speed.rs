@@ -4,12 +4,12 @@
 //! ground-truth perception + observation features, what an episode pays
 //! per frame), and whole task-2 episodes through the executor.
 
-use bladec_sim::episode::sim_executor_config;
+use bladec_runtime::{Action, Environment};
 use bladec_sim::env::SimEnv;
+use bladec_sim::episode::sim_executor_config;
 use bladec_sim::truth::Grounding;
 use bladec_sim::world::World;
 use bladec_sim::{run_episode, EpisodeSpec, SceneSpec};
-use bladec_runtime::{Action, Environment};
 use std::path::Path;
 use std::time::Instant;
 

@@ -10,7 +10,7 @@
 
 use crate::scene::{JointKind, Rule, SceneSpec};
 use crate::world::MAX_STEP;
-use bladec_compiler::ir::{ActionId, EffectKind, Effect, ObjectId, PredId, Term};
+use bladec_compiler::ir::{ActionId, Effect, EffectKind, ObjectId, PredId, Term};
 use bladec_runtime::{Action, BehaviorCall, Observation, Policies, Policy, PolicyStep, RuntimeError, Vocabulary};
 use std::cell::RefCell;
 use std::collections::VecDeque;
@@ -29,10 +29,12 @@ struct EffectLit {
 
 fn effect_lits(e: &Effect, args: &[ObjectId], out: &mut Vec<EffectLit>) {
     let ground = |ts: &[Term]| -> Option<Vec<ObjectId>> {
-        ts.iter().map(|t| match *t {
-            Term::Object(o) => Some(o),
-            Term::Var(v) => args.get(v.index()).copied(),
-        }).collect()
+        ts.iter()
+            .map(|t| match *t {
+                Term::Object(o) => Some(o),
+                Term::Var(v) => args.get(v.index()).copied(),
+            })
+            .collect()
     };
     match &e.kind {
         EffectKind::And { args: es } => es.iter().for_each(|e| effect_lits(e, args, out)),
@@ -130,7 +132,10 @@ impl Policies for ScriptedPolicies {
             for t in &step.args {
                 let o = match *t {
                     Term::Object(o) => o,
-                    Term::Var(v) => *call.args.get(v.index()).ok_or_else(|| RuntimeError::new(format!("body of `{}` uses a variable that is not a parameter", vocab.action_name(call.action))))?,
+                    Term::Var(v) => *call
+                        .args
+                        .get(v.index())
+                        .ok_or_else(|| RuntimeError::new(format!("body of `{}` uses a variable that is not a parameter", vocab.action_name(call.action))))?,
                 };
                 let b = s.body_of[o.index()];
                 // The manipulated object (first argument) of a cabinet is
@@ -143,7 +148,16 @@ impl Policies for ScriptedPolicies {
         }
         let intents = intents(s, vocab, call.action, &call.args);
         let n = s.spec.bodies.len();
-        Ok(Box::new(Scripted { shared: self.shared.clone(), prims, current: None, started: 0, wps: VecDeque::new(), intents, picked: vec![None; n], log: self.log.clone() }))
+        Ok(Box::new(Scripted {
+            shared: self.shared.clone(),
+            prims,
+            current: None,
+            started: 0,
+            wps: VecDeque::new(),
+            intents,
+            picked: vec![None; n],
+            log: self.log.clone(),
+        }))
     }
 }
 
@@ -244,9 +258,17 @@ impl Scripted {
         // In a drawer that slides out under a table, only the part outside
         // is reachable: prefer spots the camera sees, by distance from
         // other bodies on a grid; sweeps and other objects are avoided.
-        let others: Vec<[f32; 6]> = (0..spec.bodies.len()).filter(|&i| i != x && i != target && spec.bodies[i].kind == crate::scene::BodyKind::Dynamic && spec.bodies[i].joint.is_none()).filter_map(|i| self.aabb(obs, i).ok()).collect();
-        let sweeps: Vec<[f32; 6]> = (0..spec.bodies.len()).filter(|&i| spec.bodies[i].joint.is_some() && i != target).filter_map(|i| self.swept(obs, i).ok()).collect();
-        let covered: Vec<[f32; 6]> = (0..spec.bodies.len()).filter(|&i| i != x && i != target && spec.bodies[i].kind == crate::scene::BodyKind::Fixed).filter_map(|i| self.aabb(obs, i).ok()).filter(|a| a[2] > z).collect();
+        let others: Vec<[f32; 6]> = (0..spec.bodies.len())
+            .filter(|&i| i != x && i != target && spec.bodies[i].kind == crate::scene::BodyKind::Dynamic && spec.bodies[i].joint.is_none())
+            .filter_map(|i| self.aabb(obs, i).ok())
+            .collect();
+        let sweeps: Vec<[f32; 6]> =
+            (0..spec.bodies.len()).filter(|&i| spec.bodies[i].joint.is_some() && i != target).filter_map(|i| self.swept(obs, i).ok()).collect();
+        let covered: Vec<[f32; 6]> = (0..spec.bodies.len())
+            .filter(|&i| i != x && i != target && spec.bodies[i].kind == crate::scene::BodyKind::Fixed)
+            .filter_map(|i| self.aabb(obs, i).ok())
+            .filter(|a| a[2] > z)
+            .collect();
         let mut best: Option<(f32, P3)> = None;
         let n = 9;
         for i in 0..n {
@@ -256,14 +278,19 @@ impl Scripted {
                 let hx = (xa[3] - xa[0]) / 2.0 + 0.01;
                 let hy = (xa[4] - xa[1]) / 2.0 + 0.01;
                 let overlaps = |a: &[f32; 6]| px + hx > a[0] && px - hx < a[3] && py + hy > a[1] && py - hy < a[4];
-                if sweeps.iter().any(|s| overlaps(s) && z - half_h < s[5] && z + half_h > s[2]) || covered.iter().any(|c| c[0] <= px && px <= c[3] && c[1] <= py && py <= c[4]) {
+                if sweeps.iter().any(|s| overlaps(s) && z - half_h < s[5] && z + half_h > s[2])
+                    || covered.iter().any(|c| c[0] <= px && px <= c[3] && c[1] <= py && py <= c[4])
+                {
                     continue;
                 }
-                let clear = others.iter().map(|a| {
-                    let dx = (px - (a[0] + a[3]) / 2.0).abs() - (a[3] - a[0]) / 2.0;
-                    let dy = (py - (a[1] + a[4]) / 2.0).abs() - (a[4] - a[1]) / 2.0;
-                    dx.max(dy)
-                }).fold(0.3f32, f32::min);
+                let clear = others
+                    .iter()
+                    .map(|a| {
+                        let dx = (px - (a[0] + a[3]) / 2.0).abs() - (a[3] - a[0]) / 2.0;
+                        let dy = (py - (a[1] + a[4]) / 2.0).abs() - (a[4] - a[1]) / 2.0;
+                        dx.max(dy)
+                    })
+                    .fold(0.3f32, f32::min);
                 // Prefer clearance, then the region's centre.
                 let centre = ((px - (region[0][0] + region[1][0]) / 2.0).powi(2) + (py - (region[0][1] + region[1][1]) / 2.0).powi(2)).sqrt();
                 let score = clear.min(0.12) * 10.0 - centre;
@@ -410,9 +437,22 @@ impl Scripted {
                 if let Some((o, depth)) = self.side_container(obs, x)? {
                     // Reach in through the opening at the grasp point's height.
                     let front = add(target, scale(o, depth));
-                    vec![Wp::Width(max_w), Wp::Go { to: up(here), speed: fast }, Wp::Go { to: up(front), speed: fast }, Wp::Go { to: front, speed: fast }, Wp::Go { to: target, speed: fast }, Wp::Width(0.0)]
+                    vec![
+                        Wp::Width(max_w),
+                        Wp::Go { to: up(here), speed: fast },
+                        Wp::Go { to: up(front), speed: fast },
+                        Wp::Go { to: front, speed: fast },
+                        Wp::Go { to: target, speed: fast },
+                        Wp::Width(0.0),
+                    ]
                 } else {
-                    vec![Wp::Width(max_w), Wp::Go { to: up(here), speed: fast }, Wp::Go { to: up(target), speed: fast }, Wp::Go { to: target, speed: fast }, Wp::Width(0.0)]
+                    vec![
+                        Wp::Width(max_w),
+                        Wp::Go { to: up(here), speed: fast },
+                        Wp::Go { to: up(target), speed: fast },
+                        Wp::Go { to: target, speed: fast },
+                        Wp::Width(0.0),
+                    ]
                 }
             }
             "move" => {
@@ -427,10 +467,12 @@ impl Scripted {
                         let pose = crate::kinematics::joint_pose(b, j, q);
                         let held = pose.inverse_transform_point(crate::world::v(here));
                         let n = ((goal - q).abs() / 0.05).ceil().max(1.0) as usize;
-                        (1..=n).map(|k| {
-                            let p = crate::kinematics::joint_pose(b, j, q + (goal - q) * k as f32 / n as f32).transform_point(held);
-                            Wp::Go { to: [p.x, p.y, p.z], speed: SLOW }
-                        }).collect()
+                        (1..=n)
+                            .map(|k| {
+                                let p = crate::kinematics::joint_pose(b, j, q + (goal - q) * k as f32 / n as f32).transform_point(held);
+                                Wp::Go { to: [p.x, p.y, p.z], speed: SLOW }
+                            })
+                            .collect()
                     } else {
                         let ax = scale(j.axis, 1.0 / crate::scene::norm(j.axis));
                         vec![Wp::Go { to: add(here, scale(ax, goal - q)), speed: SLOW }]
@@ -466,9 +508,23 @@ impl Scripted {
                     let g_spot = add(spot, off);
                     if let Some((o, depth)) = self.side_opening(obs, target)? {
                         let front = add(g_spot, scale(o, depth));
-                        vec![Wp::Go { to: up(here), speed: fast }, Wp::Go { to: up(front), speed: fast }, Wp::Go { to: front, speed: SLOW }, Wp::Go { to: g_spot, speed: SLOW }, Wp::Width(max_w), Wp::Go { to: front, speed: fast }, Wp::Go { to: up(front), speed: fast }]
+                        vec![
+                            Wp::Go { to: up(here), speed: fast },
+                            Wp::Go { to: up(front), speed: fast },
+                            Wp::Go { to: front, speed: SLOW },
+                            Wp::Go { to: g_spot, speed: SLOW },
+                            Wp::Width(max_w),
+                            Wp::Go { to: front, speed: fast },
+                            Wp::Go { to: up(front), speed: fast },
+                        ]
                     } else {
-                        vec![Wp::Go { to: up(here), speed: fast }, Wp::Go { to: up(g_spot), speed: fast }, Wp::Go { to: g_spot, speed: SLOW }, Wp::Width(max_w), Wp::Go { to: up(g_spot), speed: fast }]
+                        vec![
+                            Wp::Go { to: up(here), speed: fast },
+                            Wp::Go { to: up(g_spot), speed: fast },
+                            Wp::Go { to: g_spot, speed: SLOW },
+                            Wp::Width(max_w),
+                            Wp::Go { to: up(g_spot), speed: fast },
+                        ]
                     }
                 }
             }
@@ -481,7 +537,13 @@ impl Scripted {
                     let c = [(a[0] + a[3]) / 2.0, (a[1] + a[4]) / 2.0, a[5]];
                     let above = [c[0], c[1], c[2] + fingers[2] + 0.06];
                     let down = [c[0], c[1], c[2] + fingers[2] - 0.01];
-                    vec![Wp::Go { to: up(here), speed: fast }, Wp::Go { to: up(above), speed: fast }, Wp::Go { to: above, speed: fast }, Wp::Go { to: down, speed: SLOW }, Wp::Go { to: above, speed: fast }]
+                    vec![
+                        Wp::Go { to: up(here), speed: fast },
+                        Wp::Go { to: up(above), speed: fast },
+                        Wp::Go { to: above, speed: fast },
+                        Wp::Go { to: down, speed: SLOW },
+                        Wp::Go { to: above, speed: fast },
+                    ]
                 } else if b.joint.as_ref().is_some_and(|j| j.kind == JointKind::Revolute) {
                     self.arc(obs, x, here)?
                 } else if let Some(j) = &b.joint {
@@ -492,7 +554,13 @@ impl Scripted {
                     let ax = scale(j.axis, 1.0 / crate::scene::norm(j.axis));
                     let sign = if upward { 1.0 } else { -1.0 };
                     let end = add(h, scale(ax, goal - q + sign * 0.01));
-                    vec![Wp::Go { to: up(here), speed: fast }, Wp::Go { to: up(h), speed: fast }, Wp::Go { to: h, speed: fast }, Wp::Go { to: end, speed: SLOW }, Wp::Go { to: up(end), speed: fast }]
+                    vec![
+                        Wp::Go { to: up(here), speed: fast },
+                        Wp::Go { to: up(h), speed: fast },
+                        Wp::Go { to: h, speed: fast },
+                        Wp::Go { to: end, speed: SLOW },
+                        Wp::Go { to: up(end), speed: fast },
+                    ]
                 } else {
                     let (c, _) = self.pose(obs, x)?;
                     let xa = self.aabb(obs, x)?;
@@ -503,7 +571,11 @@ impl Scripted {
                         let int = ib.interior.as_ref().ok_or_else(|| RuntimeError::new(format!("`{}` has no interior to push into", ib.name)))?;
                         let ic = self.local(obs, inside, int.offset)?;
                         let d = [ic[0] - c[0], ic[1] - c[1]];
-                        if d[0].abs() > d[1].abs() { ([d[0].signum(), 0.0, 0.0], d[0].abs()) } else { ([0.0, d[1].signum(), 0.0], d[1].abs()) }
+                        if d[0].abs() > d[1].abs() {
+                            ([d[0].signum(), 0.0, 0.0], d[0].abs())
+                        } else {
+                            ([0.0, d[1].signum(), 0.0], d[1].abs())
+                        }
                     } else if let Some((d, k)) = it.moved {
                         let n = crate::scene::norm(d).max(1e-6);
                         (scale(d, 1.0 / n), k * 2.0)
@@ -513,7 +585,13 @@ impl Scripted {
                     let half = ((xa[3] - xa[0]).abs() * dir[0].abs() + (xa[4] - xa[1]).abs() * dir[1].abs()) / 2.0;
                     let behind = add([c[0], c[1], xa[2] + fingers[2] + 0.004], scale(dir, -(half + fingers[1] + 0.012)));
                     let end = add(behind, scale(dir, distance));
-                    vec![Wp::Go { to: up(here), speed: fast }, Wp::Go { to: up(behind), speed: fast }, Wp::Go { to: behind, speed: fast }, Wp::Go { to: end, speed: SLOW }, Wp::Go { to: up(end), speed: fast }]
+                    vec![
+                        Wp::Go { to: up(here), speed: fast },
+                        Wp::Go { to: up(behind), speed: fast },
+                        Wp::Go { to: behind, speed: fast },
+                        Wp::Go { to: end, speed: SLOW },
+                        Wp::Go { to: up(end), speed: fast },
+                    ]
                 }
             }
             other => return Err(RuntimeError::new(format!("the simulator has no controller for primitive `{other}`"))),
@@ -558,7 +636,10 @@ impl Policy for Scripted {
                         continue;
                     }
                     let k = if d > speed { speed / d } else { 1.0 };
-                    return Ok(PolicyStep { action: Action::Command(vec![(to[0] - here[0]) * k, (to[1] - here[1]) * k, (to[2] - here[2]) * k, 0.0, g[4]]), done: false });
+                    return Ok(PolicyStep {
+                        action: Action::Command(vec![(to[0] - here[0]) * k, (to[1] - here[1]) * k, (to[2] - here[2]) * k, 0.0, g[4]]),
+                        done: false,
+                    });
                 }
                 Wp::Turn { yaw } => {
                     let d = crate::world::wrap(yaw - g[3]);

@@ -191,7 +191,10 @@ fn proprio_row(env: &SimEnv, names: &Names, t: u64) -> (Proprio, GripTruth) {
     let object = touched.map(|i| names.owner[i]);
     let support = object.and_then(|x| support(w, names, x));
     let name = |b: Option<usize>| b.map(|b| names.name[b].clone()).unwrap_or_default();
-    (Proprio { t, gripper_width: w.gripper.width, contact: name(object), support: name(support) }, GripTruth { width: w.gripper.width, held: w.holding().map(|i| names.owner[i]) })
+    (
+        Proprio { t, gripper_width: w.gripper.width, contact: name(object), support: name(support) },
+        GripTruth { width: w.gripper.width, held: w.holding().map(|i| names.owner[i]) },
+    )
 }
 
 fn features(obs: &bladec_runtime::Observation) -> serde_json::Value {
@@ -276,10 +279,18 @@ pub fn generate(scene: &SceneSpec, vocabs: &[Vocabulary], seed: u64, index: u64,
         b.apply(&mut predicted);
         let args: Vec<String> = b.call.args.iter().map(|&o| vocab.object_name(o)).collect();
         let name = vocab.action_name(b.call.action);
-        let body: Vec<Primitive> = policies.log.borrow().entries.iter().map(|(n, a, s, e)| Primitive { name: n.clone(), args: a.clone(), start: *s as u32, end: *e as u32 }).collect();
+        let body: Vec<Primitive> =
+            policies.log.borrow().entries.iter().map(|(n, a, s, e)| Primitive { name: n.clone(), args: a.clone(), start: *s as u32, end: *e as u32 }).collect();
         log.extend(body.iter().cloned());
         last = Some(b.call.text(vocab));
-        segments.push(DemoSegment { language: Some(language(&name, &args)), behavior: name, args, start: start as u32, end: obs.frame as u32, primitives: Some(body) });
+        segments.push(DemoSegment {
+            language: Some(language(&name, &args)),
+            behavior: name,
+            args,
+            start: start as u32,
+            end: obs.frame as u32,
+            primitives: Some(body),
+        });
     }
     // Each segment takes the run of the true stream its body consumed; a
     // behavior whose body did not happen as written (a grasp that caught
@@ -310,7 +321,14 @@ pub fn generate(scene: &SceneSpec, vocabs: &[Vocabulary], seed: u64, index: u64,
             (vocab.object_name(bladec_compiler::ir::ObjectId(i as u32)), ty)
         })
         .collect();
-    let trace = DemoTrace { id: format!("{}-demo-{index:05}", scene.name), frames, objects: Some(objects), init: truth0.iter().map(|a| vocab.atom_text(a)).collect(), segments, primitives: stream };
+    let trace = DemoTrace {
+        id: format!("{}-demo-{index:05}", scene.name),
+        frames,
+        objects: Some(objects),
+        init: truth0.iter().map(|a| vocab.atom_text(a)).collect(),
+        segments,
+        primitives: stream,
+    };
     Ok(Demo { trace, proprio, features: feats })
 }
 
@@ -405,7 +423,10 @@ fn consume(segments: &mut [DemoSegment], stream: &[Primitive]) -> Option<usize> 
             j + n <= stream.len()
                 && stream[j].end > seg.start
                 && stream[j].start <= seg.end
-                && body.iter().zip(&stream[j..j + n]).all(|(b, p)| b.name == p.name && b.args.iter().zip(&p.args).all(|(x, y)| x == y) && b.args.len() == p.args.len())
+                && body
+                    .iter()
+                    .zip(&stream[j..j + n])
+                    .all(|(b, p)| b.name == p.name && b.args.iter().zip(&p.args).all(|(x, y)| x == y) && b.args.len() == p.args.len())
         };
         match (cursor..stream.len()).find(|&j| fits(j)) {
             Some(j) if n > 0 => {

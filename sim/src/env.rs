@@ -42,7 +42,16 @@ impl std::fmt::Debug for SimEnv {
 
 impl SimEnv {
     pub fn new(world: World, grounding: Grounding) -> SimEnv {
-        SimEnv { world, grounding, frame: 0, recording: None, disturb: None, log: Vec::new(), pending: Default::default(), pending_rng: SplitMix64::new(0x7065_6e64) }
+        SimEnv {
+            world,
+            grounding,
+            frame: 0,
+            recording: None,
+            disturb: None,
+            log: Vec::new(),
+            pending: Default::default(),
+            pending_rng: SplitMix64::new(0x7065_6e64),
+        }
     }
 
     pub fn truth(&self, vocab: &Vocabulary) -> Truth {
@@ -53,10 +62,12 @@ impl SimEnv {
         let w = &self.world;
         let Some(rec) = self.recording.as_mut() else { return };
         let g = &w.gripper;
-        let bodies = (0..w.bodies.len()).map(|i| {
-            let p = w.position(i);
-            [p.x, p.y, p.z, w.yaw(i)]
-        }).collect();
+        let bodies = (0..w.bodies.len())
+            .map(|i| {
+                let p = w.position(i);
+                [p.x, p.y, p.z, w.yaw(i)]
+            })
+            .collect();
         rec.push(RecordedFrame { frame: self.frame, gripper: [g.position.x, g.position.y, g.position.z, g.yaw, g.width], bodies });
     }
 
@@ -65,7 +76,10 @@ impl SimEnv {
         let w = &self.world;
         let mut features = BTreeMap::new();
         let g = &w.gripper;
-        features.insert("gripper".to_string(), Tensor::vector(vec![g.position.x, g.position.y, g.position.z, g.yaw, g.width, if g.held.is_some() { 1.0 } else { 0.0 }]));
+        features.insert(
+            "gripper".to_string(),
+            Tensor::vector(vec![g.position.x, g.position.y, g.position.z, g.yaw, g.width, if g.held.is_some() { 1.0 } else { 0.0 }]),
+        );
         for (i, b) in w.spec.bodies.iter().enumerate() {
             let p = w.position(i);
             features.insert(format!("pose/{}", b.name), Tensor::vector(vec![p.x, p.y, p.z, w.yaw(i)]));
@@ -116,7 +130,12 @@ impl Environment for SimEnv {
         }
         match action {
             Action::Command(c) => self.world.command(c),
-            Action::Behavior(b) => return Err(RuntimeError::new(format!("the simulator acts through low-level commands [dx, dy, dz, dyaw, width], not symbolic behaviors such as {}", b.text(vocab)))),
+            Action::Behavior(b) => {
+                return Err(RuntimeError::new(format!(
+                    "the simulator acts through low-level commands [dx, dy, dz, dyaw, width], not symbolic behaviors such as {}",
+                    b.text(vocab)
+                )))
+            }
         }
         self.frame += 1;
         self.record();

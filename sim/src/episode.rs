@@ -7,9 +7,9 @@ use crate::sampler::{init_atoms, realise};
 use crate::scene::{PerturbAction, SceneSpec};
 use crate::truth::Grounding;
 use crate::world::{v, World};
+use bladec_runtime::behavior::AtomSet;
 use bladec_runtime::rng::SplitMix64;
 use bladec_runtime::{BehaviorCall, Budgets, Executor, ExecutorConfig, Parts, Policies, Policy, RunReport, RuntimeError, Vocabulary};
-use bladec_runtime::behavior::AtomSet;
 use serde::Serialize;
 use std::cell::RefCell;
 use std::rc::Rc;
@@ -46,7 +46,10 @@ pub struct SimEpisode {
 
 /// Budgets sized for low-level control (a behavior is hundreds of steps).
 pub fn sim_executor_config() -> ExecutorConfig {
-    let mut c = ExecutorConfig { budgets: Budgets { max_replans: 20, max_steps: 8000, max_behavior_steps: 900, time: Duration::from_secs(120), max_depth: 3 }, ..ExecutorConfig::default() };
+    let mut c = ExecutorConfig {
+        budgets: Budgets { max_replans: 20, max_steps: 8000, max_behavior_steps: 900, time: Duration::from_secs(120), max_depth: 3 },
+        ..ExecutorConfig::default()
+    };
     c.planner.limits.time = Some(Duration::from_secs(10));
     c
 }
@@ -130,14 +133,27 @@ pub fn run_episode(scene: &SceneSpec, vocab: &Vocabulary, ep: &EpisodeSpec, conf
 }
 
 /// [`run_episode`], calling `progress` with `(behavior args)` as each behavior starts.
-pub fn run_episode_with(scene: &SceneSpec, vocab: &Vocabulary, ep: &EpisodeSpec, config: &ExecutorConfig, progress: &mut dyn FnMut(&str)) -> Result<SimEpisode, String> {
+pub fn run_episode_with(
+    scene: &SceneSpec,
+    vocab: &Vocabulary,
+    ep: &EpisodeSpec,
+    config: &ExecutorConfig,
+    progress: &mut dyn FnMut(&str),
+) -> Result<SimEpisode, String> {
     run_task_episode(scene, vocab, &TaskSetup::default(), ep, config, progress)
 }
 
 /// One episode of a task: its true initial state realised (the problem's
 /// `:init` unless the task gives another), the scene's perturbations for
 /// the task armed when `ep.perturb > 0`.
-pub fn run_task_episode(scene: &SceneSpec, vocab: &Vocabulary, task: &TaskSetup, ep: &EpisodeSpec, config: &ExecutorConfig, progress: &mut dyn FnMut(&str)) -> Result<SimEpisode, String> {
+pub fn run_task_episode(
+    scene: &SceneSpec,
+    vocab: &Vocabulary,
+    task: &TaskSetup,
+    ep: &EpisodeSpec,
+    config: &ExecutorConfig,
+    progress: &mut dyn FnMut(&str),
+) -> Result<SimEpisode, String> {
     let grounding = Grounding::new(scene, vocab)?;
     let mut world = World::new(scene.clone());
     let init = task.truth.clone().unwrap_or_else(|| init_atoms(vocab));
@@ -159,13 +175,31 @@ pub fn run_task_episode(scene: &SceneSpec, vocab: &Vocabulary, task: &TaskSetup,
     let mut policies = ScriptedPolicies::new(scene.clone(), grounding.body_of.clone(), grounding.rules.clone());
     let disturb = std::rc::Rc::new(std::cell::Cell::new(false));
     env.disturb = Some((disturb.clone(), SplitMix64::new(ep.seed ^ ep.state.wrapping_mul(0x51_7CC1_B727_220A))));
-    let triggers = scene.perturbations.iter().filter(|p| p.tasks.contains(&task.name)).map(|p| Trigger { after: p.after.clone(), action: p.action.clone(), fired: false }).collect();
+    let triggers = scene
+        .perturbations
+        .iter()
+        .filter(|p| p.tasks.contains(&task.name))
+        .map(|p| Trigger { after: p.after.clone(), action: p.action.clone(), fired: false })
+        .collect();
     let pending = env.pending.clone();
-    let mut announce = Announce { inner: &mut policies, hook: progress, disturb, rng: SplitMix64::new(ep.seed.wrapping_add(ep.state << 20) ^ 0x7065_7274), perturb: ep.perturb, started: 0, scripted: !scene.perturbations.is_empty(), triggers, pending };
+    let mut announce = Announce {
+        inner: &mut policies,
+        hook: progress,
+        disturb,
+        rng: SplitMix64::new(ep.seed.wrapping_add(ep.state << 20) ^ 0x7065_7274),
+        perturb: ep.perturb,
+        started: 0,
+        scripted: !scene.perturbations.is_empty(),
+        triggers,
+        pending,
+    };
     let mut exec = Executor::new(vocab, config.clone());
     let t0 = Instant::now();
     let report = exec
-        .run(Parts { environment: &mut env, perception: &mut perception, policies: &mut announce, geometry: None }, &format!("{}-state{}-seed{}", scene.name, ep.state, ep.seed))
+        .run(
+            Parts { environment: &mut env, perception: &mut perception, policies: &mut announce, geometry: None },
+            &format!("{}-state{}-seed{}", scene.name, ep.state, ep.seed),
+        )
         .map_err(|e| e.message)?;
     let physics_time = t0.elapsed();
     let mut report = report;
@@ -173,11 +207,21 @@ pub fn run_task_episode(scene: &SceneSpec, vocab: &Vocabulary, task: &TaskSetup,
     let truth = env.truth(vocab);
     let success = bladec_runtime::formula::eval(&vocab.problem.goal, &vocab.problem.goal_vars, vocab, &truth.atoms).unwrap_or(false);
     let w = &env.world;
-    let final_poses = (0..w.bodies.len()).map(|i| {
-        let p = w.position(i);
-        [p.x, p.y, p.z, w.yaw(i)]
-    }).collect();
-    Ok(SimEpisode { final_poses, report, success, physics_steps: env.world.physics_steps - steps0, physics_time, recording: env.recording.take(), bodies: scene.bodies.iter().map(|b| b.name.clone()).collect() })
+    let final_poses = (0..w.bodies.len())
+        .map(|i| {
+            let p = w.position(i);
+            [p.x, p.y, p.z, w.yaw(i)]
+        })
+        .collect();
+    Ok(SimEpisode {
+        final_poses,
+        report,
+        success,
+        physics_steps: env.world.physics_steps - steps0,
+        physics_time,
+        recording: env.recording.take(),
+        bodies: scene.bodies.iter().map(|b| b.name.clone()).collect(),
+    })
 }
 
 /// One task's row of the evaluation (`--format json` fields).
@@ -197,12 +241,19 @@ pub struct TaskResult {
 
 /// The category line of a problem file (`;; Task category: Abstract Goal`).
 pub fn category_of(problem_text: &str) -> String {
-    problem_text.lines().find_map(|l| l.trim_start_matches(';').trim().strip_prefix("Task category:").map(|c| c.trim().to_string())).unwrap_or_else(|| "Uncategorised".into())
+    problem_text
+        .lines()
+        .find_map(|l| l.trim_start_matches(';').trim().strip_prefix("Task category:").map(|c| c.trim().to_string()))
+        .unwrap_or_else(|| "Uncategorised".into())
 }
 
 /// Explains a failed episode: how it stopped and the last behavior run.
 pub fn explain_failure(e: &SimEpisode) -> String {
     let t = &e.report.trace;
-    let last = t.segments.last().map(|s| format!("last behavior ({} {}){}", s.behavior, s.args.join(" "), if s.finished { "" } else { " did not finish" })).unwrap_or_else(|| "no behavior ran".into());
+    let last = t
+        .segments
+        .last()
+        .map(|s| format!("last behavior ({} {}){}", s.behavior, s.args.join(" "), if s.finished { "" } else { " did not finish" }))
+        .unwrap_or_else(|| "no behavior ran".into());
     format!("{}: {}; {}", t.outcome.stop, t.outcome.detail, last)
 }

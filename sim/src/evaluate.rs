@@ -5,8 +5,8 @@
 //! write what these return.
 
 use crate::episode::{explain_failure, run_task_episode, EpisodeSpec, SimEpisode, TaskResult, TaskSetup};
-use bladec_runtime::behavior::AtomSet;
 use crate::scene::SceneSpec;
+use bladec_runtime::behavior::AtomSet;
 use bladec_runtime::{ExecutorConfig, Vocabulary};
 use std::fmt::Write;
 use std::time::Duration;
@@ -51,7 +51,8 @@ pub fn evaluate_task(scene: &SceneSpec, task: &TaskSpec, opts: &EvalOptions, mut
         for state in 0..opts.states {
             let ep = EpisodeSpec { state, seed, noise: opts.noise, perturb: opts.perturb, record: false };
             let setup = TaskSetup { name: task.name.clone(), truth: task.truth.clone() };
-            let e = run_task_episode(scene, &task.vocab, &setup, &ep, &opts.executor, &mut |_| {}).map_err(|m| format!("{} (state {state}, seed {seed}): {m}", task.name))?;
+            let e = run_task_episode(scene, &task.vocab, &setup, &ep, &opts.executor, &mut |_| {})
+                .map_err(|m| format!("{} (state {state}, seed {seed}): {m}", task.name))?;
             episodes += 1;
             ok += e.success as usize;
             replans += e.report.replans as u64;
@@ -67,7 +68,16 @@ pub fn evaluate_task(scene: &SceneSpec, task: &TaskSpec, opts: &EvalOptions, mut
         per_seed.push(ok as f64 / opts.states.max(1) as f64);
     }
     let n = episodes.max(1) as f64;
-    let result = TaskResult { task: task.name.clone(), category: task.category.clone(), episodes, successes, success_rate: successes as f64 / n, mean_replans: replans as f64 / n, mean_steps: steps as f64 / n, failures };
+    let result = TaskResult {
+        task: task.name.clone(),
+        category: task.category.clone(),
+        episodes,
+        successes,
+        success_rate: successes as f64 / n,
+        mean_replans: replans as f64 / n,
+        mean_steps: steps as f64 / n,
+        failures,
+    };
     Ok(TaskEval { result, per_seed, physics_steps, physics_time })
 }
 
@@ -104,7 +114,14 @@ pub fn table(evals: &[TaskEval]) -> String {
         let seeds = members.iter().map(|e| e.per_seed.len()).max().unwrap_or(0);
         let per_seed: Vec<f64> = (0..seeds).map(|k| members.iter().filter_map(|e| e.per_seed.get(k)).sum::<f64>() / members.len() as f64).collect();
         let k = members.len() as f64;
-        row(&mut s, c, "all", &per_seed, members.iter().map(|e| e.result.mean_replans).sum::<f64>() / k, members.iter().map(|e| e.result.mean_steps).sum::<f64>() / k);
+        row(
+            &mut s,
+            c,
+            "all",
+            &per_seed,
+            members.iter().map(|e| e.result.mean_replans).sum::<f64>() / k,
+            members.iter().map(|e| e.result.mean_steps).sum::<f64>() / k,
+        );
     }
     s
 }
@@ -123,7 +140,15 @@ pub fn noise_plot(title: &str, series: &[(String, Vec<(f64, f64)>)]) -> String {
     let _ = writeln!(s, r#"<text x="{}" y="22" text-anchor="middle" font-size="14">{}</text>"#, (l + w - r) / 2.0, xml(title));
     for k in 0..=5 {
         let y = k as f64 / 5.0;
-        let _ = writeln!(s, r##"<line x1="{l}" y1="{0}" x2="{1}" y2="{0}" stroke="#ddd"/><text x="{2}" y="{3}" text-anchor="end">{4}%</text>"##, py(y), w - r, l - 6.0, py(y) + 4.0, (y * 100.0) as u32);
+        let _ = writeln!(
+            s,
+            r##"<line x1="{l}" y1="{0}" x2="{1}" y2="{0}" stroke="#ddd"/><text x="{2}" y="{3}" text-anchor="end">{4}%</text>"##,
+            py(y),
+            w - r,
+            l - 6.0,
+            py(y) + 4.0,
+            (y * 100.0) as u32
+        );
     }
     let mut xs: Vec<f64> = series.iter().flat_map(|s| s.1.iter().map(|p| p.0)).collect();
     xs.sort_by(f64::total_cmp);
@@ -131,8 +156,14 @@ pub fn noise_plot(title: &str, series: &[(String, Vec<(f64, f64)>)]) -> String {
     for x in &xs {
         let _ = writeln!(s, r#"<text x="{}" y="{}" text-anchor="middle">{x}</text>"#, px(*x), h - b + 18.0);
     }
-    let _ = writeln!(s, r#"<text x="{}" y="{}" text-anchor="middle">perception noise p (probability a fluent atom is flipped)</text>"#, (l + w - r) / 2.0, h - 10.0);
-    let _ = writeln!(s, r#"<line x1="{l}" y1="{t}" x2="{l}" y2="{0}" stroke="black"/><line x1="{l}" y1="{0}" x2="{1}" y2="{0}" stroke="black"/>"#, h - b, w - r);
+    let _ = writeln!(
+        s,
+        r#"<text x="{}" y="{}" text-anchor="middle">perception noise p (probability a fluent atom is flipped)</text>"#,
+        (l + w - r) / 2.0,
+        h - 10.0
+    );
+    let _ =
+        writeln!(s, r#"<line x1="{l}" y1="{t}" x2="{l}" y2="{0}" stroke="black"/><line x1="{l}" y1="{0}" x2="{1}" y2="{0}" stroke="black"/>"#, h - b, w - r);
     for (i, (name, pts)) in series.iter().enumerate() {
         let c = colors[i % colors.len()];
         let path: Vec<String> = pts.iter().map(|(x, y)| format!("{:.1},{:.1}", px(*x), py(*y))).collect();
@@ -141,7 +172,15 @@ pub fn noise_plot(title: &str, series: &[(String, Vec<(f64, f64)>)]) -> String {
             let _ = writeln!(s, r#"<circle cx="{:.1}" cy="{:.1}" r="3" fill="{c}"/>"#, px(*x), py(*y));
         }
         let ly = t + 10.0 + 18.0 * i as f64;
-        let _ = writeln!(s, r#"<line x1="{0}" y1="{ly}" x2="{1}" y2="{ly}" stroke="{c}" stroke-width="2"/><text x="{2}" y="{3}">{4}</text>"#, w - r + 10.0, w - r + 30.0, w - r + 36.0, ly + 4.0, xml(name));
+        let _ = writeln!(
+            s,
+            r#"<line x1="{0}" y1="{ly}" x2="{1}" y2="{ly}" stroke="{c}" stroke-width="2"/><text x="{2}" y="{3}">{4}</text>"#,
+            w - r + 10.0,
+            w - r + 30.0,
+            w - r + 36.0,
+            ly + 4.0,
+            xml(name)
+        );
     }
     s.push_str("</svg>\n");
     s
@@ -158,7 +197,16 @@ mod tests {
     #[test]
     fn table_reports_mean_and_std_over_seeds_per_category() {
         let mk = |task: &str, cat: &str, per_seed: Vec<f64>| TaskEval {
-            result: TaskResult { task: task.into(), category: cat.into(), episodes: 4, successes: 3, success_rate: 0.75, mean_replans: 1.0, mean_steps: 10.0, failures: vec![] },
+            result: TaskResult {
+                task: task.into(),
+                category: cat.into(),
+                episodes: 4,
+                successes: 3,
+                success_rate: 0.75,
+                mean_replans: 1.0,
+                mean_steps: 10.0,
+                failures: vec![],
+            },
             per_seed,
             physics_steps: 0,
             physics_time: Duration::ZERO,

@@ -15,7 +15,8 @@ use rapier3d::prelude::*;
 pub fn disturb(w: &mut World, rng: &mut SplitMix64) -> Option<String> {
     let n = w.bodies.len();
     let held = w.holding();
-    let joints: Vec<usize> = (0..n).filter(|&i| w.spec.bodies[i].joint.as_ref().is_some_and(|j| w.joint(i).is_some_and(|q| q > j.limits[0] + 0.02)) && held != Some(i)).collect();
+    let joints: Vec<usize> =
+        (0..n).filter(|&i| w.spec.bodies[i].joint.as_ref().is_some_and(|j| w.joint(i).is_some_and(|q| q > j.limits[0] + 0.02)) && held != Some(i)).collect();
     let free: Vec<usize> = (0..n).filter(|&i| w.spec.bodies[i].kind == BodyKind::Dynamic && w.spec.bodies[i].joint.is_none() && held != Some(i)).collect();
     let on_table = |w: &World, i: usize| -> Option<usize> {
         (0..n).find(|&s| s != i && w.spec.bodies[s].place_region.is_some() && w.spec.bodies[s].interior.is_none() && crate::truth::rests_on(w, i, s))
@@ -39,7 +40,12 @@ fn drive(w: &mut World, j: usize, upper: bool) {
     let Some(limits) = w.spec.bodies[j].joint.as_ref().map(|js| js.limits) else { return };
     let n = w.bodies.len();
     let held = w.holding();
-    let riders: Vec<(usize, Pose)> = (0..n).filter(|&i| Some(i) != held && i != j && w.spec.bodies[i].kind == BodyKind::Dynamic && w.spec.bodies[i].joint.is_none() && crate::truth::is_inside(w, i, j)).map(|i| (i, w.pose(i))).collect();
+    let riders: Vec<(usize, Pose)> = (0..n)
+        .filter(|&i| {
+            Some(i) != held && i != j && w.spec.bodies[i].kind == BodyKind::Dynamic && w.spec.bodies[i].joint.is_none() && crate::truth::is_inside(w, i, j)
+        })
+        .map(|i| (i, w.pose(i)))
+        .collect();
     let before = w.pose(j);
     w.set_joint(j, if upper { limits[1] } else { limits[0] });
     let delta = w.pose(j) * before.inverse();
@@ -141,5 +147,7 @@ fn move_onto(w: &mut World, i: usize, s: usize, rng: &mut SplitMix64) -> bool {
 /// (a person does not put things in a door's way unless scripted to).
 fn clear_of_sweeps(w: &World, i: usize, at: Vector) -> bool {
     let mine = crate::kinematics::boxes(&w.spec.bodies[i], &Pose::from_parts(at, Rotation::from_rotation_z(w.yaw(i))));
-    w.spec.bodies.iter().all(|b| !b.joint.as_ref().is_some_and(|j| j.kind == crate::scene::JointKind::Revolute) || !crate::kinematics::in_sweep(b, &mine, crate::truth::BLOCK_MARGIN))
+    w.spec.bodies.iter().all(|b| {
+        !b.joint.as_ref().is_some_and(|j| j.kind == crate::scene::JointKind::Revolute) || !crate::kinematics::in_sweep(b, &mine, crate::truth::BLOCK_MARGIN)
+    })
 }

@@ -25,7 +25,15 @@ struct Log<'a> {
 
 /// The replay page for `frames` of `scene`.
 pub fn html(scene: &SceneSpec, frames: &[RecordedFrame], marks: &[(u64, String)], title: &str) -> String {
-    let bodies = scene.bodies.iter().map(|b| BodyShapes { name: &b.name, color: b.color, boxes: b.shapes.iter().map(|s| [s.cuboid[0], s.cuboid[1], s.cuboid[2], s.offset[0], s.offset[1], s.offset[2]]).collect() }).collect();
+    let bodies = scene
+        .bodies
+        .iter()
+        .map(|b| BodyShapes {
+            name: &b.name,
+            color: b.color,
+            boxes: b.shapes.iter().map(|s| [s.cuboid[0], s.cuboid[1], s.cuboid[2], s.offset[0], s.offset[1], s.offset[2]]).collect(),
+        })
+        .collect();
     let log = Log { title, bodies, frames, marks };
     // `</` cannot appear inside the script element.
     let data = serde_json::to_string(&log).unwrap_or_else(|_| "{}".into()).replace("</", "<\\/");

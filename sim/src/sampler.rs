@@ -127,7 +127,8 @@ fn try_realise(world: &mut World, vocab: &Vocabulary, g: &Grounding, init: &Atom
             let j = owner(target).ok_or_else(|| format!("`{}` blocks `{}`, which has no joint", spec.bodies[x].name, yb.name))?;
             let (s, now) = (world.swept(j).ok_or("no sweep")?, world.aabb(j).ok_or("no box")?);
             // In the sweep, clear of where the moving body is now.
-            let free: Vec<(f32, f32)> = [(s.mins.x + half.x, now.mins.x - half.x - 0.01), (now.maxs.x + half.x + 0.01, s.maxs.x - half.x)].into_iter().filter(|(a, b)| b > a).collect();
+            let free: Vec<(f32, f32)> =
+                [(s.mins.x + half.x, now.mins.x - half.x - 0.01), (now.maxs.x + half.x + 0.01, s.maxs.x - half.x)].into_iter().filter(|(a, b)| b > a).collect();
             let &(lo, hi) = free.get(rng.below(free.len().max(1))).ok_or("the sweep has no free room")?;
             let top = world.aabb(y).map_or(0.0, |a| a.maxs.z);
             Vector::new(uniform(rng, lo, hi), (s.mins.y + s.maxs.y) / 2.0, top + half.z + 0.002)
@@ -136,7 +137,14 @@ fn try_realise(world: &mut World, vocab: &Vocabulary, g: &Grounding, init: &Atom
             let top = world.aabb(y).map_or(0.0, |a| a.maxs.z);
             Vector::new(below.x, below.y, top + half.z + 0.002)
         } else {
-            let [lo, hi] = yb.place_region.or_else(|| yb.interior.as_ref().map(|i| [[i.offset[0] - i.half_extents[0], i.offset[1] - i.half_extents[1]], [i.offset[0] + i.half_extents[0], i.offset[1] + i.half_extents[1]]])).ok_or_else(|| format!("`{}` has no place_region or interior to put `{}` in", yb.name, spec.bodies[x].name))?;
+            let [lo, hi] = yb
+                .place_region
+                .or_else(|| {
+                    yb.interior.as_ref().map(|i| {
+                        [[i.offset[0] - i.half_extents[0], i.offset[1] - i.half_extents[1]], [i.offset[0] + i.half_extents[0], i.offset[1] + i.half_extents[1]]]
+                    })
+                })
+                .ok_or_else(|| format!("`{}` has no place_region or interior to put `{}` in", yb.name, spec.bodies[x].name))?;
             let pose = world.pose(y);
             let z = match (&yb.interior, inside[x].is_some()) {
                 (Some(int), true) => pose.transform_point(v(int.offset)).z - int.half_extents[2] + half.z + 0.004,
@@ -147,7 +155,9 @@ fn try_realise(world: &mut World, vocab: &Vocabulary, g: &Grounding, init: &Atom
             for _ in 0..tries {
                 let local = Vector::new(uniform(rng, lo[0] + half.x, hi[0] - half.x), uniform(rng, lo[1] + half.y, hi[1] - half.y), 0.0);
                 let p = pose.transform_point(local);
-                if placed.iter().all(|q| (q.x - p.x).abs() > SEPARATION || (q.y - p.y).abs() > SEPARATION * 1.6) && agrees_with_sweeps(world, x, Vector::new(p.x, p.y, z), yaw, &sweep_atoms[x]) {
+                if placed.iter().all(|q| (q.x - p.x).abs() > SEPARATION || (q.y - p.y).abs() > SEPARATION * 1.6)
+                    && agrees_with_sweeps(world, x, Vector::new(p.x, p.y, z), yaw, &sweep_atoms[x])
+                {
                     found = Some(p);
                     break;
                 }
@@ -175,7 +185,10 @@ fn try_realise(world: &mut World, vocab: &Vocabulary, g: &Grounding, init: &Atom
         // inside something without it must be hidden there.
         let location = match rule {
             Rule::Visible => atom.args.iter().all(|o| inside[g.body_of[o.index()]].is_some()),
-            _ => matches!(rule, Rule::On | Rule::OnTagged(_) | Rule::Inside | Rule::Blocking | Rule::Held | Rule::Filled | Rule::Over | Rule::Blocks(_) | Rule::NoRoomFor(_)),
+            _ => matches!(
+                rule,
+                Rule::On | Rule::OnTagged(_) | Rule::Inside | Rule::Blocking | Rule::Held | Rule::Filled | Rule::Over | Rule::Blocks(_) | Rule::NoRoomFor(_)
+            ),
         };
         if *value != stated && (stated || location) {
             return Err(format!("{} is {} after placing, but the problem says {}", vocab.atom_text(atom), value, stated));

@@ -286,7 +286,10 @@ pub enum Rule {
     /// positive is counter-clockwise seen from above) since the episode began.
     Turned(f32),
     /// `(p x)` iff `x` moved along `direction` by more than `distance` since the episode began.
-    Moved { direction: V3, distance: f32 },
+    Moved {
+        direction: V3,
+        distance: f32,
+    },
     /// `(p x)` iff `x` is fillable and has been filled with water (it stays filled).
     Filled,
     /// `(p x y)` iff `x`'s water outlet (or origin) is above `y`'s interior.
@@ -345,16 +348,18 @@ fn line_col(text: &str, offset: usize) -> (usize, usize) {
 /// Finds where `needle` (a quoted name) first appears, for errors about
 /// cross references that the TOML parser cannot locate.
 fn locate(text: &str, needle: &str) -> Option<(usize, usize)> {
-    text.find(&format!("\"{needle}\"")).or_else(|| {
-        // A bare key (`is-blocked = ...`), at the start of a line.
-        let mut at = 0;
-        text.split_inclusive('\n').find_map(|line| {
-            let start = at;
-            at += line.len();
-            let rest = line.trim_start().strip_prefix(needle)?;
-            rest.trim_start().starts_with('=').then_some(start + line.len() - line.trim_start().len())
+    text.find(&format!("\"{needle}\""))
+        .or_else(|| {
+            // A bare key (`is-blocked = ...`), at the start of a line.
+            let mut at = 0;
+            text.split_inclusive('\n').find_map(|line| {
+                let start = at;
+                at += line.len();
+                let rest = line.trim_start().strip_prefix(needle)?;
+                rest.trim_start().starts_with('=').then_some(start + line.len() - line.trim_start().len())
+            })
         })
-    }).map(|o| line_col(text, o))
+        .map(|o| line_col(text, o))
 }
 
 impl SceneSpec {
@@ -371,7 +376,12 @@ impl SceneSpec {
     }
 
     pub fn load(path: &Path) -> Result<SceneSpec, SceneError> {
-        let text = std::fs::read_to_string(path).map_err(|e| SceneError { file: path.to_path_buf(), line: None, message: format!("cannot read the scene: {e}"), help: None })?;
+        let text = std::fs::read_to_string(path).map_err(|e| SceneError {
+            file: path.to_path_buf(),
+            line: None,
+            message: format!("cannot read the scene: {e}"),
+            help: None,
+        })?;
         Self::parse(&text, path)
     }
 
@@ -393,10 +403,18 @@ impl SceneSpec {
                     return Err(err(&b.name, format!("body `{}` has a joint but is not dynamic", b.name), "jointed bodies need `kind = \"dynamic\"`"));
                 }
                 if j.limits[0] > j.limits[1] || norm(j.axis) < 1e-6 {
-                    return Err(err(&b.name, format!("body `{}`: the joint needs a non-zero axis and limits [low, high] with low <= high", b.name), "e.g. `joint = { axis = [0, -1, 0], limits = [0, 0.2], ... }`"));
+                    return Err(err(
+                        &b.name,
+                        format!("body `{}`: the joint needs a non-zero axis and limits [low, high] with low <= high", b.name),
+                        "e.g. `joint = { axis = [0, -1, 0], limits = [0, 0.2], ... }`",
+                    ));
                 }
                 if j.kind == JointKind::Revolute && (j.limits[0] < -3.1 || j.limits[1] > 3.1) {
-                    return Err(err(&b.name, format!("body `{}`: a revolute joint's limits must lie within [-3.1, 3.1] radians", b.name), "angles are radians from the declared pose, e.g. `limits = [0.0, 1.5]`"));
+                    return Err(err(
+                        &b.name,
+                        format!("body `{}`: a revolute joint's limits must lie within [-3.1, 3.1] radians", b.name),
+                        "angles are radians from the declared pose, e.g. `limits = [0.0, 1.5]`",
+                    ));
                 }
             }
             if b.graspable && b.kind != BodyKind::Dynamic {
@@ -407,8 +425,16 @@ impl SceneSpec {
             if let Some(a) = &b.articulation {
                 match seen.get(a.as_str()) {
                     Some(&i) if self.bodies[i].joint.is_some() => {}
-                    Some(_) => return Err(err(a, format!("body `{}` names `{a}` as its articulation, but `{a}` has no joint", b.name), "the articulation must be a body with a `joint`")),
-                    None => return Err(err(a, format!("body `{}` names an unknown articulation `{a}`", b.name), "declare that body, or remove `articulation`")),
+                    Some(_) => {
+                        return Err(err(
+                            a,
+                            format!("body `{}` names `{a}` as its articulation, but `{a}` has no joint", b.name),
+                            "the articulation must be a body with a `joint`",
+                        ))
+                    }
+                    None => {
+                        return Err(err(a, format!("body `{}` names an unknown articulation `{a}`", b.name), "declare that body, or remove `articulation`"))
+                    }
                 }
             }
             if let Some(s) = &b.switch {
@@ -419,12 +445,28 @@ impl SceneSpec {
             if let Some(w) = &b.water {
                 match seen.get(w.switch.as_str()) {
                     Some(&i) if self.bodies[i].switch.is_some() => {}
-                    Some(_) => return Err(err(&w.switch, format!("the water of `{}` is switched by `{}`, which has no switch", b.name, w.switch), "give that body `switch = { button = ... }`")),
-                    None => return Err(err(&w.switch, format!("the water of `{}` names an unknown switch body `{}`", b.name, w.switch), "declare the switch as a body")),
+                    Some(_) => {
+                        return Err(err(
+                            &w.switch,
+                            format!("the water of `{}` is switched by `{}`, which has no switch", b.name, w.switch),
+                            "give that body `switch = { button = ... }`",
+                        ))
+                    }
+                    None => {
+                        return Err(err(
+                            &w.switch,
+                            format!("the water of `{}` names an unknown switch body `{}`", b.name, w.switch),
+                            "declare the switch as a body",
+                        ))
+                    }
                 }
             }
             if b.interior.as_ref().is_some_and(|i| norm(i.opening) < 1e-6 || i.half_extents.iter().any(|&h| !h.is_finite() || h <= 0.0)) {
-                return Err(err(&b.name, format!("body `{}`: the interior needs positive half extents and a non-zero `opening`", b.name), "e.g. `interior = { half_extents = [0.1, 0.1, 0.1], opening = [0, -1, 0] }`"));
+                return Err(err(
+                    &b.name,
+                    format!("body `{}`: the interior needs positive half extents and a non-zero `opening`", b.name),
+                    "e.g. `interior = { half_extents = [0.1, 0.1, 0.1], opening = [0, -1, 0] }`",
+                ));
             }
             if b.fillable && b.interior.is_none() {
                 return Err(err(&b.name, format!("body `{}` is fillable but has no interior", b.name), "water fills the `interior` box; declare one"));
@@ -434,12 +476,20 @@ impl SceneSpec {
         for (p, rule) in &self.predicates {
             if let Rule::Blocks(n) = rule {
                 if !jointed(n) {
-                    return Err(err(n, format!("the rule of `{p}` names `{n}`, which is not a body with a joint"), "`blocks` names the jointed body (a door) whose sweep is blocked"));
+                    return Err(err(
+                        n,
+                        format!("the rule of `{p}` names `{n}`, which is not a body with a joint"),
+                        "`blocks` names the jointed body (a door) whose sweep is blocked",
+                    ));
                 }
             }
             if let Rule::NoRoomFor(n) = rule {
                 if !seen.contains_key(n.as_str()) {
-                    return Err(err(p, format!("the rule of `{p}` names an unknown body `{n}`"), "`no-room-for` names the body that needs the room (the kettle)"));
+                    return Err(err(
+                        p,
+                        format!("the rule of `{p}` names an unknown body `{n}`"),
+                        "`no-room-for` names the body that needs the room (the kettle)",
+                    ));
                 }
             }
         }
@@ -455,10 +505,18 @@ impl SceneSpec {
             }
             match &pt.action {
                 PerturbAction::Close(n) | PerturbAction::Open(n) if !jointed(n) && self.body(n).and_then(|b| b.articulation.as_ref()).is_none() => {
-                    return Err(err(n, format!("a perturbation opens or closes `{n}`, which has no joint"), "name a jointed body or one with an `articulation`"));
+                    return Err(err(
+                        n,
+                        format!("a perturbation opens or closes `{n}`, which has no joint"),
+                        "name a jointed body or one with an `articulation`",
+                    ));
                 }
                 PerturbAction::Move { onto, .. } if self.body(onto).is_some_and(|b| b.place_region.is_none()) => {
-                    return Err(err(onto, format!("a perturbation moves something onto `{onto}`, which has no place_region"), "give that body a `place_region`"));
+                    return Err(err(
+                        onto,
+                        format!("a perturbation moves something onto `{onto}`, which has no place_region"),
+                        "give that body a `place_region`",
+                    ));
                 }
                 _ => {}
             }

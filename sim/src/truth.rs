@@ -127,7 +127,12 @@ pub fn blocking(w: &World, x: usize, y: usize) -> bool {
     }
     let (Some(s), Some(a)) = (w.swept(j), w.aabb(x)) else { return false };
     let m = 0.003;
-    a.mins.x + m < s.maxs.x && a.maxs.x - m > s.mins.x && a.mins.y + m < s.maxs.y && a.maxs.y - m > s.mins.y && a.mins.z + m < s.maxs.z && a.maxs.z - m > s.mins.z
+    a.mins.x + m < s.maxs.x
+        && a.maxs.x - m > s.mins.x
+        && a.mins.y + m < s.maxs.y
+        && a.maxs.y - m > s.mins.y
+        && a.mins.z + m < s.maxs.z
+        && a.maxs.z - m > s.mins.z
 }
 
 fn free(w: &World, x: usize) -> bool {
@@ -251,11 +256,12 @@ pub fn truth(w: &World, vocab: &Vocabulary, g: &Grounding) -> Truth {
         for atom in vocab.atoms_of(pid) {
             let b: Vec<usize> = atom.args.iter().map(|o| g.body_of[o.index()]).collect();
             let in_scope = scope.is_none_or(|tags| b.iter().zip(tags).all(|(&x, t)| t.is_empty() || w.spec.bodies[x].tags.iter().any(|bt| bt == t)));
-            let value = in_scope && match b.as_slice() {
-                [x] => unary(w, rule, &name, *x, &body_visible),
-                [x, y] => binary(w, rule, *x, *y),
-                _ => false,
-            };
+            let value = in_scope
+                && match b.as_slice() {
+                    [x] => unary(w, rule, &name, *x, &body_visible),
+                    [x, y] => binary(w, rule, *x, *y),
+                    _ => false,
+                };
             values.push((atom, value));
         }
     }

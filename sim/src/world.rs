@@ -129,14 +129,19 @@ impl World {
         }
         let g = &spec.gripper;
         let handle = physics.bodies.insert(RigidBodyBuilder::kinematic_position_based().translation(v(g.home)).can_sleep(false));
-        let collider = physics.colliders.insert_with_parent(ColliderBuilder::cuboid(g.fingers[0], g.fingers[1], g.fingers[2]).friction(0.5).density(1000.0), handle, &mut physics.bodies);
+        let collider = physics.colliders.insert_with_parent(
+            ColliderBuilder::cuboid(g.fingers[0], g.fingers[1], g.fingers[2]).friction(0.5).density(1000.0),
+            handle,
+            &mut physics.bodies,
+        );
         if let Some(c) = physics.colliders.get_mut(collider) {
             c.set_enabled(false);
         }
         let gripper = Gripper { position: v(g.home), yaw: 0.0, width: g.max_width, held: None, handle, collider };
         let switches = spec.bodies.iter().map(|b| b.switch.as_ref().map(|s| s.on)).collect();
         let n = spec.bodies.len();
-        let mut w = World { spec, physics, bodies, gripper, switches, latched: vec![false; n], reference: Vec::new(), physics_steps: 0, filled: vec![false; n] };
+        let mut w =
+            World { spec, physics, bodies, gripper, switches, latched: vec![false; n], reference: Vec::new(), physics_steps: 0, filled: vec![false; n] };
         w.mark_reference();
         w
     }
@@ -374,12 +379,18 @@ impl World {
     fn visible_from(&self, cam: Vector, i: usize) -> bool {
         let target = self.bodies[i].handle;
         let filter = QueryFilter::default().exclude_rigid_body(self.gripper.handle);
-        let qp = self.physics.broad_phase.as_query_pipeline(self.physics.narrow_phase.query_dispatcher(), &self.physics.bodies, &self.physics.colliders, filter);
+        let qp =
+            self.physics.broad_phase.as_query_pipeline(self.physics.narrow_phase.query_dispatcher(), &self.physics.bodies, &self.physics.colliders, filter);
         for &c in &self.bodies[i].colliders {
             let Some(col) = self.physics.colliders.get(c) else { continue };
             let a = col.compute_aabb();
             let (ctr, h) = (a.center(), a.half_extents());
-            let points = [ctr, ctr + Vector::new(0.0, 0.0, 0.8 * h.z), ctr + Vector::new(0.6 * h.x, 0.6 * h.y, 0.8 * h.z), ctr + Vector::new(-0.6 * h.x, -0.6 * h.y, 0.8 * h.z)];
+            let points = [
+                ctr,
+                ctr + Vector::new(0.0, 0.0, 0.8 * h.z),
+                ctr + Vector::new(0.6 * h.x, 0.6 * h.y, 0.8 * h.z),
+                ctr + Vector::new(-0.6 * h.x, -0.6 * h.y, 0.8 * h.z),
+            ];
             for pt in points {
                 let dir = pt - cam;
                 let dist = dir.length();

@@ -20,7 +20,8 @@ fn load(task: u32) -> (SceneSpec, Vocabulary) {
 
 fn episode(task: u32, state: u64) -> bladec_sim::SimEpisode {
     let (scene, vocab) = load(task);
-    let e = run_episode(&scene, &vocab, &EpisodeSpec { state, seed: 0, noise: 0.0, perturb: 0.0, record: false }, &sim_executor_config()).expect("episode runs");
+    let e =
+        run_episode(&scene, &vocab, &EpisodeSpec { state, seed: 0, noise: 0.0, perturb: 0.0, record: false }, &sim_executor_config()).expect("episode runs");
     if !e.success {
         eprintln!("{}", serde_json::to_string_pretty(&e.report.trace).unwrap_or_default());
     }
@@ -78,7 +79,14 @@ fn demos_follow_the_domain_and_the_gripper_automaton() {
             b.apply(&mut state);
             // The primitives are the behavior's body, in order, and drive the
             // gripper automaton legally.
-            let body: Vec<String> = v.domain.actions[b.call.action.index()].body.as_ref().expect("body").steps.iter().map(|st| v.domain.name_of(v.domain.primitives.primitives[st.primitive.index()].name).to_string()).collect();
+            let body: Vec<String> = v.domain.actions[b.call.action.index()]
+                .body
+                .as_ref()
+                .expect("body")
+                .steps
+                .iter()
+                .map(|st| v.domain.name_of(v.domain.primitives.primitives[st.primitive.index()].name).to_string())
+                .collect();
             let prims = s.primitives.as_deref().unwrap_or_default();
             assert_eq!(prims.iter().map(|p| p.name.clone()).collect::<Vec<_>>(), body);
             for p in prims {
@@ -103,7 +111,13 @@ fn sampled_states_realise_the_problems_hidden_and_blocking_facts() {
     use bladec_sim::sampler::{init_atoms, realise};
     use bladec_sim::truth::{truth, Grounding};
     use bladec_sim::world::World;
-    for (task, atom, holds) in [(4, "(is-in red-block drawer)", true), (4, "(is-visible red-block)", false), (5, "(is-visible red-block)", false), (6, "(is-blocking pink-block slider)", true), (1, "(is-blocking pink-block slider)", false)] {
+    for (task, atom, holds) in [
+        (4, "(is-in red-block drawer)", true),
+        (4, "(is-visible red-block)", false),
+        (5, "(is-visible red-block)", false),
+        (6, "(is-blocking pink-block slider)", true),
+        (1, "(is-blocking pink-block slider)", false),
+    ] {
         let (scene, vocab) = load(task);
         let g = Grounding::new(&scene, &vocab).expect("grounds");
         for state in 0..5 {

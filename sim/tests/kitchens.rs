@@ -33,7 +33,8 @@ fn load(scene: &str, task: u32) -> (SceneSpec, Vocabulary, TaskSetup) {
 
 fn episode(scene: &str, task: u32, state: u64, seed: u64, perturb: f64) -> SimEpisode {
     let (spec, vocab, setup) = load(scene, task);
-    let e = run_task_episode(&spec, &vocab, &setup, &EpisodeSpec { state, seed, noise: 0.0, perturb, record: false }, &sim_executor_config(), &mut |_| {}).expect("episode runs");
+    let e = run_task_episode(&spec, &vocab, &setup, &EpisodeSpec { state, seed, noise: 0.0, perturb, record: false }, &sim_executor_config(), &mut |_| {})
+        .expect("episode runs");
     if !e.success {
         eprintln!("{}", serde_json::to_string_pretty(&e.report.trace).unwrap_or_default());
     }
@@ -60,7 +61,12 @@ macro_rules! task_test {
     };
 }
 
-task_test!(task1_fills_the_kettle_in_the_sink_and_puts_it_on_the_free_stove, "boil-water", 1, ["(turn-faucet-head-towards-sink", "(turn-on-faucet", "(turn-faucet-head-away", "(pick-kettle-from-sink", "(place-kettle-on kettle stove)"]);
+task_test!(
+    task1_fills_the_kettle_in_the_sink_and_puts_it_on_the_free_stove,
+    "boil-water",
+    1,
+    ["(turn-faucet-head-towards-sink", "(turn-on-faucet", "(turn-faucet-head-away", "(pick-kettle-from-sink", "(place-kettle-on kettle stove)"]
+);
 task_test!(task2_without_the_person_moves_the_pot_off_the_stove, "boil-water", 2, ["(move-pot pot stove"]);
 task_test!(task3_moves_the_pot_that_blocks_the_stove, "boil-water", 3, ["(move-pot pot stove"]);
 task_test!(task4_takes_the_kettle_from_the_open_cabinet, "make-tea", 4, ["(pick-kettle-from-left-cabinet", "(open-drawer", "(place-teabag-in-kettle"]);
@@ -221,7 +227,15 @@ fn a_grasped_revolute_door_is_carried_along_its_arc() {
         :body (then (grasp ?d ?t) (move ?d) (place ?d ?t))))";
     let problem = "(define (problem p) (:domain door) (:objects left-door - door table - surface) (:init) (:goal (is-cabinet-door-open left-door)))";
     let vocab = bladec_runtime::vocab::load(domain, problem).expect("checks");
-    let e = run_task_episode(&spec, &vocab, &TaskSetup::default(), &EpisodeSpec { state: 0, seed: 0, noise: 0.0, perturb: 0.0, record: false }, &sim_executor_config(), &mut |_| {}).expect("runs");
+    let e = run_task_episode(
+        &spec,
+        &vocab,
+        &TaskSetup::default(),
+        &EpisodeSpec { state: 0, seed: 0, noise: 0.0, perturb: 0.0, record: false },
+        &sim_executor_config(),
+        &mut |_| {},
+    )
+    .expect("runs");
     assert!(e.success, "{}", explain_failure(&e));
     assert!(e.final_poses[i][3] < -1.0, "the door turned open: {:?}", e.final_poses[i]);
 }

@@ -20,17 +20,24 @@ use std::path::{Path, PathBuf};
 /// problems (their true initial states, where `truth/` has them).
 fn scenes() -> Vec<(SceneSpec, Vec<Vocabulary>)> {
     let root = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../domains"));
-    let mut dirs: Vec<PathBuf> = std::fs::read_dir(root).expect("domains/").filter_map(|e| e.ok()).map(|e| e.path()).filter(|d| d.join("scene.toml").is_file()).collect();
+    let mut dirs: Vec<PathBuf> =
+        std::fs::read_dir(root).expect("domains/").filter_map(|e| e.ok()).map(|e| e.path()).filter(|d| d.join("scene.toml").is_file()).collect();
     dirs.sort();
     dirs.iter()
         .map(|dir| {
             let scene = SceneSpec::load(&dir.join("scene.toml")).expect("scene loads");
             let d = std::fs::read_to_string(dir.join("domain.bpddl")).expect("domain");
-            let mut problems: Vec<PathBuf> = std::fs::read_dir(dir.join("problems")).expect("problems/").filter_map(|e| e.ok()).map(|e| e.path()).filter(|p| p.file_name().is_some_and(|n| n.to_string_lossy().starts_with("task"))).collect();
+            let mut problems: Vec<PathBuf> = std::fs::read_dir(dir.join("problems"))
+                .expect("problems/")
+                .filter_map(|e| e.ok())
+                .map(|e| e.path())
+                .filter(|p| p.file_name().is_some_and(|n| n.to_string_lossy().starts_with("task")))
+                .collect();
             problems.sort();
             // A problem whose :init is partial has its true state in truth/taskN.bpddl.
             let full = |p: &PathBuf| p.file_name().map(|n| dir.join("truth").join(n)).filter(|t| t.is_file()).unwrap_or_else(|| p.clone());
-            let vocabs = problems.iter().map(|p| bladec_runtime::vocab::load(&d, &std::fs::read_to_string(full(p)).expect("problem")).expect("checks")).collect();
+            let vocabs =
+                problems.iter().map(|p| bladec_runtime::vocab::load(&d, &std::fs::read_to_string(full(p)).expect("problem")).expect("checks")).collect();
             (scene, vocabs)
         })
         .collect()
@@ -66,7 +73,10 @@ fn check_scene(scene: &SceneSpec, vocabs: &[Vocabulary]) {
         }
         total.add(&c.agreement);
         // A worse sensor: +-1.5 mm of uniform noise on every width reading.
-        let noisy: Vec<ProprioRow> = rows.iter().map(|r| ProprioRow { gripper_width: r.gripper_width + 0.003 * ((rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64 - 0.5), ..r.clone() }).collect();
+        let noisy: Vec<ProprioRow> = rows
+            .iter()
+            .map(|r| ProprioRow { gripper_width: r.gripper_width + 0.003 * ((rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64 - 0.5), ..r.clone() })
+            .collect();
         noisy_total.add(&compare(&trace.primitives, &segment(&noisy, &Thresholds::default()).expect("segments")).agreement);
         let r = resegment(&ix, &trace, &got).expect("re-segments");
         behaviors.extend(r.demo.segments.iter().map(|seg| seg.behavior.clone()));
@@ -75,7 +85,10 @@ fn check_scene(scene: &SceneSpec, vocabs: &[Vocabulary]) {
     }
     let name = &scene.name;
     eprintln!("{name}: {}", total.to_json());
-    eprintln!("{name}: re-segmentation: {} segments, {} exact, {} unmatched, {} frames off in all; behaviors {behaviors:?}", reseg.segments, reseg.exact, unmatched, reseg.error_sum);
+    eprintln!(
+        "{name}: re-segmentation: {} segments, {} exact, {} unmatched, {} frames off in all; behaviors {behaviors:?}",
+        reseg.segments, reseg.exact, unmatched, reseg.error_sum
+    );
     assert!(2 * behaviors.len() >= domain.actions.len().min(16), "{name}: too few behaviors covered: {behaviors:?}");
     assert!(total.reference >= 60, "{name}: {}", total.reference);
     assert!(total.name_agreement() > 0.95, "{name}: name agreement {}", total.name_agreement());

@@ -28,7 +28,8 @@ fn every_ipc_domain_and_problem_checks_without_errors() {
 #[test]
 fn shipped_domains_check_clean_even_with_deny_warnings() {
     let shipped = shipped_domains();
-    let names: Vec<String> = shipped.iter().map(|(d, p)| format!("{}:{}", d.parent().and_then(|x| x.file_name()).and_then(|x| x.to_str()).unwrap_or(""), p.len())).collect();
+    let names: Vec<String> =
+        shipped.iter().map(|(d, p)| format!("{}:{}", d.parent().and_then(|x| x.file_name()).and_then(|x| x.to_str()).unwrap_or(""), p.len())).collect();
     assert_eq!(names, ["boil-water:3", "calvin:6", "make-tea:4"]);
     for (domain, problems) in &shipped {
         let files = args(domain, problems);

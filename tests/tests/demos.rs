@@ -38,7 +38,19 @@ fn json(args: &[&str]) -> (u8, Value) {
 }
 
 fn stats(v: &Value) -> Vec<(String, u64, u64, bool)> {
-    v["behaviors"].as_array().expect("behaviors").iter().map(|b| (b["name"].as_str().unwrap_or("").to_string(), b["occurrences"].as_u64().unwrap_or(0), b["erroneous"].as_u64().unwrap_or(0), b["regenerate"].as_bool().unwrap_or(false))).collect()
+    v["behaviors"]
+        .as_array()
+        .expect("behaviors")
+        .iter()
+        .map(|b| {
+            (
+                b["name"].as_str().unwrap_or("").to_string(),
+                b["occurrences"].as_u64().unwrap_or(0),
+                b["erroneous"].as_u64().unwrap_or(0),
+                b["regenerate"].as_bool().unwrap_or(false),
+            )
+        })
+        .collect()
 }
 
 /// The shipped demos, in file order, as (id, behaviors of its segments).
@@ -135,9 +147,22 @@ fn a_flipped_precondition_on_a_hand_written_demo() {
         .as_array()
         .expect("findings")
         .iter()
-        .map(|f| (f["segment"].as_u64().unwrap_or(99), f["demo"].as_str().unwrap_or(""), f["literal"].as_str().unwrap_or(""), f["expected"].as_bool().unwrap_or(true), f["found"].as_bool().unwrap_or(false), f["set_by_segment"].as_u64(), f["set_by"].as_str().unwrap_or("")))
+        .map(|f| {
+            (
+                f["segment"].as_u64().unwrap_or(99),
+                f["demo"].as_str().unwrap_or(""),
+                f["literal"].as_str().unwrap_or(""),
+                f["expected"].as_bool().unwrap_or(true),
+                f["found"].as_bool().unwrap_or(false),
+                f["set_by_segment"].as_u64(),
+                f["set_by"].as_str().unwrap_or(""),
+            )
+        })
         .collect();
-    assert_eq!(f, [(0, "hand", "(not (is-on red-block table))", false, true, None, "init"), (2, "hand", "(not (is-on red-block table))", false, true, Some(1), "effect")]);
+    assert_eq!(
+        f,
+        [(0, "hand", "(not (is-on red-block table))", false, true, None, "init"), (2, "hand", "(not (is-on red-block table))", false, true, Some(1), "effect")]
+    );
     // A higher threshold lets it pass.
     assert_eq!(bladec(&["verify", &domain, &demo, "--threshold", "0.7"]).code, 0);
 }
@@ -161,7 +186,10 @@ fn a_dropped_effect_is_flagged_at_the_later_behaviors_that_needed_it() {
         }
     }
     let findings = v["findings"].as_array().expect("findings");
-    let got: Vec<(String, u64, String)> = findings.iter().map(|f| (f["demo"].as_str().unwrap_or("").into(), f["segment"].as_u64().unwrap_or(0), f["behavior"].as_str().unwrap_or("").into())).collect();
+    let got: Vec<(String, u64, String)> = findings
+        .iter()
+        .map(|f| (f["demo"].as_str().unwrap_or("").into(), f["segment"].as_u64().unwrap_or(0), f["behavior"].as_str().unwrap_or("").into()))
+        .collect();
     assert_eq!(got, want);
     // Counted by hand in the shipped demos: 13 of the 15 lifts are followed
     // by another segment (task3-000 and task5-002 end with a lift).
@@ -199,7 +227,12 @@ fn primitive_level_checks_find_body_mismatches_and_grasp_after_grasp() {
     let demo = write(&dir, "p.json", demo);
     let (code, v) = json(&["verify", DOMAIN, &demo, "--format", "json"]);
     assert_eq!(code, 1);
-    let f: Vec<(&str, u64, &str)> = v["findings"].as_array().expect("findings").iter().map(|f| (f["kind"].as_str().unwrap_or(""), f["segment"].as_u64().unwrap_or(9), f["literal"].as_str().unwrap_or(""))).collect();
+    let f: Vec<(&str, u64, &str)> = v["findings"]
+        .as_array()
+        .expect("findings")
+        .iter()
+        .map(|f| (f["kind"].as_str().unwrap_or(""), f["segment"].as_u64().unwrap_or(9), f["literal"].as_str().unwrap_or("")))
+        .collect();
     assert_eq!(f, [("body", 0, "(then (grasp red-block table) (grasp red-block))"), ("gripper", 0, "(grasp red-block)")]);
     let body = &v["findings"][0];
     assert_eq!(body["expected"], "(then (grasp red-block table) (move red-block))");
@@ -234,7 +267,11 @@ fn malformed_demos_are_located_and_skipped_only_with_keep_going() {
     let r = bladec(&["verify", DOMAIN, &jsonl, "--keep-going"]);
     snapshot("demos-verify-keep-going", r.stderr.replace(&jsonl, "set.jsonl"));
     // Unknown objects when the demo lists them, and arity.
-    let e = write(&dir, "obj.json", r#"{"id":"o","frames":5,"objects":{"led":"item"},"segments":[{"behavior":"turn-on-lightbulb","args":["lightbulb"],"start":0,"end":4}]}"#);
+    let e = write(
+        &dir,
+        "obj.json",
+        r#"{"id":"o","frames":5,"objects":{"led":"item"},"segments":[{"behavior":"turn-on-lightbulb","args":["lightbulb"],"start":0,"end":4}]}"#,
+    );
     let r = bladec(&["verify", DOMAIN, &e]);
     assert!(r.stderr.contains("error[E0306]:") && r.stderr.contains("field `segments[0].args[0]`: `lightbulb` is not an object of this demo"), "{}", r.stderr);
     let e = write(&dir, "arity.json", r#"{"id":"a","frames":5,"segments":[{"behavior":"turn-on-led","args":[],"start":0,"end":4}]}"#);
@@ -372,10 +409,19 @@ fn segment_a_stream_then_resegment_a_rough_demo() {
     let v: Value = serde_json::from_str(&r.stdout).expect("a demo");
     assert_eq!(v["id"], "stream");
     assert_eq!(v["frames"], 17);
-    let prims: Vec<String> = v["primitives"].as_array().expect("primitives").iter().map(|p| format!("{}{:?}@{}-{}", p["name"].as_str().unwrap_or(""), p["args"].as_array().map(|a| a.len()).unwrap_or(0), p["start"], p["end"])).collect();
+    let prims: Vec<String> = v["primitives"]
+        .as_array()
+        .expect("primitives")
+        .iter()
+        .map(|p| format!("{}{:?}@{}-{}", p["name"].as_str().unwrap_or(""), p["args"].as_array().map(|a| a.len()).unwrap_or(0), p["start"], p["end"]))
+        .collect();
     assert_eq!(prims, ["move-to1@0-3", "grasp2@4-6", "move1@7-11", "place2@12-14", "move-to0@15-16"]);
     // A rough annotation spanning everything is moved onto grasp+move.
-    let rough = write(&dir, "rough.json", r#"{"id": "rough", "frames": 17, "segments": [{"behavior": "lift-block-table", "args": ["red-block", "table"], "start": 0, "end": 16, "language": "lift the red block"}]}"#);
+    let rough = write(
+        &dir,
+        "rough.json",
+        r#"{"id": "rough", "frames": 17, "segments": [{"behavior": "lift-block-table", "args": ["red-block", "table"], "start": 0, "end": 16, "language": "lift the red block"}]}"#,
+    );
     let out = dir.join("fixed.json");
     let r = bladec(&["segment", &stream, "--domain", DOMAIN, "--demo", &rough, "-o", out.to_str().unwrap_or("")]);
     assert_eq!(r.code, 0, "{}", r.stderr);
@@ -394,7 +440,8 @@ fn objects_come_from_the_demo_the_problem_or_the_arguments() {
     // `(not (exists (?o) (lifted ?o)))` ranges over the objects, so where
     // they come from decides which atoms a precondition sets.
     let dir = scratch_dir("objects");
-    let demo = r#"{"id": "o", "frames": 5, "init": ["(lifted pink-block)"], "segments": [{"behavior": "turn-off-led", "args": ["led"], "start": 0, "end": 4}]}"#;
+    let demo =
+        r#"{"id": "o", "frames": 5, "init": ["(lifted pink-block)"], "segments": [{"behavior": "turn-off-led", "args": ["led"], "start": 0, "end": 4}]}"#;
     let demo = write(&dir, "o.json", demo);
     // From the problem: pink-block is an object, lifted, so turn-off-led's
     // "nothing is lifted" disagrees with init.
@@ -408,7 +455,11 @@ fn objects_come_from_the_demo_the_problem_or_the_arguments() {
     let (code, v) = json(&["verify", DOMAIN, &demo, "--format", "json"]);
     assert_eq!((code, v["objects"]["inferred"].as_u64()), (1, Some(1)));
     // A demo's own objects win: without pink-block its init atom is an error.
-    let own = write(&dir, "own.json", r#"{"id": "own", "frames": 5, "objects": {"led": "item"}, "init": ["(lifted pink-block)"], "segments": [{"behavior": "turn-off-led", "args": ["led"], "start": 0, "end": 4}]}"#);
+    let own = write(
+        &dir,
+        "own.json",
+        r#"{"id": "own", "frames": 5, "objects": {"led": "item"}, "init": ["(lifted pink-block)"], "segments": [{"behavior": "turn-off-led", "args": ["led"], "start": 0, "end": 4}]}"#,
+    );
     let r = bladec(&["verify", DOMAIN, &own, "--problem", "domains/calvin/problems/task1.bpddl"]);
     assert_eq!(r.code, 1);
     assert!(r.stderr.contains("field `init[0]`: `pink-block` is not an object of this demo"), "{}", r.stderr);
@@ -429,9 +480,9 @@ fn the_json_schema_matches_the_format() {
 
 #[test]
 fn reusing_worlds_across_demos_changes_no_result() {
+    use bladec_compiler::{check, FileId, Input};
     use bladec_demo::verify::Options;
     use bladec_demo::{annotate_demo, annotate_demo_with, parse_demo, verify_demo, verify_demo_with, DomainIndex, Mode, Reuse};
-    use bladec_compiler::{check, FileId, Input};
     let text = std::fs::read_to_string(repo_root().join(DOMAIN)).expect("domain");
     // A dropped effect, so that there are findings to compare.
     let text = text.replacen("(and\n      (lifted ?block)\n      (not (is-on ?block ?table))", "(and\n      (not (is-on ?block ?table))", 1);
@@ -456,9 +507,9 @@ fn reusing_worlds_across_demos_changes_no_result() {
 
 #[test]
 fn the_fast_reader_and_kept_worlds_give_the_serde_paths_results() {
+    use bladec_compiler::{check, FileId, Input};
     use bladec_demo::verify::Options;
     use bladec_demo::{annotate_demo, annotate_view, parse_demo, parse_view, verify_demo, verify_view, DomainIndex, Mode, Reuse};
-    use bladec_compiler::{check, FileId, Input};
     let text = std::fs::read_to_string(repo_root().join(DOMAIN)).expect("domain");
     let text = text.replacen("(and\n      (lifted ?block)\n      (not (is-on ?block ?table))", "(and\n      (not (is-on ?block ?table))", 1);
     let a = check(Input { file: FileId(1), text: &text }, &[]);
@@ -488,7 +539,8 @@ fn the_fast_reader_and_kept_worlds_give_the_serde_paths_results() {
     for &i in order.iter().chain(order.iter().rev()).chain(order.iter()) {
         let slow = parse_demo(&texts[i]).expect("valid");
         let fast = parse_view(&texts[i]).expect("valid");
-        let (a, b) = (verify_demo(&ix, &slow, &Options::default()).expect("verifies"), verify_view(&ix, &fast, &Options::default(), &mut reuse).expect("verifies"));
+        let (a, b) =
+            (verify_demo(&ix, &slow, &Options::default()).expect("verifies"), verify_view(&ix, &fast, &Options::default(), &mut reuse).expect("verifies"));
         assert_eq!((a.findings, a.occurrences), (b.findings, b.occurrences), "{}", slow.id);
         for mode in [Mode::Propagate, Mode::FirstLastOnly] {
             assert_eq!(annotate_demo(&ix, &slow, mode), annotate_view(&ix, &fast, mode, &mut reuse), "{}", slow.id);

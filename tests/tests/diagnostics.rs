@@ -22,7 +22,11 @@ fn expected_codes(text: &str) -> Vec<String> {
 #[test]
 fn diagnostic_cases() {
     let dir = repo_root().join("tests/cases/diagnostics");
-    let mut cases: Vec<_> = std::fs::read_dir(&dir).expect("case directory exists").filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.extension().is_some_and(|x| x == "bpddl")).collect();
+    let mut cases: Vec<_> = std::fs::read_dir(&dir)
+        .expect("case directory exists")
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "bpddl"))
+        .collect();
     cases.sort();
     assert!(cases.len() >= 40, "expected at least 40 diagnostic cases, found {}", cases.len());
     let mut failures = Vec::new();

@@ -13,9 +13,22 @@ fn json(run: &Run) -> serde_json::Value {
 
 #[test]
 fn json_has_exactly_the_documented_fields() {
-    let run = bladec(&["eval", "--env", "symbolic", "domains/boil-water/domain.bpddl", "domains/boil-water/problems/task1.bpddl", "--episodes", "5", "--format", "json"]);
+    let run = bladec(&[
+        "eval",
+        "--env",
+        "symbolic",
+        "domains/boil-water/domain.bpddl",
+        "domains/boil-water/problems/task1.bpddl",
+        "--episodes",
+        "5",
+        "--format",
+        "json",
+    ]);
     let v = json(&run);
-    assert_eq!(v, serde_json::json!({"episodes": 5, "successes": 5, "success_rate": 1.0, "mean_replans": 0.0, "mean_steps": 6.0, "outcomes": {"goal": 5, "budget": 0, "dead_end": 0}}));
+    assert_eq!(
+        v,
+        serde_json::json!({"episodes": 5, "successes": 5, "success_rate": 1.0, "mean_replans": 0.0, "mean_steps": 6.0, "outcomes": {"goal": 5, "budget": 0, "dead_end": 0}})
+    );
 }
 
 #[test]
@@ -25,7 +38,19 @@ fn seeded_faults_are_reproducible() {
     let b = json(&bladec(&[&args[..], &["--seed", "3"]].concat()));
     assert_eq!(a, b);
     assert!(a["mean_replans"].as_f64().is_some_and(|r| r > 1.0), "{a}");
-    let fail = json(&bladec(&["eval", TEA, "domains/make-tea/problems/task6.bpddl", "--episodes", "30", "--fault", "fail", "--fault-rate", "0.3", "--format", "json"]));
+    let fail = json(&bladec(&[
+        "eval",
+        TEA,
+        "domains/make-tea/problems/task6.bpddl",
+        "--episodes",
+        "30",
+        "--fault",
+        "fail",
+        "--fault-rate",
+        "0.3",
+        "--format",
+        "json",
+    ]));
     // Failed behaviors are retried: more steps than the 6 of a clean run.
     assert!(fail["mean_steps"].as_f64().is_some_and(|s| s > 6.5), "{fail}");
     assert_eq!(fail["successes"], 30);
@@ -90,9 +115,28 @@ fn every_fault_on_every_shipped_task_ends_within_budget() {
     for (domain, problems) in shipped_domains() {
         for p in problems {
             for fault in ["none", "fail", "perturb", "flip"] {
-                let v = json(&bladec(&["eval", &domain.display().to_string(), &p.display().to_string(), "--episodes", "10", "--fault", fault, "--fault-rate", "0.5", "--max-steps", "40", "--format", "json"]));
+                let v = json(&bladec(&[
+                    "eval",
+                    &domain.display().to_string(),
+                    &p.display().to_string(),
+                    "--episodes",
+                    "10",
+                    "--fault",
+                    fault,
+                    "--fault-rate",
+                    "0.5",
+                    "--max-steps",
+                    "40",
+                    "--format",
+                    "json",
+                ]));
                 let o = &v["outcomes"];
-                assert_eq!(o["goal"].as_u64().unwrap_or(0) + o["budget"].as_u64().unwrap_or(0) + o["dead_end"].as_u64().unwrap_or(0), 10, "{}: {fault}: {v}", p.display());
+                assert_eq!(
+                    o["goal"].as_u64().unwrap_or(0) + o["budget"].as_u64().unwrap_or(0) + o["dead_end"].as_u64().unwrap_or(0),
+                    10,
+                    "{}: {fault}: {v}",
+                    p.display()
+                );
                 assert!(v["mean_steps"].as_f64().is_some_and(|s| s <= 40.0));
             }
         }
@@ -114,13 +158,42 @@ fn bad_input_is_reported() {
 #[test]
 fn scripted_events_reproduce_the_paper_perturbations() {
     // Make Tea Task 5: the drawer is closed again after the robot opens it.
-    let v = json(&bladec(&["eval", TEA, "domains/make-tea/problems/task5.bpddl", "--episodes", "2", "--event", "open-drawer: -(is-drawer-open drawer) -(is-visible teabag)", "--format", "json"]));
-    assert_eq!(v, serde_json::json!({"episodes": 2, "successes": 2, "success_rate": 1.0, "mean_replans": 1.0, "mean_steps": 6.0, "outcomes": {"goal": 2, "budget": 0, "dead_end": 0}}));
+    let v = json(&bladec(&[
+        "eval",
+        TEA,
+        "domains/make-tea/problems/task5.bpddl",
+        "--episodes",
+        "2",
+        "--event",
+        "open-drawer: -(is-drawer-open drawer) -(is-visible teabag)",
+        "--format",
+        "json",
+    ]));
+    assert_eq!(
+        v,
+        serde_json::json!({"episodes": 2, "successes": 2, "success_rate": 1.0, "mean_replans": 1.0, "mean_steps": 6.0, "outcomes": {"goal": 2, "budget": 0, "dead_end": 0}})
+    );
     // Boil Water Task 2: the kettle is moved from the sink to the table.
-    let v = json(&bladec(&["eval", "domains/boil-water/domain.bpddl", "domains/boil-water/problems/task2.bpddl", "--episodes", "1", "--event", "turn-faucet-head-towards-sink#1: -(is-placed-in kettle sink) +(is-placed-on kettle table)", "--format", "json"]));
+    let v = json(&bladec(&[
+        "eval",
+        "domains/boil-water/domain.bpddl",
+        "domains/boil-water/problems/task2.bpddl",
+        "--episodes",
+        "1",
+        "--event",
+        "turn-faucet-head-towards-sink#1: -(is-placed-in kettle sink) +(is-placed-on kettle table)",
+        "--format",
+        "json",
+    ]));
     assert_eq!(v["successes"], 1, "{v}");
     assert!(v["mean_replans"].as_f64().is_some_and(|r| r >= 1.0), "{v}");
-    for (bad, msg) in [("open-drawer -(is-drawer-open drawer)", "expected `BEHAVIOR[#N]"), ("open-drawers: -(is-drawer-open drawer)", "`open-drawers` is not a behavior"), ("open-drawer#0: -(is-drawer-open drawer)", "positive number"), ("open-drawer: (is-drawer-open drawer)", "starts with `+`"), ("open-drawer: -(is-drawer-open cupboard)", "unknown object `cupboard`")] {
+    for (bad, msg) in [
+        ("open-drawer -(is-drawer-open drawer)", "expected `BEHAVIOR[#N]"),
+        ("open-drawers: -(is-drawer-open drawer)", "`open-drawers` is not a behavior"),
+        ("open-drawer#0: -(is-drawer-open drawer)", "positive number"),
+        ("open-drawer: (is-drawer-open drawer)", "starts with `+`"),
+        ("open-drawer: -(is-drawer-open cupboard)", "unknown object `cupboard`"),
+    ] {
         let run = bladec(&["eval", TEA, "domains/make-tea/problems/task5.bpddl", "--event", bad]);
         assert_eq!(run.code, 2, "{bad}");
         assert!(run.stderr.contains(msg), "{bad}: {}", run.stderr);
@@ -129,7 +202,19 @@ fn scripted_events_reproduce_the_paper_perturbations() {
 
 #[test]
 fn human_output_and_errors_snapshot() {
-    let ok = bladec(&["eval", "domains/boil-water/domain.bpddl", "domains/boil-water/problems/task3.bpddl", "--episodes", "50", "--seed", "7", "--fault", "fail", "--fault-rate", "0.2"]);
+    let ok = bladec(&[
+        "eval",
+        "domains/boil-water/domain.bpddl",
+        "domains/boil-water/problems/task3.bpddl",
+        "--episodes",
+        "50",
+        "--seed",
+        "7",
+        "--fault",
+        "fail",
+        "--fault-rate",
+        "0.2",
+    ]);
     assert_eq!(ok.code, 0, "{}", ok.stderr);
     let truth = bladec(&["eval", TEA, "domains/make-tea/problems/task6.bpddl", "--truth", "tests/data/eval/make-tea-truth-extra-object.bpddl"]);
     let event = bladec(&["eval", TEA, "domains/make-tea/problems/task6.bpddl", "--event", "open-drawer: +(is-drawer-open drawer"]);

@@ -31,11 +31,59 @@ fn pddl_soup() -> impl Strategy<Value = String> {
         Just("(".to_string()),
         Just(")".to_string()),
         prop::sample::select(vec![
-            "define", "domain", "problem", ":domain", ":requirements", ":strips", ":types", "-", "either", ":constants", ":predicates",
-            ":geometric-predicates", ":visibility-predicates", ":functions", ":action", ":behavior", ":mechanism", ":parameters",
-            ":precondition", ":precondition-level", "2", "1", ":effect", ":body", "then", "grasp", "place", "move", "push", "open", "close",
-            "and", "or", "not", "imply", "exists", "forall", "when", "=", "<=", "increase", "(total-cost)", ":derived", ":objects", ":init",
-            ":goal", ":metric", "minimize", "primitives", ":primitive", ":shape", ":from", ":to",
+            "define",
+            "domain",
+            "problem",
+            ":domain",
+            ":requirements",
+            ":strips",
+            ":types",
+            "-",
+            "either",
+            ":constants",
+            ":predicates",
+            ":geometric-predicates",
+            ":visibility-predicates",
+            ":functions",
+            ":action",
+            ":behavior",
+            ":mechanism",
+            ":parameters",
+            ":precondition",
+            ":precondition-level",
+            "2",
+            "1",
+            ":effect",
+            ":body",
+            "then",
+            "grasp",
+            "place",
+            "move",
+            "push",
+            "open",
+            "close",
+            "and",
+            "or",
+            "not",
+            "imply",
+            "exists",
+            "forall",
+            "when",
+            "=",
+            "<=",
+            "increase",
+            "(total-cost)",
+            ":derived",
+            ":objects",
+            ":init",
+            ":goal",
+            ":metric",
+            "minimize",
+            "primitives",
+            ":primitive",
+            ":shape",
+            ":from",
+            ":to",
         ])
         .prop_map(str::to_string),
         "[a-z]{1,6}".prop_map(|s| s),
@@ -124,7 +172,11 @@ fn generated_domain(arities: &[usize], actions: &[(usize, Vec<GenAtom>)]) -> Str
             let args: Vec<String> = (0..arities[pi]).map(|j| params[(arg.index(params.len()) + j) % params.len()].clone()).collect();
             let atom = if args.is_empty() { format!("(p{pi})") } else { format!("(p{pi} {})", args.join(" ")) };
             let lit = if *negated { format!("(not {atom})") } else { atom };
-            if n % 2 == 0 { pre.push(lit) } else { eff.push(lit) }
+            if n % 2 == 0 {
+                pre.push(lit)
+            } else {
+                eff.push(lit)
+            }
         }
         // Use every parameter so that no warning about unused ones distracts.
         let typing: Vec<String> = params.iter().map(|p| format!("(not (= {p} {p}))")).collect();

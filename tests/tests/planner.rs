@@ -112,16 +112,8 @@ fn solve(domain: &str, problem: &str, search: &str, heuristic: &str) -> (String,
 }
 
 /// Every complete configuration (EHC alone is incomplete and left out).
-const COMPLETE: [(&str, &str); 8] = [
-    ("ff", "ff"),
-    ("ff", "add"),
-    ("gbfs", "ff"),
-    ("gbfs", "add"),
-    ("gbfs", "max"),
-    ("astar", "max"),
-    ("astar", "blind"),
-    ("astar", "ff"),
-];
+const COMPLETE: [(&str, &str); 8] =
+    [("ff", "ff"), ("ff", "add"), ("gbfs", "ff"), ("gbfs", "add"), ("gbfs", "max"), ("astar", "max"), ("astar", "blind"), ("astar", "ff")];
 
 /// All complete configurations solve the task with valid plans; A* with
 /// the admissible `max` and `blind` finds exactly `optimal`, every other
@@ -645,7 +637,11 @@ fn level2_preconditions_are_ignored_by_default_and_planned_with_all_levels() {
         assert_eq!(unmet[0]["unmet"], "(not (is-blocking box door))", "{unmet}");
         // Every level: push the box away first.
         let s = solve_files(&d, &p, search, heuristic, &["--all-levels"]);
-        assert_eq!(s.plan.as_deref(), Some(&["(push-away box door)".to_string(), "(open-door door table)".to_string()][..]), "{search}/{heuristic} --all-levels");
+        assert_eq!(
+            s.plan.as_deref(),
+            Some(&["(push-away box door)".to_string(), "(open-door door table)".to_string()][..]),
+            "{search}/{heuristic} --all-levels"
+        );
         assert_eq!(s.json["first_step_unmet"], serde_json::json!([]));
     }
 }
@@ -691,10 +687,28 @@ fn shipped_blade_problems_are_solved_and_validate() {
             // With every level the plan must validate with --all-levels.
             let all = solve_files(&d, &p, "ff", "ff", &["--all-levels"]);
             assert_eq!(all.status, "solved", "{p} --all-levels: {:?}", all.json);
-            solved.push(format!("{}/{}", domain.parent().and_then(Path::file_name).map(|n| n.to_string_lossy().into_owned()).unwrap_or_default(), problem.file_stem().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default()));
+            solved.push(format!(
+                "{}/{}",
+                domain.parent().and_then(Path::file_name).map(|n| n.to_string_lossy().into_owned()).unwrap_or_default(),
+                problem.file_stem().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default()
+            ));
         }
     }
-    let expected = ["boil-water/task1", "boil-water/task2", "boil-water/task3", "calvin/task1", "calvin/task2", "calvin/task3", "calvin/task4", "calvin/task5", "calvin/task6", "make-tea/task4", "make-tea/task5", "make-tea/task6", "make-tea/task7"];
+    let expected = [
+        "boil-water/task1",
+        "boil-water/task2",
+        "boil-water/task3",
+        "calvin/task1",
+        "calvin/task2",
+        "calvin/task3",
+        "calvin/task4",
+        "calvin/task5",
+        "calvin/task6",
+        "make-tea/task4",
+        "make-tea/task5",
+        "make-tea/task6",
+        "make-tea/task7",
+    ];
     assert_eq!(solved, expected);
 }
 
@@ -742,7 +756,10 @@ fn ipc_sample_is_solved_within_ten_seconds_and_validates() {
         return;
     }
     let find = |name: &str, problem: &str| -> Option<(PathBuf, PathBuf)> {
-        suites.iter().find(|(d, _)| d.parent().and_then(Path::file_name).is_some_and(|n| n == name)).and_then(|(d, ps)| ps.iter().find(|p| p.file_stem().is_some_and(|s| s == problem)).map(|p| (d.clone(), p.clone())))
+        suites
+            .iter()
+            .find(|(d, _)| d.parent().and_then(Path::file_name).is_some_and(|n| n == name))
+            .and_then(|(d, ps)| ps.iter().find(|p| p.file_stem().is_some_and(|s| s == problem)).map(|p| (d.clone(), p.clone())))
     };
     for (suite, problem) in IPC_SAMPLE {
         let (d, p) = find(suite, problem).unwrap_or_else(|| panic!("{suite}/{problem} not found"));
@@ -757,7 +774,11 @@ fn ipc_sample_is_solved_within_ten_seconds_and_validates() {
 fn ipc_first_problems_astar_optimal_on_tiny_ones() {
     // Hand-checked optima (validate.rs hand plans): blocks p01 is 6 steps,
     // gripper p01 is 11 steps.
-    let Some((d, p)) = ipc_suites().into_iter().find(|(d, _)| d.parent().and_then(Path::file_name).is_some_and(|n| n == "blocks")).and_then(|(d, ps)| ps.first().cloned().map(|p| (d, p))) else {
+    let Some((d, p)) = ipc_suites()
+        .into_iter()
+        .find(|(d, _)| d.parent().and_then(Path::file_name).is_some_and(|n| n == "blocks"))
+        .and_then(|(d, ps)| ps.first().cloned().map(|p| (d, p)))
+    else {
         return;
     };
     let s = solve_files(&d.display().to_string(), &p.display().to_string(), "astar", "max", &["--time-limit", "10"]);
@@ -813,7 +834,13 @@ impl RandomTask {
             ));
         }
         d.push_str(")\n");
-        let mut p = format!("(define (problem random-1) (:domain random)\n  (:init{}{})\n  (:goal (and{}{}))", lits(self.init, n, false), if self.costs { " (= (total-cost) 0)" } else { "" }, lits(self.goal, n, false), lits(self.goal_neg, n, true));
+        let mut p = format!(
+            "(define (problem random-1) (:domain random)\n  (:init{}{})\n  (:goal (and{}{}))",
+            lits(self.init, n, false),
+            if self.costs { " (= (total-cost) 0)" } else { "" },
+            lits(self.goal, n, false),
+            lits(self.goal_neg, n, true)
+        );
         if self.costs {
             p.push_str("\n  (:metric minimize (total-cost))");
         }
@@ -857,7 +884,14 @@ fn random_task() -> impl Strategy<Value = RandomTask> {
         // Negative preconditions and goals are rarer (sparse masks).
         let sparse = move || (mask(), mask()).prop_map(|(a, b)| a & b);
         let action = (mask(), sparse(), mask(), mask(), 0u32..=3).prop_map(|(pre, neg, add, del, cost)| RandomAction { pre, neg: neg & !pre, add, del, cost });
-        (prop::collection::vec(action, n_actions), mask(), mask(), sparse()).prop_map(move |(actions, init, goal, goal_neg)| RandomTask { props, actions, init, goal, goal_neg: goal_neg & !goal, costs })
+        (prop::collection::vec(action, n_actions), mask(), mask(), sparse()).prop_map(move |(actions, init, goal, goal_neg)| RandomTask {
+            props,
+            actions,
+            init,
+            goal,
+            goal_neg: goal_neg & !goal,
+            costs,
+        })
     })
 }
 
@@ -940,7 +974,10 @@ fn json_has_status_plan_cost_and_stats() {
     assert_eq!(v["status"], "solved");
     assert_eq!(v["cost"], 3);
     assert_eq!(v["unit_cost"], true);
-    assert_eq!(v["plan"], serde_json::json!([{ "action": "(move r1 r2)", "cost": 1 }, { "action": "(move r2 r3)", "cost": 1 }, { "action": "(move r3 r4)", "cost": 1 }]));
+    assert_eq!(
+        v["plan"],
+        serde_json::json!([{ "action": "(move r1 r2)", "cost": 1 }, { "action": "(move r2 r3)", "cost": 1 }, { "action": "(move r3 r4)", "cost": 1 }])
+    );
     for key in ["facts", "operators", "bindings", "expansions", "evaluations", "generated", "states", "ehc_failed", "ground_seconds", "search_seconds"] {
         assert!(v["stats"].get(key).is_some(), "stats.{key} missing: {}", v["stats"]);
     }
@@ -1083,7 +1120,9 @@ struct RandomDerivedTask {
 impl RandomDerivedTask {
     fn pddl(&self) -> (String, String) {
         let (n, m) = (self.props, self.derived);
-        let dl = |mask: u8, negated: bool| -> String { (0..m).filter(|i| mask & (1 << i) != 0).map(|i| if negated { format!(" (not (d{i}))") } else { format!(" (d{i})") }).collect() };
+        let dl = |mask: u8, negated: bool| -> String {
+            (0..m).filter(|i| mask & (1 << i) != 0).map(|i| if negated { format!(" (not (d{i}))") } else { format!(" (d{i})") }).collect()
+        };
         let mut d = String::from("(define (domain random-derived)\n  (:requirements :strips :negative-preconditions :derived-predicates)\n  (:predicates");
         for i in 0..n {
             d.push_str(&format!(" (p{i})"));
@@ -1093,13 +1132,34 @@ impl RandomDerivedTask {
         }
         d.push(')');
         for r in &self.rules {
-            d.push_str(&format!("\n  (:derived (d{}) (and{}{}{}{}))", r.head, lits(r.pos, n, false), lits(r.neg, n, true), dl(r.dpos, false), dl(r.dneg, true)));
+            d.push_str(&format!(
+                "\n  (:derived (d{}) (and{}{}{}{}))",
+                r.head,
+                lits(r.pos, n, false),
+                lits(r.neg, n, true),
+                dl(r.dpos, false),
+                dl(r.dneg, true)
+            ));
         }
         for (k, (a, dpre, dneg)) in self.actions.iter().enumerate() {
-            d.push_str(&format!("\n  (:action a{k} :parameters () :precondition (and{}{}{}{}) :effect (and{}{}))", lits(a.pre, n, false), lits(a.neg, n, true), dl(*dpre, false), dl(*dneg, true), lits(a.add, n, false), lits(a.del, n, true)));
+            d.push_str(&format!(
+                "\n  (:action a{k} :parameters () :precondition (and{}{}{}{}) :effect (and{}{}))",
+                lits(a.pre, n, false),
+                lits(a.neg, n, true),
+                dl(*dpre, false),
+                dl(*dneg, true),
+                lits(a.add, n, false),
+                lits(a.del, n, true)
+            ));
         }
         d.push_str(")\n");
-        let p = format!("(define (problem random-derived-1) (:domain random-derived)\n  (:init{})\n  (:goal (and{}{}{})))\n", lits(self.init, n, false), lits(self.goal, n, false), dl(self.goal_d, false), dl(self.goal_dneg, true));
+        let p = format!(
+            "(define (problem random-derived-1) (:domain random-derived)\n  (:init{})\n  (:goal (and{}{}{})))\n",
+            lits(self.init, n, false),
+            lits(self.goal, n, false),
+            dl(self.goal_d, false),
+            dl(self.goal_dneg, true)
+        );
         (d, p)
     }
 
@@ -1153,19 +1213,31 @@ fn random_derived_task() -> impl Strategy<Value = RandomDerivedTask> {
         let dmask = move || 0u8..(1u8 << derived);
         let sparse = move || (mask(), mask()).prop_map(|(a, b)| a & b);
         let dsparse = move || (dmask(), dmask()).prop_map(|(a, b)| a & b);
-        let rule = (0..derived, sparse(), sparse(), dsparse(), dsparse()).prop_map(|(head, pos, neg, dpos, dneg)| RandomRule { head, pos, neg: neg & !pos, dpos: dpos & ((1u8 << (head + 1)) - 1), dneg: dneg & ((1u8 << head) - 1) });
-        let action = ((mask(), sparse(), mask(), mask()).prop_map(|(pre, neg, add, del)| RandomAction { pre, neg: neg & !pre, add, del, cost: 1 }), dsparse(), dsparse());
+        let rule = (0..derived, sparse(), sparse(), dsparse(), dsparse()).prop_map(|(head, pos, neg, dpos, dneg)| RandomRule {
+            head,
+            pos,
+            neg: neg & !pos,
+            dpos: dpos & ((1u8 << (head + 1)) - 1),
+            dneg: dneg & ((1u8 << head) - 1),
+        });
+        let action = (
+            (mask(), sparse(), mask(), mask()).prop_map(|(pre, neg, add, del)| RandomAction { pre, neg: neg & !pre, add, del, cost: 1 }),
+            dsparse(),
+            dsparse(),
+        );
         let action = action.prop_map(|(a, dpre, dneg)| (a, dpre, dneg & !dpre));
-        (prop::collection::vec(rule, 1..=5), prop::collection::vec(action, n_actions), mask(), sparse(), dmask(), dsparse()).prop_map(move |(rules, actions, init, goal, goal_d, goal_dneg)| RandomDerivedTask {
-            props,
-            derived,
-            rules,
-            actions,
-            init,
-            goal,
-            goal_d,
-            goal_dneg: goal_dneg & !goal_d,
-        })
+        (prop::collection::vec(rule, 1..=5), prop::collection::vec(action, n_actions), mask(), sparse(), dmask(), dsparse()).prop_map(
+            move |(rules, actions, init, goal, goal_d, goal_dneg)| RandomDerivedTask {
+                props,
+                derived,
+                rules,
+                actions,
+                init,
+                goal,
+                goal_d,
+                goal_dneg: goal_dneg & !goal_d,
+            },
+        )
     })
 }
 
@@ -1233,7 +1305,11 @@ fn derived_predicates_through_negation_cycles_are_refused() {
 fn lmcut_is_optimal_and_far_better_informed_than_hmax() {
     // logistics00 p01: optimum 20 (A*/max and A*/blind agree); LM-cut must
     // find it expanding a small fraction of what h_max needs.
-    let Some((d, p)) = ipc_suites().into_iter().find(|(d, _)| d.parent().and_then(Path::file_name).is_some_and(|n| n == "logistics00")).and_then(|(d, ps)| ps.first().cloned().map(|p| (d, p))) else {
+    let Some((d, p)) = ipc_suites()
+        .into_iter()
+        .find(|(d, _)| d.parent().and_then(Path::file_name).is_some_and(|n| n == "logistics00"))
+        .and_then(|(d, ps)| ps.first().cloned().map(|p| (d, p)))
+    else {
         return;
     };
     let (d, p) = (d.display().to_string(), p.display().to_string());
@@ -1264,7 +1340,11 @@ fn action_elimination_drops_detours_and_keep_redundant_keeps_them() {
     // Blocksworld p01 of the IPC set: greedy search's plan has detours that
     // action elimination removes (every removal keeps the plan valid:
     // solve_files validates both plans).
-    let Some((d, p)) = ipc_suites().into_iter().find(|(d, _)| d.parent().and_then(Path::file_name).is_some_and(|n| n == "blocks")).and_then(|(d, ps)| ps.first().cloned().map(|p| (d, p))) else {
+    let Some((d, p)) = ipc_suites()
+        .into_iter()
+        .find(|(d, _)| d.parent().and_then(Path::file_name).is_some_and(|n| n == "blocks"))
+        .and_then(|(d, ps)| ps.first().cloned().map(|p| (d, p)))
+    else {
         return;
     };
     let (d, p) = (d.display().to_string(), p.display().to_string());

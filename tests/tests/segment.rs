@@ -52,7 +52,8 @@ fn the_json_report_counts_names_arguments_and_boundaries() {
 fn a_reference_needs_primitives_and_a_stream() {
     let dir = scratch_dir("segment-reference");
     let bare = dir.join("bare.json");
-    std::fs::write(&bare, r#"{"id": "bare", "frames": 18, "segments": [{"behavior": "close-drawer", "args": ["drawer"], "start": 0, "end": 17}]}"#).expect("writable");
+    std::fs::write(&bare, r#"{"id": "bare", "frames": 18, "segments": [{"behavior": "close-drawer", "args": ["drawer"], "start": 0, "end": 17}]}"#)
+        .expect("writable");
     let r = bladec(&["segment", STREAM, "--reference", bare.to_str().unwrap_or_default()]);
     assert_eq!(r.code, 1);
     assert!(r.stderr.contains("the reference demo `bare` has no primitives to compare with"), "{}", r.stderr);

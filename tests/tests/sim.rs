@@ -8,7 +8,19 @@ fn run_prints_a_line_per_behavior_and_writes_the_trace() {
     let dir = scratch_dir("sim-run");
     let trace = dir.join("t.json");
     let page = dir.join("r.html");
-    let run = bladec(&["run", "--scene", "calvin", "--task", "4", "--seed", "7", "--trace", trace.to_str().unwrap_or_default(), "--record", page.to_str().unwrap_or_default()]);
+    let run = bladec(&[
+        "run",
+        "--scene",
+        "calvin",
+        "--task",
+        "4",
+        "--seed",
+        "7",
+        "--trace",
+        trace.to_str().unwrap_or_default(),
+        "--record",
+        page.to_str().unwrap_or_default(),
+    ]);
     assert_eq!(run.code, 0, "{}\n{}", run.stdout, run.stderr);
     let lines: Vec<&str> = run.stdout.lines().filter(|l| l.starts_with('[')).collect();
     assert_eq!(lines, ["[1] (open-drawer drawer)", "[2] (lift-block-drawer red-block drawer)", "[3] (place-on-table red-block table)"], "{}", run.stdout);
@@ -73,7 +85,13 @@ fn demos_are_written_as_trace_proprioception_and_features() {
 fn generated_demos_pass_abstract_verification_with_the_shipped_domain() {
     let dir = scratch_dir("sim-demos-verify");
     assert_eq!(bladec(&["sim", "demos", "--n", "12", "--seed", "1", "-o", dir.to_str().unwrap_or_default()]).code, 0);
-    let mut traces: Vec<String> = std::fs::read_dir(&dir).expect("demo dir").filter_map(|e| e.ok()).map(|e| e.path()).filter(|p| p.extension().is_some_and(|x| x == "json")).map(|p| p.to_string_lossy().into_owned()).collect();
+    let mut traces: Vec<String> = std::fs::read_dir(&dir)
+        .expect("demo dir")
+        .filter_map(|e| e.ok())
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|x| x == "json"))
+        .map(|p| p.to_string_lossy().into_owned())
+        .collect();
     traces.sort();
     assert_eq!(traces.len(), 12);
     // The primitives name the domain's objects (a behavior's arguments), not
@@ -86,7 +104,11 @@ fn generated_demos_pass_abstract_verification_with_the_shipped_domain() {
             let args: Vec<&str> = seg["args"].as_array().into_iter().flatten().filter_map(|a| a.as_str()).collect();
             for prim in seg["primitives"].as_array().into_iter().flatten() {
                 for a in prim["args"].as_array().into_iter().flatten() {
-                    assert!(args.contains(&a.as_str().unwrap_or_default()), "{t}: primitive {prim} names an object that is not an argument of {}", seg["behavior"]);
+                    assert!(
+                        args.contains(&a.as_str().unwrap_or_default()),
+                        "{t}: primitive {prim} names an object that is not an argument of {}",
+                        seg["behavior"]
+                    );
                 }
             }
         }
@@ -118,7 +140,11 @@ fn a_missing_task_and_bad_noise_are_usage_errors() {
     // A scene name that is not shipped lists the ones that are.
     let run = bladec(&["run", "--scene", "kitchen", "--task", "1"]);
     assert_eq!(run.code, 2);
-    assert!(run.stderr.contains("domains/kitchen/scene.toml") && run.stderr.contains("help: scenes under domains/: boil-water, calvin, make-tea;"), "{}", run.stderr);
+    assert!(
+        run.stderr.contains("domains/kitchen/scene.toml") && run.stderr.contains("help: scenes under domains/: boil-water, calvin, make-tea;"),
+        "{}",
+        run.stderr
+    );
     let run = bladec(&["sim", "eval", "--noise", "1.5"]);
     assert_eq!(run.code, 2);
     assert!(run.stderr.contains("must be probabilities in [0, 1]"), "{}", run.stderr);
@@ -129,7 +155,19 @@ fn run_selects_the_kitchen_scene_and_fills_the_kettle() {
     let dir = scratch_dir("sim-run-boil-water");
     let trace = dir.join("t.json");
     let page = dir.join("r.html");
-    let run = bladec(&["run", "--scene", "boil-water", "--task", "1", "--seed", "7", "--trace", trace.to_str().unwrap_or_default(), "--record", page.to_str().unwrap_or_default()]);
+    let run = bladec(&[
+        "run",
+        "--scene",
+        "boil-water",
+        "--task",
+        "1",
+        "--seed",
+        "7",
+        "--trace",
+        trace.to_str().unwrap_or_default(),
+        "--record",
+        page.to_str().unwrap_or_default(),
+    ]);
     assert_eq!(run.code, 0, "{}\n{}", run.stdout, run.stderr);
     assert!(run.stdout.starts_with("boil-water task1 (Unseen Initial Condition), state 0, seed 7"), "{}", run.stdout);
     let lines: Vec<&str> = run.stdout.lines().filter(|l| l.starts_with('[')).collect();

@@ -158,7 +158,13 @@ fn level1_plans_with_unmet_level2_conditions_are_valid_with_a_note() {
 
 #[test]
 fn all_levels_makes_level2_conditions_failures() {
-    let run = bladec(&["validate", "domains/calvin/domain.bpddl", "domains/calvin/problems/task6.bpddl", "tests/data/plans/calvin/task6-level1.plan", "--all-levels"]);
+    let run = bladec(&[
+        "validate",
+        "domains/calvin/domain.bpddl",
+        "domains/calvin/problems/task6.bpddl",
+        "tests/data/plans/calvin/task6-level1.plan",
+        "--all-levels",
+    ]);
     assert_invalid(&run, "Plan invalid: step 1 (line 2) (move-slider-left slider table): level-2 precondition `(not (is-blocking pink-block slider))` is false (true in the initial state and no earlier step deletes it)");
     // The plan as executed clears the door first: valid with --all-levels too.
     let run = bladec(&["validate", "domains/calvin/domain.bpddl", "domains/calvin/problems/task6.bpddl", "tests/data/plans/calvin/task6.plan", "--all-levels"]);
@@ -167,7 +173,14 @@ fn all_levels_makes_level2_conditions_failures() {
 
 #[test]
 fn level2_notes_in_json() {
-    let run = bladec(&["validate", "domains/calvin/domain.bpddl", "domains/calvin/problems/task6.bpddl", "tests/data/plans/calvin/task6-level1.plan", "--format", "json"]);
+    let run = bladec(&[
+        "validate",
+        "domains/calvin/domain.bpddl",
+        "domains/calvin/problems/task6.bpddl",
+        "tests/data/plans/calvin/task6-level1.plan",
+        "--format",
+        "json",
+    ]);
     assert_eq!(run.code, 0);
     let v = json(&run);
     assert_eq!(v["valid"], true);
@@ -222,14 +235,27 @@ fn precondition_deleted_by_an_earlier_step() {
 fn precondition_never_true() {
     let (d, p) = ipc("gripper", "p01");
     let run = validate_text(&d, &p, "; robby starts in rooma\n\n(move roomb rooma)\n", &[]);
-    assert_invalid(&run, "Plan invalid: step 1 (line 3) (move roomb rooma): precondition `(at-robby roomb)` is false (false in the initial state and no earlier step adds it)");
+    assert_invalid(
+        &run,
+        "Plan invalid: step 1 (line 3) (move roomb rooma): precondition `(at-robby roomb)` is false (false in the initial state and no earlier step adds it)",
+    );
 }
 
 #[test]
 fn negated_existential_names_the_witness() {
-    let run = validate_text("domains/calvin/domain.bpddl", "domains/calvin/problems/task1.bpddl", "(lift-block-table red-block table)\n(lift-block-table blue-block table)\n", &[]);
+    let run = validate_text(
+        "domains/calvin/domain.bpddl",
+        "domains/calvin/problems/task1.bpddl",
+        "(lift-block-table red-block table)\n(lift-block-table blue-block table)\n",
+        &[],
+    );
     assert_invalid(&run, "Plan invalid: step 2 (line 2) (lift-block-table blue-block table): precondition `(not (lifted red-block))` is false (added by step 1 (lift-block-table red-block table))");
-    let v = json(&validate_text("domains/calvin/domain.bpddl", "domains/calvin/problems/task1.bpddl", "(lift-block-table red-block table)\n(lift-block-table blue-block table)\n", &["--format", "json"]));
+    let v = json(&validate_text(
+        "domains/calvin/domain.bpddl",
+        "domains/calvin/problems/task1.bpddl",
+        "(lift-block-table red-block table)\n(lift-block-table blue-block table)\n",
+        &["--format", "json"],
+    ));
     assert_eq!(v["valid"], false);
     assert_eq!(v["steps"], 2);
     assert_eq!(v["steps_executed"], 1);

@@ -8,8 +8,8 @@
 
 use super::demos::{self, Bad, Batch};
 use super::label_parquet::LabelWriter;
-use crate::atomic::AtomicFile;
 use super::{EXIT_ERRORS, EXIT_OK, EXIT_USAGE};
+use crate::atomic::AtomicFile;
 use crate::Io;
 use bladec_demo::{annotate_view, parse_view, Annotation, DomainIndex, Mode, Reuse};
 use rayon::prelude::*;
@@ -117,7 +117,14 @@ pub fn run(o: &AnnotateOptions, io: &mut Io) -> u8 {
                     for c in &ann.conflicts {
                         if conflicts < SHOWN_CONFLICTS as u64 {
                             let segs: Vec<String> = c.segments.iter().map(u32::to_string).collect();
-                            let _ = writeln!(io.err, "warning: demo {id}: labels of {} disagree on frames {}..={} (segments {}); left out", c.atom, c.start, c.end, segs.join(", "));
+                            let _ = writeln!(
+                                io.err,
+                                "warning: demo {id}: labels of {} disagree on frames {}..={} (segments {}); left out",
+                                c.atom,
+                                c.start,
+                                c.end,
+                                segs.join(", ")
+                            );
                         }
                         conflicts += 1;
                     }

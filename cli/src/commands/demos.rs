@@ -7,8 +7,8 @@
 use super::EXIT_USAGE;
 use crate::files::Files;
 use crate::Io;
-use bladec_demo::DemoError;
 use bladec_compiler::ir::{Domain, Problem};
+use bladec_demo::DemoError;
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 
@@ -119,7 +119,10 @@ pub fn collect(paths: &[PathBuf], io: &mut Io) -> Result<Vec<PathBuf>, u8> {
                 let _ = writeln!(io.err, "error: cannot read directory `{}`: {e}", p.display());
                 EXIT_USAGE
             })?;
-            let mut found: Vec<PathBuf> = entries.filter_map(|e| e.ok().map(|e| e.path())).filter(|f| f.is_file() && f.extension().is_some_and(|x| x == "json" || x == "jsonl")).collect();
+            let mut found: Vec<PathBuf> = entries
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|f| f.is_file() && f.extension().is_some_and(|x| x == "json" || x == "jsonl"))
+                .collect();
             found.sort();
             if found.is_empty() {
                 let _ = writeln!(io.err, "warning: `{}` holds no .json or .jsonl demo files", p.display());

@@ -129,9 +129,25 @@ pub fn run(args: &EvalArgs, io: &mut Io) -> u8 {
         FaultArg::Perturb => FaultKind::Perturb,
         FaultArg::Flip => FaultKind::Flip,
     };
-    let mut executor = ExecutorConfig { budgets: Budgets { max_replans: args.max_replans, max_steps: args.max_steps, max_behavior_steps: args.max_behavior_steps, time: Duration::from_secs_f64(args.time_limit), max_depth: args.max_depth }, ..ExecutorConfig::default() };
+    let mut executor = ExecutorConfig {
+        budgets: Budgets {
+            max_replans: args.max_replans,
+            max_steps: args.max_steps,
+            max_behavior_steps: args.max_behavior_steps,
+            time: Duration::from_secs_f64(args.time_limit),
+            max_depth: args.max_depth,
+        },
+        ..ExecutorConfig::default()
+    };
     executor.planner.limits.time = Some(Duration::from_secs_f64(args.time_limit));
-    let config = EvalConfig { episodes: args.episodes, seed: args.seed, faults: Faults { kind, rate: if kind == FaultKind::None { 0.0 } else { args.fault_rate } }, executor, truth, events };
+    let config = EvalConfig {
+        episodes: args.episodes,
+        seed: args.seed,
+        faults: Faults { kind, rate: if kind == FaultKind::None { 0.0 } else { args.fault_rate } },
+        executor,
+        truth,
+        events,
+    };
     if let Some(dir) = &args.traces {
         if let Err(e) = std::fs::create_dir_all(dir) {
             let _ = writeln!(io.err, "error: cannot create {}: {e}", dir.display());

@@ -118,13 +118,23 @@ mod tests {
             .expect("rows")
             .map(|r| {
                 let r = r.expect("row");
-                (r.get_string(0).expect("demo").clone(), r.get_string(1).expect("atom").clone(), r.get_bool(2).expect("value"), r.get_long(3).expect("start"), r.get_long(4).expect("end"))
+                (
+                    r.get_string(0).expect("demo").clone(),
+                    r.get_string(1).expect("atom").clone(),
+                    r.get_bool(2).expect("value"),
+                    r.get_long(3).expect("start"),
+                    r.get_long(4).expect("end"),
+                )
             })
             .collect();
         let _ = std::fs::remove_file(&path);
         assert_eq!(
             rows,
-            [("a".into(), "(p x)".into(), true, 0, 4), ("a".into(), "(q x y)".into(), false, 2, 2), ("b, \"quoted\"".into(), "(p é)".into(), false, 7, u32::MAX as i64)]
+            [
+                ("a".into(), "(p x)".into(), true, 0, 4),
+                ("a".into(), "(q x y)".into(), false, 2, 2),
+                ("b, \"quoted\"".into(), "(p é)".into(), false, 7, u32::MAX as i64)
+            ]
         );
     }
 }

@@ -271,7 +271,11 @@ pub fn run(opts: &PlanOptions, io: &mut Io) -> u8 {
             }
             match outcome.status {
                 Status::Unsolvable => {
-                    let _ = writeln!(io.err, "the problem is unsolvable: no plan exists (proven by exhausting the reachable states{})", if outcome.search_stats.expansions == 0 { "; the goal is not even relaxed-reachable" } else { "" });
+                    let _ = writeln!(
+                        io.err,
+                        "the problem is unsolvable: no plan exists (proven by exhausting the reachable states{})",
+                        if outcome.search_stats.expansions == 0 { "; the goal is not even relaxed-reachable" } else { "" }
+                    );
                 }
                 Status::TimeLimit => {
                     let _ = writeln!(io.err, "no plan found within the time limit (this proves nothing about solvability)");
@@ -307,7 +311,13 @@ pub fn ground_cmd(domain: &Path, problem: &Path, verbose: bool, all_levels: bool
     let _ = writeln!(io.out, "facts: {} ({} fluent atoms, {} complements for negative conditions)", t.num_facts(), t.num_facts() - complements, complements);
     let _ = writeln!(io.out, "operators: {} ({} with conditional effects) from {} reachable bindings", t.ops.len(), conditional, grounded.stats.bindings);
     let _ = writeln!(io.out, "static atoms folded away: {}", grounded.stats.static_atoms);
-    let _ = writeln!(io.out, "initial state: {} facts; goal: {} facts{}", t.init.len(), t.goal.len(), if grounded.unsolvable { " (unreachable: unsolvable)" } else { "" });
+    let _ = writeln!(
+        io.out,
+        "initial state: {} facts; goal: {} facts{}",
+        t.init.len(),
+        t.goal.len(),
+        if grounded.unsolvable { " (unreachable: unsolvable)" } else { "" }
+    );
     let _ = writeln!(io.out, "costs: {}", if t.uses_costs { "from (total-cost)" } else { "unit" });
     if verbose {
         let _ = writeln!(io.out, "\n; facts");
@@ -317,7 +327,15 @@ pub fn ground_cmd(domain: &Path, problem: &Path, verbose: bool, all_levels: bool
         let _ = writeln!(io.out, "\n; operators");
         for (i, o) in t.ops.iter().enumerate() {
             let names = |fs: &[bladec_planner::FactId]| fs.iter().map(|f| fact_text(d, p, &t.facts[f.index()])).collect::<Vec<_>>().join(" ");
-            let _ = writeln!(io.out, "{i:>6} {} cost {}\n         pre: {}\n         add: {}\n         del: {}", op_text(d, p, t, OpId(i as u32)), o.cost, names(&o.pre), names(&o.add), names(&o.del));
+            let _ = writeln!(
+                io.out,
+                "{i:>6} {} cost {}\n         pre: {}\n         add: {}\n         del: {}",
+                op_text(d, p, t, OpId(i as u32)),
+                o.cost,
+                names(&o.pre),
+                names(&o.add),
+                names(&o.del)
+            );
             for c in &o.cond {
                 let _ = writeln!(io.out, "         when {}: add {} del {}", names(&c.condition), names(&c.add), names(&c.del));
             }

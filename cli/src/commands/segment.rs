@@ -105,7 +105,10 @@ pub fn run(o: &SegmentOptions, io: &mut Io) -> u8 {
             (r.demo, code)
         }
         _ => {
-            let id = o.id.clone().or_else(|| o.stream.as_ref().and_then(|p| p.file_stem()).map(|s| s.to_string_lossy().into_owned())).unwrap_or_else(|| "demo".into());
+            let id =
+                o.id.clone()
+                    .or_else(|| o.stream.as_ref().and_then(|p| p.file_stem()).map(|s| s.to_string_lossy().into_owned()))
+                    .unwrap_or_else(|| "demo".into());
             (DemoTrace { id, frames, objects: None, init: vec![], segments: vec![], primitives }, EXIT_OK)
         }
     };
@@ -144,7 +147,11 @@ fn score(path: &PathBuf, stream: &std::path::Path, segmented: &[PrimitiveCall], 
             return EXIT_ERRORS;
         }
     };
-    let prims: Vec<PrimitiveCall> = if reference.primitives.is_empty() { reference.segments.iter().flat_map(|s| s.primitives.iter().flatten().cloned()).collect() } else { reference.primitives.clone() };
+    let prims: Vec<PrimitiveCall> = if reference.primitives.is_empty() {
+        reference.segments.iter().flat_map(|s| s.primitives.iter().flatten().cloned()).collect()
+    } else {
+        reference.primitives.clone()
+    };
     if prims.is_empty() {
         let _ = writeln!(io.err, "error: {name}: the reference demo `{}` has no primitives to compare with", reference.id);
         let _ = writeln!(io.err, "  = hint: give it a top-level `primitives` list (as `bladec sim demos` writes) or `primitives` in its segments");
@@ -187,12 +194,34 @@ fn alignment_json(c: &Comparison, r: &[PrimitiveCall], s: &[PrimitiveCall]) -> s
 fn human(c: &Comparison, r: &[PrimitiveCall], s: &[PrimitiveCall], stream: &std::path::Path, reference: &str, io: &mut Io) {
     let a = &c.agreement;
     let _ = writeln!(io.out, "{} against {reference}", stream.display());
-    let _ = writeln!(io.out, "  names       {:.3}  (edit distance {} over {} reference and {} segmented primitives)", a.name_agreement(), a.edit_distance, a.reference, a.segmented);
-    let _ = writeln!(io.out, "  arguments   {:.3}  ({} of {} reference arguments of matched primitives)", a.argument_agreement(), a.arguments_agreeing, a.arguments);
-    let _ = writeln!(io.out, "  boundaries  {:.2} frames mean error, {} max, {} of {} exact", a.mean_boundary_error(), a.max_boundary_error, a.exact_boundaries, a.boundaries);
+    let _ = writeln!(
+        io.out,
+        "  names       {:.3}  (edit distance {} over {} reference and {} segmented primitives)",
+        a.name_agreement(),
+        a.edit_distance,
+        a.reference,
+        a.segmented
+    );
+    let _ = writeln!(
+        io.out,
+        "  arguments   {:.3}  ({} of {} reference arguments of matched primitives)",
+        a.argument_agreement(),
+        a.arguments_agreeing,
+        a.arguments
+    );
+    let _ = writeln!(
+        io.out,
+        "  boundaries  {:.2} frames mean error, {} max, {} of {} exact",
+        a.mean_boundary_error(),
+        a.max_boundary_error,
+        a.exact_boundaries,
+        a.boundaries
+    );
     for step in &c.alignment {
         let line = match *step {
-            Step::Match { r: i, s: j } if r[i].args != s[j].args || r[i].start != s[j].start || r[i].end != s[j].end => format!("  differs     {} segmented as {}", at(&r[i]), at(&s[j])),
+            Step::Match { r: i, s: j } if r[i].args != s[j].args || r[i].start != s[j].start || r[i].end != s[j].end => {
+                format!("  differs     {} segmented as {}", at(&r[i]), at(&s[j]))
+            }
             Step::Match { .. } => continue,
             Step::Substitute { r: i, s: j } => format!("  substituted {} segmented as {}", at(&r[i]), at(&s[j])),
             Step::Missing { r: i } => format!("  missing     {}", at(&r[i])),

@@ -116,7 +116,8 @@ pub struct SimEvalArgs {
 /// evaluation's arguments (a domain and a problem) do not apply to the
 /// simulator, which reads its scene's tasks.
 pub fn route_eval_env_sim(args: Vec<std::ffi::OsString>) -> Vec<std::ffi::OsString> {
-    let is_sim = |k: usize| args.get(k).is_some_and(|a| a == "--env") && args.get(k + 1).is_some_and(|a| a == "sim") || args.get(k).is_some_and(|a| a == "--env=sim");
+    let is_sim =
+        |k: usize| args.get(k).is_some_and(|a| a == "--env") && args.get(k + 1).is_some_and(|a| a == "sim") || args.get(k).is_some_and(|a| a == "--env=sim");
     if args.get(1).is_none_or(|a| a != "eval") {
         return args;
     }
@@ -134,7 +135,11 @@ struct Scene {
 }
 
 fn scene(arg: &SceneArg, io: &mut Io) -> Result<Scene, u8> {
-    let path = if arg.scene.ends_with(".toml") || arg.scene.contains('/') { PathBuf::from(&arg.scene) } else { Path::new("domains").join(&arg.scene).join("scene.toml") };
+    let path = if arg.scene.ends_with(".toml") || arg.scene.contains('/') {
+        PathBuf::from(&arg.scene)
+    } else {
+        Path::new("domains").join(&arg.scene).join("scene.toml")
+    };
     let spec = SceneSpec::load(&path).map_err(|e| {
         let _ = writeln!(io.err, "error: {e}");
         if !path.exists() {
@@ -194,7 +199,11 @@ fn task(scene: &Scene, n: u32, io: &mut Io) -> Result<TaskSpec, u8> {
 
 fn all_tasks(scene: &Scene) -> Vec<u32> {
     let mut out: Vec<u32> = std::fs::read_dir(scene.dir.join("problems"))
-        .map(|rd| rd.filter_map(|e| e.ok()).filter_map(|e| e.file_name().to_str().and_then(|n| n.strip_prefix("task")?.strip_suffix(".bpddl")?.parse().ok())).collect())
+        .map(|rd| {
+            rd.filter_map(|e| e.ok())
+                .filter_map(|e| e.file_name().to_str().and_then(|n| n.strip_prefix("task")?.strip_suffix(".bpddl")?.parse().ok()))
+                .collect()
+        })
         .unwrap_or_default();
     out.sort_unstable();
     out
@@ -308,14 +317,22 @@ fn eval(args: &SimEvalArgs, io: &mut Io) -> Result<u8, u8> {
             let _ = writeln!(io.out, "{}", serde_json::json!({ "tasks": results }));
         }
         Format::Human => {
-            let _ = writeln!(io.out, "scene {}: {} initial states x {} seeds per task, perception noise {}, perturbation rate {}", scene.spec.name, args.states, args.seeds, args.noise, args.perturb);
+            let _ = writeln!(
+                io.out,
+                "scene {}: {} initial states x {} seeds per task, perception noise {}, perturbation rate {}",
+                scene.spec.name, args.states, args.seeds, args.noise, args.perturb
+            );
             let _ = write!(io.out, "{}", table(&evals));
             for e in &evals {
                 for f in &e.result.failures {
                     let _ = writeln!(io.out, "failed: {} {f}", e.result.task);
                 }
             }
-            let _ = writeln!(io.out, "episodes ran {steps} physics steps in {secs:.1} s ({:.0} steps/s including perception and control)", steps as f64 / secs.max(1e-9));
+            let _ = writeln!(
+                io.out,
+                "episodes ran {steps} physics steps in {secs:.1} s ({:.0} steps/s including perception and control)",
+                steps as f64 / secs.max(1e-9)
+            );
         }
     }
     if let Some(path) = &args.plot {
@@ -354,7 +371,12 @@ fn demos(args: &DemosArgs, io: &mut Io) -> Result<u8, u8> {
         let _ = writeln!(io.err, "error: cannot create {}: {e}", args.out.display());
         return Err(EXIT_USAGE);
     }
-    let opts = bladec_sim::demos::DemoOptions { min_behaviors: args.min_behaviors, max_behaviors: args.max_behaviors, boundary_noise: args.boundary_noise, ..Default::default() };
+    let opts = bladec_sim::demos::DemoOptions {
+        min_behaviors: args.min_behaviors,
+        max_behaviors: args.max_behaviors,
+        boundary_noise: args.boundary_noise,
+        ..Default::default()
+    };
     let (mut segments, mut frames) = (0usize, 0u64);
     let t0 = std::time::Instant::now();
     for i in 0..args.n {

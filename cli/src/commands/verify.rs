@@ -53,7 +53,10 @@ fn context(files: &crate::files::Files, ix: &DomainIndex, b: &BehaviorStat, f: &
         None if f.set_by == Some("init") => ", set by the demo's init".to_string(),
         None => String::new(),
     };
-    let label = format!("{} of {} occurrences fail; e.g. demo {} segment {} needs {}, which is false there{by}", b.erroneous, b.occurrences, f.demo, f.segment, f.literal);
+    let label = format!(
+        "{} of {} occurrences fail; e.g. demo {} segment {} needs {}, which is false there{by}",
+        b.erroneous, b.occurrences, f.demo, f.segment, f.literal
+    );
     let report = Report::build(ReportKind::Warning, (file.path.clone(), range.clone()))
         .with_config(Config::default().with_color(false).with_index_type(IndexType::Byte))
         .with_message(format!("`{}` disagrees with the demos (error rate {:.3})", b.name, b.error_rate))
@@ -87,7 +90,8 @@ pub fn run(o: &VerifyOptions, io: &mut Io) -> u8 {
     let result = demos::batches(&files, io, |batch: &Batch, io| {
         let items = batch.items();
         // One `Reuse` per worker: demos with the same objects share groundings.
-        let results: Vec<_> = items.par_iter().map_init(Reuse::default, |reuse, it| parse_view(it.text).and_then(|d| verify_view(&ix, &d, &opts, reuse))).collect();
+        let results: Vec<_> =
+            items.par_iter().map_init(Reuse::default, |reuse, it| parse_view(it.text).and_then(|d| verify_view(&ix, &d, &opts, reuse))).collect();
         for (item, r) in items.iter().zip(results) {
             match r {
                 Ok(report) => {
@@ -132,8 +136,20 @@ pub fn run(o: &VerifyOptions, io: &mut Io) -> u8 {
             let _ = writeln!(io.out, "{}", serde_json::to_string_pretty(&doc).unwrap_or_default());
         }
         Format::Human => {
-            let from: Vec<String> = [("from the demos", sources[0]), ("from the problem", sources[1]), ("inferred from arguments", sources[2])].iter().filter(|(_, n)| *n > 0).map(|(w, n)| format!("{n} {w}")).collect();
-            let _ = writeln!(io.out, "Verified {} demo{} against {} (objects: {}; threshold {})", tally.demos, if tally.demos == 1 { "" } else { "s" }, o.domain.display(), if from.is_empty() { "none".into() } else { from.join(", ") }, o.threshold);
+            let from: Vec<String> = [("from the demos", sources[0]), ("from the problem", sources[1]), ("inferred from arguments", sources[2])]
+                .iter()
+                .filter(|(_, n)| *n > 0)
+                .map(|(w, n)| format!("{n} {w}"))
+                .collect();
+            let _ = writeln!(
+                io.out,
+                "Verified {} demo{} against {} (objects: {}; threshold {})",
+                tally.demos,
+                if tally.demos == 1 { "" } else { "s" },
+                o.domain.display(),
+                if from.is_empty() { "none".into() } else { from.join(", ") },
+                o.threshold
+            );
             let width = behaviors.iter().map(|b| b.name.len()).max().unwrap_or(8).max(8);
             let _ = writeln!(io.out, "{:<width$}  {:>11}  {:>9}  {:>10}", "behavior", "occurrences", "erroneous", "error rate");
             for b in &behaviors {
@@ -161,7 +177,14 @@ pub fn run(o: &VerifyOptions, io: &mut Io) -> u8 {
             if regen.is_empty() {
                 let _ = writeln!(io.out, "\nNo behavior needs regenerating.");
             } else {
-                let _ = writeln!(io.out, "\nRegenerate {} behavior{} (error rate above {}): {}", regen.len(), if regen.len() == 1 { "" } else { "s" }, o.threshold, regen.join(", "));
+                let _ = writeln!(
+                    io.out,
+                    "\nRegenerate {} behavior{} (error rate above {}): {}",
+                    regen.len(),
+                    if regen.len() == 1 { "" } else { "s" },
+                    o.threshold,
+                    regen.join(", ")
+                );
             }
         }
     }

@@ -100,7 +100,10 @@ impl Client {
         if let (Some(c), Some(more)) = (caps.as_object_mut(), more_caps.as_object()) {
             c.extend(more.clone());
         }
-        let init = c.request("initialize", json!({"processId": null, "rootUri": uri(root), "capabilities": caps, "workspaceFolders": [{"uri": uri(root), "name": "ws"}]}));
+        let init = c.request(
+            "initialize",
+            json!({"processId": null, "rootUri": uri(root), "capabilities": caps, "workspaceFolders": [{"uri": uri(root), "name": "ws"}]}),
+        );
         assert!(init["result"]["capabilities"]["hoverProvider"].as_bool().unwrap_or(false), "{init}");
         c.notify("initialized", json!({}));
         c
