@@ -5,10 +5,10 @@
 //!
 //! Usage: `fault-suite [--episodes N] [--rate P] [--seed S] [DOMAINS-DIR]`.
 
-use bladec_runtime::eval::{evaluate, truth_from, EvalConfig};
-use bladec_runtime::symbolic::{FaultKind, Faults};
-use bladec_runtime::vocab::load;
+use bladec_runtime::testing::{evaluate, EvalConfig};
+use bladec_runtime::testing::{FaultKind, Faults};
 use bladec_runtime::ExecutorConfig;
+use bladec_runtime::Vocabulary;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -51,10 +51,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 domain_dir.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default(),
                 problem.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default()
             );
-            let vocab = load(&domain_src, &std::fs::read_to_string(&problem)?).map_err(|e| format!("{name}: {e}"))?;
+            let vocab = std::sync::Arc::new(Vocabulary::load(&domain_src, &std::fs::read_to_string(&problem)?).map_err(|e| format!("{name}: {e}"))?);
             let truth_file = domain_dir.join("truth").join(problem.file_name().unwrap_or_default());
             let truth = match std::fs::read_to_string(&truth_file) {
-                Ok(src) => Some(truth_from(&vocab, &load(&domain_src, &src).map_err(|e| format!("{}: {e}", truth_file.display()))?)?),
+                Ok(src) => Some(vocab.atoms_of_problem(&Vocabulary::load(&domain_src, &src).map_err(|e| format!("{}: {e}", truth_file.display()))?)?),
                 Err(_) => None,
             };
             print!("| {name} |");

@@ -207,7 +207,7 @@ fn one_demo(domain: &Domain, p: &Prepared, n: usize, args: &Args, rng: &mut Rng,
         }
         let bname = domain.name_of(action.name).to_ascii_lowercase();
         let language = format!("{} {}", bname.replace('-', " "), names.join(" "));
-        segments.push(Segment { behavior: bname, args: names, start, end: frame - 1, language: Some(language), primitives: Some(prims) });
+        segments.push(Segment { behavior: bname, args: names, start, end: frame - 1, language: Some(language), primitives: Some(prims), ..Segment::default() });
         apply(task, &state, op, &mut next);
         std::mem::swap(&mut state, &mut next);
     }

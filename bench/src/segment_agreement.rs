@@ -20,7 +20,7 @@ use bladec_demo::proprio::{parse_csv, ProprioRow};
 use bladec_demo::resegment::resegment;
 use bladec_demo::segment::{segment, Thresholds};
 use bladec_demo::{DemoTrace, DomainIndex};
-use bladec_runtime::rng::SplitMix64;
+use bladec_planner::rng::SplitMix64;
 use bladec_runtime::Vocabulary;
 use bladec_sim::demos::{generate, DemoOptions};
 use bladec_sim::SceneSpec;
@@ -77,7 +77,7 @@ fn load(dir: &std::path::Path) -> Result<(SceneSpec, Vec<Vocabulary>), String> {
             // A problem whose :init is partial has its true state in truth/taskN.bpddl.
             let p = &p.file_name().map(|n| dir.join("truth").join(n)).filter(|t| t.is_file()).unwrap_or_else(|| p.clone());
             let text = std::fs::read_to_string(p).map_err(|e| format!("{}: {e}", p.display()))?;
-            bladec_runtime::vocab::load(&domain, &text).map_err(|e| format!("{}: {e:?}", p.display()))
+            bladec_runtime::Vocabulary::load(&domain, &text).map_err(|e| format!("{}: {e:?}", p.display()))
         })
         .collect::<Result<Vec<_>, _>>()?;
     if vocabs.is_empty() {

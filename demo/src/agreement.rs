@@ -231,7 +231,15 @@ mod tests {
 
     #[test]
     fn segment_boundaries_count_frames_off_at_both_ends_of_the_true_run() {
-        let seg = |start, end, run: Option<Vec<PrimitiveCall>>| Segment { behavior: "b".into(), args: vec![], start, end, language: None, primitives: run };
+        let seg = |start, end, run: Option<Vec<PrimitiveCall>>| Segment {
+            behavior: "b".into(),
+            args: vec![],
+            start,
+            end,
+            language: None,
+            primitives: run,
+            ..Segment::default()
+        };
         let truth = [seg(0, 9, Some(vec![p("grasp", &[], 2, 4), p("move", &[], 5, 8)])), seg(10, 20, Some(vec![p("place", &[], 12, 15)])), seg(21, 30, None)];
         let got = [seg(2, 8, None), seg(11, 17, None), seg(21, 30, None)];
         let mut b = SegmentBoundaries::default();

@@ -31,7 +31,7 @@ pub struct DemoTrace {
 }
 
 /// A segment covers frames `start..=end` and is one occurrence of `behavior`.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Segment {
     pub behavior: String,
     #[serde(default)]
@@ -43,6 +43,14 @@ pub struct Segment {
     /// The contact primitives observed in this segment, in order.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub primitives: Option<Vec<PrimitiveCall>>,
+    /// Execution traces only: whether the behavior's policy reported done
+    /// (`false`: its step budget ran out first). Demo readers ignore it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub finished: Option<bool>,
+    /// Execution traces only: the level >= 2 precondition a subplan ran
+    /// this behavior for. Demo readers ignore it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub for_precondition: Option<String>,
 }
 
 /// One contact primitive over frames `start..=end`; arguments may be left

@@ -436,7 +436,15 @@ mod tests {
     fn demo() -> impl Strategy<Value = DemoTrace> {
         let segment =
             (name(), prop::collection::vec(name(), 0..3), 0u32..40, 0u32..40, prop::option::of(name()), prop::option::of(prop::collection::vec(prim(), 0..3)))
-                .prop_map(|(behavior, args, start, end, language, primitives)| Segment { behavior, args, start, end, language, primitives });
+                .prop_map(|(behavior, args, start, end, language, primitives)| Segment {
+                    behavior,
+                    args,
+                    start,
+                    end,
+                    language,
+                    primitives,
+                    ..Segment::default()
+                });
         (
             name(),
             0u32..50,

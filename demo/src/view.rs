@@ -253,6 +253,7 @@ impl<'a> DemoView<'a> {
                     end: s.end,
                     language: s.language.map(|l| self.str(l).to_string()),
                     primitives: self.segment_primitives(s).map(|ps| ps.iter().map(prim).collect()),
+                    ..Segment::default()
                 })
                 .collect(),
             primitives: self.top_primitives().iter().map(prim).collect(),

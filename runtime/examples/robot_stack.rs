@@ -1,17 +1,20 @@
-//! How a robot stack links the runtime: implement the four interfaces over
-//! your sensors and controllers, hand them to the executor, read the trace.
+//! How a robot stack links the runtime: implement perception and policies
+//! over your sensors and controllers, keep your own control loop, and step
+//! the executor with each observation; an observer sees every plan and
+//! every behavior start and end.
 //!
-//! Here the "robot" is a one-joint drawer world: the drawer's opening (in
-//! metres) is the only state, a velocity command moves it, perception
-//! thresholds the measured opening, and the policies are proportional
-//! controllers that report done at their target. A real stack would wrap
-//! its cameras, classifiers and motion controllers the same way.
+//! Here the "robot" is a one-joint drawer: the drawer's opening (in metres)
+//! is the only state, a velocity command moves it, perception thresholds
+//! the measured opening, and the policies are proportional controllers
+//! that report done at their target. A real stack would wrap its cameras,
+//! classifiers and motion controllers the same way, and call
+//! `episode.step` from its control loop at its own rate.
 //!
 //! `cargo run -p bladec-runtime --example robot_stack`
 
 use bladec_runtime::{
-    Action, AtomReading, BehaviorCall, Environment, Executor, ExecutorConfig, Observation, Parts, Perception, Policies, Policy, PolicyStep, RuntimeError,
-    Tensor, Vocabulary,
+    Action, AtomReading, BehaviorCall, ComponentError, Decision, Executor, ExecutorConfig, Observation, Observer, Parts, Perception, PlanRecord, Policies,
+    Policy, PolicyStep, Stop, Tensor, Vocabulary,
 };
 
 const DOMAIN: &str = r#"
@@ -45,19 +48,14 @@ impl DrawerWorld {
         o.features.insert("pose top".into(), Tensor::vector(vec![self.opening]));
         o
     }
-}
 
-impl Environment for DrawerWorld {
-    fn observe(&mut self, _vocab: &Vocabulary) -> Result<Observation, RuntimeError> {
-        Ok(self.observation())
-    }
-
-    fn step(&mut self, action: &Action, _vocab: &Vocabulary) -> Result<Observation, RuntimeError> {
-        let Action::Command(v) = action else { return Err(RuntimeError::new("this robot takes velocity commands")) };
+    /// Applies one velocity command (the robot's driver would do this).
+    fn apply(&mut self, action: &Action) -> Result<(), ComponentError> {
+        let Action::Command(v) = action else { return Err("this robot takes velocity commands".into()) };
         let velocity = v.first().copied().unwrap_or(0.0).clamp(-0.05, 0.05);
         self.opening = (self.opening + velocity).clamp(0.0, 0.3);
         self.frame += 1;
-        Ok(self.observation())
+        Ok(())
     }
 }
 
@@ -66,11 +64,11 @@ impl Environment for DrawerWorld {
 struct OpeningSensor;
 
 impl Perception for OpeningSensor {
-    fn perceive(&mut self, obs: &Observation, vocab: &Vocabulary) -> Result<Vec<AtomReading>, RuntimeError> {
+    fn perceive(&mut self, obs: &Observation, vocab: &Vocabulary) -> Result<Vec<AtomReading>, ComponentError> {
         let mut out = Vec::new();
         for name in ["top"] {
             let Some(t) = obs.features.get(&format!("pose {name}")) else { continue };
-            let atom = vocab.parse_atom(&format!("(is-open {name})")).map_err(RuntimeError::new)?;
+            let atom = vocab.parse_atom(&format!("(is-open {name})"))?;
             let x = t.data[0];
             out.push(AtomReading { atom, value: x > 0.2, confidence: (0.5 + (x - 0.2).abs() * 5.0).min(1.0) });
         }
@@ -84,7 +82,7 @@ struct Reach {
 }
 
 impl Policy for Reach {
-    fn act(&mut self, obs: &Observation) -> Result<PolicyStep, RuntimeError> {
+    fn act(&mut self, obs: &Observation) -> Result<PolicyStep, ComponentError> {
         let x = obs.features.get("pose top").map_or(0.0, |t| t.data[0]);
         let error = self.target - x;
         Ok(PolicyStep { action: Action::Command(vec![error]), done: error.abs() < 0.06 })
@@ -94,21 +92,51 @@ impl Policy for Reach {
 struct Controllers;
 
 impl Policies for Controllers {
-    fn start(&mut self, call: &BehaviorCall, vocab: &Vocabulary) -> Result<Box<dyn Policy>, RuntimeError> {
+    fn start(&mut self, call: &BehaviorCall, vocab: &Vocabulary) -> Result<Box<dyn Policy>, ComponentError> {
         match vocab.action_name(call.action).as_str() {
             "open-drawer" => Ok(Box::new(Reach { target: 0.3 })),
             "close-drawer" => Ok(Box::new(Reach { target: 0.0 })),
-            other => Err(RuntimeError::new(format!("no controller for {other}"))),
+            other => Err(format!("no controller for {other}").into()),
         }
     }
 }
 
-fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let vocab = bladec_runtime::vocab::load(DOMAIN, PROBLEM)?;
-    let mut world = DrawerWorld { opening: 0.0, frame: 0 };
-    let mut executor = Executor::new(&vocab, ExecutorConfig::default());
-    let report = executor.run(Parts { environment: &mut world, perception: &mut OpeningSensor, policies: &mut Controllers, geometry: None }, "drawer-demo")?;
-    println!("stop: {} ({}), {} low-level steps, {} replans", report.stop.category(), report.stop.detail(), report.steps, report.replans);
+/// Logs what the executor does, as a robot stack's monitoring would.
+struct Log;
+
+impl Observer for Log {
+    fn planned(&mut self, record: &PlanRecord) {
+        println!("frame {:>3}: planned {} ({}): {}", record.frame, record.goal, record.reason, record.plan.join(" "));
+    }
+
+    fn behavior_started(&mut self, call: &BehaviorCall, frame: u32, vocab: &Vocabulary) {
+        println!("frame {frame:>3}: start {}", call.text(vocab));
+    }
+
+    fn behavior_ended(&mut self, segment: &bladec_demo::Segment) {
+        println!("frame {:>3}: end {} (finished: {})", segment.end, segment.text(), segment.finished == Some(true));
+    }
+
+    fn stopped(&mut self, stop: &Stop) {
+        println!("stop: {} ({})", stop.category(), stop.detail());
+    }
+}
+
+fn main() -> Result<(), ComponentError> {
+    let vocab = Vocabulary::load(DOMAIN, PROBLEM)?;
+    let mut robot = DrawerWorld { opening: 0.0, frame: 0 };
+    let executor = Executor::new(vocab, ExecutorConfig::default());
+    let mut episode = executor.start(Parts::new(OpeningSensor, Controllers).with_observer(Log), "drawer-demo");
+    // The robot's control loop: observe, let the executor decide, act.
+    loop {
+        match episode.step(robot.observation())? {
+            Decision::Act(action) => robot.apply(&action)?,
+            Decision::Observe => {}
+            Decision::Stop(_) => break,
+        }
+    }
+    let report = episode.finish()?;
+    println!("{} low-level steps, {} replans", report.steps, report.replans);
     println!("{}", serde_json::to_string_pretty(&report.trace)?);
     Ok(())
 }

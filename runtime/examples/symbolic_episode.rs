@@ -2,8 +2,8 @@
 //! and prints its trace as JSON:
 //! `cargo run -p bladec-runtime --example symbolic_episode -- DOMAIN PROBLEM [TRUE-ATOM ...]`.
 
-use bladec_runtime::eval::{run_episode, EvalConfig};
-use bladec_runtime::symbolic::Faults;
+use bladec_runtime::testing::Faults;
+use bladec_runtime::testing::{run_episode, EvalConfig};
 use bladec_runtime::ExecutorConfig;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -11,14 +11,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let (Some(d), Some(p)) = (args.first(), args.get(1)) else {
         return Err("usage: symbolic_episode DOMAIN PROBLEM [EXTRA-TRUE-ATOM ...]".into());
     };
-    let vocab = bladec_runtime::vocab::load(&std::fs::read_to_string(d)?, &std::fs::read_to_string(p)?)?;
-    let mut truth: bladec_runtime::behavior::AtomSet =
-        vocab.problem.init.iter().map(|a| bladec_planner::task::AtomKey { predicate: a.predicate, args: a.args.clone().into_boxed_slice() }).collect();
+    let vocab = bladec_runtime::Vocabulary::load(&std::fs::read_to_string(d)?, &std::fs::read_to_string(p)?)?;
+    let mut truth: bladec_runtime::AtomSet = vocab.initial_atoms();
     for t in &args[2..] {
         truth.insert(vocab.parse_atom(t)?);
     }
     let config = EvalConfig { episodes: 1, seed: 0, faults: Faults::NONE, executor: ExecutorConfig::default(), truth: Some(truth), events: vec![] };
-    let e = run_episode(&vocab, &config, 0)?;
+    let e = run_episode(&std::sync::Arc::new(vocab), &config, 0)?;
     println!("{}", serde_json::to_string_pretty(&e.report.trace)?);
     println!("success: {}", e.success);
     Ok(())

@@ -3,10 +3,10 @@
 //! format is behind [`ModelLoader`] (TorchScript with the `torch` feature,
 //! see `torch`), so the binding logic is the same for every backend.
 
-use crate::interfaces::{Action, AtomReading, BehaviorCall, Observation, Perception, Policies, Policy, PolicyStep, RuntimeError};
 use crate::manifest::{instantiate, Binding, Classifier, Manifest, PolicyArtifact};
 use crate::planning::fluent_predicates;
-use crate::vocab::Vocabulary;
+use crate::Vocabulary;
+use crate::{Action, AtomReading, BehaviorCall, ComponentError, Observation, Perception, Policies, Policy, PolicyStep, RuntimeError};
 use bladec_planner::task::AtomKey;
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -32,11 +32,11 @@ fn load_checked(
     manifest: &Manifest,
 ) -> Result<Box<dyn Model>, RuntimeError> {
     let mut m = loader.load(path)?;
-    let y = m
-        .forward(&vec![0.0; input_size], &[1, input_size])
-        .map_err(|e| RuntimeError::new(format!("{}: {what}: {} does not accept input_shape [{input_size}]: {e}", manifest.path.display(), path.display())))?;
+    let y = m.forward(&vec![0.0; input_size], &[1, input_size]).map_err(|e| {
+        RuntimeError::Artifact(format!("{}: {what}: {} does not accept input_shape [{input_size}]: {e}", manifest.path.display(), path.display()))
+    })?;
     if y.len() != output_size {
-        return Err(RuntimeError::new(format!(
+        return Err(RuntimeError::Artifact(format!(
             "{}: {what}: {} outputs {} values, the manifest declares {output_size}",
             manifest.path.display(),
             path.display(),
@@ -55,7 +55,7 @@ fn gather(obs: &Observation, templates: &[String], args: &[String], manifest: &M
         let Some(tensor) = obs.features.get(&name) else { return Ok(None) };
         let expected = manifest.fields.get(t).copied().unwrap_or(tensor.data.len());
         if tensor.data.len() != expected {
-            return Err(RuntimeError::new(format!(
+            return Err(RuntimeError::Artifact(format!(
                 "observation field `{name}` has {} values; {} declares {expected} for `{t}`",
                 tensor.data.len(),
                 manifest.path.display()
@@ -116,12 +116,12 @@ impl ManifestPerception {
 }
 
 impl Perception for ManifestPerception {
-    fn perceive(&mut self, observation: &Observation, _vocab: &Vocabulary) -> Result<Vec<AtomReading>, RuntimeError> {
+    fn perceive(&mut self, observation: &Observation, _vocab: &Vocabulary) -> Result<Vec<AtomReading>, ComponentError> {
         let mut out: Vec<AtomReading> = observation.atoms.iter().filter(|r| self.sensors.contains(&r.atom.predicate)).cloned().collect();
         for (atom, args, c, i) in &self.atoms {
             let Some(input) = gather(observation, &c.inputs, args, &self.manifest)? else { continue };
             let y = self.models[*i].forward(&input, &[1, c.input_size])?;
-            let Some(&p) = y.first() else { return Err(RuntimeError::new(format!("classifier {} returned no value", c.model.display()))) };
+            let Some(&p) = y.first() else { return Err(RuntimeError::Artifact(format!("classifier {} returned no value", c.model.display())).into()) };
             let value = p >= c.threshold;
             out.push(AtomReading { atom: atom.clone(), value, confidence: if value { p } else { 1.0 - p } });
         }
@@ -161,18 +161,19 @@ struct ArtifactPolicy {
 }
 
 impl Policy for ArtifactPolicy {
-    fn act(&mut self, observation: &Observation) -> Result<PolicyStep, RuntimeError> {
+    fn act(&mut self, observation: &Observation) -> Result<PolicyStep, ComponentError> {
         let Some(input) = gather(observation, &self.spec.inputs, &self.args, &self.manifest)? else {
-            return Err(RuntimeError::new(format!("the observation lacks an input of the policy {}", self.spec.model.display())));
+            return Err(RuntimeError::Artifact(format!("the observation lacks an input of the policy {}", self.spec.model.display())).into());
         };
         let y = self.model.borrow_mut().forward(&input, &[1, self.spec.input_size])?;
         if y.len() != self.spec.command_size + 1 {
-            return Err(RuntimeError::new(format!(
+            return Err(RuntimeError::Artifact(format!(
                 "policy {} returned {} values, expected {}",
                 self.spec.model.display(),
                 y.len(),
                 self.spec.command_size + 1
-            )));
+            ))
+            .into());
         }
         let done = y[self.spec.command_size] >= self.spec.done_threshold;
         // A policy without command values acts at the symbolic level.
@@ -182,10 +183,10 @@ impl Policy for ArtifactPolicy {
 }
 
 impl Policies for ManifestPolicies {
-    fn start(&mut self, call: &BehaviorCall, vocab: &Vocabulary) -> Result<Box<dyn Policy>, RuntimeError> {
+    fn start(&mut self, call: &BehaviorCall, vocab: &Vocabulary) -> Result<Box<dyn Policy>, ComponentError> {
         let name = vocab.action_name(call.action);
         let (Some(spec), Some(model)) = (self.manifest.behaviors.get(&name), self.models.get(&name)) else {
-            return Err(RuntimeError::new(format!("behavior `{name}` has no policy artifact in {}", self.manifest.path.display())));
+            return Err(RuntimeError::Artifact(format!("behavior `{name}` has no policy artifact in {}", self.manifest.path.display())).into());
         };
         Ok(Box::new(ArtifactPolicy {
             call: call.clone(),

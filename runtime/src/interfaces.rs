@@ -10,12 +10,15 @@
 //! belief -> plan -> `Policies::start` gives a `Policy` for the chosen
 //! behavior -> `Policy::act` -> [`Action`] -> `Environment::step` -> ...
 
+use crate::error::{ComponentError, RuntimeError};
 use crate::vocab::Vocabulary;
 use bladec_compiler::ir::{ActionId, ObjectId};
-use bladec_planner::task::AtomKey;
+/// A ground atom: a predicate and its argument objects, by id (the
+/// [`Vocabulary`] names them and parses them from text). The planner's own
+/// type, re-exported so that a robot stack needs no other crate.
+pub use bladec_planner::task::AtomKey as Atom;
 use serde::Serialize;
 use std::collections::BTreeMap;
-use std::fmt;
 
 /// A dense `f32` array with its shape (row-major).
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -28,7 +31,7 @@ impl Tensor {
     pub fn new(shape: Vec<usize>, data: Vec<f32>) -> Result<Self, RuntimeError> {
         let n: usize = shape.iter().product();
         if n != data.len() {
-            return Err(RuntimeError::new(format!("tensor of shape {shape:?} needs {n} values, got {}", data.len())));
+            return Err(RuntimeError::Invalid(format!("tensor of shape {shape:?} needs {n} values, got {}", data.len())));
         }
         Ok(Tensor { shape, data })
     }
@@ -53,7 +56,7 @@ pub struct Observation {
 /// The perceived value of one ground atom.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct AtomReading {
-    pub atom: AtomKey,
+    pub atom: Atom,
     pub value: bool,
     /// In `[0, 1]`: how sure the source is (a classifier's probability of
     /// the reported value; 1 for ground truth).
@@ -103,52 +106,62 @@ pub struct PolicyStep {
 /// (the most-likely-state assumption), so a classifier may answer only
 /// for what it can see.
 pub trait Perception {
-    fn perceive(&mut self, observation: &Observation, vocab: &Vocabulary) -> Result<Vec<AtomReading>, RuntimeError>;
+    fn perceive(&mut self, observation: &Observation, vocab: &Vocabulary) -> Result<Vec<AtomReading>, ComponentError>;
 }
 
 /// Evaluates geometric predicates (`(:geometric-predicates ...)`, e.g.
 /// `is-blocked`) on the current scene. Returns `None` for atoms it cannot
 /// decide; the executor then falls back to `Perception`.
 pub trait GeometryOracle {
-    fn evaluate(&mut self, atom: &AtomKey, observation: &Observation, vocab: &Vocabulary) -> Option<bool>;
+    fn evaluate(&mut self, atom: &Atom, observation: &Observation, vocab: &Vocabulary) -> Option<bool>;
 }
 
 /// The controller of one behavior instance: observation in, action out,
 /// until it reports `done` (or the executor's per-behavior step budget ends).
 pub trait Policy {
-    fn act(&mut self, observation: &Observation) -> Result<PolicyStep, RuntimeError>;
+    fn act(&mut self, observation: &Observation) -> Result<PolicyStep, ComponentError>;
 }
 
 /// Where policies come from: one per behavior call (a learned artifact per
 /// behavior, scripted controllers, or the symbolic one-step policy).
 pub trait Policies {
-    fn start(&mut self, call: &BehaviorCall, vocab: &Vocabulary) -> Result<Box<dyn Policy>, RuntimeError>;
+    fn start(&mut self, call: &BehaviorCall, vocab: &Vocabulary) -> Result<Box<dyn Policy>, ComponentError>;
 }
 
 /// The world: applies low-level actions and returns what is sensed next.
 pub trait Environment {
     /// The current observation, without acting.
-    fn observe(&mut self, vocab: &Vocabulary) -> Result<Observation, RuntimeError>;
+    fn observe(&mut self, vocab: &Vocabulary) -> Result<Observation, ComponentError>;
     /// Applies `action` and returns the next observation.
-    fn step(&mut self, action: &Action, vocab: &Vocabulary) -> Result<Observation, RuntimeError>;
+    fn step(&mut self, action: &Action, vocab: &Vocabulary) -> Result<Observation, ComponentError>;
 }
 
-/// An error from an interface implementation or the runtime itself.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub struct RuntimeError {
-    pub message: String,
-}
-
-impl RuntimeError {
-    pub fn new(message: impl Into<String>) -> Self {
-        RuntimeError { message: message.into() }
+// Borrowed components work wherever owned ones do, so a caller can keep
+// its perception or policies and inspect them after an episode.
+impl<T: Perception + ?Sized> Perception for &mut T {
+    fn perceive(&mut self, observation: &Observation, vocab: &Vocabulary) -> Result<Vec<AtomReading>, ComponentError> {
+        (**self).perceive(observation, vocab)
     }
 }
 
-impl fmt::Display for RuntimeError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(&self.message)
+impl<T: GeometryOracle + ?Sized> GeometryOracle for &mut T {
+    fn evaluate(&mut self, atom: &Atom, observation: &Observation, vocab: &Vocabulary) -> Option<bool> {
+        (**self).evaluate(atom, observation, vocab)
     }
 }
 
-impl std::error::Error for RuntimeError {}
+impl<T: Policies + ?Sized> Policies for &mut T {
+    fn start(&mut self, call: &BehaviorCall, vocab: &Vocabulary) -> Result<Box<dyn Policy>, ComponentError> {
+        (**self).start(call, vocab)
+    }
+}
+
+impl<T: Environment + ?Sized> Environment for &mut T {
+    fn observe(&mut self, vocab: &Vocabulary) -> Result<Observation, ComponentError> {
+        (**self).observe(vocab)
+    }
+
+    fn step(&mut self, action: &Action, vocab: &Vocabulary) -> Result<Observation, ComponentError> {
+        (**self).step(action, vocab)
+    }
+}

@@ -12,7 +12,7 @@
 
 use crate::behavior::{AtomSet, GroundBehavior, Lit};
 use crate::vocab::Vocabulary;
-use bladec_compiler::ir::{Effect, EffectKind, GroundAtom, Problem};
+use bladec_compiler::ir::{Effect, EffectKind};
 use bladec_planner::search::search;
 use bladec_planner::task::{AtomKey, Fact, FactId, OpId, Operator, Task};
 use bladec_planner::{ground, Config, GroundError, Status};
@@ -85,13 +85,6 @@ pub fn fluent_predicates(vocab: &Vocabulary) -> Vec<bool> {
     out
 }
 
-/// The problem with `atoms` as its initial state.
-pub fn problem_with_init(vocab: &Vocabulary, atoms: &AtomSet) -> Problem {
-    let mut p = vocab.problem.clone();
-    p.init = atoms.iter().map(|a| GroundAtom { predicate: a.predicate, args: a.args.to_vec(), span: Default::default() }).collect();
-    p
-}
-
 impl Planner {
     pub fn new(vocab: &Vocabulary, config: Config) -> Self {
         Planner { config, fluent: fluent_predicates(vocab), cache: None, groundings: 0, reuses: 0 }
@@ -107,7 +100,7 @@ impl Planner {
     }
 
     fn reground(&mut self, vocab: &Vocabulary, belief: &AtomSet) -> Result<(), GroundError> {
-        let problem = problem_with_init(vocab, belief);
+        let problem = vocab.problem_with_init(belief);
         let g = ground(&vocab.domain, &problem, &self.config.ground)?;
         let mut fact_of = HashMap::new();
         let mut positive_of = HashMap::new();
@@ -281,4 +274,33 @@ fn add_complement(task: &mut Task, f: FactId) -> FactId {
         }
     }
     comp
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn world(domain: &str, task: &str) -> Vocabulary {
+        let d = std::fs::read_to_string(format!("../domains/{domain}/domain.bpddl")).expect("domain file");
+        let p = std::fs::read_to_string(format!("../domains/{domain}/problems/{task}.bpddl")).expect("problem file");
+        Vocabulary::load(&d, &p).expect("shipped files check")
+    }
+
+    #[test]
+    fn an_unreachable_atom_forces_a_fresh_grounding_that_still_plans_right() {
+        let v = world("make-tea", "task6");
+        let mut planner = Planner::new(&v, Config::default());
+        let belief = v.initial_atoms();
+        let first = planner.plan(&v, &belief, &Goal::Problem).expect("grounds");
+        assert!(!first.reused_grounding);
+        let mut odd = belief.clone();
+        odd.insert(v.parse_atom("(is-placed-inside stove drawer)").expect("atom"));
+        let second = planner.plan(&v, &odd, &Goal::Problem).expect("grounds");
+        assert!(!second.reused_grounding);
+        assert_eq!(planner.groundings, 2);
+        let third = planner.plan(&v, &belief, &Goal::Problem).expect("grounds");
+        assert!(third.reused_grounding, "the original belief fits the newer grounding");
+        let (PlanStatus::Solved(a), PlanStatus::Solved(b)) = (&first.status, &third.status) else { panic!("both solve") };
+        assert_eq!(a.len(), b.len());
+    }
 }

@@ -2,7 +2,7 @@
 //! files saved by `torch.jit.save` or by `tch` itself and runs them on CPU.
 
 use crate::bindings::{Model, ModelLoader};
-use crate::interfaces::RuntimeError;
+use crate::RuntimeError;
 use std::path::Path;
 use tch::{CModule, Kind, Tensor};
 
@@ -15,15 +15,15 @@ impl Model for TorchModel {
     fn forward(&mut self, input: &[f32], shape: &[usize]) -> Result<Vec<f32>, RuntimeError> {
         let dims: Vec<i64> = shape.iter().map(|&d| d as i64).collect();
         let x = Tensor::from_slice(input).reshape(dims.as_slice());
-        let y = self.0.forward_ts(&[x]).map_err(|e| RuntimeError::new(format!("TorchScript forward failed: {e}")))?;
+        let y = self.0.forward_ts(&[x]).map_err(|e| RuntimeError::Artifact(format!("TorchScript forward failed: {e}")))?;
         let y = y.to_kind(Kind::Float).flatten(0, -1);
-        Vec::<f32>::try_from(&y).map_err(|e| RuntimeError::new(format!("TorchScript output is not a float tensor: {e}")))
+        Vec::<f32>::try_from(&y).map_err(|e| RuntimeError::Artifact(format!("TorchScript output is not a float tensor: {e}")))
     }
 }
 
 impl ModelLoader for TorchLoader {
     fn load(&mut self, path: &Path) -> Result<Box<dyn Model>, RuntimeError> {
-        let m = CModule::load(path).map_err(|e| RuntimeError::new(format!("cannot load TorchScript model {}: {e}", path.display())))?;
+        let m = CModule::load(path).map_err(|e| RuntimeError::Artifact(format!("cannot load TorchScript model {}: {e}", path.display())))?;
         Ok(Box::new(TorchModel(m)))
     }
 }

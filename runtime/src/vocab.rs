@@ -2,14 +2,16 @@
 //! atoms printed as `(pred arg ...)` (lowercase, single spaces, the format
 //! of demo traces and `bladec verify`) and parsed back.
 
-use bladec_compiler::ir::{Domain, ObjectId, PredId, Problem, TypeId};
+use crate::behavior::AtomSet;
+use crate::error::RuntimeError;
+use bladec_compiler::ir::{Domain, GroundAtom, ObjectId, PredId, Problem, TypeId};
 use bladec_compiler::types::TypeTable;
 use bladec_grammar::ast::PredicateKind;
 use bladec_planner::task::AtomKey;
 use std::collections::HashMap;
 
 /// The domain and problem the runtime works in, with name lookups.
-#[derive(Debug)]
+#[derive(Clone, Debug)]
 pub struct Vocabulary {
     pub domain: Domain,
     pub problem: Problem,
@@ -130,20 +132,48 @@ impl Vocabulary {
             .filter(|&p| self.kind(p) == PredicateKind::Visibility && self.domain.predicates[p.index()].params.len() == 1)
             .collect()
     }
-}
 
-/// Checks a domain and a problem from source text; the error lists the
-/// first few error diagnostics (use `bladec check` for rendered ones).
-pub fn load(domain_src: &str, problem_src: &str) -> Result<Vocabulary, String> {
-    use bladec_compiler::{check, Input};
-    use bladec_grammar::FileId;
-    let analysis = check(Input { file: FileId(0), text: domain_src }, &[Input { file: FileId(1), text: problem_src }]);
-    if analysis.error_count() > 0 {
-        let msgs: Vec<String> = analysis.diagnostics.iter().filter(|d| d.is_error()).take(3).map(|d| d.message.clone()).collect();
-        return Err(format!("the domain or problem has errors: {}", msgs.join("; ")));
+    /// Checks a domain and a problem from source text. The error lists the
+    /// first error diagnostics (`bladec check` renders them all).
+    pub fn load(domain_src: &str, problem_src: &str) -> Result<Vocabulary, RuntimeError> {
+        use bladec_compiler::{check, Input};
+        use bladec_grammar::FileId;
+        let analysis = check(Input { file: FileId(0), text: domain_src }, &[Input { file: FileId(1), text: problem_src }]);
+        if analysis.error_count() > 0 {
+            let msgs: Vec<String> = analysis.diagnostics.iter().filter(|d| d.is_error()).take(3).map(|d| d.message.clone()).collect();
+            return Err(RuntimeError::Invalid(format!("the domain or problem has errors: {}", msgs.join("; "))));
+        }
+        match (analysis.domain, analysis.problems.into_iter().next()) {
+            (Some(d), Some(p)) => Ok(Vocabulary::new(d, p)),
+            _ => Err(RuntimeError::Invalid("expected a domain and a problem".into())),
+        }
     }
-    match (analysis.domain, analysis.problems.into_iter().next()) {
-        (Some(d), Some(p)) => Ok(Vocabulary::new(d, p)),
-        _ => Err("expected a domain and a problem".into()),
+
+    /// The problem's `:init` as atoms (the robot's initial belief).
+    pub fn initial_atoms(&self) -> AtomSet {
+        self.problem.init.iter().map(|a| AtomKey { predicate: a.predicate, args: a.args.clone().into_boxed_slice() }).collect()
+    }
+
+    /// The `:init` of another problem over the same domain and objects
+    /// (a task's true initial state, `truth/taskN.bpddl`) in this world's ids.
+    pub fn atoms_of_problem(&self, other: &Vocabulary) -> Result<AtomSet, RuntimeError> {
+        let mut out = AtomSet::new();
+        for atom in other.initial_atoms() {
+            let text = other.atom_text(&atom);
+            out.insert(self.parse_atom(&text).map_err(|e| RuntimeError::Invalid(format!("the true state's atom {text} does not fit the problem: {e}")))?);
+        }
+        Ok(out)
+    }
+
+    /// The problem with `atoms` as its initial state.
+    pub fn problem_with_init(&self, atoms: &AtomSet) -> Problem {
+        let mut p = self.problem.clone();
+        p.init = atoms.iter().map(|a| GroundAtom { predicate: a.predicate, args: a.args.to_vec(), span: Default::default() }).collect();
+        p
+    }
+
+    /// Whether the problem's goal holds when exactly `atoms` are true.
+    pub fn goal_holds(&self, atoms: &AtomSet) -> bool {
+        crate::formula::eval(&self.problem.goal, &self.problem.goal_vars, self, atoms).unwrap_or(false)
     }
 }

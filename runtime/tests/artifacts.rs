@@ -5,9 +5,8 @@
 //! `--features torch` the committed TorchScript files themselves run.
 
 use bladec_runtime::bindings::{ManifestPerception, ManifestPolicies, Model, ModelLoader};
-use bladec_runtime::eval::truth_from;
 use bladec_runtime::manifest::{Binding, Manifest};
-use bladec_runtime::symbolic::{Faults, SymbolicEnv};
+use bladec_runtime::testing::{Faults, SymbolicEnv};
 use bladec_runtime::{Executor, ExecutorConfig, Parts, RuntimeError, Stop, Vocabulary};
 use std::path::{Path, PathBuf};
 
@@ -16,7 +15,7 @@ const DIR: &str = "tests/data/make-tea";
 fn world(task: &str) -> Vocabulary {
     let d = std::fs::read_to_string("../domains/make-tea/domain.bpddl").expect("domain");
     let p = std::fs::read_to_string(format!("../domains/make-tea/problems/{task}.bpddl")).expect("problem");
-    bladec_runtime::vocab::load(&d, &p).expect("checks")
+    bladec_runtime::Vocabulary::load(&d, &p).expect("checks")
 }
 
 fn manifest_path() -> PathBuf {
@@ -32,7 +31,7 @@ impl Model for RefModel {
         Ok(match self.0.as_str() {
             "atom_classifier.pt" => vec![x[0] * x[1] + 0.5 * (1.0 - x[1])],
             "done_policy.pt" => vec![1.0 / (1.0 + (-8.0f32).exp())],
-            other => return Err(RuntimeError::new(format!("no reference for {other}"))),
+            other => return Err(RuntimeError::Artifact(format!("no reference for {other}"))),
         })
     }
 }
@@ -49,17 +48,16 @@ fn drive(task: &str, truth_task: Option<&str>, loader: &mut dyn ModelLoader) -> 
     let truth = match truth_task {
         Some(t) => {
             let d = std::fs::read_to_string("../domains/make-tea/domain.bpddl").expect("domain");
-            truth_from(&vocab, &bladec_runtime::vocab::load(&d, &std::fs::read_to_string(t).expect("truth")).expect("checks")).expect("fits")
+            vocab.atoms_of_problem(&bladec_runtime::Vocabulary::load(&d, &std::fs::read_to_string(t).expect("truth")).expect("checks")).expect("fits")
         }
-        None => vocab.problem.init.iter().map(|a| bladec_planner::task::AtomKey { predicate: a.predicate, args: a.args.clone().into_boxed_slice() }).collect(),
+        None => vocab.initial_atoms(),
     };
     let mut env = SymbolicEnv::new(&vocab, truth.clone(), Faults::NONE, 0).expect("world").with_features();
     let mut perception = ManifestPerception::new(manifest.clone(), &vocab, loader).expect("classifiers load");
     let mut policies = ManifestPolicies::new(manifest, loader).expect("policies load");
-    let mut exec = Executor::new(&vocab, ExecutorConfig::default());
-    let report = exec.run(Parts { environment: &mut env, perception: &mut perception, policies: &mut policies, geometry: None }, task).expect("runs");
-    let goal = bladec_runtime::formula::eval(&vocab.problem.goal, &vocab.problem.goal_vars, &vocab, env.truth());
-    assert_eq!(goal, Some(report.stop == Stop::Goal), "the executor's goal belief matches the truth");
+    let exec = Executor::new(vocab.clone(), ExecutorConfig::default());
+    let report = exec.run(&mut env, Parts::new(&mut perception, &mut policies), task).expect("runs");
+    assert_eq!(vocab.goal_holds(env.truth()), report.stop == Stop::Goal, "the executor's goal belief matches the truth");
     report
 }
 
@@ -67,7 +65,7 @@ fn drive(task: &str, truth_task: Option<&str>, loader: &mut dyn ModelLoader) -> 
 fn learned_artifacts_drive_make_tea_end_to_end() {
     let r = drive("task6", None, &mut Reference);
     assert_eq!(r.stop, Stop::Goal, "{:#?}", r.trace);
-    assert_eq!(r.trace.segments[0].behavior, "move-teapot-away");
+    assert_eq!(r.trace.demo.segments[0].behavior, "move-teapot-away");
     let r = drive("task7", Some("../domains/make-tea/truth/task7.bpddl"), &mut Reference);
     assert_eq!(r.stop, Stop::Goal, "{:#?}", r.trace);
     assert_eq!(r.replans, 1);
@@ -95,7 +93,7 @@ fn torchscript_artifacts_drive_make_tea_end_to_end() {
     }
     let r = drive("task6", None, &mut TorchLoader);
     assert_eq!(r.stop, Stop::Goal, "{:#?}", r.trace);
-    assert_eq!(r.trace.segments.len(), 6);
+    assert_eq!(r.trace.demo.segments.len(), 6);
     let r = drive("task7", Some("../domains/make-tea/truth/task7.bpddl"), &mut TorchLoader);
     assert_eq!(r.stop, Stop::Goal, "{:#?}", r.trace);
 }
@@ -178,9 +176,9 @@ fn models_whose_shapes_disagree_with_the_manifest_are_refused_at_load() {
     let m = Manifest::load(&manifest_path(), &vocab).expect("valid");
     let e = ManifestPerception::new(m.clone(), &vocab, &mut Wide).expect_err("refused");
     assert_eq!(
-        e.message,
+        e.message(),
         "tests/data/make-tea/artifacts.toml: predicate `holding`: tests/data/make-tea/models/atom_classifier.pt outputs 2 values, the manifest declares 1"
     );
     let e = ManifestPolicies::new(m, &mut Wide).expect_err("refused");
-    assert!(e.message.contains("outputs 2 values, the manifest declares 1"), "{}", e.message);
+    assert!(e.message().contains("outputs 2 values, the manifest declares 1"), "{}", e.message());
 }

@@ -74,7 +74,7 @@ fn on_inside_and_free_placement() {
 fn oracle_decides_geometric_predicates_from_observed_poses() {
     let d = std::fs::read_to_string("../domains/make-tea/domain.bpddl").expect("domain");
     let p = std::fs::read_to_string("../domains/make-tea/problems/task6.bpddl").expect("problem");
-    let vocab = bladec_runtime::vocab::load(&d, &p).expect("checks");
+    let vocab = bladec_runtime::Vocabulary::load(&d, &p).expect("checks");
     let mut relations = BTreeMap::new();
     relations.insert("is-left-cabinet-door-blocked".to_string(), Relation::Blocks { obstacle: 0, mover: Some("left-door".into()), mover_arg: None });
     let mut oracle = SceneOracle::new(scene(), relations);

@@ -1,15 +1,15 @@
 //! The paper's execution scenarios on the shipped domains, run through the
 //! executor in the symbolic environment.
 
-use bladec_runtime::behavior::AtomSet;
-use bladec_runtime::eval::{run_episode, Episode, EvalConfig};
-use bladec_runtime::symbolic::{FaultKind, Faults, ScriptedEvent};
+use bladec_runtime::testing::{run_episode, Episode, EvalConfig};
+use bladec_runtime::testing::{FaultKind, Faults, ScriptedEvent};
+use bladec_runtime::AtomSet;
 use bladec_runtime::{ExecutorConfig, Stop, Vocabulary};
 
 fn world(domain: &str, task: &str) -> Vocabulary {
     let d = std::fs::read_to_string(format!("../domains/{domain}/domain.bpddl")).expect("domain file");
     let p = std::fs::read_to_string(format!("../domains/{domain}/problems/{task}.bpddl")).expect("problem file");
-    bladec_runtime::vocab::load(&d, &p).expect("shipped files check")
+    bladec_runtime::Vocabulary::load(&d, &p).expect("shipped files check")
 }
 
 fn atoms(v: &Vocabulary, texts: &[&str]) -> Vec<bladec_planner::task::AtomKey> {
@@ -17,7 +17,7 @@ fn atoms(v: &Vocabulary, texts: &[&str]) -> Vec<bladec_planner::task::AtomKey> {
 }
 
 fn init(v: &Vocabulary) -> AtomSet {
-    v.problem.init.iter().map(|a| bladec_planner::task::AtomKey { predicate: a.predicate, args: a.args.clone().into_boxed_slice() }).collect()
+    v.initial_atoms()
 }
 
 fn config() -> EvalConfig {
@@ -25,11 +25,11 @@ fn config() -> EvalConfig {
 }
 
 fn run(v: &Vocabulary, c: &EvalConfig) -> Episode {
-    run_episode(v, c, 0).expect("episode runs")
+    run_episode(&std::sync::Arc::new(v.clone()), c, 0).expect("episode runs")
 }
 
 fn behaviors(e: &Episode) -> Vec<String> {
-    e.report.trace.segments.iter().map(|s| format!("({} {})", s.behavior, s.args.join(" "))).collect()
+    e.report.trace.demo.segments.iter().map(|s| format!("({} {})", s.behavior, s.args.join(" "))).collect()
 }
 
 /// Drops atoms of `pred` from the problem's initial state.
@@ -45,7 +45,7 @@ fn blocked_cabinet_door_is_cleared_only_because_the_level_2_check_fails() {
     assert!(e.success, "{:#?}", e.report.trace);
     let b = behaviors(&e);
     assert_eq!(b[0], "(move-teapot-away teapot table)", "{b:?}");
-    let seg = &e.report.trace.segments[0];
+    let seg = &e.report.trace.demo.segments[0];
     let pre = seg.for_precondition.as_deref();
     assert!(pre == Some("(not (is-left-cabinet-door-blocked teapot))") || pre == Some("(not (is-right-cabinet-door-blocked teapot))"), "{seg:?}");
     // The level-1 plan never contains the move: it comes from a depth-1 subplan.
@@ -79,7 +79,7 @@ fn blocked_stove_gets_a_level_2_subplan() {
     assert!(e.success, "{:#?}", e.report.trace);
     let b = behaviors(&e);
     assert!(b.contains(&"(move-pot pot stove table)".to_string()), "{b:?}");
-    let mv = e.report.trace.segments.iter().find(|s| s.behavior == "move-pot").expect("move-pot ran");
+    let mv = e.report.trace.demo.segments.iter().find(|s| s.behavior == "move-pot").expect("move-pot ran");
     assert_eq!(mv.for_precondition.as_deref(), Some("(not (is-blocked stove))"));
     // The domain lets either behavior put the kettle on the stove last.
     let last = b.last().map(String::as_str);
@@ -164,19 +164,19 @@ fn stops_are_distinct() {
     let mut c = EvalConfig { faults: Faults { kind: FaultKind::Fail, rate: 1.0 }, ..config() };
     c.executor.budgets.max_replans = 4;
     let e = run(&v, &c);
-    assert_eq!(e.report.stop, Stop::Budget(bladec_runtime::executor::BudgetKind::Replans));
+    assert_eq!(e.report.stop, Stop::Budget(bladec_runtime::BudgetKind::Replans));
     assert_eq!(e.report.replans, 4);
 
     c.executor.budgets.max_replans = 100;
     c.executor.budgets.max_steps = 7;
     let e = run(&v, &c);
-    assert_eq!(e.report.stop, Stop::Budget(bladec_runtime::executor::BudgetKind::Steps));
+    assert_eq!(e.report.stop, Stop::Budget(bladec_runtime::BudgetKind::Steps));
     assert_eq!(e.report.steps, 7);
 
     let mut c = config();
     c.executor.budgets.time = std::time::Duration::from_nanos(1);
     let e = run(&world("boil-water", "task1"), &c);
-    assert_eq!(e.report.stop, Stop::Budget(bladec_runtime::executor::BudgetKind::Time));
+    assert_eq!(e.report.stop, Stop::Budget(bladec_runtime::BudgetKind::Time));
     assert_eq!(e.report.stop.category(), "budget");
 
     // A goal no behavior reaches: proven dead end.
@@ -192,8 +192,8 @@ fn stops_are_distinct() {
     let mut c = config();
     c.executor.budgets.max_depth = 0;
     let e = run(&v, &c);
-    assert!(matches!(e.report.stop, Stop::Budget(bladec_runtime::executor::BudgetKind::Depth(_))), "{:?}", e.report.stop);
-    assert_eq!(e.report.trace.segments.len(), 5, "stops right before the blocked placement");
+    assert!(matches!(e.report.stop, Stop::Budget(bladec_runtime::BudgetKind::Depth(_))), "{:?}", e.report.stop);
+    assert_eq!(e.report.trace.demo.segments.len(), 5, "stops right before the blocked placement");
 }
 
 #[test]
@@ -218,36 +218,17 @@ fn trace_is_a_demo_trace() {
 
 #[test]
 fn replans_reuse_the_grounding_while_it_stays_sound() {
-    use bladec_runtime::planning::{Goal, PlanStatus, Planner};
-    use bladec_runtime::symbolic::{ReadingsPerception, SymbolicEnv, SymbolicPolicies};
+    use bladec_runtime::testing::{ReadingsPerception, SymbolicEnv, SymbolicPolicies};
     use bladec_runtime::{Executor, Parts};
     let v = world("boil-water", "task3");
     let mut env = SymbolicEnv::new(&v, init(&v), Faults::NONE, 0).expect("world");
-    let mut exec = Executor::new(&v, ExecutorConfig::default());
-    let r =
-        exec.run(Parts { environment: &mut env, perception: &mut ReadingsPerception, policies: &mut SymbolicPolicies, geometry: None }, "t3").expect("runs");
+    let exec = Executor::new(v, ExecutorConfig::default());
+    let r = exec.run(&mut env, Parts::new(ReadingsPerception, SymbolicPolicies), "t3").expect("runs");
     assert_eq!(r.stop, Stop::Goal);
     let (groundings, reuses) = exec.grounding_stats();
     assert_eq!(groundings, 1, "one grounding for the whole episode");
     assert_eq!(reuses, r.trace.plans.len() - 1);
     assert!(r.trace.plans[1..].iter().all(|p| p.reused_grounding));
-
-    // An atom the grounding proved unreachable forces a fresh grounding,
-    // and the plan from it is still right.
-    let v = world("make-tea", "task6");
-    let mut planner = Planner::new(&v, bladec_planner::Config::default());
-    let belief = init(&v);
-    let first = planner.plan(&v, &belief, &Goal::Problem).expect("grounds");
-    assert!(!first.reused_grounding);
-    let mut odd = belief.clone();
-    odd.insert(v.parse_atom("(is-placed-inside stove drawer)").expect("atom"));
-    let second = planner.plan(&v, &odd, &Goal::Problem).expect("grounds");
-    assert!(!second.reused_grounding);
-    assert_eq!(planner.groundings, 2);
-    let third = planner.plan(&v, &belief, &Goal::Problem).expect("grounds");
-    assert!(third.reused_grounding, "the original belief fits the newer grounding");
-    let (PlanStatus::Solved(a), PlanStatus::Solved(b)) = (&first.status, &third.status) else { panic!("both solve") };
-    assert_eq!(a.len(), b.len());
 }
 
 /// Says the teapot blocks both cabinet doors until the first behavior has run.
@@ -268,7 +249,7 @@ impl bladec_runtime::GeometryOracle for TeapotInTheWay {
 
 #[test]
 fn the_geometry_oracle_decides_geometric_predicates() {
-    use bladec_runtime::symbolic::{ReadingsPerception, SymbolicEnv, SymbolicPolicies};
+    use bladec_runtime::testing::{ReadingsPerception, SymbolicEnv, SymbolicPolicies};
     use bladec_runtime::{Executor, Parts};
     // The symbolic readings say nothing blocks the doors; the oracle says
     // the teapot does at first, so the executor clears it first.
@@ -277,12 +258,10 @@ fn the_geometry_oracle_decides_geometric_predicates() {
     without(&mut v, "is-right-cabinet-door-blocked");
     let mut env = SymbolicEnv::new(&v, init(&v), Faults::NONE, 0).expect("world");
     let mut oracle = TeapotInTheWay { asked: 0 };
-    let mut exec = Executor::new(&v, ExecutorConfig::default());
-    let r = exec
-        .run(Parts { environment: &mut env, perception: &mut ReadingsPerception, policies: &mut SymbolicPolicies, geometry: Some(&mut oracle) }, "oracle")
-        .expect("runs");
+    let exec = Executor::new(v, ExecutorConfig::default());
+    let r = exec.run(&mut env, Parts::new(&mut ReadingsPerception, &mut SymbolicPolicies).with_geometry(&mut oracle), "oracle").expect("runs");
     assert_eq!(r.stop, Stop::Goal, "{:#?}", r.trace);
-    assert_eq!(r.trace.segments[0].behavior, "move-teapot-away");
-    assert!(r.trace.segments[0].for_precondition.is_some());
+    assert_eq!(r.trace.demo.segments[0].behavior, "move-teapot-away");
+    assert!(r.trace.demo.segments[0].for_precondition.is_some());
     assert!(oracle.asked > 0);
 }

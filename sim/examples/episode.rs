@@ -16,19 +16,19 @@ fn main() -> Result<(), String> {
     let scene = SceneSpec::load(&dir.join("scene.toml")).map_err(|e| e.to_string())?;
     let d = std::fs::read_to_string(dir.join("domain.bpddl")).map_err(|e| e.to_string())?;
     let p = std::fs::read_to_string(dir.join(format!("problems/task{task}.bpddl"))).map_err(|e| e.to_string())?;
-    let vocab = bladec_runtime::vocab::load(&d, &p)?;
+    let vocab = std::sync::Arc::new(bladec_runtime::Vocabulary::load(&d, &p).map_err(|e| e.to_string())?);
     let truth = match std::fs::read_to_string(dir.join(format!("truth/task{task}.bpddl"))) {
-        Ok(t) => Some(bladec_runtime::eval::truth_from(&vocab, &bladec_runtime::vocab::load(&d, &t)?)?),
+        Ok(t) => Some(vocab.atoms_of_problem(&bladec_runtime::Vocabulary::load(&d, &t).map_err(|e| e.to_string())?).map_err(|e| e.to_string())?),
         Err(_) => None,
     };
     let setup = TaskSetup { name: format!("task{task}"), truth };
     let e = run_task_episode(&scene, &vocab, &setup, &EpisodeSpec { state, seed, noise: 0.0, perturb, record: false }, &sim_executor_config(), &mut |_| {})?;
-    println!("init: {:?}", e.report.trace.init);
+    println!("init: {:?}", e.report.trace.demo.init);
     for pl in &e.report.trace.plans {
         println!("plan@{} d{} [{}] {:?} <- {}", pl.frame, pl.depth, pl.status, pl.plan, pl.reason);
     }
-    for s in &e.report.trace.segments {
-        println!("{} {:?} {}..{} finished={}", s.behavior, s.args, s.start, s.end, s.finished);
+    for s in &e.report.trace.demo.segments {
+        println!("{} {:?} {}..{} finished={:?}", s.behavior, s.args, s.start, s.end, s.finished);
     }
     for f in &e.report.trace.faults {
         println!("fault: {f}");

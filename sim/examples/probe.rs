@@ -11,7 +11,7 @@ fn main() -> Result<(), String> {
     if std::env::args().nth(1).is_some() {
         let d = std::fs::read_to_string(dir.join("domain.bpddl")).map_err(|e| e.to_string())?;
         let p = std::fs::read_to_string(dir.join("problems/task2.bpddl")).map_err(|e| e.to_string())?;
-        let vocab = bladec_runtime::vocab::load(&d, &p)?;
+        let vocab = bladec_runtime::Vocabulary::load(&d, &p).map_err(|e| e.to_string())?;
         let g = bladec_sim::truth::Grounding::new(&scene, &vocab)?;
         bladec_sim::sampler::realise(&mut w, &vocab, &g, &bladec_sim::sampler::init_atoms(&vocab), 0)?;
     }

@@ -18,7 +18,7 @@ fn main() -> Result<(), String> {
     let scene = SceneSpec::load(&dir.join("scene.toml")).map_err(|e| e.to_string())?;
     let d = std::fs::read_to_string(dir.join("domain.bpddl")).map_err(|e| e.to_string())?;
     let p = std::fs::read_to_string(dir.join("problems/task2.bpddl")).map_err(|e| e.to_string())?;
-    let vocab = bladec_runtime::vocab::load(&d, &p)?;
+    let vocab = std::sync::Arc::new(bladec_runtime::Vocabulary::load(&d, &p).map_err(|e| e.to_string())?);
     println!("{:<44} {:>12} {:>14}", "measure", "count", "per second");
 
     let mut w = World::new(scene.clone());
@@ -33,7 +33,7 @@ fn main() -> Result<(), String> {
     let t = Instant::now();
     for k in 0..n {
         let dx = if (k / 50) % 2 == 0 { 0.005 } else { -0.005 };
-        env.step(&Action::Command(vec![dx, 0.0, 0.0, 0.0, 0.08]), &vocab).map_err(|e| e.message)?;
+        env.step(&Action::Command(vec![dx, 0.0, 0.0, 0.0, 0.08]), &vocab).map_err(|e| e.to_string())?;
     }
     let s = t.elapsed().as_secs_f64();
     println!("{:<44} {:>12} {:>14.0}", "control steps (2 physics + truth + features)", n, n as f64 / s);

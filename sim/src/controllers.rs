@@ -11,7 +11,7 @@
 use crate::scene::{JointKind, Rule, SceneSpec};
 use crate::world::MAX_STEP;
 use bladec_compiler::ir::{ActionId, Effect, EffectKind, ObjectId, PredId, Term};
-use bladec_runtime::{Action, BehaviorCall, Observation, Policies, Policy, PolicyStep, RuntimeError, Vocabulary};
+use bladec_runtime::{Action, BehaviorCall, ComponentError, Observation, Policies, Policy, PolicyStep, Vocabulary};
 use std::cell::RefCell;
 use std::collections::VecDeque;
 use std::rc::Rc;
@@ -118,11 +118,11 @@ struct Scripted {
 }
 
 impl Policies for ScriptedPolicies {
-    fn start(&mut self, call: &BehaviorCall, vocab: &Vocabulary) -> Result<Box<dyn Policy>, RuntimeError> {
+    fn start(&mut self, call: &BehaviorCall, vocab: &Vocabulary) -> Result<Box<dyn Policy>, ComponentError> {
         let s = &self.shared;
         let action = &vocab.domain.actions[call.action.index()];
         let Some(body) = &action.body else {
-            return Err(RuntimeError::new(format!("behavior `{}` has no :body, so the simulator has no controller for it", vocab.action_name(call.action))));
+            return Err(ComponentError::from(format!("behavior `{}` has no :body, so the simulator has no controller for it", vocab.action_name(call.action))));
         };
         let mut prims = VecDeque::new();
         for step in &body.steps {
@@ -135,7 +135,7 @@ impl Policies for ScriptedPolicies {
                     Term::Var(v) => *call
                         .args
                         .get(v.index())
-                        .ok_or_else(|| RuntimeError::new(format!("body of `{}` uses a variable that is not a parameter", vocab.action_name(call.action))))?,
+                        .ok_or_else(|| ComponentError::from(format!("body of `{}` uses a variable that is not a parameter", vocab.action_name(call.action))))?,
                 };
                 let b = s.body_of[o.index()];
                 // The manipulated object (first argument) of a cabinet is
@@ -183,8 +183,8 @@ fn intents(s: &Shared, vocab: &Vocabulary, action: ActionId, args: &[ObjectId]) 
     out
 }
 
-fn feat<'o>(obs: &'o Observation, key: &str) -> Result<&'o [f32], RuntimeError> {
-    obs.features.get(key).map(|t| t.data.as_slice()).ok_or_else(|| RuntimeError::new(format!("the observation has no feature `{key}`")))
+fn feat<'o>(obs: &'o Observation, key: &str) -> Result<&'o [f32], ComponentError> {
+    obs.features.get(key).map(|t| t.data.as_slice()).ok_or_else(|| ComponentError::from(format!("the observation has no feature `{key}`")))
 }
 
 fn dist(a: P3, b: P3) -> f32 {
@@ -213,26 +213,26 @@ impl Scripted {
         &self.shared.spec.bodies[b].name
     }
 
-    fn pose(&self, obs: &Observation, b: usize) -> Result<(P3, f32), RuntimeError> {
+    fn pose(&self, obs: &Observation, b: usize) -> Result<(P3, f32), ComponentError> {
         let p = feat(obs, &format!("pose/{}", self.name(b)))?;
         Ok(([p[0], p[1], p[2]], p[3]))
     }
 
-    fn aabb(&self, obs: &Observation, b: usize) -> Result<[f32; 6], RuntimeError> {
+    fn aabb(&self, obs: &Observation, b: usize) -> Result<[f32; 6], ComponentError> {
         let a = feat(obs, &format!("aabb/{}", self.name(b)))?;
         let mut out = [0.0; 6];
         out.copy_from_slice(&a[..6]);
         Ok(out)
     }
 
-    fn local(&self, obs: &Observation, b: usize, p: P3) -> Result<P3, RuntimeError> {
+    fn local(&self, obs: &Observation, b: usize, p: P3) -> Result<P3, ComponentError> {
         let (c, yaw) = self.pose(obs, b)?;
         Ok(add(c, rot(yaw, p)))
     }
 
     /// A free spot for `x` on or in `target`: its interior or its place
     /// region, away from other bodies and from every joint's sweep.
-    fn spot(&self, obs: &Observation, x: usize, target: usize) -> Result<P3, RuntimeError> {
+    fn spot(&self, obs: &Observation, x: usize, target: usize) -> Result<P3, ComponentError> {
         let spec = &self.shared.spec;
         let xa = self.aabb(obs, x)?;
         let half_h = (xa[5] - xa[2]) / 2.0;
@@ -304,11 +304,11 @@ impl Scripted {
         Ok(best.map_or([(region[0][0] + region[1][0]) / 2.0, (region[0][1] + region[1][1]) / 2.0, z], |b| b.1))
     }
 
-    fn swept(&self, obs: &Observation, j: usize) -> Result<[f32; 6], RuntimeError> {
+    fn swept(&self, obs: &Observation, j: usize) -> Result<[f32; 6], ComponentError> {
         let spec = &self.shared.spec.bodies[j];
-        let Some(js) = &spec.joint else { return Err(RuntimeError::new("no joint")) };
+        let Some(js) = &spec.joint else { return Err(ComponentError::from("no joint")) };
         if js.kind == JointKind::Revolute {
-            return crate::kinematics::sweep_aabb(spec).ok_or_else(|| RuntimeError::new("no sweep"));
+            return crate::kinematics::sweep_aabb(spec).ok_or_else(|| ComponentError::from("no sweep"));
         }
         let q = feat(obs, &format!("joint/{}", spec.name))?[0];
         let a = self.aabb(obs, j)?;
@@ -327,7 +327,7 @@ impl Scripted {
 
     /// The container whose interior holds `x` now and opens sideways, with
     /// its opening (world, unit) and how far to travel to be out of it.
-    fn side_container(&self, obs: &Observation, x: usize) -> Result<Option<(P3, f32)>, RuntimeError> {
+    fn side_container(&self, obs: &Observation, x: usize) -> Result<Option<(P3, f32)>, ComponentError> {
         let spec = &self.shared.spec;
         let (p, _) = self.pose(obs, x)?;
         for (c, b) in spec.bodies.iter().enumerate() {
@@ -348,7 +348,7 @@ impl Scripted {
 
     /// The interior opening of `target` when it is sideways (world, unit),
     /// with the distance that takes a held object from inside to outside.
-    fn side_opening(&self, obs: &Observation, target: usize) -> Result<Option<(P3, f32)>, RuntimeError> {
+    fn side_opening(&self, obs: &Observation, target: usize) -> Result<Option<(P3, f32)>, ComponentError> {
         let b = &self.shared.spec.bodies[target];
         let Some(int) = &b.interior else { return Ok(None) };
         let n = crate::scene::norm(int.opening);
@@ -362,7 +362,7 @@ impl Scripted {
     }
 
     /// Whether revolute body `x` at joint coordinate `q` has its outlet over `y`'s interior.
-    fn over_at(&self, obs: &Observation, x: usize, q: f32, y: usize) -> Result<bool, RuntimeError> {
+    fn over_at(&self, obs: &Observation, x: usize, q: f32, y: usize) -> Result<bool, ComponentError> {
         let spec = &self.shared.spec;
         let b = &spec.bodies[x];
         let Some(j) = &b.joint else { return Ok(false) };
@@ -379,7 +379,7 @@ impl Scripted {
     /// Pushing (or pulling) revolute body `x` to a limit: the fingers go
     /// down beside its handle point and follow that point's arc about the
     /// hinge past the limit, then rise.
-    fn arc(&self, obs: &Observation, x: usize, here: P3) -> Result<Vec<Wp>, RuntimeError> {
+    fn arc(&self, obs: &Observation, x: usize, here: P3) -> Result<Vec<Wp>, ComponentError> {
         let spec = &self.shared.spec;
         let b = &spec.bodies[x];
         let Some(j) = &b.joint else { return Ok(vec![]) };
@@ -409,7 +409,7 @@ impl Scripted {
     }
 
     /// The waypoints of one primitive, planned from `obs`.
-    fn plan(&mut self, p: &PrimitiveCall, obs: &Observation) -> Result<Vec<Wp>, RuntimeError> {
+    fn plan(&mut self, p: &PrimitiveCall, obs: &Observation) -> Result<Vec<Wp>, ComponentError> {
         let spec = &self.shared.spec;
         let g = feat(obs, "gripper")?;
         let here = [g[0], g[1], g[2]];
@@ -417,7 +417,7 @@ impl Scripted {
         let up = |p: P3| [p[0], p[1], carry.max(p[2])];
         let max_w = spec.gripper.max_width;
         let fingers = spec.gripper.fingers;
-        let arg = |k: usize| p.args.get(k).copied().ok_or_else(|| RuntimeError::new(format!("primitive `{}` needs {} argument(s)", p.name, k + 1)));
+        let arg = |k: usize| p.args.get(k).copied().ok_or_else(|| ComponentError::from(format!("primitive `{}` needs {} argument(s)", p.name, k + 1)));
         let fast = MAX_STEP;
         Ok(match p.name.as_str() {
             "open" => vec![Wp::Width(max_w)],
@@ -568,7 +568,7 @@ impl Scripted {
                         // Towards the container's interior centre, along the
                         // axis that separates them most (a straight push).
                         let ib = &spec.bodies[inside];
-                        let int = ib.interior.as_ref().ok_or_else(|| RuntimeError::new(format!("`{}` has no interior to push into", ib.name)))?;
+                        let int = ib.interior.as_ref().ok_or_else(|| ComponentError::from(format!("`{}` has no interior to push into", ib.name)))?;
                         let ic = self.local(obs, inside, int.offset)?;
                         let d = [ic[0] - c[0], ic[1] - c[1]];
                         if d[0].abs() > d[1].abs() {
@@ -594,13 +594,13 @@ impl Scripted {
                     ]
                 }
             }
-            other => return Err(RuntimeError::new(format!("the simulator has no controller for primitive `{other}`"))),
+            other => return Err(ComponentError::from(format!("the simulator has no controller for primitive `{other}`"))),
         })
     }
 }
 
 impl Policy for Scripted {
-    fn act(&mut self, obs: &Observation) -> Result<PolicyStep, RuntimeError> {
+    fn act(&mut self, obs: &Observation) -> Result<PolicyStep, ComponentError> {
         let g = feat(obs, "gripper")?.to_vec();
         let here = [g[0], g[1], g[2]];
         loop {

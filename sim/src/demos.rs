@@ -32,8 +32,8 @@ use crate::world::World;
 use bladec_planner::ground::{ground, GroundOptions};
 use bladec_planner::task::OpId;
 use bladec_runtime::behavior::{all_hold, dnf_holds, AtomSet, GroundBehavior};
-use bladec_runtime::planning::problem_with_init;
-use bladec_runtime::rng::SplitMix64;
+
+use bladec_planner::rng::SplitMix64;
 use bladec_runtime::{Environment, Policies, Vocabulary};
 use serde::Serialize;
 
@@ -120,7 +120,7 @@ impl Default for DemoOptions {
 }
 
 fn candidates(vocab: &Vocabulary, predicted: &AtomSet, truth: &AtomSet) -> Result<Vec<GroundBehavior>, String> {
-    let problem = problem_with_init(vocab, predicted);
+    let problem = vocab.problem_with_init(predicted);
     let g = ground(&vocab.domain, &problem, &GroundOptions::default()).map_err(|e| e.message)?;
     Ok((0..g.task.ops.len() as u32)
         .filter_map(|i| GroundBehavior::from_task(&g.task, OpId(i)))
@@ -230,7 +230,7 @@ pub fn generate(scene: &SceneSpec, vocabs: &[Vocabulary], seed: u64, index: u64,
     let mut policies = ScriptedPolicies::new(scene.clone(), grounding.body_of.clone(), grounding.rules.clone());
     let truth0 = env.truth(vocab).atoms;
     let mut predicted = truth0.clone();
-    let mut obs = env.observe(vocab).map_err(|e| e.message)?;
+    let mut obs = env.observe(vocab).map_err(|e| e.to_string())?;
     let names = Names::new(scene, vocab, &grounding);
     let (row, grip) = proprio_row(&env, &names, 0);
     let (mut proprio, mut grips) = (vec![row], vec![grip]);
@@ -252,12 +252,12 @@ pub fn generate(scene: &SceneSpec, vocabs: &[Vocabulary], seed: u64, index: u64,
         }
         let b = cands.swap_remove(rng.below(cands.len()));
         *policies.log.borrow_mut() = PrimitiveLog::default();
-        let mut policy = policies.start(&b.call, vocab).map_err(|e| e.message)?;
+        let mut policy = policies.start(&b.call, vocab).map_err(|e| e.to_string())?;
         let start = obs.frame;
         let mut done = false;
         for _ in 0..opts.max_behavior_steps {
-            let step = policy.act(&obs).map_err(|e| e.message)?;
-            obs = env.step(&step.action, vocab).map_err(|e| e.message)?;
+            let step = policy.act(&obs).map_err(|e| e.to_string())?;
+            obs = env.step(&step.action, vocab).map_err(|e| e.to_string())?;
             let (row, grip) = proprio_row(&env, &names, obs.frame);
             proprio.push(row);
             grips.push(grip);
@@ -290,6 +290,7 @@ pub fn generate(scene: &SceneSpec, vocabs: &[Vocabulary], seed: u64, index: u64,
             start: start as u32,
             end: obs.frame as u32,
             primitives: Some(body),
+            ..DemoSegment::default()
         });
     }
     // Each segment takes the run of the true stream its body consumed; a

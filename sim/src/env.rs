@@ -5,8 +5,8 @@
 
 use crate::truth::{aabb_array, truth, Grounding, Truth};
 use crate::world::World;
-use bladec_runtime::rng::SplitMix64;
-use bladec_runtime::{Action, AtomReading, Environment, Observation, Perception, RuntimeError, Tensor, Vocabulary};
+use bladec_planner::rng::SplitMix64;
+use bladec_runtime::{Action, AtomReading, ComponentError, Environment, Observation, Perception, Tensor, Vocabulary};
 use serde::Serialize;
 use std::collections::BTreeMap;
 
@@ -25,12 +25,14 @@ pub struct SimEnv {
     pub frame: u64,
     /// Frame-by-frame log, when recording.
     pub recording: Option<Vec<RecordedFrame>>,
-    /// When the flag is set, the next step first disturbs the scene.
-    pub disturb: Option<(std::rc::Rc<std::cell::Cell<bool>>, SplitMix64)>,
+    /// The generator of random disturbances, when a person may disturb.
+    pub disturb: Option<SplitMix64>,
+    /// Set to have the next step first disturb the scene.
+    pub disturb_next: bool,
     /// What was done to the scene, by frame.
     pub log: Vec<String>,
     /// Scripted perturbations to apply before the next step.
-    pub pending: std::rc::Rc<std::cell::RefCell<Vec<crate::scene::PerturbAction>>>,
+    pub pending: Vec<crate::scene::PerturbAction>,
     pending_rng: SplitMix64,
 }
 
@@ -48,6 +50,7 @@ impl SimEnv {
             frame: 0,
             recording: None,
             disturb: None,
+            disturb_next: false,
             log: Vec::new(),
             pending: Default::default(),
             pending_rng: SplitMix64::new(0x7065_6e64),
@@ -101,37 +104,32 @@ impl SimEnv {
 }
 
 impl Environment for SimEnv {
-    fn observe(&mut self, vocab: &Vocabulary) -> Result<Observation, RuntimeError> {
+    fn observe(&mut self, vocab: &Vocabulary) -> Result<Observation, ComponentError> {
         if self.recording.as_ref().is_some_and(|r| r.is_empty()) {
             self.record();
         }
         Ok(self.observation(vocab))
     }
 
-    fn step(&mut self, action: &Action, vocab: &Vocabulary) -> Result<Observation, RuntimeError> {
-        let due: Vec<_> = self.pending.borrow_mut().drain(..).collect();
-        for a in due {
+    fn step(&mut self, action: &Action, vocab: &Vocabulary) -> Result<Observation, ComponentError> {
+        for a in std::mem::take(&mut self.pending) {
             let what = crate::perturb::apply(&mut self.world, &a, &mut self.pending_rng);
             self.log.push(match what {
                 Some(w) => format!("frame {}: a person {w}", self.frame),
                 None => format!("frame {}: a person could not carry out {a:?}", self.frame),
             });
         }
-        if let Some((flag, rng)) = self.disturb.as_mut() {
-            if flag.replace(false) {
-                let mut rng = rng.clone();
-                if let Some(what) = crate::perturb::disturb(&mut self.world, &mut rng) {
+        if std::mem::take(&mut self.disturb_next) {
+            if let Some(rng) = self.disturb.as_mut() {
+                if let Some(what) = crate::perturb::disturb(&mut self.world, rng) {
                     self.log.push(format!("frame {}: a person {what}", self.frame));
-                }
-                if let Some((_, r)) = self.disturb.as_mut() {
-                    *r = rng;
                 }
             }
         }
         match action {
             Action::Command(c) => self.world.command(c),
             Action::Behavior(b) => {
-                return Err(RuntimeError::new(format!(
+                return Err(ComponentError::from(format!(
                     "the simulator acts through low-level commands [dx, dy, dz, dyaw, width], not symbolic behaviors such as {}",
                     b.text(vocab)
                 )))
@@ -162,7 +160,7 @@ impl TruthPerception {
 }
 
 impl Perception for TruthPerception {
-    fn perceive(&mut self, observation: &Observation, _vocab: &Vocabulary) -> Result<Vec<AtomReading>, RuntimeError> {
+    fn perceive(&mut self, observation: &Observation, _vocab: &Vocabulary) -> Result<Vec<AtomReading>, ComponentError> {
         let mut out = observation.atoms.clone();
         if self.noise > 0.0 {
             for r in &mut out {

@@ -7,12 +7,11 @@ use crate::sampler::{init_atoms, realise};
 use crate::scene::{PerturbAction, SceneSpec};
 use crate::truth::Grounding;
 use crate::world::{v, World};
-use bladec_runtime::behavior::AtomSet;
-use bladec_runtime::rng::SplitMix64;
-use bladec_runtime::{BehaviorCall, Budgets, Executor, ExecutorConfig, Parts, Policies, Policy, RunReport, RuntimeError, Vocabulary};
+use bladec_planner::rng::SplitMix64;
+use bladec_runtime::AtomSet;
+use bladec_runtime::{BehaviorCall, Budgets, Decision, Environment, Executor, ExecutorConfig, Observer, Parts, RunReport, Vocabulary};
 use serde::Serialize;
-use std::cell::RefCell;
-use std::rc::Rc;
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 /// What varies between episodes.
@@ -71,71 +70,52 @@ struct Trigger {
     fired: bool,
 }
 
-/// Wraps a behavior's policy: when it finishes, the perturbations its
-/// behavior triggers are queued for the environment's next step, so the
-/// executor's next perception already sees them.
-struct Triggered {
-    inner: Box<dyn Policy>,
-    actions: Vec<PerturbAction>,
-    pending: Rc<RefCell<Vec<PerturbAction>>>,
-}
+/// Calls the progress hook with `(behavior args)` as each behavior starts.
+struct Progress<'a, 'h>(&'a mut (dyn FnMut(&str) + 'h));
 
-impl Policy for Triggered {
-    fn act(&mut self, obs: &bladec_runtime::Observation) -> Result<bladec_runtime::PolicyStep, RuntimeError> {
-        let step = self.inner.act(obs)?;
-        if step.done {
-            self.pending.borrow_mut().append(&mut self.actions);
-        }
-        Ok(step)
+impl Observer for Progress<'_, '_> {
+    fn behavior_started(&mut self, call: &BehaviorCall, _frame: u32, vocab: &Vocabulary) {
+        (self.0)(&call.text(vocab));
     }
 }
 
-/// Announces each behavior as its policy starts (progress lines).
-struct Announce<'a, 'h> {
-    inner: &'a mut ScriptedPolicies,
-    hook: &'a mut (dyn FnMut(&str) + 'h),
-    /// Set for the environment to disturb the scene at its next step.
-    disturb: std::rc::Rc<std::cell::Cell<bool>>,
+/// A person's disturbances as the episode runs: a random one as a behavior
+/// starts (after the first), with probability `perturb`; the scene's
+/// scripted ones once their behavior has finished, so the executor's next
+/// perception already sees them.
+struct Person {
     rng: SplitMix64,
     perturb: f64,
-    started: usize,
     /// Scripted perturbations replace the random ones when the scene has any.
     scripted: bool,
     triggers: Vec<Trigger>,
-    pending: Rc<RefCell<Vec<PerturbAction>>>,
+    /// Armed by the running behavior, applied as it finishes.
+    armed: Vec<PerturbAction>,
 }
 
-impl Policies for Announce<'_, '_> {
-    fn start(&mut self, call: &BehaviorCall, vocab: &Vocabulary) -> Result<Box<dyn Policy>, RuntimeError> {
-        (self.hook)(&call.text(vocab));
-        if !self.scripted && self.started > 0 && self.rng.chance(self.perturb) {
-            self.disturb.set(true);
+impl Person {
+    fn behavior_started(&mut self, name: &str, index: usize, env: &mut SimEnv) {
+        if !self.scripted && index > 0 && self.rng.chance(self.perturb) {
+            env.disturb_next = true;
         }
-        self.started += 1;
-        let inner = self.inner.start(call, vocab)?;
-        let name = vocab.action_name(call.action);
-        let mut actions = Vec::new();
+        self.armed.clear();
         for t in self.triggers.iter_mut().filter(|t| !t.fired && t.after == name) {
             t.fired = true;
             if self.rng.chance(self.perturb) {
-                actions.push(t.action.clone());
+                self.armed.push(t.action.clone());
             }
         }
-        if actions.is_empty() {
-            return Ok(inner);
-        }
-        Ok(Box::new(Triggered { inner, actions, pending: self.pending.clone() }))
     }
 }
 
-pub fn run_episode(scene: &SceneSpec, vocab: &Vocabulary, ep: &EpisodeSpec, config: &ExecutorConfig) -> Result<SimEpisode, String> {
+pub fn run_episode(scene: &SceneSpec, vocab: &Arc<Vocabulary>, ep: &EpisodeSpec, config: &ExecutorConfig) -> Result<SimEpisode, String> {
     run_episode_with(scene, vocab, ep, config, &mut |_| {})
 }
 
 /// [`run_episode`], calling `progress` with `(behavior args)` as each behavior starts.
 pub fn run_episode_with(
     scene: &SceneSpec,
-    vocab: &Vocabulary,
+    vocab: &Arc<Vocabulary>,
     ep: &EpisodeSpec,
     config: &ExecutorConfig,
     progress: &mut dyn FnMut(&str),
@@ -148,7 +128,7 @@ pub fn run_episode_with(
 /// the task armed when `ep.perturb > 0`.
 pub fn run_task_episode(
     scene: &SceneSpec,
-    vocab: &Vocabulary,
+    vocab: &Arc<Vocabulary>,
     task: &TaskSetup,
     ep: &EpisodeSpec,
     config: &ExecutorConfig,
@@ -173,39 +153,49 @@ pub fn run_task_episode(
     }
     let mut perception = TruthPerception::new(&grounding, ep.noise, ep.seed ^ ep.state.wrapping_mul(0x9E37_79B9_7F4A_7C15));
     let mut policies = ScriptedPolicies::new(scene.clone(), grounding.body_of.clone(), grounding.rules.clone());
-    let disturb = std::rc::Rc::new(std::cell::Cell::new(false));
-    env.disturb = Some((disturb.clone(), SplitMix64::new(ep.seed ^ ep.state.wrapping_mul(0x51_7CC1_B727_220A))));
+    env.disturb = Some(SplitMix64::new(ep.seed ^ ep.state.wrapping_mul(0x51_7CC1_B727_220A)));
     let triggers = scene
         .perturbations
         .iter()
         .filter(|p| p.tasks.contains(&task.name))
         .map(|p| Trigger { after: p.after.clone(), action: p.action.clone(), fired: false })
         .collect();
-    let pending = env.pending.clone();
-    let mut announce = Announce {
-        inner: &mut policies,
-        hook: progress,
-        disturb,
+    let mut person = Person {
         rng: SplitMix64::new(ep.seed.wrapping_add(ep.state << 20) ^ 0x7065_7274),
         perturb: ep.perturb,
-        started: 0,
         scripted: !scene.perturbations.is_empty(),
         triggers,
-        pending,
+        armed: Vec::new(),
     };
-    let mut exec = Executor::new(vocab, config.clone());
+    let exec = Executor::new(vocab.clone(), config.clone());
     let t0 = Instant::now();
-    let report = exec
-        .run(
-            Parts { environment: &mut env, perception: &mut perception, policies: &mut announce, geometry: None },
-            &format!("{}-state{}-seed{}", scene.name, ep.state, ep.seed),
-        )
-        .map_err(|e| e.message)?;
+    let parts = Parts::new(&mut perception, &mut policies).with_observer(Progress(progress));
+    let mut episode = exec.start(parts, &format!("{}-state{}-seed{}", scene.name, ep.state, ep.seed));
+    let mut obs = env.observe(vocab).map_err(|e| e.to_string())?;
+    let mut started = 0;
+    loop {
+        match episode.step(obs).map_err(|e| e.to_string())? {
+            Decision::Act(action) => {
+                if episode.behaviors_started() > started {
+                    let name = episode.current_behavior().map(|c| vocab.action_name(c.action)).unwrap_or_default();
+                    person.behavior_started(&name, started, &mut env);
+                    started = episode.behaviors_started();
+                }
+                if episode.behavior_done() {
+                    env.pending.append(&mut person.armed);
+                }
+                obs = env.step(&action, vocab).map_err(|e| e.to_string())?;
+            }
+            Decision::Observe => obs = env.observe(vocab).map_err(|e| e.to_string())?,
+            Decision::Stop(_) => break,
+        }
+    }
+    let report = episode.finish().map_err(|e| e.to_string())?;
     let physics_time = t0.elapsed();
     let mut report = report;
     report.trace.faults = std::mem::take(&mut env.log);
     let truth = env.truth(vocab);
-    let success = bladec_runtime::formula::eval(&vocab.problem.goal, &vocab.problem.goal_vars, vocab, &truth.atoms).unwrap_or(false);
+    let success = vocab.goal_holds(&truth.atoms);
     let w = &env.world;
     let final_poses = (0..w.bodies.len())
         .map(|i| {
@@ -251,9 +241,10 @@ pub fn category_of(problem_text: &str) -> String {
 pub fn explain_failure(e: &SimEpisode) -> String {
     let t = &e.report.trace;
     let last = t
+        .demo
         .segments
         .last()
-        .map(|s| format!("last behavior ({} {}){}", s.behavior, s.args.join(" "), if s.finished { "" } else { " did not finish" }))
+        .map(|s| format!("last behavior ({} {}){}", s.behavior, s.args.join(" "), if s.finished != Some(false) { "" } else { " did not finish" }))
         .unwrap_or_else(|| "no behavior ran".into());
     format!("{}: {}; {}", t.outcome.stop, t.outcome.detail, last)
 }

@@ -6,7 +6,7 @@
 
 use crate::episode::{explain_failure, run_task_episode, EpisodeSpec, SimEpisode, TaskResult, TaskSetup};
 use crate::scene::SceneSpec;
-use bladec_runtime::behavior::AtomSet;
+use bladec_runtime::AtomSet;
 use bladec_runtime::{ExecutorConfig, Vocabulary};
 use std::fmt::Write;
 use std::time::Duration;
@@ -16,7 +16,7 @@ use std::time::Duration;
 pub struct TaskSpec {
     pub name: String,
     pub category: String,
-    pub vocab: Vocabulary,
+    pub vocab: std::sync::Arc<Vocabulary>,
     /// The true initial state when it is not the problem's `:init`.
     pub truth: Option<AtomSet>,
 }

@@ -7,7 +7,7 @@
 
 use crate::scene::{BodyKind, PerturbAction};
 use crate::world::World;
-use bladec_runtime::rng::SplitMix64;
+use bladec_planner::rng::SplitMix64;
 use rapier3d::prelude::*;
 
 /// Disturbs the scene once; returns what was done, `None` when nothing

@@ -11,9 +11,9 @@ use crate::kinematics::{boxes, in_sweep, overlap};
 use crate::scene::{BodyKind, JointKind, Rule};
 use crate::truth::{blocking, over, truth, Grounding, BLOCK_MARGIN};
 use crate::world::{v, World};
+use bladec_planner::rng::SplitMix64;
 use bladec_planner::task::AtomKey;
-use bladec_runtime::behavior::AtomSet;
-use bladec_runtime::rng::SplitMix64;
+use bladec_runtime::AtomSet;
 use bladec_runtime::Vocabulary;
 use rapier3d::prelude::*;
 

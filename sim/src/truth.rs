@@ -8,7 +8,7 @@ use crate::world::{v, wrap, World};
 use bladec_compiler::ir::{ObjectId, PredId};
 use bladec_grammar::ast::PredicateKind;
 use bladec_planner::task::AtomKey;
-use bladec_runtime::behavior::AtomSet;
+use bladec_runtime::AtomSet;
 use bladec_runtime::{AtomReading, Vocabulary};
 use rapier3d::prelude::*;
 

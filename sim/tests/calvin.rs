@@ -10,12 +10,12 @@ fn root() -> &'static Path {
     Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/.."))
 }
 
-fn load(task: u32) -> (SceneSpec, Vocabulary) {
+fn load(task: u32) -> (SceneSpec, std::sync::Arc<Vocabulary>) {
     let dir = root().join("domains/calvin");
     let scene = SceneSpec::load(&dir.join("scene.toml")).expect("scene loads");
     let d = std::fs::read_to_string(dir.join("domain.bpddl")).expect("domain");
     let p = std::fs::read_to_string(dir.join(format!("problems/task{task}.bpddl"))).expect("problem");
-    (scene, bladec_runtime::vocab::load(&d, &p).expect("checks"))
+    (scene, std::sync::Arc::new(bladec_runtime::Vocabulary::load(&d, &p).expect("checks")))
 }
 
 fn episode(task: u32, state: u64) -> bladec_sim::SimEpisode {
@@ -35,7 +35,7 @@ macro_rules! task_test {
             for state in 0..2 {
                 let e = episode($task, state);
                 assert!(e.success, "task {} state {state}: {}", $task, explain_failure(&e));
-                assert!(e.report.trace.segments.len() >= $min_behaviors, "{:?}", e.report.trace.segments);
+                assert!(e.report.trace.demo.segments.len() >= $min_behaviors, "{:?}", e.report.trace.demo.segments);
             }
         }
     };
@@ -52,7 +52,7 @@ task_test!(task6_block_in_the_path_of_the_door, 6, 3);
 fn demos_follow_the_domain_and_the_gripper_automaton() {
     use bladec_runtime::behavior::{all_hold, AtomSet, GroundBehavior};
     let (scene, _) = load(1);
-    let vocabs: Vec<Vocabulary> = (1..=6).map(|t| load(t).1).collect();
+    let vocabs: Vec<Vocabulary> = (1..=6).map(|t| (*load(t).1).clone()).collect();
     let opts = bladec_sim::demos::DemoOptions::default();
     let mut behaviors = 0;
     for i in 0..3 {
@@ -64,7 +64,7 @@ fn demos_follow_the_domain_and_the_gripper_automaton() {
         // Replay: every segment's preconditions hold in the state predicted
         // from `init` and the earlier segments' effects (Algorithm 1).
         let mut state: AtomSet = d.trace.init.iter().map(|a| v.parse_atom(a).expect("init atom")).collect();
-        let task = bladec_planner::ground(&v.domain, &bladec_runtime::planning::problem_with_init(v, &state), &Default::default()).expect("grounds").task;
+        let task = bladec_planner::ground(&v.domain, &v.problem_with_init(&state), &Default::default()).expect("grounds").task;
         let mut gripper = "open".to_string();
         let mut prev_end = None;
         for s in &d.trace.segments {
@@ -155,7 +155,7 @@ fn a_person_closing_the_drawer_makes_the_executor_open_it_again() {
     let t = &e.report.trace;
     assert!(t.faults.iter().any(|f| f.contains("pushed drawer back")), "{:?}", t.faults);
     assert!(e.success, "{}", explain_failure(&e));
-    let names: Vec<&str> = t.segments.iter().map(|s| s.behavior.as_str()).collect();
+    let names: Vec<&str> = t.demo.segments.iter().map(|s| s.behavior.as_str()).collect();
     assert!(names.contains(&"open-drawer"), "task 3 starts open; reopening shows recovery: {names:?}");
     assert!(e.report.replans >= 1);
 }

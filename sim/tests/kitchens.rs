@@ -3,7 +3,7 @@
 //! `:init`, ground-truth perception, scripted primitives, the paper's
 //! perturbations, and the runtime's executor.
 
-use bladec_runtime::behavior::AtomSet;
+use bladec_runtime::AtomSet;
 use bladec_runtime::Vocabulary;
 use bladec_sim::episode::{explain_failure, run_task_episode, sim_executor_config, TaskSetup};
 use bladec_sim::sampler::{init_atoms, realise};
@@ -18,17 +18,17 @@ fn dir(scene: &str) -> std::path::PathBuf {
 
 /// The scene, the task's vocabulary, and its true initial state when the
 /// task has one (`truth/taskN.bpddl`).
-fn load(scene: &str, task: u32) -> (SceneSpec, Vocabulary, TaskSetup) {
+fn load(scene: &str, task: u32) -> (SceneSpec, std::sync::Arc<Vocabulary>, TaskSetup) {
     let d = dir(scene);
     let spec = SceneSpec::load(&d.join("scene.toml")).expect("scene loads");
     let domain = std::fs::read_to_string(d.join("domain.bpddl")).expect("domain");
     let problem = std::fs::read_to_string(d.join(format!("problems/task{task}.bpddl"))).expect("problem");
-    let vocab = bladec_runtime::vocab::load(&domain, &problem).expect("checks");
+    let vocab = bladec_runtime::Vocabulary::load(&domain, &problem).expect("checks");
     let truth = std::fs::read_to_string(d.join(format!("truth/task{task}.bpddl"))).ok().map(|t| {
-        let tv = bladec_runtime::vocab::load(&domain, &t).expect("truth checks");
-        bladec_runtime::eval::truth_from(&vocab, &tv).expect("same objects")
+        let tv = bladec_runtime::Vocabulary::load(&domain, &t).expect("truth checks");
+        vocab.atoms_of_problem(&tv).expect("same objects")
     });
-    (spec, vocab, TaskSetup { name: format!("task{task}"), truth })
+    (spec, std::sync::Arc::new(vocab), TaskSetup { name: format!("task{task}"), truth })
 }
 
 fn episode(scene: &str, task: u32, state: u64, seed: u64, perturb: f64) -> SimEpisode {
@@ -42,7 +42,7 @@ fn episode(scene: &str, task: u32, state: u64, seed: u64, perturb: f64) -> SimEp
 }
 
 fn behaviors(e: &SimEpisode) -> Vec<String> {
-    e.report.trace.segments.iter().map(|s| format!("({} {})", s.behavior, s.args.join(" "))).collect()
+    e.report.trace.demo.segments.iter().map(|s| format!("({} {})", s.behavior, s.args.join(" "))).collect()
 }
 
 macro_rules! task_test {
@@ -226,7 +226,7 @@ fn a_grasped_revolute_door_is_carried_along_its_arc() {
         :effect (is-cabinet-door-open ?d)
         :body (then (grasp ?d ?t) (move ?d) (place ?d ?t))))";
     let problem = "(define (problem p) (:domain door) (:objects left-door - door table - surface) (:init) (:goal (is-cabinet-door-open left-door)))";
-    let vocab = bladec_runtime::vocab::load(domain, problem).expect("checks");
+    let vocab = std::sync::Arc::new(bladec_runtime::Vocabulary::load(domain, problem).expect("checks"));
     let e = run_task_episode(
         &spec,
         &vocab,

@@ -37,7 +37,7 @@ fn scenes() -> Vec<(SceneSpec, Vec<Vocabulary>)> {
             // A problem whose :init is partial has its true state in truth/taskN.bpddl.
             let full = |p: &PathBuf| p.file_name().map(|n| dir.join("truth").join(n)).filter(|t| t.is_file()).unwrap_or_else(|| p.clone());
             let vocabs =
-                problems.iter().map(|p| bladec_runtime::vocab::load(&d, &std::fs::read_to_string(full(p)).expect("problem")).expect("checks")).collect();
+                problems.iter().map(|p| bladec_runtime::Vocabulary::load(&d, &std::fs::read_to_string(full(p)).expect("problem")).expect("checks")).collect();
             (scene, vocabs)
         })
         .collect()
@@ -57,7 +57,7 @@ fn check_scene(scene: &SceneSpec, vocabs: &[Vocabulary]) {
     let ix = DomainIndex::new(domain, None);
     let mut total = Agreement::default();
     let mut noisy_total = Agreement::default();
-    let mut rng = bladec_runtime::rng::SplitMix64::new(17);
+    let mut rng = bladec_planner::rng::SplitMix64::new(17);
     let (mut reseg, mut unmatched) = (SegmentBoundaries::default(), 0);
     let mut behaviors = std::collections::BTreeSet::new();
     for i in 0..16 {

@@ -7,9 +7,9 @@
 use super::load::domain_and_problem;
 use super::{EXIT_OK, EXIT_USAGE};
 use crate::{Format, Io};
-use bladec_runtime::behavior::AtomSet;
-use bladec_runtime::eval::{evaluate, EvalConfig};
-use bladec_runtime::symbolic::{FaultKind, Faults};
+use bladec_runtime::testing::{evaluate, EvalConfig};
+use bladec_runtime::testing::{FaultKind, Faults};
+use bladec_runtime::AtomSet;
 use bladec_runtime::{Budgets, ExecutorConfig, Vocabulary};
 use clap::{Args, ValueEnum};
 use std::path::PathBuf;
@@ -85,7 +85,7 @@ fn truth(args: &EvalArgs, vocab: &Vocabulary, io: &mut Io) -> Result<Option<Atom
     let Some(path) = &args.truth else { return Ok(None) };
     let loaded = domain_and_problem(&args.domain, path, io)?;
     let tv = Vocabulary::new(loaded.domain, loaded.problem);
-    match bladec_runtime::eval::truth_from(vocab, &tv) {
+    match vocab.atoms_of_problem(&tv) {
         Ok(t) => Ok(Some(t)),
         Err(e) => {
             let _ = writeln!(io.err, "error: {}: {e}", path.display());
@@ -108,14 +108,14 @@ pub fn run(args: &EvalArgs, io: &mut Io) -> u8 {
         Ok(l) => l,
         Err(code) => return code,
     };
-    let vocab = Vocabulary::new(loaded.domain, loaded.problem);
+    let vocab = std::sync::Arc::new(Vocabulary::new(loaded.domain, loaded.problem));
     let truth = match truth(args, &vocab, io) {
         Ok(t) => t,
         Err(code) => return code,
     };
     let mut events = Vec::new();
     for e in &args.events {
-        match bladec_runtime::symbolic::ScriptedEvent::parse(e, &vocab) {
+        match bladec_runtime::testing::ScriptedEvent::parse(e, &vocab) {
             Ok(ev) => events.push(ev),
             Err(msg) => {
                 let _ = writeln!(io.err, "error: --event {msg}");

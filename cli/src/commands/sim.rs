@@ -183,7 +183,7 @@ fn task(scene: &Scene, n: u32, io: &mut Io) -> Result<TaskSpec, u8> {
     let truth = if truth_file.exists() {
         let t = domain_and_problem(&domain, &truth_file, io)?;
         let tv = Vocabulary::new(t.domain, t.problem);
-        match bladec_runtime::eval::truth_from(&vocab, &tv) {
+        match vocab.atoms_of_problem(&tv) {
             Ok(atoms) => Some(atoms),
             Err(e) => {
                 let _ = writeln!(io.err, "error: {}: {e}", truth_file.display());
@@ -194,7 +194,7 @@ fn task(scene: &Scene, n: u32, io: &mut Io) -> Result<TaskSpec, u8> {
     } else {
         None
     };
-    Ok(TaskSpec { name: format!("task{n}"), category, vocab, truth })
+    Ok(TaskSpec { name: format!("task{n}"), category, vocab: vocab.into(), truth })
 }
 
 fn all_tasks(scene: &Scene) -> Vec<u32> {
@@ -252,8 +252,8 @@ fn run_inner(args: &RunArgs, io: &mut Io) -> Result<u8, u8> {
             return Err(EXIT_USAGE);
         }
     };
-    for s in &e.report.trace.segments {
-        if !s.finished {
+    for s in &e.report.trace.demo.segments {
+        if s.finished == Some(false) {
             let _ = writeln!(io.out, "  ({} {}) did not finish within its step budget (frames {}..{})", s.behavior, s.args.join(" "), s.start, s.end);
         }
     }
@@ -266,7 +266,8 @@ fn run_inner(args: &RunArgs, io: &mut Io) -> Result<u8, u8> {
     write(&args.trace, &text, io)?;
     let _ = writeln!(io.out, "trace: {}", args.trace.display());
     if let (Some(path), Some(frames)) = (&args.record, &e.recording) {
-        let marks: Vec<(u64, String)> = e.report.trace.segments.iter().map(|s| (s.start, format!("({} {})", s.behavior, s.args.join(" ")))).collect();
+        let marks: Vec<(u64, String)> =
+            e.report.trace.demo.segments.iter().map(|s| (u64::from(s.start), format!("({} {})", s.behavior, s.args.join(" ")))).collect();
         let page = bladec_sim::record::html(&scene.spec, frames, &marks, &format!("{} {} state {} seed {}", scene.spec.name, t.name, args.state, args.seed));
         write(path, &page, io)?;
         let _ = writeln!(io.out, "replay: {} ({} frames)", path.display(), frames.len());
@@ -362,7 +363,7 @@ fn demos(args: &DemosArgs, io: &mut Io) -> Result<u8, u8> {
         return Err(EXIT_USAGE);
     }
     let scene = scene(&args.scene, io)?;
-    let vocabs = all_tasks(&scene).into_iter().map(|n| task(&scene, n, io).map(|t| t.vocab)).collect::<Result<Vec<_>, _>>()?;
+    let vocabs = all_tasks(&scene).into_iter().map(|n| task(&scene, n, io).map(|t| (*t.vocab).clone())).collect::<Result<Vec<_>, _>>()?;
     if vocabs.is_empty() {
         let _ = writeln!(io.err, "error: scene `{}` has no problems/task*.bpddl to start demos from", scene.spec.name);
         return Err(EXIT_USAGE);

@@ -1,14 +1,11 @@
 //! Episodes through the executor in the symbolic environment, summarised
 //! (`bladec eval --env symbolic` and the fault-injection bench use this).
 
-use crate::behavior::AtomSet;
-use crate::executor::{Executor, ExecutorConfig, Parts, RunReport};
-use crate::formula;
-use crate::interfaces::RuntimeError;
-use crate::rng::SplitMix64;
-use crate::symbolic::{Faults, ReadingsPerception, ScriptedEvent, SymbolicEnv, SymbolicPolicies};
-use crate::vocab::Vocabulary;
+use super::symbolic::{Faults, ReadingsPerception, ScriptedEvent, SymbolicEnv, SymbolicPolicies};
+use crate::{AtomSet, Executor, ExecutorConfig, Parts, RunReport, RuntimeError, Stop, Vocabulary};
+use bladec_planner::rng::SplitMix64;
 use serde::Serialize;
+use std::sync::Arc;
 
 #[derive(Clone, Debug)]
 pub struct EvalConfig {
@@ -55,24 +52,18 @@ pub fn episode_seed(seed: u64, i: usize) -> u64 {
     r.next_u64()
 }
 
-pub fn run_episode(vocab: &Vocabulary, config: &EvalConfig, i: usize) -> Result<Episode, RuntimeError> {
-    let truth = config.truth.clone().unwrap_or_else(|| {
-        vocab.problem.init.iter().map(|a| bladec_planner::task::AtomKey { predicate: a.predicate, args: a.args.clone().into_boxed_slice() }).collect()
-    });
+pub fn run_episode(vocab: &Arc<Vocabulary>, config: &EvalConfig, i: usize) -> Result<Episode, RuntimeError> {
+    let truth = config.truth.clone().unwrap_or_else(|| vocab.initial_atoms());
     let mut env = SymbolicEnv::new(vocab, truth, config.faults, episode_seed(config.seed, i))?.with_events(config.events.clone());
-    let mut perception = ReadingsPerception;
-    let mut policies = SymbolicPolicies;
-    let mut exec = Executor::new(vocab, config.executor.clone());
-    let mut report =
-        exec.run(Parts { environment: &mut env, perception: &mut perception, policies: &mut policies, geometry: None }, &format!("episode-{i}"))?;
-    let success =
-        report.stop == crate::executor::Stop::Goal && formula::eval(&vocab.problem.goal, &vocab.problem.goal_vars, vocab, env.truth()).unwrap_or(false);
+    let exec = Executor::new(vocab.clone(), config.executor.clone());
+    let mut report = exec.run(&mut env, Parts::new(ReadingsPerception, SymbolicPolicies), &format!("episode-{i}"))?;
+    let success = report.stop == Stop::Goal && vocab.goal_holds(env.truth());
     report.trace.faults = env.log.clone();
     Ok(Episode { report, success, faults: env.log })
 }
 
 /// Runs `config.episodes` episodes, calling `each` on every one (to write traces).
-pub fn evaluate(vocab: &Vocabulary, config: &EvalConfig, mut each: impl FnMut(usize, &Episode)) -> Result<Summary, RuntimeError> {
+pub fn evaluate(vocab: &Arc<Vocabulary>, config: &EvalConfig, mut each: impl FnMut(usize, &Episode)) -> Result<Summary, RuntimeError> {
     let mut outcomes = OutcomeCounts::default();
     let (mut successes, mut replans, mut steps) = (0usize, 0u64, 0u64);
     for i in 0..config.episodes {
@@ -96,15 +87,4 @@ pub fn evaluate(vocab: &Vocabulary, config: &EvalConfig, mut each: impl FnMut(us
         mean_steps: steps as f64 / n,
         outcomes,
     })
-}
-
-/// The initial state of `truth` (another problem over the same objects) as
-/// atoms of `vocab`'s world, matched by name.
-pub fn truth_from(vocab: &Vocabulary, truth: &Vocabulary) -> Result<AtomSet, String> {
-    let mut out = AtomSet::new();
-    for a in &truth.problem.init {
-        let text = truth.atom_text(&bladec_planner::task::AtomKey { predicate: a.predicate, args: a.args.clone().into_boxed_slice() });
-        out.insert(vocab.parse_atom(&text).map_err(|e| format!("the true state's atom {text} does not fit the problem: {e}"))?);
-    }
-    Ok(out)
 }

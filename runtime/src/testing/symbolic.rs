@@ -26,11 +26,10 @@
 //! after the n-th run of a named behavior (the paper's perturbations).
 
 use crate::behavior::{all_hold, set_atom, AtomSet, GroundBehavior, Lit};
-use crate::interfaces::{Action, AtomReading, BehaviorCall, Environment, Observation, Perception, Policies, Policy, PolicyStep, RuntimeError, Tensor};
-use crate::planning::problem_with_init;
-use crate::rng::SplitMix64;
 use crate::vocab::Vocabulary;
+use crate::{Action, AtomReading, BehaviorCall, ComponentError, Environment, Observation, Perception, Policies, Policy, PolicyStep, RuntimeError, Tensor};
 use bladec_compiler::ir::{ActionId, ObjectId, PredId};
+use bladec_planner::rng::SplitMix64;
 use bladec_planner::task::AtomKey;
 use bladec_planner::{ground, GroundOptions};
 use std::collections::{BTreeMap, BTreeSet, HashMap};
@@ -151,8 +150,8 @@ impl SymbolicEnv {
     pub fn new(vocab: &Vocabulary, truth: AtomSet, faults: Faults, seed: u64) -> Result<Self, RuntimeError> {
         let mut union = truth.clone();
         union.extend(vocab.problem.init.iter().map(|a| AtomKey { predicate: a.predicate, args: a.args.clone().into_boxed_slice() }));
-        let g = ground(&vocab.domain, &problem_with_init(vocab, &union), &GroundOptions::default())
-            .map_err(|e| RuntimeError::new(format!("cannot ground the world: {}", e.message)))?;
+        let g = ground(&vocab.domain, &vocab.problem_with_init(&union), &GroundOptions::default())
+            .map_err(|e| RuntimeError::Grounding(format!("cannot ground the world: {}", e.message)))?;
         let mut behaviors: HashMap<BehaviorCall, Vec<GroundBehavior>> = HashMap::new();
         for i in 0..g.task.ops.len() {
             if let Some(b) = GroundBehavior::from_task(&g.task, bladec_planner::OpId(i as u32)) {
@@ -342,13 +341,13 @@ impl SymbolicEnv {
 }
 
 impl Environment for SymbolicEnv {
-    fn observe(&mut self, vocab: &Vocabulary) -> Result<Observation, RuntimeError> {
+    fn observe(&mut self, vocab: &Vocabulary) -> Result<Observation, ComponentError> {
         Ok(self.observation(vocab))
     }
 
-    fn step(&mut self, action: &Action, vocab: &Vocabulary) -> Result<Observation, RuntimeError> {
+    fn step(&mut self, action: &Action, vocab: &Vocabulary) -> Result<Observation, ComponentError> {
         let Action::Behavior(call) = action else {
-            return Err(RuntimeError::new("the symbolic environment executes behaviors (Action::Behavior), not low-level commands"));
+            return Err("the symbolic environment executes behaviors (Action::Behavior), not low-level commands".into());
         };
         self.frame += 1;
         self.run_behavior(call, vocab);
@@ -363,7 +362,7 @@ impl Environment for SymbolicEnv {
 pub struct ReadingsPerception;
 
 impl Perception for ReadingsPerception {
-    fn perceive(&mut self, observation: &Observation, _vocab: &Vocabulary) -> Result<Vec<AtomReading>, RuntimeError> {
+    fn perceive(&mut self, observation: &Observation, _vocab: &Vocabulary) -> Result<Vec<AtomReading>, ComponentError> {
         Ok(observation.atoms.clone())
     }
 }
@@ -375,13 +374,13 @@ pub struct SymbolicPolicies;
 struct OneStep(BehaviorCall);
 
 impl Policy for OneStep {
-    fn act(&mut self, _observation: &Observation) -> Result<PolicyStep, RuntimeError> {
+    fn act(&mut self, _observation: &Observation) -> Result<PolicyStep, ComponentError> {
         Ok(PolicyStep { action: Action::Behavior(self.0.clone()), done: true })
     }
 }
 
 impl Policies for SymbolicPolicies {
-    fn start(&mut self, call: &BehaviorCall, _vocab: &Vocabulary) -> Result<Box<dyn Policy>, RuntimeError> {
+    fn start(&mut self, call: &BehaviorCall, _vocab: &Vocabulary) -> Result<Box<dyn Policy>, ComponentError> {
         Ok(Box::new(OneStep(call.clone())))
     }
 }
