@@ -7,17 +7,51 @@
 //! `push ?d` drives the drawer's joint up; `(pushed-right ?b)` is "moved
 //! along +x", so `push ?b` pushes it right; `(is-in ?b ?d)` makes `place`
 //! or `push` aim for `?d`'s interior.
+//!
+//! Positions are glam vectors (rapier's `Vector`), world frame, metres;
+//! the gripper's command is `[dx, dy, dz, dyaw, width]` per step.
 
 use crate::scene::{JointKind, Rule, SceneSpec};
-use crate::world::MAX_STEP;
+use crate::world::{v, MAX_STEP};
 use bladec_compiler::ir::{ActionId, Effect, EffectKind, ObjectId, PredId, Term};
+use bladec_demo::PrimitiveCall;
 use bladec_runtime::{Action, BehaviorCall, ComponentError, Observation, Policies, Policy, PolicyStep, Vocabulary};
+use rapier3d::prelude::Vector;
 use std::cell::RefCell;
 use std::collections::VecDeque;
 use std::rc::Rc;
 use std::sync::Arc;
 
-type P3 = [f32; 3];
+/// Speed (metres per step) of moves in contact: pushing, pulling, setting down.
+const SLOW: f32 = 0.006;
+/// How far past a revolute limit the fingers push (radians).
+const ARC_OVERSHOOT: f32 = 0.08;
+/// How far past a prismatic limit the fingers push (metres), so the joint
+/// reaches its limit despite contact slack.
+const SLIDE_OVERSHOOT: f32 = 0.01;
+/// Joint-angle step (radians) between waypoints that follow an arc.
+const ARC_STEP: f32 = 0.05;
+/// Clearance (metres) left under an object set down on a surface.
+const SET_DOWN_GAP: f32 = 0.004;
+/// How far the fingers rise (metres) after letting go of a handle.
+const RELEASE_LIFT: f32 = 0.06;
+/// How far above the floor (metres) a held object leaves a side opening.
+const FLOOR_CLEARANCE: f32 = 0.012;
+/// Lift (metres) before turning a held body in place.
+const TURN_LIFT: f32 = 0.04;
+/// Yaw (radians) a `turned` intent of 1 asks for.
+const TURN_PER_UNIT: f32 = 1.6;
+/// Gap (metres) between the fingers and the side of a body they push.
+const PUSH_GAP: f32 = 0.012;
+/// Extra travel (metres) beyond a side opening's depth, to be clear of it.
+const OPENING_CLEARANCE: f32 = 0.06;
+/// Press a button this far below its top (metres), from this far above it.
+const PRESS_DEPTH: f32 = 0.01;
+const PRESS_APPROACH: f32 = 0.06;
+/// Margin (metres) kept from an interior's walls when placing into it.
+const WALL_MARGIN: f32 = 0.035;
+/// Candidate placements per side of a placement region's grid.
+const SPOT_GRID: usize = 9;
 
 /// A ground effect literal of the behavior being run.
 #[derive(Clone, Debug, PartialEq)]
@@ -47,26 +81,22 @@ fn effect_lits(e: &Effect, args: &[ObjectId], out: &mut Vec<EffectLit>) {
     }
 }
 
-/// A primitive with its ground arguments, as body indices.
+/// One primitive of the running behavior: the call as demos record it
+/// (object names; frames filled in when it ends) and the bodies it moves
+/// (a cabinet's moving part for the cabinet).
 #[derive(Clone, Debug, PartialEq)]
-pub struct PrimitiveCall {
-    pub name: String,
-    /// The bodies the controller moves (a cabinet's moving part for the cabinet).
-    pub args: Vec<usize>,
-    /// The domain's objects, as the behavior's body names them: what demos record.
-    pub objects: Vec<String>,
+struct Step {
+    call: PrimitiveCall,
+    bodies: Vec<usize>,
 }
 
-/// Where the primitives of the current behavior began and ended, for demos.
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct PrimitiveLog {
-    /// `(name, object args, start frame, end frame)`.
-    pub entries: Vec<(String, Vec<String>, u64, u64)>,
-}
+/// The primitives of the behaviors run so far, with their frame spans, in
+/// the demo crate's type (demos read them back).
+pub type PrimitiveLog = Vec<PrimitiveCall>;
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Wp {
-    Go { to: P3, speed: f32 },
+    Go { to: Vector, speed: f32 },
     Turn { yaw: f32 },
     Width(f32),
 }
@@ -76,7 +106,7 @@ enum Wp {
 struct Intent {
     joint_up: Option<bool>,
     turn: Option<f32>,
-    moved: Option<(P3, f32)>,
+    moved: Option<(Vector, f32)>,
     into: Option<usize>,
     onto: Option<usize>,
     /// Turn this jointed body until its outlet is over that body's interior.
@@ -106,14 +136,14 @@ impl ScriptedPolicies {
 
 struct Scripted {
     shared: Arc<Shared>,
-    prims: VecDeque<PrimitiveCall>,
-    current: Option<PrimitiveCall>,
+    steps: VecDeque<Step>,
+    current: Option<Step>,
     started: u64,
     wps: VecDeque<Wp>,
     intents: Vec<Intent>,
     /// Where each grasped body was picked from (put back there when the
     /// body places it on the support it came from).
-    picked: Vec<Option<P3>>,
+    picked: Vec<Option<Vector>>,
     log: Rc<RefCell<PrimitiveLog>>,
 }
 
@@ -124,10 +154,10 @@ impl Policies for ScriptedPolicies {
         let Some(body) = &action.body else {
             return Err(ComponentError::from(format!("behavior `{}` has no :body, so the simulator has no controller for it", vocab.action_name(call.action))));
         };
-        let mut prims = VecDeque::new();
+        let mut steps = VecDeque::new();
         for step in &body.steps {
             let name = vocab.domain.name_of(vocab.domain.primitives.primitives[step.primitive.index()].name).to_ascii_lowercase();
-            let mut args = Vec::new();
+            let mut bodies = Vec::new();
             let mut objects = Vec::new();
             for t in &step.args {
                 let o = match *t {
@@ -140,17 +170,17 @@ impl Policies for ScriptedPolicies {
                 let b = s.body_of[o.index()];
                 // The manipulated object (first argument) of a cabinet is
                 // its moving part; a place target stays the cabinet.
-                let moving = if args.is_empty() { s.spec.bodies[b].articulation.as_ref().and_then(|a| s.spec.body_index(a)) } else { None };
-                args.push(moving.unwrap_or(b));
+                let moving = if bodies.is_empty() { s.spec.bodies[b].articulation.as_ref().and_then(|a| s.spec.body_index(a)) } else { None };
+                bodies.push(moving.unwrap_or(b));
                 objects.push(vocab.object_name(o));
             }
-            prims.push_back(PrimitiveCall { name, args, objects });
+            steps.push_back(Step { call: PrimitiveCall { name, args: objects, start: 0, end: 0 }, bodies });
         }
         let intents = intents(s, vocab, call.action, &call.args);
         let n = s.spec.bodies.len();
         Ok(Box::new(Scripted {
             shared: self.shared.clone(),
-            prims,
+            steps,
             current: None,
             started: 0,
             wps: VecDeque::new(),
@@ -173,7 +203,7 @@ fn intents(s: &Shared, vocab: &Vocabulary, action: ActionId, args: &[ObjectId]) 
             Rule::JointAbove(_) => out[owner(x)].joint_up = Some(true),
             Rule::JointBelow(_) => out[owner(x)].joint_up = Some(false),
             Rule::Turned(a) => out[x].turn = Some(*a),
-            Rule::Moved { direction, distance } => out[x].moved = Some((*direction, *distance)),
+            Rule::Moved { direction, distance } => out[x].moved = Some((v(*direction), *distance)),
             Rule::Inside => out[x].into = b.get(1).copied(),
             Rule::Over => out[owner(x)].over = b.get(1).copied(),
             Rule::On | Rule::OnTagged(_) => out[x].onto = b.get(1).copied(),
@@ -187,52 +217,69 @@ fn feat<'o>(obs: &'o Observation, key: &str) -> Result<&'o [f32], ComponentError
     obs.features.get(key).map(|t| t.data.as_slice()).ok_or_else(|| ComponentError::from(format!("the observation has no feature `{key}`")))
 }
 
-fn dist(a: P3, b: P3) -> f32 {
-    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+fn vec3(s: &[f32]) -> Vector {
+    Vector::new(s[0], s[1], s[2])
 }
 
-fn rot(yaw: f32, p: P3) -> P3 {
+/// `p` turned by `yaw` about the vertical axis.
+fn yawed(yaw: f32, p: Vector) -> Vector {
     let (s, c) = yaw.sin_cos();
-    [c * p[0] - s * p[1], s * p[0] + c * p[1], p[2]]
+    Vector::new(c * p.x - s * p.y, s * p.x + c * p.y, p.z)
 }
 
-fn add(a: P3, b: P3) -> P3 {
-    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
+/// An axis-aligned box `[minx, miny, minz, maxx, maxy, maxz]` (observation `aabb/NAME`).
+type Box6 = [f32; 6];
+
+fn box_centre_top(a: &Box6) -> Vector {
+    Vector::new((a[0] + a[3]) / 2.0, (a[1] + a[4]) / 2.0, a[5])
 }
 
-fn scale(a: P3, k: f32) -> P3 {
-    [a[0] * k, a[1] * k, a[2] * k]
+/// The frame as the demo format counts it.
+fn frame32(frame: u64) -> u32 {
+    u32::try_from(frame).unwrap_or(u32::MAX)
 }
-
-const SLOW: f32 = 0.006;
-/// How far past a revolute limit the fingers push (radians).
-const ARC_OVERSHOOT: f32 = 0.08;
 
 impl Scripted {
     fn name(&self, b: usize) -> &str {
         &self.shared.spec.bodies[b].name
     }
 
-    fn pose(&self, obs: &Observation, b: usize) -> Result<(P3, f32), ComponentError> {
+    fn pose(&self, obs: &Observation, b: usize) -> Result<(Vector, f32), ComponentError> {
         let p = feat(obs, &format!("pose/{}", self.name(b)))?;
-        Ok(([p[0], p[1], p[2]], p[3]))
+        Ok((vec3(p), p[3]))
     }
 
-    fn aabb(&self, obs: &Observation, b: usize) -> Result<[f32; 6], ComponentError> {
+    fn aabb(&self, obs: &Observation, b: usize) -> Result<Box6, ComponentError> {
         let a = feat(obs, &format!("aabb/{}", self.name(b)))?;
         let mut out = [0.0; 6];
         out.copy_from_slice(&a[..6]);
         Ok(out)
     }
 
-    fn local(&self, obs: &Observation, b: usize, p: P3) -> Result<P3, ComponentError> {
+    fn joint(&self, obs: &Observation, b: usize) -> Result<f32, ComponentError> {
+        Ok(feat(obs, &format!("joint/{}", self.name(b)))?[0])
+    }
+
+    /// A point given in body `b`'s frame, in the world.
+    fn local(&self, obs: &Observation, b: usize, p: [f32; 3]) -> Result<Vector, ComponentError> {
         let (c, yaw) = self.pose(obs, b)?;
-        Ok(add(c, rot(yaw, p)))
+        Ok(c + yawed(yaw, v(p)))
+    }
+
+    /// Above `p` at the carrying height (or `p` itself when higher).
+    fn up(&self, p: Vector) -> Vector {
+        Vector::new(p.x, p.y, self.shared.spec.gripper.carry_height.max(p.z))
+    }
+
+    /// Up from `here`, over to above `to`, down onto it: the approach of
+    /// every primitive that starts in contact.
+    fn approach(&self, here: Vector, to: Vector) -> [Wp; 3] {
+        [Wp::Go { to: self.up(here), speed: MAX_STEP }, Wp::Go { to: self.up(to), speed: MAX_STEP }, Wp::Go { to, speed: MAX_STEP }]
     }
 
     /// A free spot for `x` on or in `target`: its interior or its place
     /// region, away from other bodies and from every joint's sweep.
-    fn spot(&self, obs: &Observation, x: usize, target: usize) -> Result<P3, ComponentError> {
+    fn spot(&self, obs: &Observation, x: usize, target: usize) -> Result<Vector, ComponentError> {
         let spec = &self.shared.spec;
         let xa = self.aabb(obs, x)?;
         let half_h = (xa[5] - xa[2]) / 2.0;
@@ -241,43 +288,44 @@ impl Scripted {
             let a = self.local(obs, target, [lo[0], lo[1], 0.0])?;
             let b = self.local(obs, target, [hi[0], hi[1], 0.0])?;
             let z = match &tb.interior {
-                Some(int) => self.local(obs, target, int.offset)?[2] - int.half_extents[2] + half_h + 0.01,
-                None => self.aabb(obs, target)?[5] + half_h + 0.004,
+                Some(int) => self.local(obs, target, int.offset)?.z - int.half_extents[2] + half_h + 0.01,
+                None => self.aabb(obs, target)?[5] + half_h + SET_DOWN_GAP,
             };
-            ([[a[0].min(b[0]), a[1].min(b[1])], [a[0].max(b[0]), a[1].max(b[1])]], z)
+            ([[a.x.min(b.x), a.y.min(b.y)], [a.x.max(b.x), a.y.max(b.y)]], z)
         } else if let Some(int) = &tb.interior {
             let c = self.local(obs, target, int.offset)?;
             let h = int.half_extents;
-            let m = 0.035;
-            ([[c[0] - h[0] + m, c[1] - h[1] + m], [c[0] + h[0] - m, c[1] + h[1] - m]], c[2] - h[2] + half_h + 0.01)
+            let m = WALL_MARGIN;
+            ([[c.x - h[0] + m, c.y - h[1] + m], [c.x + h[0] - m, c.y + h[1] - m]], c.z - h[2] + half_h + 0.01)
         } else {
             // Stacking: on top of the target's box.
             let ta = self.aabb(obs, target)?;
-            return Ok([(ta[0] + ta[3]) / 2.0, (ta[1] + ta[4]) / 2.0, ta[5] + half_h + 0.004]);
+            let c = box_centre_top(&ta);
+            return Ok(Vector::new(c.x, c.y, c.z + half_h + SET_DOWN_GAP));
         };
         // In a drawer that slides out under a table, only the part outside
         // is reachable: prefer spots the camera sees, by distance from
         // other bodies on a grid; sweeps and other objects are avoided.
-        let others: Vec<[f32; 6]> = (0..spec.bodies.len())
+        let others: Vec<Box6> = (0..spec.bodies.len())
             .filter(|&i| i != x && i != target && spec.bodies[i].kind == crate::scene::BodyKind::Dynamic && spec.bodies[i].joint.is_none())
             .filter_map(|i| self.aabb(obs, i).ok())
             .collect();
-        let sweeps: Vec<[f32; 6]> =
+        let sweeps: Vec<Box6> =
             (0..spec.bodies.len()).filter(|&i| spec.bodies[i].joint.is_some() && i != target).filter_map(|i| self.swept(obs, i).ok()).collect();
-        let covered: Vec<[f32; 6]> = (0..spec.bodies.len())
+        let covered: Vec<Box6> = (0..spec.bodies.len())
             .filter(|&i| i != x && i != target && spec.bodies[i].kind == crate::scene::BodyKind::Fixed)
             .filter_map(|i| self.aabb(obs, i).ok())
             .filter(|a| a[2] > z)
             .collect();
-        let mut best: Option<(f32, P3)> = None;
-        let n = 9;
+        let mut best: Option<(f32, Vector)> = None;
+        let n = SPOT_GRID;
         for i in 0..n {
             for j in 0..n {
                 let px = region[0][0] + (region[1][0] - region[0][0]) * i as f32 / (n - 1) as f32;
                 let py = region[0][1] + (region[1][1] - region[0][1]) * j as f32 / (n - 1) as f32;
                 let hx = (xa[3] - xa[0]) / 2.0 + 0.01;
                 let hy = (xa[4] - xa[1]) / 2.0 + 0.01;
-                let overlaps = |a: &[f32; 6]| px + hx > a[0] && px - hx < a[3] && py + hy > a[1] && py - hy < a[4];
+                let overlaps = |a: &Box6| px + hx > a[0] && px - hx < a[3] && py + hy > a[1] && py - hy < a[4];
                 if sweeps.iter().any(|s| overlaps(s) && z - half_h < s[5] && z + half_h > s[2])
                     || covered.iter().any(|c| c[0] <= px && px <= c[3] && c[1] <= py && py <= c[4])
                 {
@@ -295,28 +343,28 @@ impl Scripted {
                 let centre = ((px - (region[0][0] + region[1][0]) / 2.0).powi(2) + (py - (region[0][1] + region[1][1]) / 2.0).powi(2)).sqrt();
                 let score = clear.min(0.12) * 10.0 - centre;
                 if best.is_none_or(|(s, _)| score > s) {
-                    best = Some((score, [px, py, z]));
+                    best = Some((score, Vector::new(px, py, z)));
                 }
             }
         }
         // Nowhere free (a closed drawer believed open): aim at the middle;
         // the behavior then fails physically and the executor replans.
-        Ok(best.map_or([(region[0][0] + region[1][0]) / 2.0, (region[0][1] + region[1][1]) / 2.0, z], |b| b.1))
+        Ok(best.map_or(Vector::new((region[0][0] + region[1][0]) / 2.0, (region[0][1] + region[1][1]) / 2.0, z), |b| b.1))
     }
 
-    fn swept(&self, obs: &Observation, j: usize) -> Result<[f32; 6], ComponentError> {
+    /// The axis-aligned box jointed body `j` sweeps over its whole range.
+    fn swept(&self, obs: &Observation, j: usize) -> Result<Box6, ComponentError> {
         let spec = &self.shared.spec.bodies[j];
         let Some(js) = &spec.joint else { return Err(ComponentError::from("no joint")) };
         if js.kind == JointKind::Revolute {
             return crate::kinematics::sweep_aabb(spec).ok_or_else(|| ComponentError::from("no sweep"));
         }
-        let q = feat(obs, &format!("joint/{}", spec.name))?[0];
+        let q = self.joint(obs, j)?;
         let a = self.aabb(obs, j)?;
-        let n = crate::scene::norm(js.axis);
-        let ax = scale(js.axis, 1.0 / n);
+        let ax = v(js.axis).normalize();
         let mut out = a;
         for lim in js.limits {
-            let d = scale(ax, lim - q);
+            let d = ax * (lim - q);
             for k in 0..3 {
                 out[k] = out[k].min(a[k] + d[k]);
                 out[k + 3] = out[k + 3].max(a[k + 3] + d[k]);
@@ -327,7 +375,7 @@ impl Scripted {
 
     /// The container whose interior holds `x` now and opens sideways, with
     /// its opening (world, unit) and how far to travel to be out of it.
-    fn side_container(&self, obs: &Observation, x: usize) -> Result<Option<(P3, f32)>, ComponentError> {
+    fn side_container(&self, obs: &Observation, x: usize) -> Result<Option<(Vector, f32)>, ComponentError> {
         let spec = &self.shared.spec;
         let (p, _) = self.pose(obs, x)?;
         for (c, b) in spec.bodies.iter().enumerate() {
@@ -336,7 +384,7 @@ impl Scripted {
                 continue;
             }
             let (cp, cyaw) = self.pose(obs, c)?;
-            let rel = rot(-cyaw, [p[0] - cp[0], p[1] - cp[1], p[2] - cp[2]]);
+            let rel = yawed(-cyaw, p - cp);
             if (0..3).all(|k| (rel[k] - int.offset[k]).abs() <= int.half_extents[k]) {
                 if let Some(side) = self.side_opening(obs, c)? {
                     return Ok(Some(side));
@@ -348,17 +396,18 @@ impl Scripted {
 
     /// The interior opening of `target` when it is sideways (world, unit),
     /// with the distance that takes a held object from inside to outside.
-    fn side_opening(&self, obs: &Observation, target: usize) -> Result<Option<(P3, f32)>, ComponentError> {
+    fn side_opening(&self, obs: &Observation, target: usize) -> Result<Option<(Vector, f32)>, ComponentError> {
         let b = &self.shared.spec.bodies[target];
         let Some(int) = &b.interior else { return Ok(None) };
-        let n = crate::scene::norm(int.opening);
-        if n < 1e-6 || int.opening[2] > 0.7 * n {
+        let opening = v(int.opening);
+        let n = opening.length();
+        if n < 1e-6 || opening.z > 0.7 * n {
             return Ok(None);
         }
         let (_, yaw) = self.pose(obs, target)?;
-        let o = scale(int.opening, 1.0 / n);
+        let o = opening * (1.0 / n);
         let depth = (0..3).map(|k| int.half_extents[k] * o[k].abs()).sum::<f32>() * 2.0;
-        Ok(Some((rot(yaw, o), depth + 0.06)))
+        Ok(Some((yawed(yaw, o), depth + OPENING_CLEARANCE)))
     }
 
     /// Whether revolute body `x` at joint coordinate `q` has its outlet over `y`'s interior.
@@ -368,23 +417,33 @@ impl Scripted {
         let Some(j) = &b.joint else { return Ok(false) };
         let Some(int) = &spec.bodies[y].interior else { return Ok(false) };
         let local = b.water.as_ref().map_or([0.0; 3], |w| w.outlet);
-        let out = crate::kinematics::joint_pose(b, j, q).transform_point(crate::world::v(local));
+        let out = crate::kinematics::joint_pose(b, j, q).transform_point(v(local));
         let (yp, yyaw) = self.pose(obs, y)?;
-        let rel = rot(-yyaw, [out.x - yp[0], out.y - yp[1], out.z - yp[2]]);
-        let l = [rel[0] - int.offset[0], rel[1] - int.offset[1], rel[2] - int.offset[2]];
+        let l = yawed(-yyaw, out - yp) - v(int.offset);
         let h = int.half_extents;
-        Ok(l[0].abs() <= h[0] && l[1].abs() <= h[1] && l[2] >= -h[2])
+        Ok(l.x.abs() <= h[0] && l.y.abs() <= h[1] && l.z >= -h[2])
+    }
+
+    /// Waypoints that carry a point held in revolute body `x`'s frame
+    /// along its arc from joint coordinate `from` to `to`.
+    fn along_arc(&self, x: usize, point: Vector, from: f32, to: f32) -> Vec<Wp> {
+        let b = &self.shared.spec.bodies[x];
+        let Some(j) = &b.joint else { return vec![] };
+        let n = ((to - from).abs() / ARC_STEP).ceil().max(1.0) as usize;
+        (1..=n)
+            .map(|k| Wp::Go { to: crate::kinematics::joint_pose(b, j, from + (to - from) * k as f32 / n as f32).transform_point(point), speed: SLOW })
+            .collect()
     }
 
     /// Pushing (or pulling) revolute body `x` to a limit: the fingers go
     /// down beside its handle point and follow that point's arc about the
     /// hinge past the limit, then rise.
-    fn arc(&self, obs: &Observation, x: usize, here: P3) -> Result<Vec<Wp>, ComponentError> {
+    fn arc(&self, obs: &Observation, x: usize, here: Vector) -> Result<Vec<Wp>, ComponentError> {
         let spec = &self.shared.spec;
         let b = &spec.bodies[x];
         let Some(j) = &b.joint else { return Ok(vec![]) };
         let it = &self.intents[x];
-        let q = feat(obs, &format!("joint/{}", b.name))?[0];
+        let q = self.joint(obs, x)?;
         let upward = match (it.joint_up, it.over) {
             (Some(u), _) => u,
             (None, Some(y)) => !self.over_at(obs, x, j.limits[0], y)? || self.over_at(obs, x, j.limits[1], y)?,
@@ -392,223 +451,201 @@ impl Scripted {
         };
         let (goal, handle, sign) = if upward { (j.limits[1], j.handle_up, 1.0) } else { (j.limits[0], j.handle_down, -1.0) };
         let end = goal + sign * ARC_OVERSHOOT;
-        let at = |t: f32| -> P3 {
-            let p = crate::kinematics::joint_pose(b, j, t).transform_point(crate::world::v(handle));
-            [p.x, p.y, p.z]
-        };
-        let carry = spec.gripper.carry_height;
-        let up = |p: P3| [p[0], p[1], carry.max(p[2])];
-        let start = at(q);
-        let mut wps = vec![Wp::Go { to: up(here), speed: MAX_STEP }, Wp::Go { to: up(start), speed: MAX_STEP }, Wp::Go { to: start, speed: MAX_STEP }];
-        let n = ((end - q).abs() / 0.05).ceil().max(1.0) as usize;
-        for k in 1..=n {
-            wps.push(Wp::Go { to: at(q + (end - q) * k as f32 / n as f32), speed: SLOW });
-        }
-        wps.push(Wp::Go { to: up(at(end)), speed: MAX_STEP });
+        let start = crate::kinematics::joint_pose(b, j, q).transform_point(v(handle));
+        let mut wps = self.approach(here, start).to_vec();
+        wps.extend(self.along_arc(x, v(handle), q, end));
+        let last = crate::kinematics::joint_pose(b, j, end).transform_point(v(handle));
+        wps.push(Wp::Go { to: self.up(last), speed: MAX_STEP });
         Ok(wps)
     }
 
     /// The waypoints of one primitive, planned from `obs`.
-    fn plan(&mut self, p: &PrimitiveCall, obs: &Observation) -> Result<Vec<Wp>, ComponentError> {
-        let spec = &self.shared.spec;
+    fn plan(&mut self, p: &Step, obs: &Observation) -> Result<Vec<Wp>, ComponentError> {
         let g = feat(obs, "gripper")?;
-        let here = [g[0], g[1], g[2]];
-        let carry = spec.gripper.carry_height;
-        let up = |p: P3| [p[0], p[1], carry.max(p[2])];
-        let max_w = spec.gripper.max_width;
-        let fingers = spec.gripper.fingers;
-        let arg = |k: usize| p.args.get(k).copied().ok_or_else(|| ComponentError::from(format!("primitive `{}` needs {} argument(s)", p.name, k + 1)));
-        let fast = MAX_STEP;
-        Ok(match p.name.as_str() {
-            "open" => vec![Wp::Width(max_w)],
-            "close" => vec![Wp::Width(0.0)],
+        let here = vec3(g);
+        let max_w = self.shared.spec.gripper.max_width;
+        let arg = |k: usize| p.bodies.get(k).copied().ok_or_else(|| ComponentError::from(format!("primitive `{}` needs {} argument(s)", p.call.name, k + 1)));
+        match p.call.name.as_str() {
+            "open" => Ok(vec![Wp::Width(max_w)]),
+            "close" => Ok(vec![Wp::Width(0.0)]),
             "move-to" => {
                 let (t, _) = self.pose(obs, arg(0)?)?;
-                vec![Wp::Go { to: up(here), speed: fast }, Wp::Go { to: up(t), speed: fast }]
+                Ok(vec![Wp::Go { to: self.up(here), speed: MAX_STEP }, Wp::Go { to: self.up(t), speed: MAX_STEP }])
             }
-            "grasp" => {
-                let x = arg(0)?;
-                let b = &spec.bodies[x];
-                let target = match &b.joint {
-                    Some(j) if j.grasped => self.local(obs, x, if self.intents[x].joint_up.unwrap_or(true) { j.handle_up } else { j.handle_down })?,
-                    _ => self.local(obs, x, b.grasp_point)?,
-                };
-                self.picked[x] = Some(self.pose(obs, x)?.0);
-                if let Some((o, depth)) = self.side_container(obs, x)? {
-                    // Reach in through the opening at the grasp point's height.
-                    let front = add(target, scale(o, depth));
-                    vec![
-                        Wp::Width(max_w),
-                        Wp::Go { to: up(here), speed: fast },
-                        Wp::Go { to: up(front), speed: fast },
-                        Wp::Go { to: front, speed: fast },
-                        Wp::Go { to: target, speed: fast },
-                        Wp::Width(0.0),
-                    ]
-                } else {
-                    vec![
-                        Wp::Width(max_w),
-                        Wp::Go { to: up(here), speed: fast },
-                        Wp::Go { to: up(target), speed: fast },
-                        Wp::Go { to: target, speed: fast },
-                        Wp::Width(0.0),
-                    ]
-                }
+            "grasp" => self.plan_grasp(obs, arg(0)?, here),
+            "move" => self.plan_move(obs, arg(0)?, here, g[3]),
+            "place" => self.plan_place(obs, arg(0)?, arg(1)?, here),
+            "push" => self.plan_push(obs, arg(0)?, here),
+            other => Err(ComponentError::from(format!("the simulator has no controller for primitive `{other}`"))),
+        }
+    }
+
+    /// Open, reach the grasp point (a jointed body's handle for the way
+    /// its joint is to go; through a side opening when `x` is inside a
+    /// cabinet), close.
+    fn plan_grasp(&mut self, obs: &Observation, x: usize, here: Vector) -> Result<Vec<Wp>, ComponentError> {
+        let spec = &self.shared.spec;
+        let max_w = spec.gripper.max_width;
+        let b = &spec.bodies[x];
+        let target = match &b.joint {
+            Some(j) if j.grasped => self.local(obs, x, if self.intents[x].joint_up.unwrap_or(true) { j.handle_up } else { j.handle_down })?,
+            _ => self.local(obs, x, b.grasp_point)?,
+        };
+        self.picked[x] = Some(self.pose(obs, x)?.0);
+        let mut wps = vec![Wp::Width(max_w)];
+        if let Some((o, depth)) = self.side_container(obs, x)? {
+            // Reach in through the opening at the grasp point's height.
+            let front = target + o * depth;
+            wps.extend(self.approach(here, front));
+        } else {
+            wps.extend([Wp::Go { to: self.up(here), speed: MAX_STEP }, Wp::Go { to: self.up(target), speed: MAX_STEP }]);
+        }
+        wps.extend([Wp::Go { to: target, speed: MAX_STEP }, Wp::Width(0.0)]);
+        Ok(wps)
+    }
+
+    /// Move what is held: a grasped joint to the limit its behavior asks
+    /// for (along the arc of a revolute one), a body turned in place, out
+    /// through a side opening, or up to the carrying height.
+    fn plan_move(&mut self, obs: &Observation, x: usize, here: Vector, gripper_yaw: f32) -> Result<Vec<Wp>, ComponentError> {
+        let spec = &self.shared.spec;
+        let it = self.intents[x].clone();
+        if let (Some(j), Some(upward)) = (&spec.bodies[x].joint, it.joint_up) {
+            let q = self.joint(obs, x)?;
+            let goal = if upward { j.limits[1] } else { j.limits[0] };
+            if j.kind == JointKind::Revolute {
+                // Holding the handle: carry it along its arc about the hinge.
+                let held = crate::kinematics::joint_pose(&spec.bodies[x], j, q).inverse_transform_point(here);
+                return Ok(self.along_arc(x, held, q, goal));
             }
-            "move" => {
-                let x = arg(0)?;
-                let it = self.intents[x].clone();
-                if let (Some(j), Some(upward)) = (&spec.bodies[x].joint, it.joint_up) {
-                    let q = feat(obs, &format!("joint/{}", spec.bodies[x].name))?[0];
-                    let goal = if upward { j.limits[1] } else { j.limits[0] };
-                    if j.kind == JointKind::Revolute {
-                        // Holding the handle: carry it along its arc about the hinge.
-                        let b = &spec.bodies[x];
-                        let pose = crate::kinematics::joint_pose(b, j, q);
-                        let held = pose.inverse_transform_point(crate::world::v(here));
-                        let n = ((goal - q).abs() / 0.05).ceil().max(1.0) as usize;
-                        (1..=n)
-                            .map(|k| {
-                                let p = crate::kinematics::joint_pose(b, j, q + (goal - q) * k as f32 / n as f32).transform_point(held);
-                                Wp::Go { to: [p.x, p.y, p.z], speed: SLOW }
-                            })
-                            .collect()
-                    } else {
-                        let ax = scale(j.axis, 1.0 / crate::scene::norm(j.axis));
-                        vec![Wp::Go { to: add(here, scale(ax, goal - q)), speed: SLOW }]
-                    }
-                } else if let Some(a) = it.turn {
-                    let start = feat(obs, &format!("start/{}", spec.bodies[x].name))?[3];
-                    let (_, yaw) = self.pose(obs, x)?;
-                    let goal_yaw = start + a * 1.6;
-                    let gy = g[3] + crate::world::wrap(goal_yaw - yaw);
-                    vec![Wp::Go { to: add(here, [0.0, 0.0, 0.04]), speed: fast }, Wp::Turn { yaw: gy }]
-                } else if let Some((o, depth)) = self.side_container(obs, x)? {
-                    // Out through the opening, just clear of the floor, then up.
-                    let out = add(here, add(scale(o, depth), [0.0, 0.0, 0.012]));
-                    vec![Wp::Go { to: add(here, [0.0, 0.0, 0.012]), speed: SLOW }, Wp::Go { to: out, speed: SLOW }, Wp::Go { to: up(out), speed: fast }]
-                } else {
-                    vec![Wp::Go { to: up(here), speed: fast }]
-                }
+            return Ok(vec![Wp::Go { to: here + v(j.axis).normalize() * (goal - q), speed: SLOW }]);
+        }
+        if let Some(a) = it.turn {
+            let start = feat(obs, &format!("start/{}", spec.bodies[x].name))?[3];
+            let (_, yaw) = self.pose(obs, x)?;
+            let goal_yaw = start + a * TURN_PER_UNIT;
+            let gy = gripper_yaw + crate::world::wrap(goal_yaw - yaw);
+            return Ok(vec![Wp::Go { to: here + Vector::new(0.0, 0.0, TURN_LIFT), speed: MAX_STEP }, Wp::Turn { yaw: gy }]);
+        }
+        if let Some((o, depth)) = self.side_container(obs, x)? {
+            // Out through the opening, just clear of the floor, then up.
+            let lift = Vector::new(0.0, 0.0, FLOOR_CLEARANCE);
+            let out = here + (o * depth + lift);
+            return Ok(vec![Wp::Go { to: here + lift, speed: SLOW }, Wp::Go { to: out, speed: SLOW }, Wp::Go { to: self.up(out), speed: MAX_STEP }]);
+        }
+        Ok(vec![Wp::Go { to: self.up(here), speed: MAX_STEP }])
+    }
+
+    /// Set `x` down on or into `target` (back where it was picked from when
+    /// it was turned on its own region) and let go; a handle is just let go.
+    fn plan_place(&mut self, obs: &Observation, x: usize, target: usize, here: Vector) -> Result<Vec<Wp>, ComponentError> {
+        let spec = &self.shared.spec;
+        let max_w = spec.gripper.max_width;
+        if spec.bodies[x].joint.is_some() {
+            return Ok(vec![
+                Wp::Width(max_w),
+                Wp::Go { to: here + Vector::new(0.0, 0.0, RELEASE_LIFT), speed: MAX_STEP },
+                Wp::Go { to: self.up(here), speed: MAX_STEP },
+            ]);
+        }
+        let (xc, _) = self.pose(obs, x)?;
+        // The gripper holds `x` at an offset; keep it.
+        let off = here - xc;
+        let spot = match (self.picked[x], spec.bodies[target].place_region.is_some() && self.intents[x].turn.is_some()) {
+            (Some(from), true) => from + Vector::new(0.0, 0.0, SET_DOWN_GAP),
+            _ => self.spot(obs, x, target)?,
+        };
+        let g_spot = spot + off;
+        if let Some((o, depth)) = self.side_opening(obs, target)? {
+            let front = g_spot + o * depth;
+            return Ok(vec![
+                Wp::Go { to: self.up(here), speed: MAX_STEP },
+                Wp::Go { to: self.up(front), speed: MAX_STEP },
+                Wp::Go { to: front, speed: SLOW },
+                Wp::Go { to: g_spot, speed: SLOW },
+                Wp::Width(max_w),
+                Wp::Go { to: front, speed: MAX_STEP },
+                Wp::Go { to: self.up(front), speed: MAX_STEP },
+            ]);
+        }
+        Ok(vec![
+            Wp::Go { to: self.up(here), speed: MAX_STEP },
+            Wp::Go { to: self.up(g_spot), speed: MAX_STEP },
+            Wp::Go { to: g_spot, speed: SLOW },
+            Wp::Width(max_w),
+            Wp::Go { to: self.up(g_spot), speed: MAX_STEP },
+        ])
+    }
+
+    /// Push `x` with closed fingers: press its switch's button, swing a
+    /// revolute body along its arc, slide a prismatic one to a limit, or
+    /// push a free body into a container, in a direction, or a little +x.
+    fn plan_push(&mut self, obs: &Observation, x: usize, here: Vector) -> Result<Vec<Wp>, ComponentError> {
+        let spec = &self.shared.spec;
+        let fingers = spec.gripper.fingers;
+        let b = &spec.bodies[x];
+        let it = self.intents[x].clone();
+        let stroke = |from: Vector, to: Vector| {
+            let mut wps = self.approach(here, from).to_vec();
+            wps.extend([Wp::Go { to, speed: SLOW }, Wp::Go { to: self.up(to), speed: MAX_STEP }]);
+            wps
+        };
+        if let Some(button) = b.switch.as_ref().and_then(|s| spec.body_index(&s.button)) {
+            let c = box_centre_top(&self.aabb(obs, button)?);
+            let above = Vector::new(c.x, c.y, c.z + fingers[2] + PRESS_APPROACH);
+            let down = Vector::new(c.x, c.y, c.z + fingers[2] - PRESS_DEPTH);
+            let mut wps = self.approach(here, above).to_vec();
+            wps.extend([Wp::Go { to: down, speed: SLOW }, Wp::Go { to: above, speed: MAX_STEP }]);
+            return Ok(wps);
+        }
+        if b.joint.as_ref().is_some_and(|j| j.kind == JointKind::Revolute) {
+            return self.arc(obs, x, here);
+        }
+        if let Some(j) = &b.joint {
+            let upward = it.joint_up.unwrap_or(true);
+            let q = self.joint(obs, x)?;
+            let goal = if upward { j.limits[1] } else { j.limits[0] };
+            let h = self.local(obs, x, if upward { j.handle_up } else { j.handle_down })?;
+            let sign = if upward { 1.0 } else { -1.0 };
+            let end = h + v(j.axis).normalize() * (goal - q + sign * SLIDE_OVERSHOOT);
+            return Ok(stroke(h, end));
+        }
+        let (c, _) = self.pose(obs, x)?;
+        let xa = self.aabb(obs, x)?;
+        let (dir, distance) = if let Some(inside) = it.into {
+            // Towards the container's interior centre, along the axis that
+            // separates them most (a straight push).
+            let ib = &spec.bodies[inside];
+            let int = ib.interior.as_ref().ok_or_else(|| ComponentError::from(format!("`{}` has no interior to push into", ib.name)))?;
+            let d = self.local(obs, inside, int.offset)? - c;
+            if d.x.abs() > d.y.abs() {
+                (Vector::new(d.x.signum(), 0.0, 0.0), d.x.abs())
+            } else {
+                (Vector::new(0.0, d.y.signum(), 0.0), d.y.abs())
             }
-            "place" => {
-                let (x, target) = (arg(0)?, arg(1)?);
-                if spec.bodies[x].joint.is_some() {
-                    vec![Wp::Width(max_w), Wp::Go { to: add(here, [0.0, 0.0, 0.06]), speed: fast }, Wp::Go { to: up(here), speed: fast }]
-                } else {
-                    let xa = self.aabb(obs, x)?;
-                    let (xc, _) = self.pose(obs, x)?;
-                    // The gripper holds `x` at an offset; keep it.
-                    let off = [here[0] - xc[0], here[1] - xc[1], here[2] - xc[2]];
-                    let spot = match (self.picked[x], spec.bodies[target].place_region.is_some() && self.intents[x].turn.is_some()) {
-                        (Some(from), true) => [from[0], from[1], from[2] + 0.004],
-                        _ => self.spot(obs, x, target)?,
-                    };
-                    let _ = xa;
-                    let g_spot = add(spot, off);
-                    if let Some((o, depth)) = self.side_opening(obs, target)? {
-                        let front = add(g_spot, scale(o, depth));
-                        vec![
-                            Wp::Go { to: up(here), speed: fast },
-                            Wp::Go { to: up(front), speed: fast },
-                            Wp::Go { to: front, speed: SLOW },
-                            Wp::Go { to: g_spot, speed: SLOW },
-                            Wp::Width(max_w),
-                            Wp::Go { to: front, speed: fast },
-                            Wp::Go { to: up(front), speed: fast },
-                        ]
-                    } else {
-                        vec![
-                            Wp::Go { to: up(here), speed: fast },
-                            Wp::Go { to: up(g_spot), speed: fast },
-                            Wp::Go { to: g_spot, speed: SLOW },
-                            Wp::Width(max_w),
-                            Wp::Go { to: up(g_spot), speed: fast },
-                        ]
-                    }
-                }
-            }
-            "push" => {
-                let x = arg(0)?;
-                let b = &spec.bodies[x];
-                let it = self.intents[x].clone();
-                if let Some(button) = b.switch.as_ref().and_then(|s| spec.body_index(&s.button)) {
-                    let a = self.aabb(obs, button)?;
-                    let c = [(a[0] + a[3]) / 2.0, (a[1] + a[4]) / 2.0, a[5]];
-                    let above = [c[0], c[1], c[2] + fingers[2] + 0.06];
-                    let down = [c[0], c[1], c[2] + fingers[2] - 0.01];
-                    vec![
-                        Wp::Go { to: up(here), speed: fast },
-                        Wp::Go { to: up(above), speed: fast },
-                        Wp::Go { to: above, speed: fast },
-                        Wp::Go { to: down, speed: SLOW },
-                        Wp::Go { to: above, speed: fast },
-                    ]
-                } else if b.joint.as_ref().is_some_and(|j| j.kind == JointKind::Revolute) {
-                    self.arc(obs, x, here)?
-                } else if let Some(j) = &b.joint {
-                    let upward = it.joint_up.unwrap_or(true);
-                    let q = feat(obs, &format!("joint/{}", b.name))?[0];
-                    let goal = if upward { j.limits[1] } else { j.limits[0] };
-                    let h = self.local(obs, x, if upward { j.handle_up } else { j.handle_down })?;
-                    let ax = scale(j.axis, 1.0 / crate::scene::norm(j.axis));
-                    let sign = if upward { 1.0 } else { -1.0 };
-                    let end = add(h, scale(ax, goal - q + sign * 0.01));
-                    vec![
-                        Wp::Go { to: up(here), speed: fast },
-                        Wp::Go { to: up(h), speed: fast },
-                        Wp::Go { to: h, speed: fast },
-                        Wp::Go { to: end, speed: SLOW },
-                        Wp::Go { to: up(end), speed: fast },
-                    ]
-                } else {
-                    let (c, _) = self.pose(obs, x)?;
-                    let xa = self.aabb(obs, x)?;
-                    let (dir, distance) = if let Some(inside) = it.into {
-                        // Towards the container's interior centre, along the
-                        // axis that separates them most (a straight push).
-                        let ib = &spec.bodies[inside];
-                        let int = ib.interior.as_ref().ok_or_else(|| ComponentError::from(format!("`{}` has no interior to push into", ib.name)))?;
-                        let ic = self.local(obs, inside, int.offset)?;
-                        let d = [ic[0] - c[0], ic[1] - c[1]];
-                        if d[0].abs() > d[1].abs() {
-                            ([d[0].signum(), 0.0, 0.0], d[0].abs())
-                        } else {
-                            ([0.0, d[1].signum(), 0.0], d[1].abs())
-                        }
-                    } else if let Some((d, k)) = it.moved {
-                        let n = crate::scene::norm(d).max(1e-6);
-                        (scale(d, 1.0 / n), k * 2.0)
-                    } else {
-                        ([1.0, 0.0, 0.0], 0.05)
-                    };
-                    let half = ((xa[3] - xa[0]).abs() * dir[0].abs() + (xa[4] - xa[1]).abs() * dir[1].abs()) / 2.0;
-                    let behind = add([c[0], c[1], xa[2] + fingers[2] + 0.004], scale(dir, -(half + fingers[1] + 0.012)));
-                    let end = add(behind, scale(dir, distance));
-                    vec![
-                        Wp::Go { to: up(here), speed: fast },
-                        Wp::Go { to: up(behind), speed: fast },
-                        Wp::Go { to: behind, speed: fast },
-                        Wp::Go { to: end, speed: SLOW },
-                        Wp::Go { to: up(end), speed: fast },
-                    ]
-                }
-            }
-            other => return Err(ComponentError::from(format!("the simulator has no controller for primitive `{other}`"))),
-        })
+        } else if let Some((d, k)) = it.moved {
+            (d * (1.0 / d.length().max(1e-6)), k * 2.0)
+        } else {
+            (Vector::new(1.0, 0.0, 0.0), 0.05)
+        };
+        let half = ((xa[3] - xa[0]).abs() * dir.x.abs() + (xa[4] - xa[1]).abs() * dir.y.abs()) / 2.0;
+        let behind = Vector::new(c.x, c.y, xa[2] + fingers[2] + SET_DOWN_GAP) + dir * -(half + fingers[1] + PUSH_GAP);
+        Ok(stroke(behind, behind + dir * distance))
     }
 }
 
 impl Policy for Scripted {
     fn act(&mut self, obs: &Observation) -> Result<PolicyStep, ComponentError> {
         let g = feat(obs, "gripper")?.to_vec();
-        let here = [g[0], g[1], g[2]];
+        let here = vec3(&g);
         loop {
             if self.wps.is_empty() {
-                if let Some(done) = self.current.take() {
-                    self.log.borrow_mut().entries.push((done.name.clone(), done.objects.clone(), self.started, obs.frame));
+                if let Some(mut done) = self.current.take() {
+                    done.call.start = frame32(self.started);
+                    done.call.end = frame32(obs.frame);
+                    self.log.borrow_mut().push(done.call);
                 }
-                let Some(next) = self.prims.pop_front() else {
+                let Some(next) = self.steps.pop_front() else {
                     return Ok(PolicyStep { action: Action::Command(vec![0.0, 0.0, 0.0, 0.0, g[4]]), done: true });
                 };
                 self.wps = self.plan(&next, obs)?.into();
@@ -630,16 +667,14 @@ impl Policy for Scripted {
                     return Ok(PolicyStep { action: Action::Command(vec![0.0, 0.0, 0.0, 0.0, g[4] + step]), done: false });
                 }
                 Wp::Go { to, speed } => {
-                    let d = dist(here, to);
+                    let d = here.distance(to);
                     if d < 5e-4 {
                         self.wps.pop_front();
                         continue;
                     }
                     let k = if d > speed { speed / d } else { 1.0 };
-                    return Ok(PolicyStep {
-                        action: Action::Command(vec![(to[0] - here[0]) * k, (to[1] - here[1]) * k, (to[2] - here[2]) * k, 0.0, g[4]]),
-                        done: false,
-                    });
+                    let step = (to - here) * k;
+                    return Ok(PolicyStep { action: Action::Command(vec![step.x, step.y, step.z, 0.0, g[4]]), done: false });
                 }
                 Wp::Turn { yaw } => {
                     let d = crate::world::wrap(yaw - g[3]);

@@ -279,8 +279,7 @@ pub fn generate(scene: &SceneSpec, vocabs: &[Vocabulary], seed: u64, index: u64,
         b.apply(&mut predicted);
         let args: Vec<String> = b.call.args.iter().map(|&o| vocab.object_name(o)).collect();
         let name = vocab.action_name(b.call.action);
-        let body: Vec<Primitive> =
-            policies.log.borrow().entries.iter().map(|(n, a, s, e)| Primitive { name: n.clone(), args: a.clone(), start: *s as u32, end: *e as u32 }).collect();
+        let body: Vec<Primitive> = policies.log.borrow().clone();
         log.extend(body.iter().cloned());
         last = Some(b.call.text(vocab));
         segments.push(DemoSegment {
