@@ -357,7 +357,7 @@ impl Scripted {
         let spec = &self.shared.spec.bodies[j];
         let Some(js) = &spec.joint else { return Err(ComponentError::from("no joint")) };
         if js.kind == JointKind::Revolute {
-            return crate::kinematics::sweep_aabb(spec).ok_or_else(|| ComponentError::from("no sweep"));
+            return crate::kinematics::sweep_aabb(spec).map(|a| crate::truth::aabb_array(&a)).ok_or_else(|| ComponentError::from("no sweep"));
         }
         let q = self.joint(obs, j)?;
         let a = self.aabb(obs, j)?;

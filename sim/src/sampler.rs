@@ -7,12 +7,13 @@
 //! checked against ground truth, so a state the scene cannot realise is an
 //! error rather than a silently different task.
 
-use crate::kinematics::{boxes, in_sweep, overlap};
+use crate::kinematics::{boxes, in_sweep};
 use crate::scene::{BodyKind, JointKind, Rule};
 use crate::truth::{blocking, over, truth, Grounding, BLOCK_MARGIN};
 use crate::world::{v, World};
 use bladec_planner::rng::SplitMix64;
 use bladec_planner::task::AtomKey;
+use bladec_runtime::geometry::overlap;
 use bladec_runtime::AtomSet;
 use bladec_runtime::Vocabulary;
 use rapier3d::prelude::*;

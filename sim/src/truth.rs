@@ -169,8 +169,8 @@ pub fn outlet(w: &World, x: usize) -> rapier3d::prelude::Vector {
 pub fn no_room(w: &World, x: usize, f: usize) -> bool {
     let Some([lo, hi]) = w.spec.bodies[x].place_region else { return false };
     let fb = &w.spec.bodies[f];
-    let a = crate::kinematics::aabb(&crate::kinematics::boxes(fb, &Pose::IDENTITY));
-    let h = [(a[3] - a[0]) / 2.0, (a[4] - a[1]) / 2.0];
+    let a = bladec_runtime::geometry::aabb(&crate::kinematics::boxes(fb, &Pose::IDENTITY));
+    let h = [(a.maxs.x - a.mins.x) / 2.0, (a.maxs.y - a.mins.y) / 2.0];
     let pose = w.pose(x);
     let occupants: Vec<Aabb> = (0..w.bodies.len()).filter(|&o| o != x && o != f && on(w, o, x)).filter_map(|o| w.aabb(o)).collect();
     let (x0, x1, y0, y1) = (lo[0] + h[0], hi[0] - h[0], lo[1] + h[1], hi[1] - h[1]);

@@ -230,8 +230,7 @@ impl World {
     pub fn swept(&self, i: usize) -> Option<Aabb> {
         let j = self.spec.bodies[i].joint.as_ref()?;
         if j.kind == JointKind::Revolute {
-            let a = crate::kinematics::sweep_aabb(&self.spec.bodies[i])?;
-            return Some(Aabb::new(Vector::new(a[0], a[1], a[2]), Vector::new(a[3], a[4], a[5])));
+            return crate::kinematics::sweep_aabb(&self.spec.bodies[i]);
         }
         let q = self.joint(i)?;
         let a = self.aabb(i)?;

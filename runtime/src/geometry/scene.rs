@@ -1,15 +1,11 @@
-//! Scene geometry over parry3d: posed shapes, the region a door or slider
-//! sweeps, and the geometric relations BLADE domains check in the now
-//! (blocking, on, in, reachability, free placement), with a [`GeometryOracle`] that
-//! evaluates geometric predicates through a table of [`Relation`]s.
-//!
-//! Math types are parry3d's own (`glam`-based `Pose`, `Vector`): parry3d
-//! 0.31 and the rapier3d built on it no longer use nalgebra, so the scene
-//! speaks their types directly and a rapier world can feed it poses.
+//! A scene of named, posed shapes for a real stack's geometry oracle: the
+//! region a door or slider sweeps (poses from [`Motion`]), and the
+//! geometric relations BLADE domains check in the now (blocking, on, in,
+//! reachability, free placement), with a [`GeometryOracle`] that evaluates
+//! geometric predicates through a table of [`Relation`]s.
 
-use crate::interfaces::{GeometryOracle, Observation};
-use crate::vocab::Vocabulary;
-use bladec_planner::task::AtomKey;
+use super::Motion;
+use crate::{Atom, GeometryOracle, Observation, Vocabulary};
 use parry3d::bounding_volume::Aabb;
 use parry3d::math::{Pose, Vector};
 use parry3d::query::{distance, intersection_test};
@@ -104,19 +100,11 @@ impl Scene {
         let Some(o) = self.get(name) else { return vec![] };
         let start = o.pose();
         let Some(sweep) = &o.sweep else { return vec![start] };
-        (0..=SWEEP_SAMPLES)
-            .map(|i| {
-                let t = i as f32 / SWEEP_SAMPLES as f32;
-                match sweep {
-                    Sweep::Hinge { pivot, axis, angle } => {
-                        let axis = v(*axis).normalize_or_zero();
-                        let about = Pose::from_translation(v(*pivot)) * Pose::rotation(axis * (angle * t)) * Pose::from_translation(-v(*pivot));
-                        about * start
-                    }
-                    Sweep::Slide { offset } => Pose::from_translation(v(*offset) * t) * start,
-                }
-            })
-            .collect()
+        let (motion, range) = match sweep {
+            Sweep::Hinge { pivot, axis, angle } => (Motion::Hinge { pivot: v(*pivot), axis: v(*axis).normalize_or_zero() }, *angle),
+            Sweep::Slide { offset } => (Motion::Slide { direction: v(*offset).normalize_or_zero() }, v(*offset).length()),
+        };
+        motion.sweep(&start, 0.0, range, SWEEP_SAMPLES + 1)
     }
 
     /// `obstacle` intersects the region `mover` sweeps.
@@ -234,7 +222,7 @@ impl SceneOracle {
 }
 
 impl GeometryOracle for SceneOracle {
-    fn evaluate(&mut self, atom: &AtomKey, observation: &Observation, vocab: &Vocabulary) -> Option<bool> {
+    fn evaluate(&mut self, atom: &Atom, observation: &Observation, vocab: &Vocabulary) -> Option<bool> {
         let rel = self.relations.get(&vocab.predicate_name(atom.predicate))?.clone();
         self.scene.update_from(observation);
         let arg = |i: usize| atom.args.get(i).map(|&o| vocab.object_name(o));
