@@ -31,8 +31,14 @@ pub struct DemoTrace {
 }
 
 /// A segment covers frames `start..=end` and is one occurrence of `behavior`.
+/// A segment as a researcher first has it names no behavior: only its
+/// `language` annotation and `primitives` (`behavior` empty or absent, no
+/// `args`); `bladec propose` maps such segments to behaviors, and
+/// verification refuses them until then.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Segment {
+    /// The lifted behavior; empty when the segment is not mapped yet.
+    #[serde(default, skip_serializing_if = "String::is_empty")]
     pub behavior: String,
     #[serde(default)]
     pub args: Vec<String>,
@@ -64,6 +70,11 @@ impl PrimitiveCall {
 }
 
 impl Segment {
+    /// Whether the segment names its behavior (else only its annotation).
+    pub fn is_mapped(&self) -> bool {
+        !self.behavior.is_empty()
+    }
+
     /// `(lift-block-table red-block table)`, lowercase.
     pub fn text(&self) -> String {
         call_text(&self.behavior, &self.args)
@@ -290,6 +301,17 @@ mod tests {
         assert_eq!(d.segments[0].text(), "(open-drawer drawer)");
         let back = serde_json::to_string(&d).expect("serializes");
         assert_eq!(back, r#"{"id":"d1","frames":10,"segments":[{"behavior":"open-drawer","args":["drawer"],"start":0,"end":9}]}"#);
+    }
+
+    #[test]
+    fn an_unmapped_segment_has_only_its_annotation_and_primitives() {
+        let text = r#"{"id":"d","frames":10,"segments":[{"start":0,"end":9,"language":"lift_red_block_table","primitives":[{"name":"grasp","args":["red-block","table"],"start":0,"end":4}]}]}"#;
+        let d = parse_demo(text).expect("no behavior is fine");
+        assert!(!d.segments[0].is_mapped());
+        assert_eq!(d.segments[0].language.as_deref(), Some("lift_red_block_table"));
+        let back = serde_json::to_string(&d).expect("serializes");
+        assert_eq!(back, text.replace(r#"{"start""#, r#"{"args":[],"start""#), "an unmapped segment is written back without `behavior`");
+        assert_eq!(parse_view(text).expect("the scanner reads it too").to_trace(), d);
     }
 
     #[test]

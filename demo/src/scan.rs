@@ -363,8 +363,13 @@ impl<'a> Scanner<'a> {
             Some(())
         })?;
         let at = v.mark();
+        // An unmapped segment (annotation only) has no behavior: an empty name.
+        let behavior = match behavior {
+            Some(b) => b,
+            None => v.push(Cow::Borrowed("")),
+        };
         v.segments.push(SegmentView {
-            behavior: behavior?,
+            behavior,
             args: args.unwrap_or(at..at),
             start: start?,
             end: end?,
@@ -434,9 +439,17 @@ mod tests {
     }
 
     fn demo() -> impl Strategy<Value = DemoTrace> {
-        let segment =
-            (name(), prop::collection::vec(name(), 0..3), 0u32..40, 0u32..40, prop::option::of(name()), prop::option::of(prop::collection::vec(prim(), 0..3)))
-                .prop_map(|(behavior, args, start, end, language, primitives)| Segment { behavior, args, start, end, language, primitives });
+        // Unmapped segments (no behavior, no args) are a fifth of them.
+        let behavior = prop_oneof![4 => name(), 1 => Just(String::new())];
+        let segment = (
+            behavior,
+            prop::collection::vec(name(), 0..3),
+            0u32..40,
+            0u32..40,
+            prop::option::of(name()),
+            prop::option::of(prop::collection::vec(prim(), 0..3)),
+        )
+            .prop_map(|(behavior, args, start, end, language, primitives)| Segment { behavior, args, start, end, language, primitives });
         (
             name(),
             0u32..50,

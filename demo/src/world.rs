@@ -119,6 +119,12 @@ impl<'d> DomainIndex<'d> {
     }
 
     fn unknown_action(&self, field: String, name: &str) -> DemoError {
+        if name.is_empty() {
+            return DemoError::new(field, "the segment names no behavior (it has only its annotation)")
+                .expected("the name of a behavior of the domain")
+                .hint("map the annotations to behaviors first: `bladec propose` writes the library and the mapped demos")
+                .code(Code::DemoBehavior);
+        }
         let mut names: Vec<&str> = self.actions.keys().map(String::as_str).collect();
         names.sort_unstable(); // a deterministic choice among equally close names
         let mut e =
