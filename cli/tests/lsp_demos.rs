@@ -10,7 +10,8 @@ use std::path::Path;
 use support::{at, pos, uri, workspace, Client};
 
 /// `bladec verify --format json DOMAIN DEMOS`, in-process: per behavior
-/// that occurs, (erroneous, occurrences, regenerate).
+/// that occurs or is blamed, (erroneous, occurrences, regenerate or likely
+/// cause: what the editor warns about).
 fn cli_verify(domain: &Path, demos: &Path) -> BTreeMap<String, (u64, u64, bool)> {
     let args: Vec<String> = ["bladec", "verify", "--format", "json", "--keep-going"]
         .iter()
@@ -25,12 +26,10 @@ fn cli_verify(domain: &Path, demos: &Path) -> BTreeMap<String, (u64, u64, bool)>
         .cloned()
         .unwrap_or_default()
         .iter()
-        .filter(|b| b["occurrences"].as_u64() > Some(0))
+        .filter(|b| b["occurrences"].as_u64() > Some(0) || b["culprit"] == true)
         .map(|b| {
-            (
-                b["name"].as_str().unwrap_or("").to_string(),
-                (b["erroneous"].as_u64().unwrap_or(0), b["occurrences"].as_u64().unwrap_or(0), b["regenerate"].as_bool().unwrap_or(false)),
-            )
+            let warn = b["regenerate"] == true || b["culprit"] == true;
+            (b["name"].as_str().unwrap_or("").to_string(), (b["erroneous"].as_u64().unwrap_or(0), b["occurrences"].as_u64().unwrap_or(0), warn))
         })
         .collect()
 }
@@ -249,5 +248,40 @@ fn new_demos_are_read_on_save_and_the_client_is_asked_to_watch_them() {
     let d = diags.iter().find(|d| d["message"].as_str().is_some_and(|m| m.starts_with("`open-drawer`: error rate 0.125"))).expect("open-drawer's rate");
     assert_eq!(d["severity"], 3, "information below the threshold");
     assert!(d["message"].as_str().is_some_and(|m| m.contains("needs (is-close drawer), but (is-close drawer) is false, set by the demo's init")), "{d}");
+    c.shutdown();
+}
+
+#[test]
+fn a_behavior_that_breaks_others_is_shown_as_their_likely_cause() {
+    // place-in-slider loses `(not (lifted ?block))`: it never fails a check
+    // itself, but every later behavior that needs an empty gripper does.
+    let dir = workspace("demo-culprits", "calvin");
+    let domain = dir.join("domain.bpddl");
+    let text = std::fs::read_to_string(&domain).expect("domain");
+    let u = uri(&domain);
+    let mut c = Client::start(&dir);
+    c.open(&u, &text);
+    let from = "(and (is-in ?block ?slider) (not (lifted ?block)))";
+    let start = pos(&text, from, 0, 0);
+    let diags = c.change(&u, 2, start, (start.0, start.1 + from.len() as u32), "(is-in ?block ?slider)");
+    std::fs::write(&domain, text.replacen(from, "(is-in ?block ?slider)", 1)).expect("write the edited copy");
+    assert_eq!(lsp_verify(&diags), cli_verify(&domain, &dir.join("demos")), "the editor warns where verify regenerates or blames");
+    let w = diags.iter().find(|d| d["message"].as_str().is_some_and(|m| m.starts_with("`place-in-slider`"))).expect("place-in-slider's diagnostic");
+    assert_eq!((w["code"].as_str(), w["severity"].as_u64()), (Some("W0100"), Some(2)), "{w}");
+    let m = w["message"].as_str().unwrap_or("");
+    assert!(m.contains("(0 of "), "it fails no check itself: {m}");
+    assert!(m.contains("likely cause of findings in other behaviors") && m.contains("missing delete `(not (lifted "), "{m}");
+    // The related links point at the placing segments in the demos.
+    let related = w["relatedInformation"].as_array().cloned().unwrap_or_default();
+    let link = related.iter().find(|r| r["message"].as_str().is_some_and(|x| x.contains("it shows at segment"))).expect("a link to a blamed segment");
+    let file = link["location"]["uri"].as_str().unwrap_or("").trim_start_matches("file://").to_string();
+    let line = link["location"]["range"]["start"]["line"].as_u64().unwrap_or(0) as usize;
+    let demo_text = std::fs::read_to_string(&file).expect("the linked demo");
+    assert!(demo_text.lines().nth(line).is_some_and(|l| l.contains("\"behavior\": \"place-in-slider\"")), "line {line} of {file}");
+    // The innocent behaviors' own findings name the cause too.
+    let innocent =
+        diags.iter().find(|d| d["code"] == "W0100" && !d["message"].as_str().unwrap_or("").starts_with("`place-in-slider`")).expect("a flagged innocent");
+    let links = innocent["relatedInformation"].as_array().cloned().unwrap_or_default();
+    assert!(links.iter().any(|r| r["message"].as_str().is_some_and(|x| x.contains("likely cause: segment") && x.contains("(place-in-slider)"))), "{innocent}");
     c.shutdown();
 }

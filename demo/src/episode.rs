@@ -47,6 +47,9 @@ impl Origin {
 struct Known {
     value: bool,
     origin: Origin,
+    /// The last segment whose precondition agreed with the value: it was
+    /// right up to there, which clears whoever set it (culprit analysis).
+    confirmed: Option<u32>,
 }
 
 #[derive(Default)]
@@ -88,6 +91,8 @@ pub enum Check {
     Disagrees {
         found: bool,
         origin: Origin,
+        /// The last segment whose precondition agreed with `found`.
+        confirmed: Option<u32>,
     },
 }
 
@@ -150,7 +155,7 @@ impl<'a, 'd> Episode<'a, 'd> {
     pub fn new(ix: &'a DomainIndex<'d>, resolved: Resolved) -> (Self, Vec<Call>) {
         let mut state = State::default();
         for &(atom, value) in &resolved.init {
-            state.set(atom, Some(Known { value, origin: Origin::Init }));
+            state.set(atom, Some(Known { value, origin: Origin::Init, confirmed: None }));
         }
         (Episode { ix, world: resolved.world, state, last: Step::default(), key: Vec::new(), outcome: Vec::new() }, resolved.calls)
     }
@@ -168,11 +173,14 @@ impl<'a, 'd> Episode<'a, 'd> {
                 Cond::Lit { atom, value } => {
                     let check = match self.state.get(atom) {
                         None => {
-                            self.state.set(atom, Some(Known { value, origin: Origin::Precondition(index) }));
+                            self.state.set(atom, Some(Known { value, origin: Origin::Precondition(index), confirmed: None }));
                             Check::Set
                         }
-                        Some(k) if k.value == value => Check::Agrees,
-                        Some(k) => Check::Disagrees { found: k.value, origin: k.origin },
+                        Some(k) if k.value == value => {
+                            self.state.set(atom, Some(Known { confirmed: Some(index), ..k }));
+                            Check::Agrees
+                        }
+                        Some(k) => Check::Disagrees { found: k.value, origin: k.origin, confirmed: k.confirmed },
                     };
                     step.literals.push(Literal { level: *level, atom, value, check });
                 }
@@ -262,7 +270,7 @@ impl<'a, 'd> Episode<'a, 'd> {
                 None
             };
             match result {
-                Some(value) => self.state.set(atom, Some(Known { value, origin: Origin::Effect(index) })),
+                Some(value) => self.state.set(atom, Some(Known { value, origin: Origin::Effect(index), confirmed: None })),
                 None => self.state.set(atom, None),
             }
             step.effects.push((atom, result));

@@ -5,6 +5,7 @@
 //! is about. The numbers come from the same [`verify_demo_with`] and
 //! [`Tally`] as the CLI's, so both agree.
 
+use super::blame::{Blame, DemoScore};
 use super::format::{parse_demo, DemoError, DemoTrace};
 use super::verify::{verify_demo_with, BehaviorStat, Finding, Options, Tally};
 use super::world::{DomainIndex, Reuse};
@@ -63,6 +64,9 @@ pub struct BehaviorSummary {
     pub stat: BehaviorStat,
     /// The first [`EXAMPLES`] findings about this behavior, in demo order.
     pub examples: Vec<Example>,
+    /// The first [`EXAMPLES`] findings of other segments whose top suspect
+    /// is an occurrence of this behavior (see [`crate::culprit`]).
+    pub blamed: Vec<Example>,
 }
 
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -75,6 +79,9 @@ pub struct Summary {
     /// Demos that could not be verified against this domain (an unknown
     /// behavior or object, segments out of order, ...), first error each.
     pub skipped: Vec<(Place, DemoError)>,
+    /// The demos whose findings no other demo corroborates, with where
+    /// they are ([`crate::blame`]).
+    pub outliers: Vec<(Place, DemoScore)>,
 }
 
 /// Verifies `demos` against `domain` and summarises per behavior;
@@ -82,14 +89,25 @@ pub struct Summary {
 pub fn summarize<'a>(domain: &Domain, demos: impl IntoIterator<Item = (Place, &'a DemoTrace)>, opts: &Options, threshold: f64) -> Summary {
     let ix = DomainIndex::new(domain, None);
     let mut tally = Tally::new(&ix);
+    let mut blame = Blame::new(domain.actions.len());
     let mut reuse = Reuse::default();
     let mut examples: Vec<Vec<Example>> = vec![Vec::new(); domain.actions.len()];
+    let mut blamed: Vec<Vec<Example>> = vec![Vec::new(); domain.actions.len()];
+    let mut places = Vec::new();
     let mut skipped = Vec::new();
     for (place, demo) in demos {
         match verify_demo_with(&ix, demo, opts, &mut reuse) {
             Ok(report) => {
                 tally.add(&report);
+                blame.add(&report);
+                places.push((report.id.clone(), place));
                 for f in report.findings {
+                    if let Some(top) = f.culprits.first().filter(|c| c.segment != f.segment) {
+                        let list = &mut blamed[top.action as usize];
+                        if list.len() < EXAMPLES {
+                            list.push(Example { place, finding: f.clone(), literal: None });
+                        }
+                    }
                     let Some(&(action, _)) = report.occurrences.get(f.segment as usize) else { continue };
                     let list = &mut examples[action as usize];
                     if list.len() < EXAMPLES {
@@ -101,14 +119,18 @@ pub fn summarize<'a>(domain: &Domain, demos: impl IntoIterator<Item = (Place, &'
             Err(e) => skipped.push((place, e)),
         }
     }
-    let behaviors = tally
-        .behaviors(&ix, threshold)
+    let report = blame.finish();
+    let mut stats = tally.behaviors(&ix, threshold);
+    report.annotate(&mut stats);
+    let behaviors = stats
         .into_iter()
         .zip(examples)
+        .zip(blamed)
         .enumerate()
-        .map(|(i, (stat, examples))| BehaviorSummary { action: ActionId(i as u32), stat, examples })
+        .map(|(i, ((stat, examples), blamed))| BehaviorSummary { action: ActionId(i as u32), stat, examples, blamed })
         .collect();
-    Summary { threshold, demos: tally.demos, behaviors, skipped }
+    let outliers = report.demos.into_iter().filter(|d| d.outlier).filter_map(|d| places.iter().find(|(id, _)| *id == d.demo).map(|&(_, p)| (p, d))).collect();
+    Summary { threshold, demos: tally.demos, behaviors, skipped, outliers }
 }
 
 /// The span of the precondition literal a finding is about: the atom of its

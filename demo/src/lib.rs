@@ -23,6 +23,8 @@
 
 pub mod agreement;
 pub mod annotate;
+pub mod blame;
+pub mod culprit;
 pub mod db;
 pub mod episode;
 pub mod findings;

@@ -2,6 +2,7 @@
 //! checks: a segment's primitives must match its behavior's `:body`, and a
 //! demo's primitive stream must be runnable by the gripper automaton.
 
+use super::culprit::{self, LiteralFinding, Suspect};
 use super::episode::{Check, Episode, Origin};
 use super::format::{check_view_order, DemoError, DemoTrace};
 use super::ground::Tri;
@@ -54,6 +55,14 @@ pub struct Finding {
     /// The segment's first frame.
     pub frame: u32,
     pub message: String,
+    /// The segments that ran between the one that set the value found and
+    /// this one (all earlier segments when the value came from `init`).
+    pub between: Vec<u32>,
+    /// Who likely caused it, highest share first: this segment (`checker`),
+    /// the one that set the value (`setter`), the last one that needed the
+    /// value and left it (`keeper`), and those between that could have
+    /// changed it (`changer`, `toucher`); see [`culprit`].
+    pub culprits: Vec<Suspect>,
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -103,7 +112,7 @@ pub fn verify_view(ix: &DomainIndex, demo: &DemoView, opts: &Options, reuse: &mu
         ep.step(index, call);
         let step = &ep.last;
         for lit in &step.literals {
-            if let Check::Disagrees { found, origin } = lit.check {
+            if let Check::Disagrees { found, origin, confirmed } = lit.check {
                 let atom = ep.world.atom_text(ix, lit.atom);
                 let literal = if lit.value { atom.clone() } else { format!("(not {atom})") };
                 let by = match origin {
@@ -111,6 +120,7 @@ pub fn verify_view(ix: &DomainIndex, demo: &DemoView, opts: &Options, reuse: &mu
                     Origin::Precondition(s) => format!("a precondition of segment {s} ({})", demo.segment_text(&demo.segments[s as usize])),
                     Origin::Effect(s) => format!("an effect of segment {s} ({})", demo.segment_text(&demo.segments[s as usize])),
                 };
+                let analysis = culprit::literal(ix, &ep.world, &calls, &LiteralFinding { segment: index, atom: lit.atom, found, origin, confirmed });
                 findings.push(Finding {
                     demo: demo.id.to_string(),
                     segment: index,
@@ -124,6 +134,8 @@ pub fn verify_view(ix: &DomainIndex, demo: &DemoView, opts: &Options, reuse: &mu
                     set_by: Some(origin.kind()),
                     level: Some(lit.level),
                     frame: seg.start,
+                    between: analysis.between,
+                    culprits: analysis.suspects,
                 });
             }
         }
@@ -134,6 +146,7 @@ pub fn verify_view(ix: &DomainIndex, demo: &DemoView, opts: &Options, reuse: &mu
                 let mut atoms = Vec::new();
                 c.cond.atoms(&mut atoms);
                 let by = atoms.iter().filter_map(|&a| ep.state.origin(a)).filter_map(|o| o.segment()).filter(|&s| s != index).max();
+                let analysis = culprit::local(ix, &calls, index, by);
                 findings.push(Finding {
                     demo: demo.id.to_string(),
                     segment: index,
@@ -147,6 +160,8 @@ pub fn verify_view(ix: &DomainIndex, demo: &DemoView, opts: &Options, reuse: &mu
                     set_by: None,
                     level: Some(c.level),
                     frame: seg.start,
+                    between: analysis.between,
+                    culprits: analysis.suspects,
                 });
             }
         }
@@ -154,13 +169,18 @@ pub fn verify_view(ix: &DomainIndex, demo: &DemoView, opts: &Options, reuse: &mu
             if let Some(prims) = demo.segment_primitives(seg) {
                 let action = &ix.domain.actions[call.action.index()];
                 if let Some(f) = check_body(ix, &ep.world, action, &call.args, demo, prims) {
-                    findings.push(Finding { demo: demo.id.to_string(), segment: index, behavior: behavior(), frame: seg.start, ..f });
+                    let culprits = culprit::local(ix, &calls, index, None).suspects;
+                    findings.push(Finding { demo: demo.id.to_string(), segment: index, behavior: behavior(), frame: seg.start, culprits, ..f });
                 }
             }
         }
     }
     if opts.primitives {
+        let from = findings.len();
         gripper(ix, demo, &mut findings);
+        for f in &mut findings[from..] {
+            f.culprits = culprit::local(ix, &calls, f.segment, None).suspects;
+        }
     }
     findings.sort_by_key(|f| f.segment);
     let mut occurrences: Vec<(u32, bool)> = calls.iter().map(|c| (c.action.0, false)).collect();
@@ -229,6 +249,8 @@ fn check_body(ix: &DomainIndex, world: &World, action: &ActionDef, args: &[u32],
         set_by: None,
         level: None,
         frame: 0,
+        between: Vec::new(),
+        culprits: Vec::new(),
     })
 }
 
@@ -303,6 +325,8 @@ fn gripper_finding(demo: &DemoView, i: usize, p: &PrimitiveView, expected: Value
         level: None,
         frame: p.start,
         message,
+        between: Vec::new(),
+        culprits: Vec::new(),
     }
 }
 
@@ -322,6 +346,11 @@ pub struct BehaviorStat {
     pub erroneous: u64,
     pub error_rate: f64,
     pub regenerate: bool,
+    /// Findings' culprit shares blamed on this behavior, over the demos
+    /// that are not outliers ([`crate::blame`]); 0 until annotated.
+    pub blame: f64,
+    /// Among the likely causes: at least half the top blame.
+    pub culprit: bool,
 }
 
 impl Tally {
@@ -363,6 +392,8 @@ impl Tally {
                     erroneous: err,
                     error_rate: rate,
                     regenerate: rate > threshold,
+                    blame: 0.0,
+                    culprit: false,
                 }
             })
             .collect()

@@ -365,7 +365,8 @@ impl World {
         i
     }
 
-    fn key(&self, atom: u32) -> &[u32] {
+    /// `[predicate, args...]` of an atom.
+    pub fn key(&self, atom: u32) -> &[u32] {
         let a = atom as usize;
         &self.arena[self.offsets[a] as usize..self.offsets[a + 1] as usize]
     }

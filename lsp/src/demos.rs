@@ -219,8 +219,12 @@ fn file_name(setup: &Setup, place: Place) -> String {
 
 fn example_text(setup: &Setup, e: &Example) -> String {
     let f = &e.finding;
+    let cause = match f.culprits.first().filter(|c| c.segment != f.segment) {
+        Some(c) => format!("; likely cause: segment {} ({}): {}", c.segment, c.behavior, c.why),
+        None => String::new(),
+    };
     format!(
-        "{} ({}) segment {}, frame {}: {}: expected {}, found {}",
+        "{} ({}) segment {}, frame {}: {}: expected {}, found {}{cause}",
         f.demo,
         file_name(setup, e.place),
         f.segment,
@@ -228,6 +232,18 @@ fn example_text(setup: &Setup, e: &Example) -> String {
         f.literal,
         value(&f.expected),
         value(&f.found)
+    )
+}
+
+/// The finding `e` seen from its top suspect: where that segment is, and why.
+fn blamed_text(setup: &Setup, e: &Example) -> (u32, String) {
+    let f = &e.finding;
+    let c = f.culprits.first();
+    let segment = c.map_or(f.segment, |c| c.segment);
+    let why = c.map_or_else(String::new, |c| c.why.clone());
+    (
+        segment,
+        format!("{} ({}) segment {}: {why}; it shows at segment {} ({}): {}", f.demo, file_name(setup, e.place), segment, f.segment, f.behavior, f.literal),
     )
 }
 
@@ -242,6 +258,16 @@ pub fn diagnostics(world: &World, i: Idx) -> (Vec<Diagnostic>, Vec<String>) {
     }
     let source = world.files[i].source;
     let Some(summary) = db::demo_findings(&world.db, world.ws, source, setup.set) else { return (out, logs) };
+    for (place, d) in summary.outliers.iter().take(MAX_LOGGED) {
+        logs.push(format!(
+            "bladec: demo {} ({}) looks corrupted (outlier score {:.2}): {} of its {} occurrences fail where no other demo's do; its findings are not blamed on behaviors",
+            d.demo,
+            at_text(setup, *place),
+            d.score,
+            d.unexplained,
+            d.occurrences
+        ));
+    }
     for (place, e) in summary.skipped.iter().take(MAX_LOGGED) {
         let hint = e.hint.as_ref().map(|h| format!(" (help: {h})")).unwrap_or_default();
         logs.push(format!(
@@ -255,7 +281,7 @@ pub fn diagnostics(world: &World, i: Idx) -> (Vec<Diagnostic>, Vec<String>) {
     let uri = &world.files[i].uri;
     for b in &summary.behaviors {
         let s = &b.stat;
-        if s.occurrences == 0 {
+        if s.occurrences == 0 && !s.culprit {
             continue;
         }
         let Some(name) = ast.actions.iter().find(|a| a.name.text.eq_ignore_ascii_case(&s.name)).map(|a| a.name.span) else { continue };
@@ -276,6 +302,17 @@ pub fn diagnostics(world: &World, i: Idx) -> (Vec<Diagnostic>, Vec<String>) {
             format!("`{}` agrees with the demos: {rate}", s.name)
         };
         let mut related = Vec::new();
+        if s.culprit {
+            // Checks that failed in other behaviors point here.
+            let why = b.blamed.first().and_then(|e| e.finding.culprits.first()).map_or_else(String::new, |c| format!(": {}", c.why));
+            message.push_str(&format!("\nlikely cause of findings in other behaviors (blame {:.2}){why}", s.blame));
+            for e in &b.blamed {
+                let (segment, text) = blamed_text(setup, e);
+                if let Some(location) = demo_location(world, setup, e.place, segment) {
+                    related.push(DiagnosticRelatedInformation { location, message: text });
+                }
+            }
+        }
         for (n, e) in b.examples.iter().enumerate() {
             if n == 0 {
                 message.push_str(&format!("\nfirst: {}", e.finding.message));
@@ -290,12 +327,13 @@ pub fn diagnostics(world: &World, i: Idx) -> (Vec<Diagnostic>, Vec<String>) {
                 });
             }
         }
-        let code = if s.regenerate { Code::DemoRegenerate } else { Code::DemoVerified };
+        let warn = s.regenerate || s.culprit;
+        let code = if warn { Code::DemoRegenerate } else { Code::DemoVerified };
         out.push(Diagnostic {
             range,
             // A clean record is worth a glance, not a line in the problems
             // panel: editors show hints inline only.
-            severity: Some(if s.regenerate {
+            severity: Some(if warn {
                 DiagnosticSeverity::WARNING
             } else if s.erroneous > 0 {
                 DiagnosticSeverity::INFORMATION
@@ -321,11 +359,12 @@ pub fn stat_line(world: &World, d: Idx, name: &str) -> Option<String> {
         format!("demos: not exercised by any of the {} verified demos", summary.demos)
     } else {
         format!(
-            "demos: error rate {:.3} ({} of {} occurrences erroneous){}",
+            "demos: error rate {:.3} ({} of {} occurrences erroneous){}{}",
             s.error_rate,
             s.erroneous,
             s.occurrences,
-            if s.regenerate { "; regenerate" } else { "" }
+            if s.regenerate { "; regenerate" } else { "" },
+            if s.culprit { format!("; likely cause of findings elsewhere (blame {:.2})", s.blame) } else { String::new() }
         )
     })
 }

@@ -547,3 +547,88 @@ fn the_fast_reader_and_kept_worlds_give_the_serde_paths_results() {
         }
     }
 }
+
+/// (name, blame, culprit) of each behavior with blame.
+fn blamed(v: &Value) -> Vec<(String, f64, bool)> {
+    v["behaviors"]
+        .as_array()
+        .expect("behaviors")
+        .iter()
+        .filter(|b| b["blame"].as_f64().unwrap_or(0.0) > 0.0)
+        .map(|b| (b["name"].as_str().unwrap_or("").to_string(), b["blame"].as_f64().unwrap_or(0.0), b["culprit"].as_bool().unwrap_or(false)))
+        .collect()
+}
+
+#[test]
+fn a_dropped_delete_makes_its_behavior_and_only_it_the_top_culprit() {
+    // place-in-slider without `(not (lifted ?block))`: the block stays
+    // lifted, so every later behavior that needs an empty gripper fails.
+    // Algorithm 1 flags those innocent behaviors; the culprit analysis
+    // must point at the placing that needed `lifted` and left it.
+    let dir = scratch_dir("blame-drop");
+    let domain = mutated(&dir, "place-in-slider", "(and (is-in ?block ?slider) (not (lifted ?block)))", "(is-in ?block ?slider)");
+    let (code, v) = json(&["verify", &domain, DEMOS, "--format", "json"]);
+    assert_eq!(code, 1);
+    let flagged: Vec<String> = stats(&v).into_iter().filter(|b| b.2 > 0).map(|b| b.0).collect();
+    assert!(!flagged.contains(&"place-in-slider".to_string()), "the culprit itself never fails a check: {flagged:?}");
+    assert!(flagged.len() >= 2, "several innocent behaviors fail: {flagged:?}");
+    let blame = blamed(&v);
+    let top = blame.iter().max_by(|a, b| a.1.total_cmp(&b.1)).expect("some blame");
+    assert_eq!(top.0, "place-in-slider", "{blame:?}");
+    let culprits: Vec<&str> = blame.iter().filter(|b| b.2).map(|b| b.0.as_str()).collect();
+    assert_eq!(culprits, ["place-in-slider"], "{blame:?}");
+    // Each finding names the segments between and the placing as a keeper.
+    for f in v["findings"].as_array().expect("findings") {
+        let c = &f["culprits"][0];
+        assert_eq!((c["behavior"].as_str(), c["role"].as_str()), (Some("place-in-slider"), Some("keeper")), "{f}");
+        assert!(c["why"].as_str().unwrap_or("").contains("missing delete"), "{c}");
+        let between = f["between"].as_array().expect("between");
+        assert!(between.iter().all(|s| s.as_u64() < f["segment"].as_u64()), "{f}");
+    }
+    assert!(v["demo_scores"].as_array().expect("scores").iter().all(|d| d["outlier"] == false), "no demo is blamed for a domain error: {}", v["demo_scores"]);
+    // The human table marks it, and each finding names it.
+    let r = bladec(&["verify", &domain, DEMOS]);
+    assert!(r.stdout.lines().any(|l| l.starts_with("place-in-slider") && l.ends_with("likely cause")), "{}", r.stdout);
+    assert!(r.stdout.contains("likely cause: segment"), "{}", r.stdout);
+}
+
+#[test]
+fn a_corrupted_demo_is_reported_as_an_outlier_not_as_broken_behaviors() {
+    // One demo recorded wrongly: its annotations repeat a lift of a block
+    // already in the hand (a gripper slip relabelled), so the checks after
+    // it cascade. The domain is right; every other demo verifies clean.
+    let dir = scratch_dir("blame-outlier");
+    let mut files: Vec<PathBuf> = std::fs::read_dir(repo_root().join(DEMOS)).expect("demos").filter_map(|e| e.ok().map(|e| e.path())).collect();
+    files.sort();
+    let mut corrupted = None;
+    for f in &files {
+        let mut v: Value = serde_json::from_str(&std::fs::read_to_string(f).expect("readable")).expect("JSON");
+        let segs = v["segments"].as_array_mut().expect("segments");
+        if corrupted.is_none() {
+            if let Some(i) = segs.iter().position(|s| s["behavior"] == "lift-block-table") {
+                let again = segs[i].clone();
+                segs.insert(i + 1, again);
+                let n = segs.len();
+                // Frames are re-laid so the copy fits: segment k covers 10k..10k+9.
+                for (k, s) in segs.iter_mut().enumerate() {
+                    s["start"] = (10 * k).into();
+                    s["end"] = (10 * k + 9).into();
+                    s.as_object_mut().expect("segment").remove("primitives");
+                }
+                v["frames"] = (10 * n).into();
+                v.as_object_mut().expect("demo").remove("primitives");
+                corrupted = Some(v["id"].as_str().unwrap_or("").to_string());
+            }
+        }
+        write(&dir, &f.file_name().expect("name").to_string_lossy(), &v.to_string());
+    }
+    let corrupted = corrupted.expect("a demo lifts a block from the table");
+    let (_, v) = json(&["verify", DOMAIN, &dir.display().to_string(), "--format", "json"]);
+    let scores = v["demo_scores"].as_array().expect("scores");
+    let outliers: Vec<&str> = scores.iter().filter(|d| d["outlier"] == true).map(|d| d["demo"].as_str().unwrap_or("")).collect();
+    assert_eq!(outliers, [corrupted.as_str()], "{scores:?}");
+    assert!(scores[0]["score"].as_f64().unwrap_or(0.0) > 0.0);
+    assert!(blamed(&v).iter().all(|b| !b.2), "no behavior is a culprit: {:?}", blamed(&v));
+    let r = bladec(&["verify", DOMAIN, &dir.display().to_string()]);
+    assert!(r.stdout.contains(&format!("Demo {corrupted} looks corrupted")), "{}", r.stdout);
+}

@@ -9,6 +9,7 @@
 use super::demos::{self, Bad, Batch};
 use super::{EXIT_ERRORS, EXIT_OK};
 use crate::{Format, Io};
+use bladec_demo::blame::Blame;
 use bladec_demo::verify::Options;
 use bladec_demo::{parse_view, verify_view, BehaviorStat, DomainIndex, Finding, ObjectSource, Reuse, Tally};
 use rayon::prelude::*;
@@ -83,6 +84,7 @@ pub fn run(o: &VerifyOptions, io: &mut Io) -> u8 {
     };
     let opts = Options { primitives: !o.no_primitives };
     let mut tally = Tally::new(&ix);
+    let mut blame = Blame::new(ix.domain.actions.len());
     let mut findings: Vec<Finding> = Vec::new();
     let mut skipped: Vec<Bad> = Vec::new();
     let mut sources = [0u64; 3];
@@ -96,6 +98,7 @@ pub fn run(o: &VerifyOptions, io: &mut Io) -> u8 {
             match r {
                 Ok(report) => {
                     tally.add(&report);
+                    blame.add(&report);
                     sources[match report.objects {
                         ObjectSource::Demo => 0,
                         ObjectSource::Problem => 1,
@@ -121,7 +124,9 @@ pub fn run(o: &VerifyOptions, io: &mut Io) -> u8 {
     if let Err(code) = result {
         return code;
     }
-    let behaviors = tally.behaviors(&ix, o.threshold);
+    let mut behaviors = tally.behaviors(&ix, o.threshold);
+    let blamed = blame.finish();
+    blamed.annotate(&mut behaviors);
     let regenerate = behaviors.iter().any(|b| b.regenerate);
     match o.format {
         Format::Json => {
@@ -130,6 +135,7 @@ pub fn run(o: &VerifyOptions, io: &mut Io) -> u8 {
                 "demos": tally.demos,
                 "behaviors": behaviors,
                 "findings": findings,
+                "demo_scores": blamed.demos,
                 "skipped": skipped,
                 "objects": {"demo": sources[0], "problem": sources[1], "inferred": sources[2]},
             });
@@ -151,19 +157,36 @@ pub fn run(o: &VerifyOptions, io: &mut Io) -> u8 {
                 o.threshold
             );
             let width = behaviors.iter().map(|b| b.name.len()).max().unwrap_or(8).max(8);
-            let _ = writeln!(io.out, "{:<width$}  {:>11}  {:>9}  {:>10}", "behavior", "occurrences", "erroneous", "error rate");
+            let _ = writeln!(io.out, "{:<width$}  {:>11}  {:>9}  {:>10}  {:>6}", "behavior", "occurrences", "erroneous", "error rate", "blame");
             for b in &behaviors {
-                let mark = if b.regenerate { "  regenerate" } else { "" };
-                let _ = writeln!(io.out, "{:<width$}  {:>11}  {:>9}  {:>10.3}{mark}", b.name, b.occurrences, b.erroneous, b.error_rate);
+                let mut mark = String::new();
+                if b.regenerate {
+                    mark.push_str("  regenerate");
+                }
+                if b.culprit {
+                    mark.push_str("  likely cause");
+                }
+                let _ = writeln!(io.out, "{:<width$}  {:>11}  {:>9}  {:>10.3}  {:>6.2}{mark}", b.name, b.occurrences, b.erroneous, b.error_rate, b.blame);
             }
             if !findings.is_empty() {
                 let _ = writeln!(io.out, "\n{} finding{}:", findings.len(), if findings.len() == 1 { "" } else { "s" });
                 for f in findings.iter().take(o.max_findings) {
                     let _ = writeln!(io.out, "  {} segment {} (frame {}): {}", f.demo, f.segment, f.frame, f.message);
+                    // The top suspect, when it is not the segment itself.
+                    if let Some(c) = f.culprits.first().filter(|c| c.segment != f.segment) {
+                        let _ = writeln!(io.out, "    likely cause: segment {} ({}): {}", c.segment, c.behavior, c.why);
+                    }
                 }
                 if findings.len() > o.max_findings {
                     let _ = writeln!(io.out, "  ... and {} more (`--format json` lists all, `--max-findings` shows more)", findings.len() - o.max_findings);
                 }
+            }
+            for d in blamed.demos.iter().filter(|d| d.outlier) {
+                let _ = writeln!(
+                    io.out,
+                    "\nDemo {} looks corrupted (outlier score {:.2}): {} of its {} occurrences fail where no other demo's do; its findings are not blamed on behaviors.",
+                    d.demo, d.score, d.unexplained, d.occurrences
+                );
             }
             if !skipped.is_empty() {
                 let _ = writeln!(io.out, "\nSkipped {} malformed demo{} (reported above)", skipped.len(), if skipped.len() == 1 { "" } else { "s" });
