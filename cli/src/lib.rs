@@ -77,6 +77,56 @@ pub enum HeuristicArg {
     Lmcut,
 }
 
+/// How to reach the model (OpenAI-compatible chat completions); the key,
+/// when the server needs one, comes from `BLADEC_LLM_API_KEY`.
+#[derive(clap::Args)]
+struct ModelArgs {
+    /// E.g. http://127.0.0.1:8000/v1 (vLLM), http://127.0.0.1:8080/v1 (llama.cpp), http://127.0.0.1:11434/v1 (Ollama).
+    #[arg(long)]
+    base_url: String,
+    #[arg(long)]
+    model: String,
+    /// Keep every exchange here, by a hash of the request (reruns are reproducible).
+    #[arg(long)]
+    cache: Option<PathBuf>,
+    /// Fail instead of calling the model when the cache has no answer.
+    #[arg(long)]
+    offline: bool,
+    #[arg(long, default_value_t = 0.0)]
+    temperature: f64,
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Completions per request (the first usable one is taken).
+    #[arg(long, default_value_t = 1)]
+    samples: u32,
+    /// Seconds per request.
+    #[arg(long, default_value_t = 120.0)]
+    timeout: f64,
+    /// Retries on timeouts, 429 and 5xx (exponential backoff with jitter).
+    #[arg(long, default_value_t = 4)]
+    retries: u32,
+    /// A folder of prompt templates replacing the shipped ones by name (system.md, task.md, ...).
+    #[arg(long)]
+    prompts: Option<PathBuf>,
+}
+
+impl ModelArgs {
+    fn into_options(self) -> commands::propose::ModelOptions {
+        commands::propose::ModelOptions {
+            base_url: self.base_url,
+            model: self.model,
+            cache: self.cache,
+            offline: self.offline,
+            temperature: self.temperature,
+            seed: Some(self.seed),
+            samples: self.samples,
+            timeout: self.timeout,
+            retries: self.retries,
+            prompts: self.prompts,
+        }
+    }
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Parse, resolve and type-check a domain and its problems.
@@ -210,6 +260,60 @@ enum Command {
         /// Never draw a progress bar.
         #[arg(long)]
         no_progress: bool,
+    },
+    /// Write behaviors from language: an LLM proposes one per annotation task,
+    /// verified against the demos and regenerated from the findings.
+    ///
+    /// Exit codes: 0 the library verifies clean, 1 written but not clean, 2 usage, IO or model errors.
+    Propose {
+        /// A domain with types and predicates (behaviors it has are kept as given).
+        skeleton: PathBuf,
+        /// Demos whose segments carry `language` and `primitives` (files, JSONL, directories).
+        #[arg(required = true)]
+        demos: Vec<PathBuf>,
+        /// Objects for demos that list none.
+        #[arg(long)]
+        problem: Option<PathBuf>,
+        /// The environment description for the prompt (default: the demos' objects).
+        #[arg(long)]
+        environment: Option<PathBuf>,
+        /// Write the library here (atomically, formatted).
+        #[arg(long, short)]
+        out: PathBuf,
+        /// Write the JSON report here: rounds, error rates, every request's tokens and latency.
+        #[arg(long)]
+        report: Option<PathBuf>,
+        /// Write the mapped, re-segmented demos here (JSONL).
+        #[arg(long)]
+        demos_out: Option<PathBuf>,
+        /// Regeneration rounds after the first proposal.
+        #[arg(long, default_value_t = 3)]
+        rounds: u32,
+        /// Regenerate a behavior when its error rate exceeds this.
+        #[arg(long, default_value_t = 0.2)]
+        threshold: f64,
+        /// Repairs per request for syntax, type and format problems.
+        #[arg(long, default_value_t = 2)]
+        repairs: u32,
+        /// Skip the primitive-level checks in verification.
+        #[arg(long)]
+        no_primitives: bool,
+        #[command(flatten)]
+        model: ModelArgs,
+    },
+    /// Translate an instruction into a goal formula, checked against the domain, written into the problem.
+    Goal {
+        domain: PathBuf,
+        problem: PathBuf,
+        instruction: String,
+        /// Write the problem here (atomically); default standard output.
+        #[arg(long, short)]
+        out: Option<PathBuf>,
+        /// Repairs for goals that do not check.
+        #[arg(long, default_value_t = 2)]
+        repairs: u32,
+        #[command(flatten)]
+        model: ModelArgs,
     },
     /// Label atoms on frames from the behaviors (the paper's Algorithm 2).
     Annotate {
@@ -359,6 +463,26 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>, io: &mut
                 &commands::verify::VerifyOptions { domain, demos, problem, threshold, format, keep_going, no_primitives, max_findings, progress },
                 io,
             )
+        }
+        Command::Propose { skeleton, demos, problem, environment, out, report, demos_out, rounds, threshold, repairs, no_primitives, model } => {
+            let o = commands::propose::ProposeOptions {
+                skeleton,
+                demos,
+                problem,
+                environment,
+                out,
+                report,
+                demos_out,
+                rounds,
+                threshold,
+                repairs,
+                no_primitives,
+                model: model.into_options(),
+            };
+            commands::propose::run(&o, io)
+        }
+        Command::Goal { domain, problem, instruction, out, repairs, model } => {
+            commands::goal::run(&commands::goal::GoalOptions { domain, problem, instruction, out, repairs, model: model.into_options() }, io)
         }
         Command::Annotate { domain, demos, out, format, per_frame, first_last_only, problem, keep_going, no_progress } => {
             let progress = !no_progress && io.err_is_terminal;

@@ -1,0 +1,37 @@
+//! `bladec-propose`: behaviors from language (paper, Sec. 4.1 and the
+//! appendix on behavior description generation). From demonstrations
+//! whose segments carry only a language annotation and their contact
+//! primitives, and a skeleton domain (types and predicates), an LLM writes
+//! one behavior per annotation task; the front end checks each answer and
+//! sends problems back; annotations are mapped to behavior calls; the
+//! demos are re-segmented by the proposed bodies and verified
+//! (Algorithm 1, with culprits); behaviors that disagree are asked for
+//! again with their findings. `goal` translates an instruction into a
+//! goal formula checked against the domain.
+//!
+//! Floor 5: may depend on `bladec-demo`, `bladec-compiler` and
+//! `bladec-grammar`, nothing above. Its only IO is the HTTP client
+//! (`client`); the cache store is a trait the CLI implements on files,
+//! and `scripted` is a real loopback server for tests and measurements.
+//!
+//! Modules: `client` (OpenAI-compatible chat completions: retries,
+//! backoff, 429/5xx, refused keys, offline), `cache` (request hashes,
+//! stores), `prompt` (templates), `answer` (the `<code name=...>` block),
+//! `labels` (annotations as tasks), `library` (skeleton plus proposals,
+//! checked), `mapping` (annotation -> behavior call), `session` (the
+//! loop), `report`, `goal`, `scripted`.
+
+pub mod answer;
+pub mod cache;
+pub mod client;
+pub mod goal;
+pub mod labels;
+pub mod library;
+pub mod mapping;
+pub mod prompt;
+pub mod report;
+pub mod scripted;
+pub mod session;
+
+pub use client::{Client, Config, Exchange, LlmError, Message, Usage};
+pub use session::{propose, Options, Outcome, ProposeError};
