@@ -38,8 +38,7 @@ pub fn code_block<'a>(answer: &'a str, name: &str) -> Result<&'a str, Malformed>
     let mut found: Option<&str> = None;
     let mut unclosed = false;
     let mut rest = answer;
-    loop {
-        let Some((at, tag)) = open_tags.iter().filter_map(|t| rest.find(t.as_str()).map(|i| (i, t.len()))).min() else { break };
+    while let Some((at, tag)) = open_tags.iter().filter_map(|t| rest.find(t.as_str()).map(|i| (i, t.len()))).min() {
         let body = &rest[at + tag..];
         match body.find("</code>") {
             Some(end) => {

@@ -108,8 +108,8 @@ pub fn map(domain: &Domain, types: &TypeTable, statics: &BTreeSet<u32>, action: 
     }
     // 3. Static literals narrow what is left.
     let mut candidates = Vec::with_capacity(params.len());
-    for p in 0..params.len() {
-        let c: Vec<String> = match &bound[p] {
+    for (p, b) in bound.iter().enumerate() {
+        let c: Vec<String> = match b {
             Some(b) => vec![b.clone()],
             None => {
                 occ.objects.iter().map(|(n, _)| n.to_ascii_lowercase()).filter(|o| fits(o, p) && statically_ok(domain, statics, action, occ, p, o)).collect()

@@ -165,6 +165,8 @@ struct Run<'a, 'c> {
     templates: &'a Templates,
     client: &'a mut Client<'c>,
     system: String,
+    /// Behaviors the skeleton itself defines.
+    skeleton_actions: usize,
     opts: &'a Options,
     report: Report,
     /// Mapping answers of the model, by request text.
@@ -242,8 +244,7 @@ impl Run<'_, '_> {
         }
         let defined = analysis.domain.as_ref().map_or(0, |d| d.actions.len());
         let others = self.lib.behaviors.keys().filter(|t| t.as_str() != task).count();
-        let skeleton = self.lib.check(&self.lib.assemble(None).map_err(|e| vec![e])?.text).domain.map_or(0, |d| d.actions.len());
-        if defined != skeleton + others + 1 {
+        if defined != self.skeleton_actions + others + 1 {
             return Err(vec!["- the block must hold exactly one behavior definition".into()]);
         }
         Ok(p)
@@ -442,7 +443,8 @@ pub fn propose(
         max_rounds: opts.rounds,
         ..Report::default()
     };
-    let mut run = Run { lib, templates, client, system, opts, report, asked_maps: BTreeMap::new() };
+    let skeleton_actions = skel.actions.len();
+    let mut run = Run { lib, templates, client, system, skeleton_actions, opts, report, asked_maps: BTreeMap::new() };
     let mut failures: BTreeMap<String, String> = BTreeMap::new();
     let mut to_ask: Vec<String> = tasks.keys().cloned().collect();
     let mut extra: BTreeMap<String, String> = BTreeMap::new();
