@@ -58,6 +58,7 @@ fn the_papers_calvin_listing_is_repaired_into_a_library_that_verifies_clean() {
     ]);
     assert_eq!(r.code, 0, "{}\n{}", r.stdout, r.stderr);
     let rep: Value = serde_json::from_str(&std::fs::read_to_string(&report).expect("report")).expect("JSON");
+    eprintln!("cost: {} rounds, totals {}", rep["rounds"].as_array().map_or(0, Vec::len), rep["totals"]);
     assert_eq!(rep["clean"], true);
     let rounds = rep["rounds"].as_array().expect("rounds");
     assert!(rounds.len() >= 2 && rounds.len() <= 4, "bounded, and verification asked for more: {}", rounds.len());
@@ -125,5 +126,34 @@ fn the_papers_calvin_listing_is_repaired_into_a_library_that_verifies_clean() {
     let r = bladec(&a.iter().map(String::as_str).collect::<Vec<_>>());
     assert_eq!(r.code, 2);
     assert!(r.stderr.contains("--offline, and this request is not in the cache"), "{}", r.stderr);
+    assert!(!none.exists());
+}
+
+#[test]
+fn goal_translates_an_instruction_and_repairs_a_goal_that_does_not_check() {
+    let dir = scratch_dir("goal");
+    let task = "open the drawer and put the red block inside";
+    let rules = vec![
+        // A plausible first answer: a predicate the domain does not have.
+        Rule::answer(&[task], "The goal:\n<code name=\"goal\">(and (is-open drawer) (inside red-block drawer))</code>"),
+        Rule::answer(&[task, "undeclared predicate `inside`"], "Corrected:\n<code name=\"goal\">(and (is-open drawer) (is-in red-block drawer))</code>"),
+    ];
+    let server = Server::start(rules).expect("server");
+    let out = dir.join("task.bpddl");
+    let domain = path(&repo_root().join("domains/calvin/domain.bpddl"));
+    let problem = path(&repo_root().join("domains/calvin/problems/task1.bpddl"));
+    let r = bladec(&["goal", &domain, &problem, task, "--base-url", &server.base_url(), "--model", "scripted", "-o", &path(&out)]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    assert!(r.stderr.contains("2 requests"), "{}", r.stderr);
+    let text = std::fs::read_to_string(&out).expect("written");
+    assert!(text.contains("(is-in red-block drawer)") && !text.contains("inside"), "{text}");
+    assert_eq!(bladec(&["check", &domain, &path(&out)]).code, 0);
+    assert_eq!(server.seen().len(), 2);
+    // A model that never gets it right: exit 1 and nothing written.
+    let stubborn = Server::start(vec![Rule::answer(&[task], "<code name=\"goal\">(inside red-block drawer)</code>")]).expect("server");
+    let none = dir.join("none.bpddl");
+    let r = bladec(&["goal", &domain, &problem, task, "--base-url", &stubborn.base_url(), "--model", "scripted", "--repairs", "1", "-o", &path(&none)]);
+    assert_eq!(r.code, 1, "{}", r.stderr);
+    assert!(r.stderr.contains("undeclared predicate `inside`"), "{}", r.stderr);
     assert!(!none.exists());
 }
