@@ -449,7 +449,15 @@ mod tests {
             prop::option::of(name()),
             prop::option::of(prop::collection::vec(prim(), 0..3)),
         )
-            .prop_map(|(behavior, args, start, end, language, primitives)| Segment { behavior, args, start, end, language, primitives });
+            .prop_map(|(behavior, args, start, end, language, primitives)| Segment {
+                behavior,
+                args,
+                start,
+                end,
+                language,
+                primitives,
+                ..Segment::default()
+            });
         (
             name(),
             0u32..50,
