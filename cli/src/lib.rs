@@ -266,7 +266,8 @@ enum Command {
     ///
     /// Exit codes: 0 the library verifies clean, 1 written but not clean, 2 usage, IO or model errors.
     Propose {
-        /// A domain with types and predicates (behaviors it has are kept as given).
+        /// A domain with types and predicates (behaviors it has are kept as given);
+        /// without predicates, the model proposes the vocabulary first.
         skeleton: PathBuf,
         /// Demos whose segments carry `language` and `primitives` (files, JSONL, directories).
         #[arg(required = true)]
@@ -298,6 +299,9 @@ enum Command {
         /// Skip the primitive-level checks in verification.
         #[arg(long)]
         no_primitives: bool,
+        /// Drop the predicates no behavior uses from the library (default: keep and report them).
+        #[arg(long)]
+        prune_unused: bool,
         #[command(flatten)]
         model: ModelArgs,
     },
@@ -464,7 +468,7 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>, io: &mut
                 io,
             )
         }
-        Command::Propose { skeleton, demos, problem, environment, out, report, demos_out, rounds, threshold, repairs, no_primitives, model } => {
+        Command::Propose { skeleton, demos, problem, environment, out, report, demos_out, rounds, threshold, repairs, no_primitives, prune_unused, model } => {
             let o = commands::propose::ProposeOptions {
                 skeleton,
                 demos,
@@ -477,6 +481,7 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>, io: &mut
                 threshold,
                 repairs,
                 no_primitives,
+                prune_unused,
                 model: model.into_options(),
             };
             commands::propose::run(&o, io)

@@ -17,16 +17,17 @@ pub enum Malformed {
     Unbalanced { open: i64 },
 }
 
-impl std::fmt::Display for Malformed {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+impl Malformed {
+    /// The reason, as the repair prompt words it, for the block `name`.
+    pub fn message(&self, name: &str) -> String {
         match self {
-            Malformed::NoBlock => write!(f, "the answer has no <code name=\"mechanism\"> block"),
-            Malformed::Unclosed => write!(f, "the <code name=\"mechanism\"> block is not closed with </code>: the answer looks cut off"),
-            Malformed::Empty => write!(f, "the <code name=\"mechanism\"> block is empty"),
+            Malformed::NoBlock => format!("the answer has no <code name=\"{name}\"> block"),
+            Malformed::Unclosed => format!("the <code name=\"{name}\"> block is not closed with </code>: the answer looks cut off"),
+            Malformed::Empty => format!("the <code name=\"{name}\"> block is empty"),
             Malformed::Unbalanced { open } if *open > 0 => {
-                write!(f, "the definition has {open} unclosed parenthes{}: it looks cut off", if *open == 1 { "is" } else { "es" })
+                format!("the text has {open} unclosed parenthes{}: it looks cut off", if *open == 1 { "is" } else { "es" })
             }
-            Malformed::Unbalanced { open } => write!(f, "the definition closes {} parenthes{} it never opened", -open, if *open == -1 { "is" } else { "es" }),
+            Malformed::Unbalanced { open } => format!("the text closes {} parenthes{} it never opened", -open, if *open == -1 { "is" } else { "es" }),
         }
     }
 }
@@ -70,6 +71,49 @@ pub fn code_block<'a>(answer: &'a str, name: &str) -> Result<&'a str, Malformed>
     }
 }
 
+/// The top-level parenthesised forms of `text`, outside comments, with
+/// what lies between them that is not whitespace or a comment (`stray`).
+/// Used to check that a block holds only the sections it should.
+pub fn top_forms(text: &str) -> (Vec<&str>, Vec<&str>) {
+    let (mut forms, mut stray) = (Vec::new(), Vec::new());
+    let (mut depth, mut start, mut loose) = (0i64, 0usize, None::<usize>);
+    let bytes = text.as_bytes();
+    let mut i = 0;
+    while i < bytes.len() {
+        match bytes[i] {
+            b';' => {
+                while i < bytes.len() && bytes[i] != b'\n' {
+                    i += 1;
+                }
+                continue;
+            }
+            b'(' => {
+                if depth == 0 {
+                    if let Some(l) = loose.take() {
+                        stray.push(text[l..i].trim());
+                    }
+                    start = i;
+                }
+                depth += 1;
+            }
+            b')' => {
+                depth -= 1;
+                if depth == 0 {
+                    forms.push(&text[start..=i]);
+                }
+                depth = depth.max(0);
+            }
+            c if depth == 0 && !c.is_ascii_whitespace() && loose.is_none() => loose = Some(i),
+            _ => {}
+        }
+        i += 1;
+    }
+    if let Some(l) = loose {
+        stray.push(text[l..].trim());
+    }
+    (forms, stray)
+}
+
 /// Open parentheses minus closed ones, outside comments.
 fn balance(text: &str) -> i64 {
     let mut depth = 0i64;
@@ -106,6 +150,62 @@ mod tests {
         assert_eq!(code_block("<code name=\"mechanism\">(:action a :parameters (", "mechanism"), Err(Malformed::Unclosed));
         assert_eq!(code_block("<code name=\"mechanism\">  </code>", "mechanism"), Err(Malformed::Empty));
         assert_eq!(code_block("<code name=\"mechanism\">(:action a (and (p)</code>", "mechanism"), Err(Malformed::Unbalanced { open: 2 }));
-        assert!(Malformed::Unclosed.to_string().contains("cut off"));
+        assert!(Malformed::Unclosed.message("mechanism").contains("cut off"));
+        assert_eq!(Malformed::NoBlock.message("goal"), "the answer has no <code name=\"goal\"> block");
+    }
+}
+
+#[cfg(test)]
+mod properties {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// Prose a model might write around its block: anything without the
+    /// tags themselves.
+    fn prose() -> impl Strategy<Value = String> {
+        "[^<>]{0,80}".prop_map(|s| s.replace("code", "cod"))
+    }
+
+    /// A balanced definition, as the front end would read it.
+    fn definition() -> impl Strategy<Value = String> {
+        ("[a-z][a-z-]{0,12}", proptest::collection::vec("[a-z?][a-z -]{0,10}", 0..4)).prop_map(|(name, parts)| {
+            let inner: Vec<String> = parts.iter().map(|p| format!("({})", p.trim())).collect();
+            format!("(:mechanism {name} {})", inner.join(" "))
+        })
+    }
+
+    proptest! {
+        #[test]
+        fn arbitrary_text_never_panics(text in "\\PC{0,200}", name in "[a-z]{1,10}") {
+            let _ = code_block(&text, &name);
+            let _ = code_block(&format!("<code name=\"{name}\">{text}"), &name);
+            let _ = top_forms(&text);
+        }
+
+        #[test]
+        fn the_block_is_found_with_prose_around_it(before in prose(), def in definition(), after in prose()) {
+            let answer = format!("{before}\n<code name=\"mechanism\">\n{def}\n</code>\n{after}");
+            prop_assert_eq!(code_block(&answer, "mechanism"), Ok(def.as_str()));
+            let (forms, stray) = top_forms(&def);
+            prop_assert_eq!(forms, vec![def.as_str()]);
+            prop_assert!(stray.is_empty());
+        }
+
+        #[test]
+        fn a_truncated_answer_is_refused_as_cut_off(before in prose(), def in definition(), cut in 0.0f64..1.0) {
+            let open = format!("{before}<code name=\"mechanism\">");
+            let full = format!("{open}\n{def}\n</code>");
+            // Cut anywhere after the opening tag and before the closing one ends.
+            let lo = open.len();
+            let hi = full.len() - 1;
+            let mut at = lo + ((hi - lo) as f64 * cut) as usize;
+            while !full.is_char_boundary(at) {
+                at -= 1;
+            }
+            prop_assert_eq!(code_block(&full[..at], "mechanism"), Err(Malformed::Unclosed));
+            // Cut inside the opening tag: no block at all.
+            let inside = before.len() + 1 + ((open.len() - before.len() - 2) as f64 * cut) as usize;
+            prop_assert_eq!(code_block(&full[..inside], "mechanism"), Err(Malformed::NoBlock));
+        }
     }
 }

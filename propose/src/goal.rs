@@ -7,10 +7,11 @@
 
 use crate::answer::code_block;
 use crate::client::{Client, Exchange, LlmError, Message};
+use crate::dialog::{self, DialogError, Question};
+use crate::library::section_range;
 use crate::prompt::Templates;
 use bladec_compiler::fmt::{format_source, FormatOptions};
 use bladec_compiler::{check, FileId, Input, Severity};
-use std::ops::Range;
 
 pub struct Translated {
     /// The problem with the new goal, formatted.
@@ -40,41 +41,6 @@ impl std::fmt::Display for GoalError {
     }
 }
 
-/// The byte range of the `(:goal ...)` section of a problem, parentheses
-/// matched outside comments.
-fn goal_range(text: &str) -> Option<Range<usize>> {
-    let bytes = text.as_bytes();
-    let (mut i, mut depth, mut start) = (0, 0i32, None);
-    while i < bytes.len() {
-        match bytes[i] {
-            b';' => {
-                while i < bytes.len() && bytes[i] != b'\n' {
-                    i += 1;
-                }
-                continue;
-            }
-            b'(' => {
-                if start.is_none() && text[i + 1..].trim_start().to_ascii_lowercase().starts_with(":goal") {
-                    start = Some(i);
-                    depth = 0;
-                }
-                depth += 1;
-            }
-            b')' => {
-                depth -= 1;
-                if let Some(s) = start {
-                    if depth == 0 {
-                        return Some(s..i + 1);
-                    }
-                }
-            }
-            _ => {}
-        }
-        i += 1;
-    }
-    None
-}
-
 /// Translates `instruction` into the goal of `problem` (over `domain`).
 pub fn translate(domain: &str, problem: &str, instruction: &str, templates: &Templates, client: &mut Client, repairs: u32) -> Result<Translated, GoalError> {
     let first = check(Input { file: FileId(1), text: domain }, &[Input { file: FileId(2), text: problem }]);
@@ -97,53 +63,47 @@ pub fn translate(domain: &str, problem: &str, instruction: &str, templates: &Tem
             &[("predicates", &crate::session::predicates_text(d)), ("objects", &objects.join(", ")), ("init", &init.join("\n")), ("instruction", instruction)],
         )
         .map_err(GoalError::Prompt)?;
-    let mut messages = vec![Message::user(prompt)];
     let mut exchanges = Vec::new();
-    let mut last = Vec::new();
-    for attempt in 0..=repairs {
-        let ex = client.complete(&format!("goal {instruction}"), &messages).map_err(GoalError::Llm)?;
-        let answer = ex.answers.first().cloned().unwrap_or_default();
-        exchanges.push(ex);
-        let problems = match code_block(&answer, "goal") {
-            Err(m) => vec![format!("- {}", m.to_string().replace("mechanism", "goal"))],
-            Ok(goal) => {
-                let section = format!("(:goal {goal})");
-                let text = match goal_range(problem) {
-                    Some(r) => format!("{}{section}{}", &problem[..r.start], &problem[r.end..]),
-                    None => match problem.rfind(')') {
-                        Some(end) => format!("{}\n  {section}\n{}", &problem[..end], &problem[end..]),
-                        None => return Err(GoalError::Input(vec!["the problem has no closing parenthesis".into()])),
-                    },
-                };
-                let at = goal_range(&text).unwrap_or(0..text.len());
-                let a = check(Input { file: FileId(1), text: domain }, &[Input { file: FileId(2), text: &text }]);
-                let own: Vec<String> = a
-                    .diagnostics
-                    .iter()
-                    .filter(|x| x.primary.span.file == FileId(2) && (x.severity == Severity::Error || at.contains(&(x.primary.span.start as usize))))
-                    .map(|x| {
-                        format!(
-                            "- {}[{}]: {}{}",
-                            if x.is_error() { "error" } else { "warning" },
-                            x.code.as_str(),
-                            x.message,
-                            x.help.as_ref().map(|h| format!("; help: {h}")).unwrap_or_default()
-                        )
-                    })
-                    .collect();
-                if own.is_empty() {
-                    let formatted = format_source(&text, &FormatOptions::default()).unwrap_or(text);
-                    return Ok(Translated { problem: formatted, goal: goal.to_string(), exchanges });
-                }
-                own
-            }
+    let q =
+        Question { purpose: format!("goal {instruction}"), messages: vec![Message::user(prompt)], label: instruction, what: "goal", block: "goal", repairs };
+    let answered = dialog::ask(client, templates, q, &mut |ex| exchanges.push(ex.clone()), |answer| {
+        let goal = code_block(answer, "goal").map_err(|m| vec![format!("- {}", m.message("goal"))])?;
+        let section = format!("(:goal {goal})");
+        let text = match section_range(problem, ":goal") {
+            Some(r) => format!("{}{section}{}", &problem[..r.start], &problem[r.end..]),
+            None => match problem.rfind(')') {
+                Some(end) => format!("{}\n  {section}\n{}", &problem[..end], &problem[end..]),
+                None => return Err(vec!["- the problem has no closing parenthesis".into()]),
+            },
         };
-        last = problems.clone();
-        if attempt < repairs {
-            let repair = templates.render("repair", &[("label", instruction), ("problems", &problems.join("\n"))]).map_err(GoalError::Prompt)?;
-            messages.push(Message::assistant(answer));
-            messages.push(Message::user(repair.replace("lifted description", "goal").replace("<code name=\"mechanism\">", "<code name=\"goal\">")));
+        let at = section_range(&text, ":goal").unwrap_or(0..text.len());
+        let a = check(Input { file: FileId(1), text: domain }, &[Input { file: FileId(2), text: &text }]);
+        let own: Vec<String> = a
+            .diagnostics
+            .iter()
+            .filter(|x| x.primary.span.file == FileId(2) && (x.severity == Severity::Error || at.contains(&(x.primary.span.start as usize))))
+            .map(|x| {
+                format!(
+                    "- {}[{}]: {}{}",
+                    if x.is_error() { "error" } else { "warning" },
+                    x.code.as_str(),
+                    x.message,
+                    x.help.as_ref().map(|h| format!("; help: {h}")).unwrap_or_default()
+                )
+            })
+            .collect();
+        if own.is_empty() {
+            Ok((format_source(&text, &FormatOptions::default()).unwrap_or(text), goal.to_string()))
+        } else {
+            Err(own)
         }
+    })
+    .map_err(|e| match e {
+        DialogError::Llm(e) => GoalError::Llm(e),
+        DialogError::Prompt(m) => GoalError::Prompt(m),
+    })?;
+    match answered.value {
+        Ok((problem, goal)) => Ok(Translated { problem, goal, exchanges }),
+        Err(p) => Err(GoalError::Unrepaired(p)),
     }
-    Err(GoalError::Unrepaired(last))
 }

@@ -6,10 +6,19 @@
 //!
 //! A label is split into lowercase words (on `_`, `-`, spaces and
 //! punctuation; the articles a, an, the dropped). Object names are found
-//! in it, longest first (`red-block` is the words `red block`): each
-//! mention is kept for argument mapping and replaced by the object's
-//! class word: the last word of its name when other objects share it
-//! (`red-block`, `blue-block` -> `block`), else the name itself (`table`).
+//! in it, longest first (`red-block` is the words `red block`; a plural
+//! such as `blocks` matches `block`): each mention is kept for argument
+//! mapping and replaced by the object's class word: the last word of its
+//! name when other objects share it (`red-block`, `blue-block` ->
+//! `block`), else the name itself (`table`).
+//!
+//! Labels that describe one task in different words are grouped by a
+//! [`key`]: the reading's words without filler (`please`, `from`, `to`,
+//! ...), each in its singular, `into`/`onto` read as `in`/`on`, in any
+//! order. "Lift the red block from the table" and `lift_blue_block_table`
+//! share the key `block lift table`. What the key cannot decide (two
+//! sentences over the same objects in different words, "pick up ..." and
+//! "lift ...") is [`ambiguous`], and the caller asks the model.
 
 /// An object named in a label, in order of appearance.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -25,34 +34,61 @@ pub struct Reading {
     /// The task: words joined by `_`, mentions replaced by class words.
     pub task: String,
     pub mentions: Vec<Mention>,
+    /// The class words of the mentions, in order (`block`, `table`).
+    pub classes: Vec<String>,
 }
 
 fn words(s: &str) -> Vec<String> {
     s.split(|c: char| !c.is_alphanumeric()).filter(|w| !w.is_empty()).map(|w| w.to_lowercase()).filter(|w| !matches!(w.as_str(), "a" | "an" | "the")).collect()
 }
 
+/// The singular of an English noun, by the regular rules only (`blocks`
+/// -> `block`, `boxes` -> `box`, `batteries` -> `battery`); words ending in
+/// `ss`, `us` or `is`, and short words, are left alone (`glass`, `is`).
+pub fn singular(w: &str) -> String {
+    if w.len() <= 3 || !w.is_ascii() {
+        return w.to_string();
+    }
+    if let Some(stem) = w.strip_suffix("ies") {
+        return format!("{stem}y");
+    }
+    for suffix in ["sses", "ches", "shes", "xes", "zes"] {
+        if w.ends_with(suffix) {
+            return w[..w.len() - 2].to_string();
+        }
+    }
+    if w.ends_with('s') && !w.ends_with("ss") && !w.ends_with("us") && !w.ends_with("is") {
+        return w[..w.len() - 1].to_string();
+    }
+    w.to_string()
+}
+
 /// Reads `label` against the object names of its demo.
 pub fn read(label: &str, objects: &[&str]) -> Reading {
     let ws = words(label);
-    let mut names: Vec<(Vec<String>, &str)> = objects.iter().map(|o| (words(o), *o)).filter(|(w, _)| !w.is_empty()).collect();
+    let singular_ws: Vec<String> = ws.iter().map(|w| singular(w)).collect();
+    let mut names: Vec<(Vec<String>, &str)> =
+        objects.iter().map(|o| (words(o).iter().map(|w| singular(w)).collect::<Vec<_>>(), *o)).filter(|(w, _)| !w.is_empty()).collect();
     // Longest names first, so `red block` is not read as a `block` object.
     names.sort_by(|a, b| b.0.len().cmp(&a.0.len()).then(a.1.cmp(b.1)));
     let class = |name: &[String], object: &str| -> String {
         let last = name.last().map(String::as_str).unwrap_or("");
-        let shared = objects.iter().filter(|o| words(o).last().map(String::as_str) == Some(last)).count() > 1;
+        let shared = objects.iter().filter(|o| words(o).last().map(|w| singular(w)).as_deref() == Some(last)).count() > 1;
         if shared && name.len() > 1 {
             last.to_string()
         } else {
             words(object).join("_")
         }
     };
-    let (mut out, mut mentions) = (Vec::new(), Vec::new());
+    let (mut out, mut mentions, mut classes) = (Vec::new(), Vec::new(), Vec::new());
     let mut i = 0;
     while i < ws.len() {
-        match names.iter().find(|(n, _)| ws[i..].starts_with(n)) {
+        match names.iter().find(|(n, _)| singular_ws[i..].starts_with(n)) {
             Some((n, o)) => {
                 mentions.push(Mention { object: o.to_string(), at: i });
-                out.push(class(n, o));
+                let c = class(n, o);
+                out.push(c.clone());
+                classes.push(c);
                 i += n.len();
             }
             None => {
@@ -61,7 +97,56 @@ pub fn read(label: &str, objects: &[&str]) -> Reading {
             }
         }
     }
-    Reading { task: out.join("_"), mentions }
+    Reading { task: out.join("_"), mentions, classes }
+}
+
+/// Words that do not change which task a label names.
+const FILLER: &[&str] =
+    &["please", "then", "now", "just", "and", "of", "to", "from", "with", "it", "its", "that", "this", "carefully", "gently", "slowly", "robot", "you"];
+
+/// The grouping key of a reading: its task words without filler, in the
+/// singular, `into`/`onto`/`inside` read as `in`/`on`/`in`, sorted (word
+/// order does not change the task: "pick the block up", "pick up the
+/// block").
+pub fn key(reading: &Reading) -> Vec<String> {
+    let mut k: Vec<String> = reading
+        .task
+        .split('_')
+        .filter(|w| !w.is_empty() && !FILLER.contains(w))
+        .map(|w| match w {
+            "into" | "inside" => "in".to_string(),
+            "onto" => "on".to_string(),
+            w => singular(w),
+        })
+        .collect();
+    k.sort();
+    k
+}
+
+/// Whether a label reads as a sentence (words separated by spaces), not
+/// an identifier such as `lift_red_block_table`: identifiers are taken as
+/// the annotator's own task names and never merged by the model.
+pub fn is_sentence(label: &str) -> bool {
+    label.split_whitespace().count() > 1
+}
+
+/// Word pairs that tell two tasks apart whatever else their labels say.
+const OPPOSITES: &[(&str, &str)] = &[("left", "right"), ("on", "off"), ("open", "close"), ("up", "down"), ("in", "out"), ("clockwise", "counterclockwise")];
+
+/// Whether two labels' keys may still name one task: they mention the
+/// same classes of objects (as multisets), their words differ, and no
+/// pair of opposites (left/right, on/off, open/close, ...) sets them apart.
+pub fn ambiguous(a_key: &[String], a_classes: &[String], b_key: &[String], b_classes: &[String]) -> bool {
+    let sorted = |c: &[String]| {
+        let mut c = c.to_vec();
+        c.sort();
+        c
+    };
+    if a_key == b_key || sorted(a_classes) != sorted(b_classes) {
+        return false;
+    }
+    let has = |k: &[String], w: &str| k.iter().any(|x| x == w || x.strip_suffix('d') == Some(w) || x.strip_suffix("ed") == Some(w));
+    !OPPOSITES.iter().any(|(x, y)| (has(a_key, x) && has(b_key, y) && !has(a_key, y)) || (has(a_key, y) && has(b_key, x) && !has(a_key, x)))
 }
 
 #[cfg(test)]
@@ -75,6 +160,7 @@ mod tests {
         let r = read("lift_red_block_table", CALVIN);
         assert_eq!(r.task, "lift_block_table");
         assert_eq!(r.mentions.iter().map(|m| m.object.as_str()).collect::<Vec<_>>(), ["red-block", "table"]);
+        assert_eq!(r.classes, ["block", "table"]);
         assert_eq!(read("lift_pink_block_table", CALVIN).task, "lift_block_table");
         assert_eq!(read("rotate_blue_block_right", CALVIN).task, "rotate_block_right");
         assert_eq!(read("place_in_drawer", CALVIN).task, "place_in_drawer");
@@ -82,5 +168,39 @@ mod tests {
         // What `bladec sim demos` writes: the behavior's words and its arguments.
         assert_eq!(read("lift block table red block table", CALVIN).task, "lift_block_table_block_table");
         assert_eq!(read("turn on led led", CALVIN).task, "turn_on_led_led");
+        // Plurals find their objects.
+        assert_eq!(read("stack the red blocks", CALVIN).mentions.len(), 1);
+    }
+
+    #[test]
+    fn keys_drop_filler_plurals_and_word_order() {
+        let k = |l: &str| key(&read(l, CALVIN));
+        assert_eq!(k("Lift the red block from the table."), k("lift_blue_block_table"));
+        assert_eq!(k("please put the pink block into the drawer"), k("put blue block in drawer"));
+        assert_eq!(k("pick the red block up"), k("pick up the blue block"));
+        assert_ne!(k("turn on the led"), k("turn off the led"));
+        assert_ne!(k("lift the red block from the table"), k("lift the red block from the drawer"));
+        assert_eq!(singular("batteries"), "battery");
+        assert_eq!(singular("boxes"), "box");
+        assert_eq!(singular("glass"), "glass");
+        assert_eq!(singular("is"), "is");
+    }
+
+    #[test]
+    fn only_same_objects_in_other_words_are_ambiguous() {
+        let r = |l: &str| {
+            let r = read(l, CALVIN);
+            (key(&r), r.classes)
+        };
+        let amb = |a: &str, b: &str| {
+            let ((ka, ca), (kb, cb)) = (r(a), r(b));
+            ambiguous(&ka, &ca, &kb, &cb)
+        };
+        assert!(amb("pick up the red block from the table", "lift the blue block off the table"));
+        assert!(!amb("rotate the red block left", "rotate the red block right"), "opposites tell them apart");
+        assert!(!amb("turn on the led", "turn off the led"));
+        assert!(!amb("open the drawer", "close the drawer"));
+        assert!(!amb("lift the red block from the table", "lift the red block from the drawer"), "other objects");
+        assert!(!amb("lift the red block from the table", "Lift the blue block from the table."), "the same key");
     }
 }

@@ -16,22 +16,29 @@
 //!
 //! Modules: `client` (OpenAI-compatible chat completions: retries,
 //! backoff, 429/5xx, refused keys, offline), `cache` (request hashes,
-//! stores), `prompt` (templates), `answer` (the `<code name=...>` block),
-//! `labels` (annotations as tasks), `library` (skeleton plus proposals,
-//! checked), `mapping` (annotation -> behavior call), `session` (the
-//! loop), `report`, `goal`, `scripted`.
+//! stores), `prompt` (templates), `dialog` (a question with bounded
+//! repairs), `answer` (the `<code name=...>` block), `labels` (label
+//! words, grouping keys), `tasks` (annotated segments grouped into tasks),
+//! `predicates` (the vocabulary, when the skeleton has none), `library`
+//! (skeleton plus proposals, checked; unused predicates), `mapping`
+//! (annotation -> behavior call), `session` (the loop), `report`, `goal`,
+//! `equivalence` (two libraries compared up to renaming), `scripted`.
 
 pub mod answer;
 pub mod cache;
 pub mod client;
+pub mod dialog;
+pub mod equivalence;
 pub mod goal;
 pub mod labels;
 pub mod library;
 pub mod mapping;
+pub mod predicates;
 pub mod prompt;
 pub mod report;
 pub mod scripted;
 pub mod session;
+pub mod tasks;
 
 pub use client::{Client, Config, Exchange, LlmError, Message, Usage};
 pub use session::{propose, Options, Outcome, ProposeError};

@@ -1,7 +1,9 @@
 //! Prompt templates: the paper's prompts (appendix listings
-//! `lst:prompt-primitive`, `-env`, `-incontext`, `-instruction`, `-user`)
-//! as files under `stdlib/prompts/`, built into the binary; a user's folder
-//! (`--prompts DIR`) replaces any of them by name. A template is text with
+//! `lst:prompt-primitive`, `-env`, `-incontext`, `-instruction`, `-user`,
+//! `-predicate`) as files under `stdlib/prompts/`, with bladec's own for
+//! repairs, regeneration, argument mapping, task grouping and goals,
+//! built into the binary; a user's folder (`--prompts DIR`) replaces any
+//! of them by name. A template is text with
 //! `{{name}}` placeholders; rendering refuses a placeholder it has no
 //! value for, so a typo in a user's template is an error, not a silent
 //! blank.
@@ -20,6 +22,9 @@ const DEFAULTS: &[(&str, &str)] = &[
     ("regenerate", include_str!("../../stdlib/prompts/regenerate.md")),
     ("mapping", include_str!("../../stdlib/prompts/mapping.md")),
     ("goal", include_str!("../../stdlib/prompts/goal.md")),
+    ("predicates", include_str!("../../stdlib/prompts/predicates.md")),
+    ("predicates-review", include_str!("../../stdlib/prompts/predicates-review.md")),
+    ("same-task", include_str!("../../stdlib/prompts/same-task.md")),
 ];
 
 #[derive(Clone, Debug)]

@@ -3,6 +3,7 @@
 //! with its tokens, latency and whether the cache answered; totals.
 
 use crate::client::Exchange;
+use crate::predicates::PredicatesEntry;
 use bladec_demo::blame::DemoScore;
 use bladec_demo::BehaviorStat;
 use serde::Serialize;
@@ -23,12 +24,29 @@ pub struct Report {
     /// Segments that could not be mapped to a behavior call, and why; their
     /// demos are left out of verification.
     pub unmapped: Vec<String>,
+    /// What the model was asked about annotations that name one task in
+    /// different words, when it was asked.
+    pub grouping: Option<String>,
+    /// The proposed vocabulary, when the skeleton declared no predicates.
+    pub predicates: Option<PredicatesEntry>,
+    /// Demo `init` atoms over predicates the vocabulary lacks, left out.
+    pub init_atoms_dropped: usize,
+    /// Predicates the library declares and no behavior (or problem) uses;
+    /// they stay in the library (W0002) unless `prune_unused`.
+    pub unused_predicates: Vec<String>,
+    /// Those predicates, when `prune_unused` dropped them.
+    pub pruned_predicates: Vec<String>,
 }
 
 /// One annotation task and the behavior it got.
 #[derive(Clone, Debug, Default, Serialize)]
 pub struct TaskEntry {
     pub label: String,
+    /// The annotations grouped into it, with their counts.
+    pub labels: std::collections::BTreeMap<String, usize>,
+    /// `words` (the labels' normalised words agree) or `model` (merged on
+    /// the model's answer).
+    pub grouped_by: String,
     /// The behavior's name, when one was accepted.
     pub behavior: Option<String>,
     pub occurrences: usize,

@@ -1,5 +1,7 @@
-//! One propose run, the paper's loop: group the annotations into tasks;
-//! ask the model for one behavior per task (syntax, type and format
+//! One propose run, the paper's loop: group the annotations into tasks
+//! (asking the model which sentences name the same task when their words
+//! do not tell); propose the predicate vocabulary when the skeleton has
+//! none; ask the model for one behavior per task (syntax, type and format
 //! problems go back to it, a bounded number of times); map every
 //! annotated segment to a call of its task's behavior; re-segment the
 //! demos by the proposed bodies; verify (Algorithm 1, with culprits and
@@ -8,17 +10,19 @@
 
 use crate::answer::code_block;
 use crate::client::{Client, LlmError, Message};
-use crate::labels;
-use crate::library::{Library, Proposal};
+use crate::dialog::{self, DialogError, Question};
+use crate::library::{self, Library, Proposal};
 use crate::mapping::{self, Mapped, Occurrence};
+use crate::predicates::{self, Vocabulary};
 use crate::prompt::Templates;
 use crate::report::{Report, Round, TaskEntry};
+use crate::tasks::{self, Seg, Task};
 use bladec_compiler::fmt::{format_source, FormatOptions};
-use bladec_compiler::ir::Domain;
+use bladec_compiler::ir::{ActionDef, Domain};
 use bladec_demo::blame::Blame;
 use bladec_demo::resegment::resegment;
 use bladec_demo::verify::{verify_demo, DemoReport, Options as VerifyOptions};
-use bladec_demo::{DemoTrace, DomainIndex, Finding, PrimitiveCall, Tally};
+use bladec_demo::{DemoTrace, DomainIndex, Finding, PrimitiveCall};
 use bladec_grammar::ast::PredicateKind;
 use std::collections::{BTreeMap, BTreeSet};
 
@@ -34,11 +38,14 @@ pub struct Options {
     /// The environment description (`**Task Environment:**`); generated
     /// from the demos' objects when absent.
     pub environment: Option<String>,
+    /// Drop the predicates no behavior uses from the library (else they
+    /// are reported).
+    pub prune_unused: bool,
 }
 
 impl Default for Options {
     fn default() -> Self {
-        Options { rounds: 3, threshold: 0.2, repairs: 2, primitives: true, environment: None }
+        Options { rounds: 3, threshold: 0.2, repairs: 2, primitives: true, environment: None, prune_unused: false }
     }
 }
 
@@ -58,6 +65,8 @@ pub enum ProposeError {
     Demo(String),
     Llm(LlmError),
     Prompt(String),
+    /// No predicate vocabulary passed the front end; the last problems.
+    Predicates(Vec<String>),
 }
 
 impl std::fmt::Display for ProposeError {
@@ -66,6 +75,9 @@ impl std::fmt::Display for ProposeError {
             ProposeError::Skeleton(d) => write!(f, "the skeleton does not check:\n{}", d.join("\n")),
             ProposeError::Demo(m) | ProposeError::Prompt(m) => write!(f, "{m}"),
             ProposeError::Llm(e) => write!(f, "{e}"),
+            ProposeError::Predicates(p) => {
+                write!(f, "the skeleton declares no predicates, and the model's vocabulary still does not check after the repairs:\n{}", p.join("\n"))
+            }
         }
     }
 }
@@ -76,27 +88,15 @@ impl From<LlmError> for ProposeError {
     }
 }
 
-/// One annotated segment: where, its task, the objects its label names,
-/// the primitives observed around it.
-struct Seg {
-    demo: usize,
-    segment: usize,
-    task: String,
-    label: String,
-    mentions: Vec<String>,
-    primitives: Vec<(String, Vec<String>)>,
+impl From<DialogError> for ProposeError {
+    fn from(e: DialogError) -> Self {
+        match e {
+            DialogError::Llm(e) => ProposeError::Llm(e),
+            DialogError::Prompt(m) => ProposeError::Prompt(m),
+        }
+    }
 }
 
-struct Task {
-    label: String,
-    segs: Vec<usize>,
-    sequences: Vec<String>,
-    previous: BTreeSet<String>,
-    next: BTreeSet<String>,
-}
-
-/// Sequences shown per task (the prompt grows with each).
-const MAX_SEQUENCES: usize = 6;
 /// Findings shown per behavior in a regeneration prompt.
 const MAX_FINDINGS: usize = 6;
 
@@ -114,26 +114,6 @@ fn objects_of(demo: &DemoTrace, problem: Option<&[(String, String)]>, fallback: 
         names.extend(p.args.iter().filter(|a| !a.is_empty()).map(|a| a.to_ascii_lowercase()));
     }
     names.into_iter().map(|n| (n, fallback.to_string())).collect()
-}
-
-/// The primitives observed in a segment's window: the demo's stream where
-/// it has one (what really happened, noise included), else its own.
-fn window(demo: &DemoTrace, s: &bladec_demo::Segment) -> Vec<PrimitiveCall> {
-    if demo.primitives.is_empty() {
-        return s.primitives.clone().unwrap_or_default();
-    }
-    demo.primitives.iter().filter(|p| p.end >= s.start && p.start <= s.end).cloned().collect()
-}
-
-/// The paper's `primitive_sequence` block.
-fn sequence_text(prims: &[(String, Vec<String>)]) -> String {
-    let mut s = String::from("<code name=\"primitive_sequence\">\nprimitives = [\n");
-    for (name, args) in prims {
-        let args = if args.is_empty() { vec![String::new()] } else { args.clone() };
-        s.push_str(&format!("  {}\n", serde_json::json!({"name": name, "arguments": args})));
-    }
-    s.push_str("]\n</code>");
-    s
 }
 
 pub(crate) fn predicates_text(d: &Domain) -> String {
@@ -170,7 +150,7 @@ struct Run<'a, 'c> {
     opts: &'a Options,
     report: Report,
     /// Mapping answers of the model, by request text.
-    asked_maps: BTreeMap<String, Option<Vec<String>>>,
+    asked_maps: BTreeMap<String, Result<Vec<String>, String>>,
 }
 
 impl Run<'_, '_> {
@@ -194,118 +174,187 @@ impl Run<'_, '_> {
     /// repairs run out (then `Err(reason)`). `extra` is appended to the
     /// task prompt (the findings, when regenerating).
     fn ask(&mut self, task: &Task, extra: Option<&str>, round: &mut Round) -> Result<Result<Proposal, String>, ProposeError> {
-        let mut messages = self.messages_for(task, extra)?;
+        let messages = self.messages_for(task, extra)?;
         let purpose = if extra.is_some() { "regenerate" } else { "propose" };
-        let mut last = String::new();
-        for attempt in 0..=self.opts.repairs {
-            let ex = self.client.complete(&format!("{purpose} {}", task.label), &messages)?;
-            self.report.add(&ex);
-            let answer = ex.answers.first().cloned().unwrap_or_default();
-            let problems = self.problems(&task.label, &answer);
-            match problems {
-                Ok(p) => {
-                    round.accepted.push(p.name.clone());
-                    return Ok(Ok(p));
-                }
-                Err(problems) => {
-                    last = problems.join("; ");
-                    if attempt == self.opts.repairs {
-                        break;
-                    }
-                    round.repairs += 1;
-                    let repair =
-                        self.templates.render("repair", &[("label", &task.label), ("problems", &problems.join("\n"))]).map_err(ProposeError::Prompt)?;
-                    messages.push(Message::assistant(answer));
-                    messages.push(Message::user(repair));
-                }
+        let q = Question {
+            purpose: format!("{purpose} {}", task.label),
+            messages,
+            label: &task.label,
+            what: "lifted description",
+            block: "mechanism",
+            repairs: self.opts.repairs,
+        };
+        let (lib, skeleton_actions) = (&self.lib, self.skeleton_actions);
+        let report = &mut self.report;
+        let answered =
+            dialog::ask(&mut *self.client, self.templates, q, &mut |ex| report.add(ex), |answer| problems(lib, skeleton_actions, &task.label, answer))?;
+        round.repairs += answered.repairs;
+        Ok(match answered.value {
+            Ok(p) => {
+                round.accepted.push(p.name.clone());
+                Ok(p)
             }
-        }
-        Ok(Err(last))
-    }
-
-    /// The proposal in `answer` for `task`, or what is wrong with it.
-    fn problems(&self, task: &str, answer: &str) -> Result<Proposal, Vec<String>> {
-        let block = code_block(answer, "mechanism").map_err(|m| vec![format!("- {m}")])?;
-        let head = block.trim_start().trim_start_matches('(').trim_start();
-        let keyword = head.split_whitespace().next().unwrap_or("");
-        if !matches!(keyword.to_ascii_lowercase().as_str(), ":action" | ":mechanism" | ":behavior") {
-            return Err(vec![format!("- the block must hold one (:mechanism NAME ...) definition, but it starts with `{keyword}`")]);
-        }
-        let name = head.split_whitespace().nth(1).unwrap_or("").trim_end_matches(')').to_ascii_lowercase();
-        if let Some((other, _)) = self.lib.behaviors.iter().find(|(t, p)| t.as_str() != task && p.name == name) {
-            return Err(vec![format!("- the name `{name}` is already the behavior of the task \"{other}\"; give this task's behavior its own name")]);
-        }
-        let p = Proposal { name, text: block.to_string() };
-        let assembled = self.lib.assemble(Some((task, &p))).map_err(|e| vec![e])?;
-        let analysis = self.lib.check(&assembled.text);
-        let problems = self.lib.problems_of(&assembled, &analysis, task);
-        if !problems.is_empty() {
-            return Err(problems);
-        }
-        let defined = analysis.domain.as_ref().map_or(0, |d| d.actions.len());
-        let others = self.lib.behaviors.keys().filter(|t| t.as_str() != task).count();
-        if defined != self.skeleton_actions + others + 1 {
-            return Err(vec!["- the block must hold exactly one behavior definition".into()]);
-        }
-        Ok(p)
+            Err(last) => Err(last.join("; ")),
+        })
     }
 
     /// The call of `seg`'s behavior, or why there is none.
     fn map_segment(
         &mut self,
         domain: &Domain,
-        demo: &DemoTrace,
+        task: &str,
+        init: &[String],
         objects: &[(String, String)],
         seg: &Seg,
     ) -> Result<(String, Vec<String>, &'static str), String> {
-        let prop = self.lib.behaviors.get(&seg.task).ok_or_else(|| format!("the task \"{}\" has no behavior", seg.task))?;
+        let prop = self.lib.behaviors.get(task).ok_or_else(|| format!("the task \"{task}\" has no behavior"))?.clone();
         let action = domain.actions.iter().find(|a| domain.name_of(a.name).eq_ignore_ascii_case(&prop.name)).ok_or("the behavior is not in the library")?;
         let types = bladec_compiler::types::TypeTable::new(&domain.types);
         let statics = mapping::static_predicates(domain);
-        let occ = Occurrence { objects, init: &demo.init, primitives: &seg.primitives, mentions: &seg.mentions };
+        let occ = Occurrence { objects, init, primitives: &seg.primitives, mentions: &seg.mentions };
         match mapping::map(domain, &types, &statics, action, &occ) {
-            Mapped::Args { args, how } => Ok((prop.name.clone(), args, how)),
-            Mapped::Open { candidates, .. } => {
-                let params: Vec<String> = action.params().iter().map(|p| domain.name_of(p.name).to_string()).collect();
-                let prims: Vec<String> =
-                    seg.primitives.iter().map(|(n, a)| format!("({n}{})", a.iter().map(|x| format!(" {x}")).collect::<String>())).collect();
-                let known: Vec<String> = params.iter().zip(&candidates).map(|(p, c)| format!("{p}: one of {}", c.join(", "))).collect();
-                let example: Vec<String> = candidates.iter().map(|c| c.first().cloned().unwrap_or_else(|| "?".into())).collect();
-                let prompt = self
-                    .templates
-                    .render(
-                        "mapping",
-                        &[
-                            ("label", &seg.label),
-                            ("behavior", &prop.text),
-                            ("primitives", &prims.join(" ")),
-                            ("objects", &objects.iter().map(|(n, t)| format!("{n} - {t}")).collect::<Vec<_>>().join(", ")),
-                            ("known", &format!("Candidates by type and the demonstration's facts: {}", known.join("; "))),
-                            ("name", &prop.name),
-                            ("example_args", &example.join(" ")),
-                        ],
-                    )
-                    .map_err(|e| e.to_string())?;
-                if let Some(cached) = self.asked_maps.get(&prompt) {
-                    return cached.clone().map(|a| (prop.name.clone(), a, "model")).ok_or_else(|| "the model named no valid call".into());
-                }
-                let name = prop.name.clone();
-                let messages = [Message::system(self.system.clone()), Message::user(prompt.clone())];
-                let ex = self.client.complete(&format!("map {}", seg.label), &messages).map_err(|e| e.to_string())?;
-                self.report.add(&ex);
-                let answer = ex.answers.first().cloned().unwrap_or_default();
-                let parsed = code_block(&answer, "call").ok().and_then(|c| {
-                    let inner = c.trim().strip_prefix('(')?.strip_suffix(')')?;
-                    let mut words = inner.split_whitespace();
-                    (words.next()?.eq_ignore_ascii_case(&name)).then(|| words.map(|w| w.to_ascii_lowercase()).collect::<Vec<_>>())
-                });
-                // The model's call must fit the parameters' candidates.
-                let valid = parsed.filter(|a| a.len() == candidates.len() && a.iter().zip(&candidates).all(|(x, c)| c.contains(x)));
-                self.asked_maps.insert(prompt, valid.clone());
-                valid.map(|a| (name, a, "model")).ok_or_else(|| format!("the model's answer names no valid call of `{}`: {}", prop.name, answer.trim()))
-            }
+            Mapped::Args { args, how } => Ok((prop.name, args, how)),
+            Mapped::Open { candidates, .. } => self.ask_mapping(domain, action, &prop, objects, seg, &candidates).map(|a| (prop.name, a, "model")),
         }
     }
+
+    /// Asks the model which candidates fill `action`'s parameters in `seg`.
+    fn ask_mapping(
+        &mut self,
+        domain: &Domain,
+        action: &ActionDef,
+        prop: &Proposal,
+        objects: &[(String, String)],
+        seg: &Seg,
+        candidates: &[Vec<String>],
+    ) -> Result<Vec<String>, String> {
+        let params: Vec<String> = action.params().iter().map(|p| domain.name_of(p.name).to_string()).collect();
+        let prims: Vec<String> = seg.primitives.iter().map(|(n, a)| format!("({n}{})", a.iter().map(|x| format!(" {x}")).collect::<String>())).collect();
+        let known: Vec<String> = params.iter().zip(candidates).map(|(p, c)| format!("{p}: one of {}", c.join(", "))).collect();
+        let example: Vec<String> = candidates.iter().map(|c| c.first().cloned().unwrap_or_else(|| "?".into())).collect();
+        let prompt = self
+            .templates
+            .render(
+                "mapping",
+                &[
+                    ("label", &seg.label),
+                    ("behavior", &prop.text),
+                    ("primitives", &prims.join(" ")),
+                    ("objects", &objects.iter().map(|(n, t)| format!("{n} - {t}")).collect::<Vec<_>>().join(", ")),
+                    ("known", &format!("Candidates by type and the demonstration's facts: {}", known.join("; "))),
+                    ("name", &prop.name),
+                    ("example_args", &example.join(" ")),
+                ],
+            )
+            .map_err(|e| e.to_string())?;
+        if let Some(cached) = self.asked_maps.get(&prompt) {
+            return cached.clone();
+        }
+        let q = Question {
+            purpose: format!("map {}", seg.label),
+            messages: vec![Message::system(self.system.clone()), Message::user(prompt.clone())],
+            label: &seg.label,
+            what: "call",
+            block: "call",
+            repairs: self.opts.repairs,
+        };
+        let report = &mut self.report;
+        let name = &prop.name;
+        let answered = dialog::ask(&mut *self.client, self.templates, q, &mut |ex| report.add(ex), |answer| parse_call(answer, name, &params, candidates))
+            .map_err(|e| match e {
+                DialogError::Llm(e) => e.to_string(),
+                DialogError::Prompt(m) => m,
+            })?;
+        let out = answered.value.map_err(|p| format!("the model named no valid call of `{name}`: {}", p.join("; ")));
+        self.asked_maps.insert(prompt, out.clone());
+        out
+    }
+
+    /// Asks the model which of the `which` groups are one task; the merged
+    /// groups (unchanged when the answer never passes its checks).
+    fn ask_same_task(&mut self, segs: &[Seg], groups: Vec<tasks::Group>, which: &[usize]) -> Result<Vec<tasks::Group>, ProposeError> {
+        let listing = tasks::same_task_listing(segs, &groups, which);
+        let prompt = self.templates.render("same-task", &[("descriptions", &listing)]).map_err(ProposeError::Prompt)?;
+        let q = Question {
+            purpose: "group labels".into(),
+            messages: vec![Message::user(prompt)],
+            label: "the annotation groups",
+            what: "answer",
+            block: "same",
+            repairs: self.opts.repairs,
+        };
+        let report = &mut self.report;
+        let n = which.len();
+        let answered = dialog::ask(&mut *self.client, self.templates, q, &mut |ex| report.add(ex), |answer| {
+            let block = code_block(answer, "same").map_err(|m| vec![format!("- {}", m.message("same"))])?;
+            tasks::parse_same(block, n)
+        })?;
+        Ok(match answered.value {
+            Ok(sets) => {
+                self.report.grouping = Some(format!("{} descriptions asked, {} sets merged", n, sets.len()));
+                tasks::merge(segs, groups, which, &sets)
+            }
+            Err(p) => {
+                self.report.grouping = Some(format!("the model's answer never passed its checks ({}); the descriptions stay apart", p.join("; ")));
+                groups
+            }
+        })
+    }
+}
+
+/// The `<code name="call">` answer: one object per parameter, each among
+/// its candidates.
+fn parse_call(answer: &str, name: &str, params: &[String], candidates: &[Vec<String>]) -> Result<Vec<String>, Vec<String>> {
+    let block = code_block(answer, "call").map_err(|m| vec![format!("- {}", m.message("call"))])?;
+    let inner = block.trim().strip_prefix('(').and_then(|b| b.strip_suffix(')')).ok_or_else(|| vec![format!("- write the call as ({name} OBJECT ...)")])?;
+    let mut words = inner.split_whitespace();
+    let head = words.next().unwrap_or("");
+    if !head.eq_ignore_ascii_case(name) {
+        return Err(vec![format!("- the call must be of `{name}`, not `{head}`")]);
+    }
+    let args: Vec<String> = words.map(|w| w.to_ascii_lowercase()).collect();
+    if args.len() != candidates.len() {
+        return Err(vec![format!("- `{name}` takes {} arguments ({}), the call gives {}", candidates.len(), params.join(" "), args.len())]);
+    }
+    let wrong: Vec<String> = args
+        .iter()
+        .zip(candidates)
+        .zip(params)
+        .filter(|((a, c), _)| !c.contains(a))
+        .map(|((a, c), p)| format!("- `{a}` cannot be {p}: it is one of {}", c.join(", ")))
+        .collect();
+    if wrong.is_empty() {
+        Ok(args)
+    } else {
+        Err(wrong)
+    }
+}
+
+/// The proposal in `answer` for `task`, or what is wrong with it.
+fn problems(lib: &Library, skeleton_actions: usize, task: &str, answer: &str) -> Result<Proposal, Vec<String>> {
+    let block = code_block(answer, "mechanism").map_err(|m| vec![format!("- {}", m.message("mechanism"))])?;
+    let head = block.trim_start().trim_start_matches('(').trim_start();
+    let keyword = head.split_whitespace().next().unwrap_or("");
+    if !matches!(keyword.to_ascii_lowercase().as_str(), ":action" | ":mechanism" | ":behavior") {
+        return Err(vec![format!("- the block must hold one (:mechanism NAME ...) definition, but it starts with `{keyword}`")]);
+    }
+    let name = head.split_whitespace().nth(1).unwrap_or("").trim_end_matches(')').to_ascii_lowercase();
+    if let Some((other, _)) = lib.behaviors.iter().find(|(t, p)| t.as_str() != task && p.name == name) {
+        return Err(vec![format!("- the name `{name}` is already the behavior of the task \"{other}\"; give this task's behavior its own name")]);
+    }
+    let p = Proposal { name, text: block.to_string() };
+    let assembled = lib.assemble(None, Some((task, &p))).map_err(|e| vec![e])?;
+    let analysis = lib.check(&assembled.text);
+    let problems = lib.problems_of(&assembled, &analysis, task);
+    if !problems.is_empty() {
+        return Err(problems);
+    }
+    let defined = analysis.domain.as_ref().map_or(0, |d| d.actions.len());
+    let others = lib.behaviors.keys().filter(|t| t.as_str() != task).count();
+    if defined != skeleton_actions + others + 1 {
+        return Err(vec!["- the block must hold exactly one behavior definition".into()]);
+    }
+    Ok(p)
 }
 
 fn findings_text(name: &str, findings: &[&Finding]) -> String {
@@ -335,6 +384,20 @@ fn findings_text(name: &str, findings: &[&Finding]) -> String {
     s
 }
 
+/// The demo's init without atoms over predicates `domain` lacks (demos
+/// annotated before the vocabulary was proposed), and how many went.
+fn init_in(domain: &Domain, init: &[String]) -> (Vec<String>, usize) {
+    let known = |a: &str| {
+        let a = a.trim().trim_start_matches('(').trim_start();
+        let a = a.strip_prefix("not").map(|r| r.trim_start().trim_start_matches('(')).unwrap_or(a);
+        let name = a.split(|c: char| c.is_whitespace() || c == ')').next().unwrap_or("");
+        domain.predicate_by_name(name).is_some()
+    };
+    let kept: Vec<String> = init.iter().filter(|a| known(a)).cloned().collect();
+    let dropped = init.len() - kept.len();
+    (kept, dropped)
+}
+
 /// Runs the loop. `problem` supplies objects for demos that list none.
 pub fn propose(
     skeleton: &str,
@@ -344,8 +407,8 @@ pub fn propose(
     templates: &Templates,
     client: &mut Client,
 ) -> Result<Outcome, ProposeError> {
-    let lib = Library { skeleton, problem, behaviors: BTreeMap::new() };
-    let base = lib.check(&lib.assemble(None).map_err(|e| ProposeError::Skeleton(vec![e]))?.text);
+    let lib = Library::new(skeleton, problem);
+    let base = lib.check(&lib.assemble(None, None).map_err(|e| ProposeError::Skeleton(vec![e]))?.text);
     let Some(skel) = base.domain.as_ref().filter(|_| base.error_count() == 0) else {
         return Err(ProposeError::Skeleton(base.diagnostics.iter().filter(|d| d.is_error()).map(|d| format!("[{}] {}", d.code.as_str(), d.message)).collect()));
     };
@@ -362,80 +425,8 @@ pub fn propose(
             .collect()
     });
     let objects: Vec<Vec<(String, String)>> = demos.iter().map(|d| objects_of(d, problem_objects.as_deref(), &fallback)).collect();
-
-    // Tasks from the annotations.
-    let mut segs: Vec<Seg> = Vec::new();
-    let mut seg_at: BTreeMap<(usize, usize), usize> = BTreeMap::new();
-    for (di, d) in demos.iter().enumerate() {
-        let names: Vec<&str> = objects[di].iter().map(|(n, _)| n.as_str()).collect();
-        for (si, s) in d.segments.iter().enumerate() {
-            if s.is_mapped() {
-                continue;
-            }
-            let Some(label) = s.language.as_deref().filter(|l| !l.trim().is_empty()) else {
-                return Err(ProposeError::Demo(format!("demo {} segment {si} has neither a behavior nor a language annotation", d.id)));
-            };
-            let r = labels::read(label, &names);
-            let prims = window(d, s).into_iter().map(|p| (p.name.to_ascii_lowercase(), p.args.iter().map(|a| a.to_ascii_lowercase()).collect())).collect();
-            seg_at.insert((di, si), segs.len());
-            segs.push(Seg {
-                demo: di,
-                segment: si,
-                task: r.task,
-                label: label.to_string(),
-                mentions: r.mentions.into_iter().map(|m| m.object).collect(),
-                primitives: prims,
-            });
-        }
-    }
-    let neighbour = |di: usize, si: usize| -> String {
-        match seg_at.get(&(di, si)) {
-            Some(&i) => segs[i].task.clone(),
-            None => demos[di].segments[si].behavior.to_ascii_lowercase(),
-        }
-    };
-    let mut tasks: BTreeMap<String, Task> = BTreeMap::new();
-    for (i, s) in segs.iter().enumerate() {
-        let t = tasks.entry(s.task.clone()).or_insert_with(|| Task {
-            label: s.task.clone(),
-            segs: Vec::new(),
-            sequences: Vec::new(),
-            previous: BTreeSet::new(),
-            next: BTreeSet::new(),
-        });
-        t.segs.push(i);
-        let seq = sequence_text(&s.primitives);
-        if !t.sequences.contains(&seq) && t.sequences.len() < MAX_SEQUENCES {
-            t.sequences.push(seq);
-        }
-        if s.segment > 0 {
-            t.previous.insert(neighbour(s.demo, s.segment - 1));
-        }
-        if s.segment + 1 < demos[s.demo].segments.len() {
-            t.next.insert(neighbour(s.demo, s.segment + 1));
-        }
-    }
-
-    let environment = match &opts.environment {
-        Some(e) => e.trim_end().to_string(),
-        None => {
-            let all: BTreeSet<(String, String)> = objects.iter().flatten().cloned().collect();
-            all.iter().map(|(n, t)| format!("- {n} (a {t})")).collect::<Vec<_>>().join("\n")
-        }
-    };
-    let render = |name: &str| templates.render(name, &[]).map_err(ProposeError::Prompt);
-    let system = templates
-        .render(
-            "system",
-            &[
-                ("primitives", &render("primitives")?),
-                ("predicates", &predicates_text(skel)),
-                ("environment", &environment),
-                ("example", &render("example")?),
-                ("instructions", &render("instructions")?),
-            ],
-        )
-        .map_err(ProposeError::Prompt)?;
+    let names: Vec<Vec<String>> = objects.iter().map(|o| o.iter().map(|(n, _)| n.clone()).collect()).collect();
+    let segs = tasks::segments(demos, &names).map_err(ProposeError::Demo)?;
     let report = Report {
         model: client.config.model.clone(),
         base_url: client.config.base_url.clone(),
@@ -443,8 +434,62 @@ pub fn propose(
         max_rounds: opts.rounds,
         ..Report::default()
     };
-    let skeleton_actions = skel.actions.len();
-    let mut run = Run { lib, templates, client, system, skeleton_actions, opts, report, asked_maps: BTreeMap::new() };
+    let mut run = Run { lib, templates, client, system: String::new(), skeleton_actions: skel.actions.len(), opts, report, asked_maps: BTreeMap::new() };
+
+    // Tasks from the annotations; the model decides what the words cannot.
+    let mut groups = tasks::groups(&segs);
+    let which = tasks::ambiguous(&groups);
+    if !which.is_empty() {
+        groups = run.ask_same_task(&segs, groups, &which)?;
+    }
+    let tasks = tasks::tasks(demos, &segs, &groups);
+    let task_of = tasks::task_of_segments(&tasks, segs.len());
+
+    let all_objects: BTreeSet<(String, String)> = objects.iter().flatten().cloned().collect();
+    let environment = match &opts.environment {
+        Some(e) => e.trim_end().to_string(),
+        None => all_objects.iter().map(|(n, t)| format!("- {n} (a {t})")).collect::<Vec<_>>().join("\n"),
+    };
+
+    // The vocabulary, when the skeleton has none.
+    let mut vocabulary_domain = None;
+    if skel.predicates.is_empty() {
+        let labels: Vec<String> = segs.iter().map(|s| s.label.clone()).collect::<BTreeSet<_>>().into_iter().collect();
+        let objects: Vec<(String, String)> = all_objects.iter().cloned().collect();
+        let v = Vocabulary { skeleton: skel, environment: &environment, labels: &labels, objects: &objects };
+        let report = &mut run.report;
+        let proposed = predicates::propose(&run.lib, templates, &mut *run.client, opts.repairs, &mut |ex| report.add(ex), &v)?;
+        let (block, entry) = proposed.map_err(ProposeError::Predicates)?;
+        run.lib.predicates = Some(block);
+        run.report.predicates = Some(entry);
+        let text = run.lib.assemble(None, None).map_err(|e| ProposeError::Skeleton(vec![e]))?.text;
+        vocabulary_domain = run.lib.check(&text).domain;
+    }
+    let vocab = vocabulary_domain.as_ref().unwrap_or(skel);
+    // Demos annotated before the vocabulary existed may state init atoms
+    // over other predicates: those are left out.
+    let inits: Vec<Vec<String>> = demos
+        .iter()
+        .map(|d| {
+            let (kept, dropped) = init_in(vocab, &d.init);
+            run.report.init_atoms_dropped += dropped;
+            kept
+        })
+        .collect();
+
+    let render = |name: &str| templates.render(name, &[]).map_err(ProposeError::Prompt);
+    run.system = templates
+        .render(
+            "system",
+            &[
+                ("primitives", &render("primitives")?),
+                ("predicates", &predicates_text(vocab)),
+                ("environment", &environment),
+                ("example", &render("example")?),
+                ("instructions", &render("instructions")?),
+            ],
+        )
+        .map_err(ProposeError::Prompt)?;
     let mut failures: BTreeMap<String, String> = BTreeMap::new();
     let mut to_ask: Vec<String> = tasks.keys().cloned().collect();
     let mut extra: BTreeMap<String, String> = BTreeMap::new();
@@ -467,21 +512,21 @@ pub fn propose(
             }
         }
         // Map, re-segment and verify against the library as it stands.
-        let assembled = run.lib.assemble(None).map_err(|e| ProposeError::Skeleton(vec![e]))?;
+        let assembled = run.lib.assemble(None, None).map_err(|e| ProposeError::Skeleton(vec![e]))?;
         let analysis = run.lib.check(&assembled.text);
         let Some(domain) = analysis.domain.as_ref() else { return Err(ProposeError::Skeleton(vec!["the library did not lower".into()])) };
         let problem_ir = analysis.problems.first();
         let ix = DomainIndex::new(domain, problem_ir);
         let mut mapped_by: BTreeMap<String, BTreeMap<String, usize>> = BTreeMap::new();
         let mut unmapped = Vec::new();
-        let mut mapped_demos: Vec<Option<DemoTrace>> = demos.iter().map(|d| Some(d.clone())).collect();
-        for s in &segs {
+        let mut mapped_demos: Vec<Option<DemoTrace>> = demos.iter().zip(&inits).map(|(d, init)| Some(DemoTrace { init: init.clone(), ..d.clone() })).collect();
+        for (i, s) in segs.iter().enumerate() {
             if mapped_demos[s.demo].is_none() {
                 continue;
             }
-            match run.map_segment(domain, &demos[s.demo], &objects[s.demo], s) {
+            match run.map_segment(domain, &task_of[i], &inits[s.demo], &objects[s.demo], s) {
                 Ok((name, args, how)) => {
-                    *mapped_by.entry(s.task.clone()).or_default().entry(how.to_string()).or_default() += 1;
+                    *mapped_by.entry(task_of[i].clone()).or_default().entry(how.to_string()).or_default() += 1;
                     if let Some(d) = mapped_demos[s.demo].as_mut() {
                         d.segments[s.segment].behavior = name;
                         d.segments[s.segment].args = args;
@@ -513,7 +558,7 @@ pub fn propose(
         reports.iter().for_each(|r| blame.add(r));
         let blamed = blame.finish();
         let outliers: BTreeSet<&str> = blamed.outliers().collect();
-        let mut tally = Tally::new(&ix);
+        let mut tally = bladec_demo::Tally::new(&ix);
         reports.iter().filter(|r| !outliers.contains(r.id.as_str())).for_each(|r| tally.add(r));
         let mut stats = tally.behaviors(&ix, opts.threshold);
         blamed.annotate(&mut stats);
@@ -538,6 +583,8 @@ pub fn propose(
             .values()
             .map(|t| TaskEntry {
                 label: t.label.clone(),
+                labels: t.labels.clone(),
+                grouped_by: t.by.to_string(),
                 behavior: run.lib.behaviors.get(&t.label).map(|p| p.name.clone()),
                 occurrences: t.segs.len(),
                 mapped_by: mapped_by.remove(&t.label).unwrap_or_default(),
@@ -552,7 +599,28 @@ pub fn propose(
             break;
         }
     }
-    let assembled = run.lib.assemble(None).map_err(|e| ProposeError::Skeleton(vec![e]))?;
-    let domain = format_source(&assembled.text, &FormatOptions::default()).unwrap_or(assembled.text);
+    let assembled = run.lib.assemble(None, None).map_err(|e| ProposeError::Skeleton(vec![e]))?;
+    let mut text = assembled.text;
+    let unused = library::unused_predicates(&run.lib.check(&text));
+    let unused_names: Vec<String> = unused.iter().map(|(n, _)| n.clone()).collect();
+    if opts.prune_unused && !unused.is_empty() {
+        let pruned = library::remove_declarations(&text, &unused.iter().map(|(_, r)| r.clone()).collect::<Vec<_>>());
+        // Keep the pruned text only when it checks as well as before.
+        if run.lib.check(&pruned).error_count() == 0 {
+            text = pruned;
+            let pruned_domain = run.lib.check(&text).domain;
+            if let Some(d) = pruned_domain.as_ref() {
+                for demo in &mut final_demos {
+                    demo.init = init_in(d, &demo.init).0;
+                }
+            }
+            run.report.pruned_predicates = unused_names;
+        } else {
+            run.report.unused_predicates = unused_names;
+        }
+    } else {
+        run.report.unused_predicates = unused_names;
+    }
+    let domain = format_source(&text, &FormatOptions::default()).unwrap_or(text);
     Ok(Outcome { domain, report: run.report, demos: final_demos })
 }

@@ -122,6 +122,9 @@ pub fn collect(paths: &[PathBuf], io: &mut Io) -> Result<Vec<PathBuf>, u8> {
             let mut found: Vec<PathBuf> = entries
                 .filter_map(|e| e.ok().map(|e| e.path()))
                 .filter(|f| f.is_file() && f.extension().is_some_and(|x| x == "json" || x == "jsonl"))
+                // `bladec sim demos` writes per-frame observations beside
+                // each demo as ID.features.jsonl: those are not demos.
+                .filter(|f| !f.file_name().is_some_and(|n| n.to_string_lossy().ends_with(".features.jsonl")))
                 .collect();
             found.sort();
             if found.is_empty() {

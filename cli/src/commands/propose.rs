@@ -43,6 +43,7 @@ pub struct ProposeOptions {
     pub threshold: f64,
     pub repairs: u32,
     pub no_primitives: bool,
+    pub prune_unused: bool,
     pub model: ModelOptions,
 }
 
@@ -163,7 +164,8 @@ fn run_inner(o: &ProposeOptions, io: &mut Io) -> Result<u8, u8> {
     let config = config(&o.model, io)?;
     let templates = templates(&o.model, io)?;
     let mut client = Client::new(config, store.as_ref());
-    let opts = Options { rounds: o.rounds, threshold: o.threshold, repairs: o.repairs, primitives: !o.no_primitives, environment };
+    let opts =
+        Options { rounds: o.rounds, threshold: o.threshold, repairs: o.repairs, primitives: !o.no_primitives, environment, prune_unused: o.prune_unused };
     let outcome = bladec_propose::propose(&skeleton, problem.as_deref(), &demos, &opts, &templates, &mut client).map_err(|e| {
         let _ = writeln!(io.err, "error: {e}");
         EXIT_USAGE
@@ -176,6 +178,29 @@ fn run_inner(o: &ProposeOptions, io: &mut Io) -> Result<u8, u8> {
     if let Some(path) = &o.demos_out {
         let lines: Vec<String> = outcome.demos.iter().map(|d| serde_json::to_string(d).unwrap_or_default()).collect();
         write(path, &(lines.join("\n") + "\n"), io)?;
+    }
+    summary(r, &o.out, io);
+    Ok(if r.clean { EXIT_OK } else { EXIT_ERRORS })
+}
+
+/// The human summary: the vocabulary, the grouping, one line per round,
+/// what is left unused or unmapped, and the cost.
+fn summary(r: &bladec_propose::report::Report, out: &Path, io: &mut Io) {
+    if let Some(p) = &r.predicates {
+        let _ = writeln!(
+            io.out,
+            "predicates: {} proposed ({} repairs){}{}",
+            p.declared.len(),
+            p.repairs,
+            if p.removed_in_review.is_empty() { String::new() } else { format!("; the review removed {}", p.removed_in_review.join(", ")) },
+            p.review_failure.as_ref().map(|f| format!("; the review's answer was not used: {f}")).unwrap_or_default()
+        );
+    }
+    if r.init_atoms_dropped > 0 {
+        let _ = writeln!(io.out, "{} demo init atoms over predicates the vocabulary lacks were left out", r.init_atoms_dropped);
+    }
+    if let Some(g) = &r.grouping {
+        let _ = writeln!(io.out, "annotation groups: {g}");
     }
     for round in &r.rounds {
         let over: Vec<String> = round.verification.iter().filter(|b| b.erroneous > 0).map(|b| format!("{} {:.3}", b.name, b.error_rate)).collect();
@@ -197,6 +222,12 @@ fn run_inner(o: &ProposeOptions, io: &mut Io) -> Result<u8, u8> {
     for u in &r.unmapped {
         let _ = writeln!(io.err, "warning: not mapped: {u}");
     }
+    if !r.unused_predicates.is_empty() {
+        let _ = writeln!(io.out, "unused predicates (declared, used by no behavior; kept, `--prune-unused` drops them): {}", r.unused_predicates.join(", "));
+    }
+    if !r.pruned_predicates.is_empty() {
+        let _ = writeln!(io.out, "pruned predicates (used by no behavior): {}", r.pruned_predicates.join(", "));
+    }
     let t = &r.totals;
     let _ = writeln!(
         io.out,
@@ -205,8 +236,7 @@ fn run_inner(o: &ProposeOptions, io: &mut Io) -> Result<u8, u8> {
         t.cached,
         t.prompt_tokens,
         t.completion_tokens,
-        o.out.display(),
+        out.display(),
         if r.clean { "; it verifies clean" } else { "; it does not verify clean yet" }
     );
-    Ok(if r.clean { EXIT_OK } else { EXIT_ERRORS })
 }
