@@ -1,8 +1,11 @@
 //! `bladec propose` end to end against a scripted OpenAI-compatible server
 //! on loopback (`bladec_propose::scripted`): the paper's CALVIN listing as
 //! an LLM would answer it is repaired into a library that checks and
-//! verifies clean against the shipped demos with their names stripped.
+//! verifies clean against the shipped demos with their names stripped;
+//! demos the simulator writes, names stripped, give back a library
+//! equivalent to the shipped one.
 
+use bladec_propose::equivalence::{compare, Comparison};
 use bladec_propose::scripted::{Rule, Server};
 use bladec_tests::{bladec, repo_root, scratch_dir};
 use serde_json::Value;
@@ -28,6 +31,29 @@ fn stripped_demos(dir: &Path) -> PathBuf {
 
 fn path(p: &Path) -> String {
     p.display().to_string()
+}
+
+/// The domain of a library file, checked clean of errors.
+fn domain_of(file: &Path) -> bladec_compiler::ir::Domain {
+    let text = std::fs::read_to_string(file).expect("library");
+    let a = bladec_compiler::check(bladec_compiler::Input { file: bladec_compiler::FileId(1), text: &text }, &[]);
+    assert_eq!(a.error_count(), 0, "{text}");
+    a.domain.expect("lowers")
+}
+
+/// Runs `bladec propose` on the CALVIN skeleton and `demos` against
+/// `server`; the library, the report and the mapped demos are in `dir`.
+fn propose_calvin(dir: &Path, demos: &Path, server: &Server, extra: &[&str]) -> (bladec_tests::Run, Value) {
+    let (out, report, mapped) = (dir.join("calvin.bpddl"), dir.join("report.json"), dir.join("mapped.jsonl"));
+    let skeleton = path(&repo_root().join("domains/calvin/skeleton.bpddl"));
+    let env = path(&repo_root().join("domains/calvin/prompts/environment.md"));
+    let mut args = vec!["propose", &skeleton, demos.to_str().expect("utf-8"), "--environment", &env];
+    let (url, out, report, mapped) = (server.base_url(), path(&out), path(&report), path(&mapped));
+    args.extend(["--base-url", &url, "--model", "scripted", "-o", &out, "--report", &report, "--demos-out", &mapped]);
+    args.extend(extra);
+    let r = bladec(&args);
+    let rep = std::fs::read_to_string(&report).ok().and_then(|t| serde_json::from_str(&t).ok()).unwrap_or(Value::Null);
+    (r, rep)
 }
 
 #[test]
@@ -156,4 +182,128 @@ fn goal_translates_an_instruction_and_repairs_a_goal_that_does_not_check() {
     assert_eq!(r.code, 1, "{}", r.stderr);
     assert!(r.stderr.contains("undeclared predicate `inside`"), "{}", r.stderr);
     assert!(!none.exists());
+}
+
+/// The simulator's demos (`bladec sim demos`) with `behavior` and `args`
+/// taken out of every segment, as a researcher annotating play data has
+/// them; the originals are returned for comparison.
+fn stripped_sim_demos(dir: &Path, n: u32, seed: u64) -> (PathBuf, Vec<Value>) {
+    let out = dir.join("sim");
+    let r = bladec(&["sim", "demos", "--n", &n.to_string(), "--seed", &seed.to_string(), "-o", &path(&out)]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let mut files: Vec<PathBuf> =
+        std::fs::read_dir(&out).expect("written").flatten().map(|e| e.path()).filter(|p| p.extension().is_some_and(|x| x == "json")).collect();
+    files.sort();
+    assert_eq!(files.len(), n as usize);
+    let mut originals = Vec::new();
+    for f in files {
+        let mut v: Value = serde_json::from_str(&std::fs::read_to_string(&f).expect("readable")).expect("JSON");
+        originals.push(v.clone());
+        for s in v["segments"].as_array_mut().expect("segments") {
+            let s = s.as_object_mut().expect("segment");
+            s.remove("behavior");
+            s.remove("args");
+        }
+        std::fs::write(&f, v.to_string()).expect("write");
+    }
+    // The per-frame files stay beside the demos, as the simulator wrote them.
+    assert!(std::fs::read_dir(&out).expect("dir").flatten().any(|e| e.file_name().to_string_lossy().ends_with(".features.jsonl")));
+    (out, originals)
+}
+
+/// The second check. The answers in `tests/data/propose/calvin-sim/`
+/// are what a capable model would write to these prompts: the paper's
+/// step-by-step reasoning, then the mechanism, from the skeleton's
+/// predicates and their comments (which say what `is-visible` and the
+/// geometric `is-blocking` mean, so the drawer, the slider door and a
+/// lifted block get their visibility and blocking effects) and from the
+/// primitive sequences. Some are wrong the way models are wrong, and the
+/// loop must repair each; on the tasks these twelve demos show:
+/// - front end: the paper's undeclared `is-lifted` (place_in_slider),
+///   invented types `block` and `table` (push_block_right), a body with
+///   its arguments left out (rotate_block_right, as in the paper's
+///   listing), an answer copied from the led's that keeps its name
+///   (turn_on_lightbulb), an answer in prose without the code block
+///   (turn_off_lightbulb), an answer cut off mid-effect (push_into_drawer);
+/// - verification: a dropped delete, the stacked block left `lifted`
+///   (stack_block: the next behavior's free-gripper precondition fails, so
+///   stack_block must come out as the culprit, not the behaviors that
+///   fail), and the effect copied into the precondition (turn_on_led
+///   requires the led not off: its own precondition fails every time).
+///
+/// The other tasks' answers (with their own mistakes) are there for other
+/// seeds.
+#[test]
+fn simulator_demos_without_behavior_names_give_back_the_shipped_library() {
+    let dir = scratch_dir("propose-sim");
+    let (demos, originals) = stripped_sim_demos(&dir, 12, 6);
+    let rules = Rule::load_dir(&repo_root().join("tests/data/propose/calvin-sim")).expect("scripted answers");
+    let server = Server::start(rules).expect("a loopback port");
+    let (r, rep) = propose_calvin(&dir, &demos, &server, &[]);
+    eprintln!("{}", r.stdout);
+    assert_eq!(r.code, 0, "{}\n{}", r.stdout, r.stderr);
+    assert_eq!(rep["clean"], true, "{}", r.stdout);
+    let rounds = rep["rounds"].as_array().expect("rounds");
+    assert_eq!(rounds.len(), 2, "one regeneration round repairs both semantic mistakes: {}", r.stdout);
+    let regen: Vec<&str> = rounds[0]["regenerate"].as_array().expect("list").iter().filter_map(Value::as_str).collect();
+    assert_eq!(regen, ["stack-block", "turn-on-led"], "{}", r.stdout);
+    let stats = rounds[0]["verification"].as_array().expect("stats");
+    let row = |name: &str| stats.iter().find(|b| b["name"] == name).unwrap_or_else(|| panic!("{name} in {stats:?}"));
+    assert_eq!(row("stack-block")["culprit"], true, "the dropped delete is blamed on its behavior");
+    assert!(row("stack-block")["erroneous"] == 0, "its own preconditions hold; the failures show in later behaviors");
+    assert_eq!(row("turn-on-led")["error_rate"], 1.0);
+    let culprits: Vec<&str> = stats.iter().filter(|b| b["culprit"] == true).filter_map(|b| b["name"].as_str()).collect();
+    assert!(culprits.iter().all(|c| ["stack-block", "turn-on-led"].contains(c)), "no innocent behavior is blamed: {culprits:?}");
+    // The regeneration prompt named stack-block as the cause.
+    let regenerate = server.seen().into_iter().find(|s| {
+        let user = s.body["messages"][1]["content"].as_str().unwrap_or("");
+        user.contains("**Current Task:** stack_block") && user.contains("**Verification Findings:**")
+    });
+    let user = regenerate.expect("stack_block was asked again").body["messages"][1]["content"].as_str().unwrap_or("").to_string();
+    assert!(user.contains("It is the likely cause of these failures of later behaviors"), "{user}");
+    assert_eq!(rounds[0]["repairs"], 6, "the six front-end mistakes, one repair each");
+
+    // The library is the shipped one up to renaming, for every behavior the
+    // demos exercise, and nothing else.
+    let shipped = domain_of(&repo_root().join("domains/calvin/domain.bpddl"));
+    let proposed = domain_of(&dir.join("calvin.bpddl"));
+    let c: Comparison = compare(&shipped, &proposed);
+    let exercised: std::collections::BTreeSet<&str> =
+        originals.iter().flat_map(|d| d["segments"].as_array().into_iter().flatten()).filter_map(|s| s["behavior"].as_str()).collect();
+    assert!(exercised.len() >= 12, "{exercised:?}");
+    assert!(c.extra.is_empty(), "behaviors the shipped library lacks: {:?}", c.extra);
+    let matched = c.matched_names();
+    for b in &exercised {
+        assert!(matched.contains(b), "{b} has no equivalent: {:?}", c.missing);
+    }
+    assert_eq!(matched.len(), exercised.len(), "{c:?}");
+    // The annotations were mapped to the calls the simulator ran.
+    let name_of: std::collections::BTreeMap<&str, &str> = c.matched.iter().map(|m| (m.candidate.as_str(), m.reference.as_str())).collect();
+    let mapped: Vec<Value> =
+        std::fs::read_to_string(dir.join("mapped.jsonl")).expect("mapped").lines().map(|l| serde_json::from_str(l).expect("JSON")).collect();
+    assert_eq!(mapped.len(), originals.len());
+    for (m, o) in mapped.iter().zip(&originals) {
+        assert_eq!(m["id"], o["id"]);
+        for (ms, os) in m["segments"].as_array().expect("segments").iter().zip(o["segments"].as_array().expect("segments")) {
+            assert_eq!(name_of.get(ms["behavior"].as_str().unwrap_or("")).copied(), os["behavior"].as_str(), "{ms} against {os}");
+            assert_eq!(ms["args"], os["args"]);
+        }
+    }
+    // And they verify clean against it.
+    let verify = bladec(&["verify", &path(&dir.join("calvin.bpddl")), &path(&dir.join("mapped.jsonl"))]);
+    assert_eq!(verify.code, 0, "{}", verify.stdout);
+    // The skeleton's predicates these behaviors never use are reported.
+    let unused: Vec<&str> = rep["unused_predicates"].as_array().expect("list").iter().filter_map(Value::as_str).collect();
+    assert!(["is-red", "is-blue", "is-pink"].iter().all(|p| unused.contains(p)), "{unused:?}");
+    assert!(r.stdout.contains("unused predicates (declared, used by no behavior; kept, `--prune-unused` drops them): "), "{}", r.stdout);
+    let check = bladec(&["check", "--format", "json", &path(&dir.join("calvin.bpddl"))]);
+    let diags: Value = serde_json::from_str(&check.stdout).expect("JSON");
+    let warned: Vec<String> = diags["diagnostics"]
+        .as_array()
+        .expect("list")
+        .iter()
+        .map(|d| format!("{} {}", d["code"].as_str().unwrap_or(""), d["message"].as_str().unwrap_or("")))
+        .collect();
+    assert_eq!(warned.len(), unused.len(), "only the unused predicates warn: {warned:?}");
+    assert!(warned.iter().all(|w| w.starts_with("W0002")), "{warned:?}");
 }

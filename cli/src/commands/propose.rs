@@ -203,17 +203,22 @@ fn summary(r: &bladec_propose::report::Report, out: &Path, io: &mut Io) {
         let _ = writeln!(io.out, "annotation groups: {g}");
     }
     for round in &r.rounds {
+        let list = |v: Vec<String>| if v.is_empty() { "none".to_string() } else { v.join(", ") };
         let over: Vec<String> = round.verification.iter().filter(|b| b.erroneous > 0).map(|b| format!("{} {:.3}", b.name, b.error_rate)).collect();
+        let culprits: Vec<String> = round.verification.iter().filter(|b| b.culprit).map(|b| b.name.clone()).collect();
+        let outliers: Vec<String> = round.outliers.iter().map(|d| d.demo.clone()).collect();
         let _ = writeln!(
             io.out,
-            "round {}: asked {}, accepted {} ({} repairs); {} demos verified; errors: {}; regenerate: {}",
+            "round {}: asked {}, accepted {} ({} repairs); {} demos verified; errors: {}; likely causes: {}{}; regenerate: {}",
             round.round,
             round.asked.len(),
             round.accepted.len(),
             round.repairs,
             round.demos_verified,
-            if over.is_empty() { "none".into() } else { over.join(", ") },
-            if round.regenerate.is_empty() { "none".into() } else { round.regenerate.join(", ") }
+            list(over),
+            list(culprits),
+            if outliers.is_empty() { String::new() } else { format!("; outlier demos (left out): {}", outliers.join(", ")) },
+            list(round.regenerate.clone())
         );
     }
     for t in r.tasks.iter().filter(|t| t.failure.is_some()) {
