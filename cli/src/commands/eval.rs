@@ -7,10 +7,10 @@
 use super::load::domain_and_problem;
 use super::{EXIT_OK, EXIT_USAGE};
 use crate::{Format, Io};
-use bladec_runtime::testing::{evaluate, EvalConfig};
+use bladec_runtime::testing::{evaluate_observed, EvalConfig};
 use bladec_runtime::testing::{FaultKind, Faults};
 use bladec_runtime::AtomSet;
-use bladec_runtime::{Budgets, ExecutorConfig, Vocabulary};
+use bladec_runtime::{Budgets, ExecutorConfig, Observer, Vocabulary};
 use clap::{Args, ValueEnum};
 use std::path::PathBuf;
 use std::time::Duration;
@@ -155,7 +155,8 @@ pub fn run(args: &EvalArgs, io: &mut Io) -> u8 {
         }
     }
     let mut write_error = None;
-    let summary = evaluate(&vocab, &config, |i, e| {
+    let mut behaviors = BehaviorCounts::default();
+    let summary = evaluate_observed(&vocab, &config, &mut behaviors, |i, e| {
         let Some(dir) = &args.traces else { return };
         let path = dir.join(format!("episode-{i:04}.json"));
         let text = match serde_json::to_string_pretty(&e.report.trace) {
@@ -190,7 +191,34 @@ pub fn run(args: &EvalArgs, io: &mut Io) -> u8 {
             let _ = writeln!(io.out, "success: {}/{} ({:.1}%)", summary.successes, summary.episodes, summary.success_rate * 100.0);
             let _ = writeln!(io.out, "stops: goal {}, budget {}, dead end {}", o.goal, o.budget, o.dead_end);
             let _ = writeln!(io.out, "mean replans {:.2}, mean steps {:.2}", summary.mean_replans, summary.mean_steps);
+            behaviors.write(io);
         }
     }
     EXIT_OK
+}
+
+/// How often each behavior ran over all episodes, and how often its
+/// policy ran out of steps (from the executor's observer).
+#[derive(Default)]
+struct BehaviorCounts {
+    /// Behavior name -> (runs, unfinished).
+    runs: std::collections::BTreeMap<String, (usize, usize)>,
+}
+
+impl Observer for BehaviorCounts {
+    fn behavior_ended(&mut self, segment: &bladec_demo::Segment) {
+        let e = self.runs.entry(segment.behavior.clone()).or_default();
+        e.0 += 1;
+        e.1 += usize::from(segment.finished == Some(false));
+    }
+}
+
+impl BehaviorCounts {
+    fn write(&self, io: &mut Io) {
+        let total: usize = self.runs.values().map(|r| r.0).sum();
+        let mut top: Vec<(&String, &(usize, usize))> = self.runs.iter().collect();
+        top.sort_by(|a, b| b.1 .0.cmp(&a.1 .0).then(a.0.cmp(b.0)));
+        let list: Vec<String> = top.iter().take(5).map(|(n, (r, u))| if *u > 0 { format!("{n} {r} ({u} unfinished)") } else { format!("{n} {r}") }).collect();
+        let _ = writeln!(io.out, "behaviors run: {total} ({}{})", list.join(", "), if top.len() > 5 { ", ..." } else { "" });
+    }
 }

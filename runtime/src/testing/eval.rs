@@ -2,7 +2,7 @@
 //! (`bladec eval --env symbolic` and the fault-injection bench use this).
 
 use super::symbolic::{Faults, ReadingsPerception, ScriptedEvent, SymbolicEnv, SymbolicPolicies};
-use crate::{AtomSet, Executor, ExecutorConfig, Parts, RunReport, RuntimeError, Stop, Vocabulary};
+use crate::{AtomSet, Executor, ExecutorConfig, NoObserver, Observer, Parts, RunReport, RuntimeError, Stop, Vocabulary};
 use bladec_planner::rng::SplitMix64;
 use serde::Serialize;
 use std::sync::Arc;
@@ -53,21 +53,37 @@ pub fn episode_seed(seed: u64, i: usize) -> u64 {
 }
 
 pub fn run_episode(vocab: &Arc<Vocabulary>, config: &EvalConfig, i: usize) -> Result<Episode, RuntimeError> {
+    run_episode_observed(vocab, config, i, &mut NoObserver)
+}
+
+/// [`run_episode`], reporting to `observer`.
+pub fn run_episode_observed(vocab: &Arc<Vocabulary>, config: &EvalConfig, i: usize, observer: &mut dyn Observer) -> Result<Episode, RuntimeError> {
     let truth = config.truth.clone().unwrap_or_else(|| vocab.initial_atoms());
     let mut env = SymbolicEnv::new(vocab, truth, config.faults, episode_seed(config.seed, i))?.with_events(config.events.clone());
     let exec = Executor::new(vocab.clone(), config.executor.clone());
-    let mut report = exec.run(&mut env, Parts::new(ReadingsPerception, SymbolicPolicies), &format!("episode-{i}"))?;
+    let parts = Parts::new(ReadingsPerception, SymbolicPolicies).with_observer(observer);
+    let mut report = exec.run(&mut env, parts, &format!("episode-{i}"))?;
     let success = report.stop == Stop::Goal && vocab.goal_holds(env.truth());
     report.trace.faults = env.log.clone();
     Ok(Episode { report, success, faults: env.log })
 }
 
 /// Runs `config.episodes` episodes, calling `each` on every one (to write traces).
-pub fn evaluate(vocab: &Arc<Vocabulary>, config: &EvalConfig, mut each: impl FnMut(usize, &Episode)) -> Result<Summary, RuntimeError> {
+pub fn evaluate(vocab: &Arc<Vocabulary>, config: &EvalConfig, each: impl FnMut(usize, &Episode)) -> Result<Summary, RuntimeError> {
+    evaluate_observed(vocab, config, &mut NoObserver, each)
+}
+
+/// [`evaluate`], every episode reporting to the one `observer`.
+pub fn evaluate_observed(
+    vocab: &Arc<Vocabulary>,
+    config: &EvalConfig,
+    observer: &mut dyn Observer,
+    mut each: impl FnMut(usize, &Episode),
+) -> Result<Summary, RuntimeError> {
     let mut outcomes = OutcomeCounts::default();
     let (mut successes, mut replans, mut steps) = (0usize, 0u64, 0u64);
     for i in 0..config.episodes {
-        let e = run_episode(vocab, config, i)?;
+        let e = run_episode_observed(vocab, config, i, observer)?;
         match e.report.stop.category() {
             "goal" => outcomes.goal += 1,
             "dead_end" => outcomes.dead_end += 1,

@@ -7,5 +7,5 @@
 pub mod eval;
 pub mod symbolic;
 
-pub use eval::{episode_seed, evaluate, run_episode, Episode, EvalConfig, OutcomeCounts, Summary};
+pub use eval::{episode_seed, evaluate, evaluate_observed, run_episode, run_episode_observed, Episode, EvalConfig, OutcomeCounts, Summary};
 pub use symbolic::{FaultKind, Faults, ReadingsPerception, ScriptedEvent, SymbolicEnv, SymbolicPolicies};
