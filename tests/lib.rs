@@ -77,7 +77,7 @@ pub fn bladec(args: &[&str]) -> Run {
     CWD.call_once(|| std::env::set_current_dir(repo_root()).expect("repository root exists"));
     let (mut out, mut err) = (Vec::new(), Vec::new());
     let argv = std::iter::once("bladec").chain(args.iter().copied()).map(String::from).collect::<Vec<_>>();
-    let code = bladec::run(argv, &mut bladec::Io { out: &mut out, err: &mut err, err_is_terminal: false });
+    let code = bladec::run(argv, &mut bladec::Io::new(&mut out, &mut err, false));
     Run { code, stdout: String::from_utf8_lossy(&out).into_owned(), stderr: String::from_utf8_lossy(&err).into_owned() }
 }
 

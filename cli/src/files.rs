@@ -1,9 +1,17 @@
 //! The files of one CLI run: paths and texts by `FileId`. File 0 is the
-//! built-in stdlib, so diagnostics may point into it.
+//! built-in stdlib, so diagnostics may point into it. Every input is read
+//! through [`read_text`]: only regular files (a FIFO would block, a device
+//! such as `/dev/zero` never ends), at most [`MAX_INPUT_BYTES`] whatever
+//! the file system reports, and invalid UTF-8 located by line and column.
 
 use bladec_compiler::stdlib::{STDLIB_FILE, STDLIB_PATH, STDLIB_TEXT};
 use bladec_grammar::{FileId, LineIndex};
+use std::io::Read;
 use std::path::{Path, PathBuf};
+
+/// The largest source file read, 512 MiB: spans are 32-bit byte offsets,
+/// and a domain or problem this large is a mistake rather than a task.
+pub const MAX_INPUT_BYTES: u64 = 512 << 20;
 
 pub struct SourceFile {
     pub path: String,
@@ -15,24 +23,117 @@ pub struct Files {
     files: Vec<SourceFile>,
 }
 
+/// Why a file could not be read (reported with exit code 2).
+#[derive(Debug)]
+pub enum ReadFailure {
+    Io(std::io::Error),
+    /// Not a regular file: what it is instead.
+    NotRegular(&'static str),
+    TooLarge(u64),
+    /// Invalid UTF-8 at this 1-based line and column (characters).
+    NotUtf8 {
+        line: usize,
+        column: usize,
+    },
+}
+
 /// A file that could not be read: an IO error, reported with exit code 2.
 #[derive(Debug)]
 pub struct ReadError {
     pub path: PathBuf,
-    pub error: std::io::Error,
+    pub failure: ReadFailure,
 }
 
 impl std::fmt::Display for ReadError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let why = match self.error.kind() {
-            std::io::ErrorKind::NotFound => "no such file".to_string(),
-            std::io::ErrorKind::PermissionDenied => "permission denied".to_string(),
-            std::io::ErrorKind::IsADirectory => "it is a directory".to_string(),
-            std::io::ErrorKind::InvalidData => format!("not UTF-8 text ({})", self.error),
-            _ => self.error.to_string(),
-        };
-        write!(f, "cannot read `{}`: {why}", self.path.display())
+        let p = self.path.display();
+        match &self.failure {
+            ReadFailure::Io(e) => {
+                let why = match e.kind() {
+                    std::io::ErrorKind::NotFound => "no such file".to_string(),
+                    std::io::ErrorKind::PermissionDenied => "permission denied".to_string(),
+                    std::io::ErrorKind::IsADirectory => "it is a directory".to_string(),
+                    _ => e.to_string(),
+                };
+                write!(f, "cannot read `{p}`: {why}")
+            }
+            ReadFailure::NotRegular(what) => write!(f, "cannot read `{p}`: it is {what}, not a regular file (bladec reads only regular files)"),
+            ReadFailure::TooLarge(cap) => write!(f, "cannot read `{p}`: it is larger than {} MiB, the most bladec reads from one file", cap >> 20),
+            ReadFailure::NotUtf8 { line, column } => write!(f, "cannot read `{p}`: not UTF-8 text: invalid byte at {p}:{line}:{column}"),
+        }
     }
+}
+
+/// What a path that is not a regular file is, for the message.
+fn kind_of(meta: &std::fs::Metadata) -> Option<&'static str> {
+    let t = meta.file_type();
+    if t.is_file() {
+        return None;
+    }
+    if t.is_dir() {
+        return Some("a directory");
+    }
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::FileTypeExt;
+        if t.is_fifo() {
+            return Some("a named pipe (FIFO)");
+        }
+        if t.is_char_device() || t.is_block_device() {
+            return Some("a device");
+        }
+        if t.is_socket() {
+            return Some("a socket");
+        }
+    }
+    Some("not a plain file")
+}
+
+/// Opens `path` for reading if it is a regular file (links followed).
+pub fn open_regular(path: &Path) -> Result<std::fs::File, ReadFailure> {
+    let meta = std::fs::metadata(path).map_err(ReadFailure::Io)?;
+    if let Some(what) = kind_of(&meta) {
+        return Err(ReadFailure::NotRegular(what));
+    }
+    let file = std::fs::File::open(path).map_err(ReadFailure::Io)?;
+    // The path may have been swapped between the two calls: check what was opened.
+    let meta = file.metadata().map_err(ReadFailure::Io)?;
+    if let Some(what) = kind_of(&meta) {
+        return Err(ReadFailure::NotRegular(what));
+    }
+    Ok(file)
+}
+
+/// Reads at most `cap` bytes of a regular file; more is an error.
+pub fn read_bytes(path: &Path, cap: u64) -> Result<Vec<u8>, ReadError> {
+    let err = |failure| ReadError { path: path.to_owned(), failure };
+    let file = open_regular(path).map_err(err)?;
+    let mut bytes = Vec::new();
+    // One byte past the cap tells a file of exactly `cap` bytes from a larger one.
+    file.take(cap + 1).read_to_end(&mut bytes).map_err(|e| err(ReadFailure::Io(e)))?;
+    if bytes.len() as u64 > cap {
+        return Err(err(ReadFailure::TooLarge(cap)));
+    }
+    Ok(bytes)
+}
+
+/// Where the first invalid UTF-8 byte is: 1-based line and column (in characters).
+pub fn utf8_error_position(bytes: &[u8], e: &std::str::Utf8Error) -> (usize, usize) {
+    let valid = &bytes[..e.valid_up_to()];
+    let line_start = valid.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
+    let line = valid.iter().filter(|&&b| b == b'\n').count() + 1;
+    // The prefix is valid UTF-8 by definition of `valid_up_to`.
+    let column = std::str::from_utf8(&valid[line_start..]).map_or(0, |s| s.chars().count()) + 1;
+    (line, column)
+}
+
+/// Reads a regular file of at most [`MAX_INPUT_BYTES`] as UTF-8 text.
+pub fn read_text(path: &Path) -> Result<String, ReadError> {
+    let bytes = read_bytes(path, MAX_INPUT_BYTES)?;
+    String::from_utf8(bytes).map_err(|e| {
+        let (line, column) = utf8_error_position(e.as_bytes(), &e.utf8_error());
+        ReadError { path: path.to_owned(), failure: ReadFailure::NotUtf8 { line, column } }
+    })
 }
 
 impl Default for Files {
@@ -55,9 +156,7 @@ impl Files {
     }
 
     pub fn read(&mut self, path: &Path) -> Result<FileId, ReadError> {
-        let bytes = std::fs::read(path).map_err(|error| ReadError { path: path.to_owned(), error })?;
-        let text = String::from_utf8(bytes)
-            .map_err(|e| ReadError { path: path.to_owned(), error: std::io::Error::new(std::io::ErrorKind::InvalidData, e.utf8_error()) })?;
+        let text = read_text(path)?;
         Ok(self.add(path.display().to_string(), text))
     }
 
@@ -67,5 +166,35 @@ impl Files {
 
     pub fn iter(&self) -> impl Iterator<Item = (FileId, &SourceFile)> {
         self.files.iter().enumerate().map(|(i, f)| (FileId(i as u32), f))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn invalid_utf8_is_located_by_line_and_column() {
+        let bytes = b"(define\n  (d\xc3\xa9 \xff)".to_vec();
+        let e = std::str::from_utf8(&bytes).expect_err("invalid");
+        assert_eq!(utf8_error_position(&bytes, &e), (2, 7));
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn only_regular_files_are_read() {
+        let e = read_text(Path::new("/dev/zero")).expect_err("a device is refused");
+        assert!(e.to_string().contains("a device, not a regular file"), "{e}");
+        let e = read_text(&std::env::temp_dir()).expect_err("a folder is refused");
+        assert!(e.to_string().contains("a directory"), "{e}");
+    }
+
+    #[test]
+    fn the_read_cap_does_not_trust_the_reported_size() {
+        let p = std::env::temp_dir().join(format!("bladec-cap-{}.txt", std::process::id()));
+        std::fs::write(&p, "0123456789").expect("temp is writable");
+        assert!(read_bytes(&p, 10).is_ok());
+        assert!(matches!(read_bytes(&p, 9), Err(ReadError { failure: ReadFailure::TooLarge(9), .. })));
+        let _ = std::fs::remove_file(&p);
     }
 }

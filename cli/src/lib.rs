@@ -4,37 +4,35 @@
 //! on every other bladec crate. The binary (`main.rs`) only wires real
 //! stdout/stderr to [`run`], so tests drive the whole CLI in-process.
 //!
-//! Exit codes: 0 success, 1 the input has errors (or warnings with
-//! `--deny-warnings`), 2 usage or IO error.
+//! One grammar for every command (`args.rs`): `--format human|json` for
+//! reports, `-o/--out FILE` and `--out-dir DIR` for outputs, a global
+//! `--color`, numeric flags checked by clap; one exit-code table
+//! (`exit.rs`); nothing written into the working directory unless a flag
+//! names it.
 
+pub mod args;
 pub mod atomic;
 mod commands;
+pub mod exit;
 pub mod files;
 pub mod render;
+pub mod scenes;
 
-use clap::{Parser, Subcommand, ValueEnum};
+pub use args::{ColorChoice, Format};
+use args::{OutFile, ReportArgs};
+use clap::{CommandFactory, FromArgMatches, Parser, Subcommand, ValueEnum};
 use std::ffi::OsString;
 use std::io::Write;
 use std::path::PathBuf;
 
 #[derive(Parser)]
-#[command(name = "bladec", version, about = "Toolchain for BLADE behavior libraries (.bpddl, a superset of PDDL)")]
+#[command(name = "bladec", version, about = "Toolchain for BLADE behavior libraries (.bpddl, a superset of PDDL)", after_help = exit::help_text())]
 struct Cli {
+    /// Colour diagnostics and messages on standard error: `auto` when it is a terminal and `NO_COLOR` is unset.
+    #[arg(long, value_enum, default_value = "auto", global = true)]
+    color: ColorChoice,
     #[command(subcommand)]
     command: Command,
-}
-
-#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum Format {
-    Human,
-    Json,
-}
-
-#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum ColorChoice {
-    Auto,
-    Always,
-    Never,
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -85,39 +83,33 @@ enum Command {
         domain: PathBuf,
         /// Problem files, each checked against the domain.
         problems: Vec<PathBuf>,
-        /// How to print diagnostics.
-        #[arg(long, value_enum, default_value = "human")]
-        format: Format,
-        /// Also write a compiled artifact to standard output.
+        #[command(flatten)]
+        report: ReportArgs,
+        /// Also write a compiled artifact (to standard output, or to `--out`).
         #[arg(long, value_enum)]
         emit: Option<Emit>,
         /// Write the emitted artifact to this file (atomically) instead of standard output.
-        #[arg(long, short, requires = "emit")]
-        out: Option<PathBuf>,
+        #[arg(long, short, requires = "emit", value_name = "FILE", value_parser = args::out_file)]
+        out: Option<OutFile>,
         /// Treat warnings as errors (exit code 1).
         #[arg(long)]
         deny_warnings: bool,
-        #[arg(long, value_enum, default_value = "auto")]
-        color: ColorChoice,
     },
     /// Pretty-print files in the canonical layout (comments are kept).
     Fmt {
         #[arg(required = true)]
         files: Vec<PathBuf>,
-        /// Rewrite the files in place (atomically) instead of printing.
+        /// Rewrite the files in place (atomically; a file edited meanwhile is left alone).
         #[arg(long, short, conflicts_with = "check")]
         write: bool,
         /// Exit with 1 if any file is not formatted; print nothing else.
         #[arg(long)]
         check: bool,
         /// Line width to fit lists into.
-        #[arg(long, default_value_t = 80)]
-        width: usize,
+        #[arg(long, default_value_t = 80, value_parser = clap::value_parser!(u32).range(1..=100_000))]
+        width: u32,
     },
     /// Find a plan (FF: enforced hill-climbing, then greedy best-first search).
-    ///
-    /// Exit codes: 0 plan found, 1 input errors, 2 usage/IO, 3 proven unsolvable,
-    /// 4 time limit, 5 memory limit, 6 an incomplete search gave up.
     Plan {
         domain: PathBuf,
         problem: PathBuf,
@@ -128,17 +120,17 @@ enum Command {
         /// Which action costs the heuristic counts (plan costs are always the domain's).
         #[arg(long, value_enum, default_value = "auto")]
         heuristic_costs: HeuristicCostsArg,
-        /// Seconds (grounding included).
-        #[arg(long)]
-        time_limit: Option<f64>,
+        /// Seconds (grounding included): a number above 0.
+        #[arg(long, value_name = "SECONDS", allow_negative_numbers = true, value_parser = args::seconds)]
+        time_limit: Option<std::time::Duration>,
         /// MiB for the search's state tables.
-        #[arg(long)]
+        #[arg(long, value_name = "MIB", value_parser = clap::value_parser!(u64).range(1..=args::MAX_MEMORY_MIB))]
         memory_limit: Option<u64>,
         /// Write the plan here (atomically) instead of standard output.
-        #[arg(long, short)]
-        out: Option<PathBuf>,
-        #[arg(long, value_enum, default_value = "human")]
-        format: Format,
+        #[arg(long, short, value_name = "FILE", value_parser = args::out_file)]
+        out: Option<OutFile>,
+        #[command(flatten)]
+        report: ReportArgs,
         /// Plan over every precondition level, not just level 1.
         #[arg(long)]
         all_levels: bool,
@@ -161,11 +153,12 @@ enum Command {
     /// Draw the behavior dependency graph (A -> B when an effect of A can satisfy a precondition of B).
     Graph {
         domain: PathBuf,
-        #[arg(long, value_enum, default_value = "dot")]
-        format: commands::graph::GraphFormat,
+        /// What to write: DOT text, or SVG (needs Graphviz); default: from the `--out` extension, else DOT.
+        #[arg(long, value_enum)]
+        out_format: Option<commands::graph::GraphFormat>,
         /// Write here (atomically) instead of standard output.
-        #[arg(long, short)]
-        out: Option<PathBuf>,
+        #[arg(long, short, value_name = "FILE", value_parser = args::out_file)]
+        out: Option<OutFile>,
     },
     /// Check a plan against the domain and problem, step by step (independent of the planner).
     Validate {
@@ -173,18 +166,15 @@ enum Command {
         problem: PathBuf,
         /// A plan in IPC format: one `(action arg ...)` per line; `;` comments.
         plan: PathBuf,
-        #[arg(long, value_enum, default_value = "human")]
-        format: Format,
+        #[command(flatten)]
+        report: ReportArgs,
         /// Also require the preconditions of level 2 and up at each step.
         #[arg(long)]
         all_levels: bool,
     },
-    /// Run episodes through the runtime's executor (symbolic environment, seeded faults).
+    /// Run episodes through the runtime's executor: the symbolic environment with seeded faults, or the simulator (`--env sim`).
     Eval(commands::eval::EvalArgs),
     /// Abstract verification of demonstrations (the paper's Algorithm 1).
-    ///
-    /// Exit codes: 0 no behavior needs regenerating, 1 some behavior does (or
-    /// a demo is malformed, without --keep-going), 2 usage or IO.
     Verify {
         domain: PathBuf,
         /// Demo files (.json), JSONL files (one demo per line), or directories of them.
@@ -193,12 +183,12 @@ enum Command {
         /// Take the objects of demos that list none from this problem.
         #[arg(long)]
         problem: Option<PathBuf>,
-        /// Regenerate a behavior when its error rate exceeds this.
-        #[arg(long, default_value_t = 0.2)]
+        /// Regenerate a behavior when its error rate exceeds this (0 to 1).
+        #[arg(long, default_value_t = 0.2, allow_negative_numbers = true, value_parser = args::probability)]
         threshold: f64,
-        #[arg(long, value_enum, default_value = "human")]
-        format: Format,
-        /// Report malformed demos and skip them instead of stopping.
+        #[command(flatten)]
+        report: ReportArgs,
+        /// Report malformed demos and skip them instead of stopping (still exit 1).
         #[arg(long)]
         keep_going: bool,
         /// Skip the primitive-level checks (bodies, gripper automaton).
@@ -216,11 +206,12 @@ enum Command {
         domain: PathBuf,
         #[arg(required = true)]
         demos: Vec<PathBuf>,
-        /// Write here (atomically); the format follows the extension (.jsonl, .csv, .parquet).
-        #[arg(long, short)]
-        out: Option<PathBuf>,
+        /// Write here (atomically) instead of standard output.
+        #[arg(long, short, value_name = "FILE", value_parser = args::out_file)]
+        out: Option<OutFile>,
+        /// The label format; default: from the `--out` extension (.jsonl, .csv, .parquet), else JSONL.
         #[arg(long, value_enum)]
-        format: Option<commands::annotate::LabelFormat>,
+        out_format: Option<commands::annotate::LabelFormat>,
         /// One row per atom and frame instead of frame ranges.
         #[arg(long)]
         per_frame: bool,
@@ -243,30 +234,31 @@ enum Command {
         domain: Option<PathBuf>,
         #[arg(long)]
         demo: Option<PathBuf>,
-        #[arg(long, short)]
-        out: Option<PathBuf>,
+        /// Write the segmented demo here (atomically) instead of standard output.
+        #[arg(long, short, value_name = "FILE", value_parser = args::out_file)]
+        out: Option<OutFile>,
         /// The id of the demo written for a stream (default: the file's stem).
         #[arg(long)]
         id: Option<String>,
         /// Fully open width (default: the stream's largest).
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true, value_parser = args::non_negative)]
         open_width: Option<f64>,
         /// Fully closed width (default: 0).
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true, value_parser = args::non_negative)]
         closed_width: Option<f64>,
         /// How near open/closed a width must be (default: 5% of the range).
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true, value_parser = args::positive)]
         tolerance: Option<f64>,
         /// Stable gripper states shorter than this many rows are noise.
-        #[arg(long, default_value_t = 1)]
-        min_rows: usize,
+        #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
+        min_rows: u32,
         /// Score the segmentation against this demo's primitives (its top-level
         /// `primitives`, else its segments'): name and argument agreement, boundary error.
         #[arg(long, conflicts_with_all = ["domain", "demo"])]
         reference: Option<PathBuf>,
-        /// Output format of the agreement report (with --reference).
-        #[arg(long, value_enum, default_value = "human")]
-        format: Format,
+        /// How to print the agreement report (with --reference).
+        #[command(flatten)]
+        report: ReportArgs,
     },
     /// Run the language server on standard input and output (for editors).
     Lsp {
@@ -274,7 +266,7 @@ enum Command {
         #[arg(long)]
         stdio: bool,
     },
-    /// Run one task episode in the physics simulator (a line per behavior, the trace written).
+    /// Run one task episode in the physics simulator (a line per behavior; the trace with --out).
     Run(commands::sim::RunArgs),
     /// The physics simulator: evaluation over initial states x seeds, demos.
     #[command(subcommand)]
@@ -282,35 +274,109 @@ enum Command {
     /// Explain a diagnostic code, or list all codes.
     Explain {
         /// A code such as E0101.
+        #[arg(conflicts_with = "list")]
         code: Option<String>,
+        /// List every code with its title (the same as no code).
+        #[arg(long)]
+        list: bool,
     },
 }
 
-/// Where a run writes: standard output and error, and whether error is a
-/// terminal (for `--color auto`).
+/// Where a run writes: standard output and error, whether error is a
+/// terminal, and (decided from `--color` once the flags are parsed)
+/// whether to colour it.
 pub struct Io<'a> {
     pub out: &'a mut dyn Write,
     pub err: &'a mut dyn Write,
     pub err_is_terminal: bool,
+    color: bool,
+}
+
+impl<'a> Io<'a> {
+    pub fn new(out: &'a mut dyn Write, err: &'a mut dyn Write, err_is_terminal: bool) -> Self {
+        Io { out, err, err_is_terminal, color: false }
+    }
+
+    /// Whether standard error is coloured (`--color`, `NO_COLOR`).
+    pub fn color(&self) -> bool {
+        self.color
+    }
+}
+
+/// The `--color` of `args`, read before the rest is validated, so a usage
+/// error is coloured (or not) as asked too.
+fn color_before_parsing(args: &[OsString]) -> ColorChoice {
+    let mut choice = ColorChoice::Auto;
+    let mut it = args.iter().map(|a| a.to_string_lossy());
+    while let Some(a) = it.next() {
+        let value = match a.strip_prefix("--color") {
+            Some("") => it.next().map(|v| v.into_owned()),
+            Some(v) => v.strip_prefix('=').map(str::to_string),
+            None => None,
+        };
+        if let Some(v) = value.and_then(|v| ColorChoice::from_str(&v, false).ok()) {
+            choice = v;
+        }
+        if a == "--" {
+            break;
+        }
+    }
+    choice
+}
+
+/// Parses `args` into the CLI, with the checks clap cannot express (which
+/// flags belong to which `eval --env`).
+fn parse(args: &[OsString]) -> Result<Cli, clap::Error> {
+    let mut cmd = Cli::command();
+    let matches = cmd.try_get_matches_from_mut(args)?;
+    if let Some(("eval", m)) = matches.subcommand() {
+        if let Err((kind, msg)) = commands::eval::check_env_flags(m) {
+            let eval = cmd.find_subcommand_mut("eval").expect("eval is a subcommand");
+            return Err(eval.error(kind, msg));
+        }
+    }
+    Cli::from_arg_matches(&matches).map_err(|e| e.format(&mut cmd))
+}
+
+/// Whether `args` parse as a command line, without running it (for the
+/// test that every command line the docs show still parses).
+pub fn parses(args: impl IntoIterator<Item = impl Into<OsString>>) -> Result<(), String> {
+    let args: Vec<OsString> = args.into_iter().map(Into::into).collect();
+    parse(&args).map(|_| ()).map_err(|e| e.render().to_string())
+}
+
+/// The flags of the (sub)command named by `path` (such as `["sim", "eval"]`),
+/// long names without dashes; `None` if there is no such command.
+pub fn flags_of(path: &[&str]) -> Option<Vec<String>> {
+    let mut cmd = Cli::command();
+    cmd.build();
+    let mut at = &cmd;
+    for name in path {
+        at = at.get_subcommands().find(|c| c.get_name() == *name)?;
+    }
+    Some(at.get_arguments().filter_map(|a| a.get_long().map(str::to_string)).collect())
 }
 
 /// Runs the CLI on `args` (including the program name); returns the exit code.
 pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>, io: &mut Io) -> u8 {
-    let cli = match Cli::try_parse_from(commands::sim::route_eval_env_sim(args.into_iter().map(Into::into).collect())) {
+    let args: Vec<OsString> = args.into_iter().map(Into::into).collect();
+    let cli = match parse(&args) {
         Ok(cli) => cli,
         Err(e) => {
-            let code = if e.use_stderr() { commands::EXIT_USAGE } else { commands::EXIT_OK };
-            let text = if io.err_is_terminal { e.render().ansi().to_string() } else { e.render().to_string() };
+            let code = if e.use_stderr() { exit::USAGE } else { exit::OK };
+            let color = color_before_parsing(&args).enabled(io.err_is_terminal && e.use_stderr());
+            let text = if color { e.render().ansi().to_string() } else { e.render().to_string() };
             let _ = if e.use_stderr() { write!(io.err, "{text}") } else { write!(io.out, "{text}") };
             return code;
         }
     };
+    io.color = cli.color.enabled(io.err_is_terminal);
     match cli.command {
-        Command::Check { domain, problems, format, emit, out, deny_warnings, color } => {
-            commands::check::run(&commands::check::Options { domain, problems, format, emit, out, deny_warnings, color }, io)
+        Command::Check { domain, problems, report, emit, out, deny_warnings } => {
+            commands::check::run(&commands::check::Options { domain, problems, format: report.format, emit, out, deny_warnings }, io)
         }
-        Command::Fmt { files, write, check, width } => commands::fmt::run(&files, write, check, width, io),
-        Command::Plan { domain, problem, search, heuristic, heuristic_costs, time_limit, memory_limit, out, format, all_levels, explain, keep_redundant } => {
+        Command::Fmt { files, write, check, width } => commands::fmt::run(&files, write, check, width as usize, io),
+        Command::Plan { domain, problem, search, heuristic, heuristic_costs, time_limit, memory_limit, out, report, all_levels, explain, keep_redundant } => {
             let algorithm = match search {
                 SearchArg::Ff => bladec_planner::Algorithm::Ff,
                 SearchArg::Ehc => bladec_planner::Algorithm::Ehc,
@@ -339,43 +405,53 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>, io: &mut
                 time_limit,
                 memory_limit_mb: memory_limit,
                 out,
-                format,
+                format: report.format,
                 all_levels,
                 explain,
                 keep_redundant,
             };
             commands::plan::run(&opts, io)
         }
-        Command::Graph { domain, format, out } => commands::graph::run(&domain, format, out.as_ref(), io),
+        Command::Graph { domain, out_format, out } => commands::graph::run(&domain, out_format, out.as_ref(), io),
         Command::Ground { domain, problem, verbose, all_levels } => commands::plan::ground_cmd(&domain, &problem, verbose, all_levels, io),
-        Command::Validate { domain, problem, plan, format, all_levels } => commands::validate::run(&domain, &problem, &plan, format, all_levels, io),
+        Command::Validate { domain, problem, plan, report, all_levels } => commands::validate::run(&domain, &problem, &plan, report.format, all_levels, io),
         Command::Eval(args) => commands::eval::run(&args, io),
         Command::Run(args) => commands::sim::run(&args, io),
         Command::Sim(cmd) => commands::sim::sim(&cmd, io),
-        Command::Explain { code } => commands::explain::run(code.as_deref(), io),
-        Command::Verify { domain, demos, problem, threshold, format, keep_going, no_primitives, max_findings, no_progress } => {
+        Command::Explain { code, list: _ } => commands::explain::run(code.as_deref(), io),
+        Command::Verify { domain, demos, problem, threshold, report, keep_going, no_primitives, max_findings, no_progress } => {
             let progress = !no_progress && io.err_is_terminal;
             commands::verify::run(
-                &commands::verify::VerifyOptions { domain, demos, problem, threshold, format, keep_going, no_primitives, max_findings, progress },
+                &commands::verify::VerifyOptions {
+                    domain,
+                    demos,
+                    problem,
+                    threshold,
+                    format: report.format,
+                    keep_going,
+                    no_primitives,
+                    max_findings,
+                    progress,
+                },
                 io,
             )
         }
-        Command::Annotate { domain, demos, out, format, per_frame, first_last_only, problem, keep_going, no_progress } => {
+        Command::Annotate { domain, demos, out, out_format, per_frame, first_last_only, problem, keep_going, no_progress } => {
             let progress = !no_progress && io.err_is_terminal;
             commands::annotate::run(
-                &commands::annotate::AnnotateOptions { domain, demos, problem, out, format, per_frame, first_last_only, keep_going, progress },
+                &commands::annotate::AnnotateOptions { domain, demos, problem, out, format: out_format, per_frame, first_last_only, keep_going, progress },
                 io,
             )
         }
-        Command::Segment { stream, domain, demo, out, id, open_width, closed_width, tolerance, min_rows, reference, format } => {
-            let thresholds = bladec_demo::segment::Thresholds { open_width, closed_width, tolerance, min_rows };
-            commands::segment::run(&commands::segment::SegmentOptions { stream, domain, demo, out, id, thresholds, reference, format }, io)
+        Command::Segment { stream, domain, demo, out, id, open_width, closed_width, tolerance, min_rows, reference, report } => {
+            let thresholds = bladec_demo::segment::Thresholds { open_width, closed_width, tolerance, min_rows: min_rows as usize };
+            commands::segment::run(&commands::segment::SegmentOptions { stream, domain, demo, out, id, thresholds, reference, format: report.format }, io)
         }
         Command::Lsp { stdio: _ } => match bladec_lsp::run_stdio(io.out) {
-            Ok(()) => commands::EXIT_OK,
+            Ok(()) => exit::OK,
             Err(e) => {
                 let _ = writeln!(io.err, "error: the language server stopped: {e}");
-                commands::EXIT_USAGE
+                exit::USAGE
             }
         },
     }

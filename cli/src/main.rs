@@ -15,6 +15,6 @@ fn main() -> ExitCode {
     let err_is_terminal = stderr.is_terminal();
     let mut out = stdout.lock();
     let mut err = stderr.lock();
-    let code = bladec::run(std::env::args_os(), &mut bladec::Io { out: &mut out, err: &mut err, err_is_terminal });
+    let code = bladec::run(std::env::args_os(), &mut bladec::Io::new(&mut out, &mut err, err_is_terminal));
     ExitCode::from(code)
 }

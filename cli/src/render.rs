@@ -1,44 +1,150 @@
 //! Rendering diagnostics: ariadne for people, JSON for tools. This is the
 //! only place that turns byte spans into lines and columns for the CLI.
+//!
+//! [`Human`] builds ariadne's source cache once per run (lazily, per file)
+//! rather than once per diagnostic, so thousands of warnings cost what one
+//! does. A label on a line longer than [`MAX_EXCERPT`] characters is shown
+//! in a bounded window around it instead of the whole line.
 
 use crate::files::Files;
-use ariadne::{Color, Config, IndexType, Label, Report, ReportKind};
+use ariadne::{Cache, Color, Config, IndexType, Label, Report, ReportKind, Source};
 use bladec_grammar::{Diagnostic, Severity, Span};
 use serde::Serialize;
 
-type AriadneSpan = (String, std::ops::Range<usize>);
+/// Lines longer than this (in bytes) are excerpted around the label.
+pub const MAX_EXCERPT: usize = 240;
 
-fn aspan(files: &Files, span: Span) -> AriadneSpan {
-    let f = files.get(span.file);
-    let end = (span.end as usize).min(f.text.len());
-    let start = (span.start as usize).min(end);
-    (f.path.clone(), start..end)
+type AriadneSpan = (u32, std::ops::Range<usize>);
+
+/// The sources of one run's files for ariadne, built on first use.
+struct FileSources<'f> {
+    files: &'f Files,
+    sources: Vec<Option<Source<&'f str>>>,
 }
 
-/// Writes one diagnostic the way rustc does, with source context.
+impl<'f> Cache<u32> for FileSources<'f> {
+    type Storage = &'f str;
+
+    fn fetch(&mut self, id: &u32) -> Result<&Source<&'f str>, impl std::fmt::Debug> {
+        let i = *id as usize;
+        if i >= self.sources.len() {
+            return Err(format!("no file {i}"));
+        }
+        let files = self.files;
+        Ok(self.sources[i].get_or_insert_with(|| Source::from(files.get(bladec_grammar::FileId(i as u32)).text.as_str())))
+    }
+
+    fn display<'a>(&self, id: &'a u32) -> Option<impl std::fmt::Display + 'a> {
+        let i = *id as usize;
+        (i < self.sources.len()).then(|| self.files.get(bladec_grammar::FileId(i as u32)).path.clone())
+    }
+}
+
+/// Renders diagnostics for people, with source context.
+pub struct Human<'f> {
+    files: &'f Files,
+    cache: FileSources<'f>,
+    color: bool,
+}
+
+impl<'f> Human<'f> {
+    pub fn new(files: &'f Files, color: bool) -> Self {
+        let n = files.iter().count();
+        Human { files, cache: FileSources { files, sources: (0..n).map(|_| None).collect() }, color }
+    }
+
+    fn aspan(&self, span: Span) -> AriadneSpan {
+        let f = self.files.get(span.file);
+        let end = (span.end as usize).min(f.text.len());
+        let start = (span.start as usize).min(end);
+        (span.file.0, start..end)
+    }
+
+    /// The byte range of the line holding `span`'s start (a binary search
+    /// in the file's line table, so overlong lines cost nothing extra).
+    fn line_range(&self, span: Span) -> std::ops::Range<usize> {
+        let f = self.files.get(span.file);
+        let line = f.lines.line_col(&f.text, span.start).line as usize - 1;
+        let start = f.lines.line_start(line).map_or(0, |s| s as usize);
+        let end = f.lines.line_start(line + 1).map_or(f.text.len(), |s| s as usize - 1);
+        start..end.max(start)
+    }
+
+    /// Writes one diagnostic the way rustc does, with source context.
+    pub fn write(&mut self, d: &Diagnostic, out: &mut dyn std::io::Write) -> std::io::Result<()> {
+        let spans = std::iter::once(d.primary.span).chain(d.labels.iter().map(|l| l.span));
+        if spans.into_iter().any(|s| self.line_range(s).len() > MAX_EXCERPT) {
+            return self.write_excerpted(d, out);
+        }
+        let (kind, main_color) = match d.severity {
+            Severity::Error => (ReportKind::Error, Color::Red),
+            Severity::Warning => (ReportKind::Warning, Color::Yellow),
+        };
+        let mut report = Report::build(kind, self.aspan(d.primary.span))
+            .with_config(Config::default().with_color(self.color).with_index_type(IndexType::Byte))
+            .with_code(d.code)
+            .with_message(&d.message);
+        // Labels go in source order: ariadne starts a new source block (headed
+        // by the primary location) whenever a label lies above the previous one.
+        let mut labels: Vec<(Span, &str, Color)> = vec![(d.primary.span, d.primary.message.as_str(), main_color)];
+        labels.extend(d.labels.iter().map(|l| (l.span, l.message.as_str(), Color::Blue)));
+        labels.sort_by_key(|(span, _, _)| (span.file != d.primary.span.file, span.file, span.start));
+        for (span, message, color) in labels {
+            let label = Label::new(self.aspan(span)).with_color(color);
+            report = report.with_label(if message.is_empty() { label } else { label.with_message(message) });
+        }
+        if let Some(h) = &d.help {
+            report = report.with_help(h);
+        }
+        report.finish().write(&mut self.cache, out)
+    }
+
+    /// A diagnostic on an overlong line: location, and a window of the
+    /// line around each label (never the whole line).
+    fn write_excerpted(&self, d: &Diagnostic, out: &mut dyn std::io::Write) -> std::io::Result<()> {
+        let kind = match d.severity {
+            Severity::Error => "Error",
+            Severity::Warning => "Warning",
+        };
+        let (red, blue, reset) = if self.color { ("\x1b[31m", "\x1b[34m", "\x1b[0m") } else { ("", "", "") };
+        writeln!(out, "{red}[{}] {kind}{reset}: {}", d.code, d.message)?;
+        let mut labels: Vec<(Span, &str)> = vec![(d.primary.span, d.primary.message.as_str())];
+        labels.extend(d.labels.iter().map(|l| (l.span, l.message.as_str())));
+        for (i, (span, message)) in labels.into_iter().enumerate() {
+            let f = self.files.get(span.file);
+            let at = (span.start as usize).min(f.text.len());
+            let pos = f.lines.line_col(&f.text, at as u32);
+            writeln!(out, "   {}─[ {}:{}:{} ]", if i == 0 { "╭" } else { "├" }, f.path, pos.line, pos.column)?;
+            let lines = self.line_range(span);
+            let (line_start, line_end) = (lines.start, lines.end);
+            // A window of about MAX_EXCERPT / 2 bytes on each side, on character boundaries.
+            let mut from = at.saturating_sub(MAX_EXCERPT / 2).max(line_start);
+            while !f.text.is_char_boundary(from) {
+                from += 1;
+            }
+            let mut to = (at + MAX_EXCERPT / 2).min(line_end);
+            while !f.text.is_char_boundary(to) {
+                to -= 1;
+            }
+            let window = &f.text[from..to];
+            let lead = if from > line_start { "…" } else { "" };
+            let tail = if to < line_end { "…" } else { "" };
+            writeln!(out, "{:>5} │ {lead}{window}{tail}", pos.line)?;
+            let caret_col = f.text[from..at].chars().count() + lead.chars().count();
+            let width = f.text[at..(span.end as usize).clamp(at, to)].chars().count().max(1);
+            let note = if message.is_empty() { String::new() } else { format!(" {message}") };
+            writeln!(out, "      │ {}{blue}{}{reset}{note}", " ".repeat(caret_col), "^".repeat(width))?;
+        }
+        if let Some(h) = &d.help {
+            writeln!(out, "      │ Help: {h}")?;
+        }
+        writeln!(out, "──────╯")
+    }
+}
+
+/// Writes one diagnostic (for a single diagnostic; several should share a [`Human`]).
 pub fn human(files: &Files, d: &Diagnostic, color: bool, out: &mut dyn std::io::Write) -> std::io::Result<()> {
-    let (kind, main_color) = match d.severity {
-        Severity::Error => (ReportKind::Error, Color::Red),
-        Severity::Warning => (ReportKind::Warning, Color::Yellow),
-    };
-    let mut report = Report::build(kind, aspan(files, d.primary.span))
-        .with_config(Config::default().with_color(color).with_index_type(IndexType::Byte))
-        .with_code(d.code)
-        .with_message(&d.message);
-    // Labels go in source order: ariadne starts a new source block (headed
-    // by the primary location) whenever a label lies above the previous one.
-    let mut labels: Vec<(Span, &str, Color)> = vec![(d.primary.span, d.primary.message.as_str(), main_color)];
-    labels.extend(d.labels.iter().map(|l| (l.span, l.message.as_str(), Color::Blue)));
-    labels.sort_by_key(|(span, _, _)| (span.file != d.primary.span.file, span.file, span.start));
-    for (span, message, color) in labels {
-        let label = Label::new(aspan(files, span)).with_color(color);
-        report = report.with_label(if message.is_empty() { label } else { label.with_message(message) });
-    }
-    if let Some(h) = &d.help {
-        report = report.with_help(h);
-    }
-    let cache = ariadne::sources(files.iter().map(|(_, f)| (f.path.clone(), f.text.clone())));
-    report.finish().write(cache, out)
+    Human::new(files, color).write(d, out)
 }
 
 /// The `--format json` document.

@@ -12,7 +12,7 @@ fn cli_diagnostics(files: &[&Path]) -> Vec<Value> {
     let mut args = vec!["bladec".to_string(), "check".to_string(), "--format".to_string(), "json".to_string()];
     args.extend(files.iter().map(|p| p.display().to_string()));
     let (mut out, mut err) = (Vec::new(), Vec::new());
-    bladec::run(args, &mut bladec::Io { out: &mut out, err: &mut err, err_is_terminal: false });
+    bladec::run(args, &mut bladec::Io::new(&mut out, &mut err, false));
     let v: Value = serde_json::from_slice(&out).expect("the JSON report");
     v["diagnostics"].as_array().cloned().unwrap_or_default()
 }
@@ -362,7 +362,7 @@ fn formatting_is_bladec_fmt() {
     c.open(&u, messy);
     let edits = c.ok("textDocument/formatting", json!({"textDocument": {"uri": u}, "options": {"tabSize": 2, "insertSpaces": true}}));
     let (mut out, mut err) = (Vec::new(), Vec::new());
-    bladec::run(["bladec", "fmt", &path.display().to_string()], &mut bladec::Io { out: &mut out, err: &mut err, err_is_terminal: false });
+    bladec::run(["bladec", "fmt", &path.display().to_string()], &mut bladec::Io::new(&mut out, &mut err, false));
     let expected = String::from_utf8(out).expect("utf8");
     assert_eq!(edits[0]["newText"].as_str(), Some(expected.as_str()));
     assert_ne!(expected, messy);

@@ -18,7 +18,7 @@ fn cli_verify(domain: &Path, demos: &Path) -> BTreeMap<String, (u64, u64, bool)>
         .chain([domain.display().to_string(), demos.display().to_string()])
         .collect();
     let (mut out, mut err) = (Vec::new(), Vec::new());
-    bladec::run(args, &mut bladec::Io { out: &mut out, err: &mut err, err_is_terminal: false });
+    bladec::run(args, &mut bladec::Io::new(&mut out, &mut err, false));
     let v: Value = serde_json::from_slice(&out).unwrap_or_else(|e| panic!("verify's JSON ({e}): {}", String::from_utf8_lossy(&err)));
     v["behaviors"]
         .as_array()

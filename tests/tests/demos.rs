@@ -321,7 +321,7 @@ fn annotate_writes_jsonl_csv_and_per_frame_rows() {
     let base = bladec(&["annotate", DOMAIN, &demos, "--first-last-only", "--per-frame"]);
     assert!(base.stdout.lines().count() < per.stdout.lines().count());
     // Parquet needs a file to write.
-    let pq = bladec(&["annotate", DOMAIN, &demos, "--format", "parquet"]);
+    let pq = bladec(&["annotate", DOMAIN, &demos, "--out-format", "parquet"]);
     assert_eq!(pq.code, 2);
     assert!(pq.stderr.contains("-o labels.parquet"), "{}", pq.stderr);
 }
@@ -364,7 +364,7 @@ fn annotate_writes_the_same_rows_as_parquet() {
     }
     // `--format parquet` wins over the extension.
     let odd = dir.join("labels.bin");
-    assert_eq!(bladec(&["annotate", DOMAIN, DEMOS, "--format", "parquet", "-o", odd.to_str().unwrap_or("")]).code, 0);
+    assert_eq!(bladec(&["annotate", DOMAIN, DEMOS, "--out-format", "parquet", "-o", odd.to_str().unwrap_or("")]).code, 0);
     assert!(!parquet_rows(&odd).is_empty());
 }
 

@@ -6,8 +6,10 @@ use bladec_tests::{bladec, scratch_dir, shipped_domains, Run};
 
 const TEA: &str = "domains/make-tea/domain.bpddl";
 
+/// The JSON summary of a run that completed: exit 0 (every episode
+/// succeeded) or 1 (a success rate below `--min-success`, by default 1).
 fn json(run: &Run) -> serde_json::Value {
-    assert_eq!(run.code, 0, "stdout:\n{}\nstderr:\n{}", run.stdout, run.stderr);
+    assert!(run.code <= 1, "stdout:\n{}\nstderr:\n{}", run.stdout, run.stderr);
     serde_json::from_str(&run.stdout).unwrap_or_else(|e| panic!("not JSON ({e}):\n{}", run.stdout))
 }
 
@@ -63,7 +65,9 @@ fn truth_file_sets_where_the_hidden_kettle_is() {
     assert_eq!(with["successes"], 3, "{with}");
     assert_eq!(with["mean_replans"], 1.0, "the left cabinet is searched first, in vain: {with}");
     // Without a truth the kettle is nowhere: no episode succeeds, and every one ends.
-    let without = json(&bladec(&["eval", TEA, p, "--episodes", "3", "--format", "json"]));
+    let run = bladec(&["eval", TEA, p, "--episodes", "3", "--format", "json"]);
+    assert_eq!(run.code, 1, "0% success is below the default --min-success of 1");
+    let without = json(&run);
     assert_eq!(without["successes"], 0, "{without}");
     let o = &without["outcomes"];
     assert_eq!(o["budget"].as_u64().unwrap_or(0) + o["dead_end"].as_u64().unwrap_or(0), 3, "{without}");
@@ -73,7 +77,7 @@ fn truth_file_sets_where_the_hidden_kettle_is() {
 fn traces_are_written_per_episode() {
     let dir = scratch_dir("eval-traces");
     let d = dir.display().to_string();
-    let run = bladec(&["eval", TEA, "domains/make-tea/problems/task6.bpddl", "--episodes", "2", "--traces", &d]);
+    let run = bladec(&["eval", TEA, "domains/make-tea/problems/task6.bpddl", "--episodes", "2", "--out-dir", &d]);
     assert_eq!(run.code, 0, "{}", run.stderr);
     assert!(run.stdout.contains("success: 2/2 (100.0%)"), "{}", run.stdout);
     for i in 0..2 {
@@ -144,10 +148,42 @@ fn every_fault_on_every_shipped_task_ends_within_budget() {
 }
 
 #[test]
+fn the_exit_code_says_whether_the_success_rate_reached_min_success() {
+    let p = "domains/make-tea/problems/task6.bpddl";
+    let args = ["eval", TEA, p, "--episodes", "20", "--seed", "1", "--fault", "perturb", "--fault-rate", "0.3", "--format", "json"];
+    let run = bladec(&args);
+    let rate = json(&run)["success_rate"].as_f64().unwrap_or(-1.0);
+    assert!(rate > 0.0 && rate < 1.0, "this seed has some failed episodes: {rate}");
+    assert_eq!(run.code, 1, "below the default --min-success 1");
+    assert_eq!(bladec(&[&args[..], &["--min-success", &format!("{rate}")]].concat()).code, 0, "at the threshold");
+    assert_eq!(bladec(&[&args[..], &["--min-success", &format!("{}", (rate + 0.01).min(1.0))]].concat()).code, 1, "just below it");
+    assert_eq!(bladec(&[&args[..], &["--min-success", "0"]].concat()).code, 0);
+}
+
+#[test]
 fn bad_input_is_reported() {
     let run = bladec(&["eval", TEA, "domains/make-tea/problems/task6.bpddl", "--fault-rate", "1.5"]);
     assert_eq!(run.code, 2);
-    assert_eq!(run.stderr, "error: --fault-rate must be in [0, 1], got 1.5\n");
+    assert!(
+        run.stderr.starts_with("error: invalid value '1.5' for '--fault-rate <FAULT_RATE>': expected a number between 0 and 1, got `1.5`"),
+        "{}",
+        run.stderr
+    );
+    for (flag, value) in [("--time-limit", "1e300"), ("--time-limit", "-1"), ("--time-limit", "nan"), ("--episodes", "0"), ("--min-success", "2")] {
+        let run = bladec(&["eval", TEA, "domains/make-tea/problems/task6.bpddl", flag, value]);
+        assert_eq!(run.code, 2, "{flag} {value}: {}", run.stderr);
+        assert!(run.stderr.contains(&format!("invalid value '{value}' for '{flag}")), "{flag} {value}: {}", run.stderr);
+    }
+    // The flags of the other environment are refused, not ignored.
+    let run = bladec(&["eval", "--env", "sim", "--fault", "flip"]);
+    assert_eq!(run.code, 2);
+    assert!(run.stderr.contains("--fault only applies with `--env symbolic`"), "{}", run.stderr);
+    let run = bladec(&["eval", TEA, "domains/make-tea/problems/task6.bpddl", "--states", "3"]);
+    assert_eq!(run.code, 2);
+    assert!(run.stderr.contains("--states only applies with `--env sim`"), "{}", run.stderr);
+    let run = bladec(&["eval", TEA]);
+    assert_eq!(run.code, 2);
+    assert!(run.stderr.contains("`--env symbolic` needs PROBLEM"), "{}", run.stderr);
     let run = bladec(&["eval", TEA, "domains/make-tea/problems/task6.bpddl", "--truth", "domains/boil-water/problems/task1.bpddl"]);
     assert_eq!(run.code, 1, "a truth for another domain fails its check");
     let run = bladec(&["eval", TEA, "domains/make-tea/problems/task6.bpddl", "--fault", "gremlins"]);

@@ -64,7 +64,7 @@ fn a_reference_needs_primitives_and_a_stream() {
 #[test]
 fn simulator_demos_segment_back_into_their_primitives() {
     let dir = scratch_dir("segment-sim");
-    let run = bladec(&["sim", "demos", "--n", "4", "--seed", "9", "-o", dir.to_str().unwrap_or_default()]);
+    let run = bladec(&["sim", "demos", "--n", "4", "--seed", "9", "--out-dir", dir.to_str().unwrap_or_default()]);
     assert_eq!(run.code, 0, "{}", run.stderr);
     let (mut longest, mut distance, mut args, mut agreeing) = (0, 0, 0, 0);
     for i in 0..4 {

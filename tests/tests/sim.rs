@@ -16,7 +16,7 @@ fn run_prints_a_line_per_behavior_and_writes_the_trace() {
         "4",
         "--seed",
         "7",
-        "--trace",
+        "-o",
         trace.to_str().unwrap_or_default(),
         "--record",
         page.to_str().unwrap_or_default(),
@@ -64,7 +64,7 @@ fn eval_env_sim_is_the_simulator_evaluation() {
 #[test]
 fn demos_are_written_as_trace_proprioception_and_features() {
     let dir = scratch_dir("sim-demos");
-    let run = bladec(&["sim", "demos", "--n", "2", "--seed", "5", "-o", dir.to_str().unwrap_or_default()]);
+    let run = bladec(&["sim", "demos", "--n", "2", "--seed", "5", "--out-dir", dir.to_str().unwrap_or_default()]);
     assert_eq!(run.code, 0, "{}", run.stderr);
     let trace: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("calvin-demo-00001.json")).unwrap_or_default()).expect("trace");
     let frames = trace["frames"].as_u64().unwrap_or(0) as usize;
@@ -76,7 +76,7 @@ fn demos_are_written_as_trace_proprioception_and_features() {
     assert!(first["pose/red-block"].is_array() && first["joint/drawer"].is_array() && first["gripper"].is_array(), "{first}");
     // Same seed, same demos.
     let again = scratch_dir("sim-demos-again");
-    assert_eq!(bladec(&["sim", "demos", "--n", "2", "--seed", "5", "-o", again.to_str().unwrap_or_default()]).code, 0);
+    assert_eq!(bladec(&["sim", "demos", "--n", "2", "--seed", "5", "--out-dir", again.to_str().unwrap_or_default()]).code, 0);
     let read = |d: &std::path::Path| std::fs::read_to_string(d.join("calvin-demo-00001.json")).unwrap_or_default();
     assert_eq!(read(&again), read(&dir));
 }
@@ -84,7 +84,7 @@ fn demos_are_written_as_trace_proprioception_and_features() {
 #[test]
 fn generated_demos_pass_abstract_verification_with_the_shipped_domain() {
     let dir = scratch_dir("sim-demos-verify");
-    assert_eq!(bladec(&["sim", "demos", "--n", "12", "--seed", "1", "-o", dir.to_str().unwrap_or_default()]).code, 0);
+    assert_eq!(bladec(&["sim", "demos", "--n", "12", "--seed", "1", "--out-dir", dir.to_str().unwrap_or_default()]).code, 0);
     let mut traces: Vec<String> = std::fs::read_dir(&dir)
         .expect("demo dir")
         .filter_map(|e| e.ok())
@@ -140,14 +140,10 @@ fn a_missing_task_and_bad_noise_are_usage_errors() {
     // A scene name that is not shipped lists the ones that are.
     let run = bladec(&["run", "--scene", "kitchen", "--task", "1"]);
     assert_eq!(run.code, 2);
-    assert!(
-        run.stderr.contains("domains/kitchen/scene.toml") && run.stderr.contains("help: scenes under domains/: boil-water, calvin, make-tea;"),
-        "{}",
-        run.stderr
-    );
+    assert!(run.stderr.contains("no shipped scene `kitchen` (the shipped scenes: boil-water, calvin, make-tea)"), "{}", run.stderr);
     let run = bladec(&["sim", "eval", "--noise", "1.5"]);
     assert_eq!(run.code, 2);
-    assert!(run.stderr.contains("must be probabilities in [0, 1]"), "{}", run.stderr);
+    assert!(run.stderr.contains("invalid value '1.5' for '--noise <NOISE>': expected a number between 0 and 1"), "{}", run.stderr);
 }
 
 #[test]
@@ -163,7 +159,7 @@ fn run_selects_the_kitchen_scene_and_fills_the_kettle() {
         "1",
         "--seed",
         "7",
-        "--trace",
+        "-o",
         trace.to_str().unwrap_or_default(),
         "--record",
         page.to_str().unwrap_or_default(),
@@ -182,7 +178,7 @@ fn run_selects_the_kitchen_scene_and_fills_the_kettle() {
 fn run_with_perturb_injects_the_papers_perturbation_and_recovers() {
     let dir = scratch_dir("sim-run-make-tea-5");
     let trace = dir.join("t.json");
-    let run = bladec(&["run", "--scene", "make-tea", "--task", "5", "--seed", "1", "--perturb", "1", "--trace", trace.to_str().unwrap_or_default()]);
+    let run = bladec(&["run", "--scene", "make-tea", "--task", "5", "--seed", "1", "--perturb", "1", "-o", trace.to_str().unwrap_or_default()]);
     assert_eq!(run.code, 0, "{}\n{}", run.stdout, run.stderr);
     let t: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&trace).unwrap_or_default()).expect("trace is JSON");
     let faults: Vec<&str> = t["faults"].as_array().into_iter().flatten().filter_map(|f| f.as_str()).collect();

@@ -9,6 +9,7 @@
 use super::demos::{self, Bad, Batch};
 use super::label_parquet::LabelWriter;
 use super::{EXIT_ERRORS, EXIT_OK, EXIT_USAGE};
+use crate::args::OutFile;
 use crate::atomic::AtomicFile;
 use crate::Io;
 use bladec_demo::{annotate_view, parse_view, Annotation, DomainIndex, Mode, Reuse};
@@ -30,7 +31,8 @@ pub struct AnnotateOptions {
     pub domain: PathBuf,
     pub demos: Vec<PathBuf>,
     pub problem: Option<PathBuf>,
-    pub out: Option<PathBuf>,
+    pub out: Option<OutFile>,
+    /// `--out-format`; default from the output's extension.
     pub format: Option<LabelFormat>,
     pub per_frame: bool,
     pub first_last_only: bool,
@@ -44,12 +46,15 @@ const SHOWN_CONFLICTS: usize = 20;
 pub fn run(o: &AnnotateOptions, io: &mut Io) -> u8 {
     let format = match (o.format, &o.out) {
         (Some(f), _) => f,
-        (None, Some(p)) => match p.extension().and_then(|x| x.to_str()) {
+        (None, Some(p)) => match p.path().extension().and_then(|x| x.to_str()) {
             Some("csv") => LabelFormat::Csv,
             Some("jsonl") | Some("json") | None => LabelFormat::Jsonl,
             Some("parquet") => LabelFormat::Parquet,
             Some(other) => {
-                let _ = writeln!(io.err, "error: cannot tell the label format from `.{other}`; use `--format jsonl`, `--format csv` or `--format parquet`");
+                let _ = writeln!(
+                    io.err,
+                    "error: cannot tell the label format from `.{other}`; use `--out-format jsonl`, `--out-format csv` or `--out-format parquet`"
+                );
                 return EXIT_USAGE;
             }
         },
@@ -68,8 +73,15 @@ pub fn run(o: &AnnotateOptions, io: &mut Io) -> u8 {
         Ok(f) => f,
         Err(code) => return code,
     };
+    let mut inputs: Vec<&std::path::Path> = files.iter().map(PathBuf::as_path).collect();
+    inputs.push(&o.domain);
+    inputs.extend(o.problem.as_deref());
+    if let Err(code) = super::refuse_output_among_inputs(o.out.as_ref(), &inputs, io) {
+        return code;
+    }
+    let out_path = o.out.as_ref().map(OutFile::path);
     let mode = if o.first_last_only { Mode::FirstLastOnly } else { Mode::Propagate };
-    let mut file = match &o.out {
+    let mut file = match out_path {
         Some(p) => match AtomicFile::create(p) {
             Ok(f) => Some(f),
             Err(e) => {
@@ -81,7 +93,7 @@ pub fn run(o: &AnnotateOptions, io: &mut Io) -> u8 {
     };
     let mut parquet = None;
     if format == LabelFormat::Parquet {
-        if let (Some(f), Some(p)) = (file.take(), &o.out) {
+        if let (Some(f), Some(p)) = (file.take(), out_path) {
             match LabelWriter::new(f) {
                 Ok(w) => parquet = Some(w),
                 Err(e) => return cannot_write(p, &e, io),
@@ -137,7 +149,7 @@ pub fn run(o: &AnnotateOptions, io: &mut Io) -> u8 {
                                 failed = w.row(&demo, atom, value, start, end).err();
                             }
                         });
-                        if let (Some(e), Some(p)) = (failed, &o.out) {
+                        if let (Some(e), Some(p)) = (failed, out_path) {
                             return Err(cannot_write(p, &e, io));
                         }
                     }
@@ -154,7 +166,7 @@ pub fn run(o: &AnnotateOptions, io: &mut Io) -> u8 {
             }
         }
         flush(&mut buf, file.as_mut(), io)?;
-        if let (Some(w), Some(p)) = (parquet.as_mut(), &o.out) {
+        if let (Some(w), Some(p)) = (parquet.as_mut(), out_path) {
             w.flush().map_err(|e| cannot_write(p, &e, io))?;
         }
         progress.advance(batch.len() as u64, batch.bytes());
@@ -167,13 +179,13 @@ pub fn run(o: &AnnotateOptions, io: &mut Io) -> u8 {
     if let Err(code) = flush(&mut buf, file.as_mut(), io) {
         return code;
     }
-    if let (Some(w), Some(p)) = (parquet, &o.out) {
+    if let (Some(w), Some(p)) = (parquet, out_path) {
         match w.finish() {
             Ok(f) => file = Some(f),
             Err(e) => return cannot_write(p, &e, io),
         }
     }
-    if let (Some(f), Some(p)) = (file, &o.out) {
+    if let (Some(f), Some(p)) = (file, out_path) {
         if let Err(e) = f.commit() {
             let _ = writeln!(io.err, "error: cannot write `{}`: {e}", p.display());
             return EXIT_USAGE;
@@ -182,7 +194,7 @@ pub fn run(o: &AnnotateOptions, io: &mut Io) -> u8 {
     if conflicts > SHOWN_CONFLICTS as u64 {
         let _ = writeln!(io.err, "warning: ... {} more conflicts", conflicts - SHOWN_CONFLICTS as u64);
     }
-    let target = o.out.as_ref().map_or("standard output".to_string(), |p| format!("`{}`", p.display()));
+    let target = out_path.map_or("standard output".to_string(), |p| format!("`{}`", p.display()));
     let _ = writeln!(
         io.err,
         "Annotated {demos_done} demo{} ({}): {rows} label row{} to {target}, {conflicts} conflict{} left out{}",

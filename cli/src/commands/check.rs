@@ -1,8 +1,9 @@
 //! `bladec check DOMAIN [PROBLEM ...]`.
 
-use super::{use_color, EXIT_ERRORS, EXIT_OK, EXIT_USAGE};
+use super::{EXIT_ERRORS, EXIT_OK, EXIT_USAGE};
+use crate::args::OutFile;
 use crate::files::Files;
-use crate::{render, ColorChoice, Emit, Format, Io};
+use crate::{render, Emit, Format, Io};
 use bladec_compiler::{check, Input};
 use bladec_grammar::Severity;
 use std::path::PathBuf;
@@ -12,12 +13,15 @@ pub struct Options {
     pub problems: Vec<PathBuf>,
     pub format: Format,
     pub emit: Option<Emit>,
-    pub out: Option<PathBuf>,
+    pub out: Option<OutFile>,
     pub deny_warnings: bool,
-    pub color: ColorChoice,
 }
 
 pub fn run(opts: &Options, io: &mut Io) -> u8 {
+    let inputs: Vec<&std::path::Path> = std::iter::once(&opts.domain).chain(&opts.problems).map(PathBuf::as_path).collect();
+    if let Err(code) = super::refuse_output_among_inputs(opts.out.as_ref(), &inputs, io) {
+        return code;
+    }
     let mut files = Files::new();
     let mut ids = Vec::new();
     for path in std::iter::once(&opts.domain).chain(&opts.problems) {
@@ -41,10 +45,10 @@ pub fn run(opts: &Options, io: &mut Io) -> u8 {
             let _ = writeln!(io.out, "{}", serde_json::to_string_pretty(&doc).unwrap_or_default());
         }
         Format::Human => {
-            let color = use_color(opts.color, io);
+            let mut human = render::Human::new(&files, io.color());
             let err = &mut *io.err;
             for d in &analysis.diagnostics {
-                let _ = render::human(&files, d, color, err);
+                let _ = human.write(d, err);
             }
             let summary = match (errors, warnings) {
                 (0, 0) => None,
@@ -89,7 +93,8 @@ pub fn run(opts: &Options, io: &mut Io) -> u8 {
             }
         };
         match &opts.out {
-            Some(path) => {
+            Some(out) => {
+                let path = out.path();
                 if let Err(e) = crate::atomic::write(path, text.as_bytes()) {
                     let _ = writeln!(io.err, "error: cannot write `{}`: {e}", path.display());
                     return EXIT_USAGE;

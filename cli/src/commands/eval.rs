@@ -1,24 +1,29 @@
 //! `bladec eval --env symbolic DOMAIN PROBLEM`: episodes through the
-//! runtime's executor in the symbolic environment, with seeded faults.
+//! runtime's executor in the symbolic environment, with seeded faults;
+//! `bladec eval --env sim` is `bladec sim eval` (the flags of the other
+//! environment are refused, not ignored). Both exit 1 below `--min-success`.
 //! Human output is a one-screen summary; `--format json` prints exactly
 //! `{"episodes", "successes", "success_rate", "mean_replans", "mean_steps",
 //! "outcomes": {"goal", "budget", "dead_end"}}`.
 
 use super::load::domain_and_problem;
-use super::{EXIT_OK, EXIT_USAGE};
+use super::{EXIT_ERRORS, EXIT_OK, EXIT_USAGE};
+use crate::args::{self, OutDir, ReportArgs};
 use crate::{Format, Io};
 use bladec_runtime::behavior::AtomSet;
 use bladec_runtime::eval::{evaluate, EvalConfig};
 use bladec_runtime::symbolic::{FaultKind, Faults};
 use bladec_runtime::{Budgets, ExecutorConfig, Vocabulary};
 use clap::{Args, ValueEnum};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+#[derive(Clone, Copy, PartialEq, Eq, Debug, ValueEnum)]
 pub enum EnvArg {
-    /// Ground-truth atoms changed by the behaviors' effects.
+    /// Ground-truth atoms changed by the behaviors' effects (DOMAIN PROBLEM, seeded faults).
     Symbolic,
+    /// The physics simulator: a scene's tasks over initial states x seeds (as `bladec sim eval`).
+    Sim,
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -32,22 +37,55 @@ pub enum FaultArg {
     Flip,
 }
 
+/// What every evaluation prints and how it exits.
+#[derive(Args)]
+pub struct OutcomeArgs {
+    #[command(flatten)]
+    pub report: ReportArgs,
+    /// Exit 1 when a task's success rate is below this (0 to 1; the default 1 asks every episode to succeed).
+    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true, value_parser = args::probability, value_name = "RATE")]
+    pub min_success: f64,
+}
+
+impl OutcomeArgs {
+    /// The exit code for these success rates.
+    pub fn exit_code(&self, rates: impl IntoIterator<Item = f64>) -> u8 {
+        if rates.into_iter().any(|r| r < self.min_success) {
+            EXIT_ERRORS
+        } else {
+            EXIT_OK
+        }
+    }
+}
+
 #[derive(Args)]
 pub struct EvalArgs {
-    /// `--env sim` runs `bladec sim eval` instead (a scene's tasks in the
-    /// simulator; DOMAIN and PROBLEM are then not given).
+    /// Where the episodes run.
     #[arg(long, value_enum, default_value = "symbolic")]
     pub env: EnvArg,
-    pub domain: PathBuf,
-    pub problem: PathBuf,
-    #[arg(long, default_value_t = 20)]
-    pub episodes: usize,
+    /// The domain (needed with `--env symbolic`).
+    pub domain: Option<PathBuf>,
+    /// The problem: the task and the robot's initial belief (needed with `--env symbolic`).
+    pub problem: Option<PathBuf>,
+    #[command(flatten)]
+    pub symbolic: SymbolicArgs,
+    #[command(flatten)]
+    pub sim: super::sim::SimEvalOptions,
+    #[command(flatten)]
+    pub outcome: OutcomeArgs,
+}
+
+#[derive(Args)]
+#[command(next_help_heading = "Symbolic environment (--env symbolic)")]
+pub struct SymbolicArgs {
+    #[arg(long, default_value_t = 20, value_parser = clap::value_parser!(u64).range(1..=10_000_000))]
+    pub episodes: u64,
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
     #[arg(long, value_enum, default_value = "none")]
     pub fault: FaultArg,
     /// Probability of the fault (see --fault), in [0, 1].
-    #[arg(long, default_value_t = 0.1)]
+    #[arg(long, default_value_t = 0.1, allow_negative_numbers = true, value_parser = args::probability)]
     pub fault_rate: f64,
     /// A problem file whose `:init` is the true initial state (default: the
     /// problem's own `:init`, which is also the robot's initial belief).
@@ -70,46 +108,88 @@ pub struct EvalArgs {
     /// Nesting of level >= 2 subplans.
     #[arg(long, default_value_t = 3)]
     pub max_depth: u32,
-    /// Wall-clock seconds per episode.
-    #[arg(long, default_value_t = 30.0)]
-    pub time_limit: f64,
-    /// Write each episode's execution trace (demo-trace JSON) into this directory.
-    #[arg(long)]
-    pub traces: Option<PathBuf>,
-    #[arg(long, value_enum, default_value = "human")]
-    pub format: Format,
+    /// Wall-clock seconds per episode (a number above 0).
+    #[arg(long, default_value = "30", allow_negative_numbers = true, value_parser = args::seconds, value_name = "SECONDS")]
+    pub time_limit: Duration,
+    /// Write each episode's execution trace (demo-trace JSON, `episode-NNNN.json`) into this folder.
+    #[arg(long, value_name = "DIR", value_parser = args::out_dir)]
+    pub out_dir: Option<OutDir>,
+}
+
+/// The flags given on the command line that `--env` does not use: an
+/// error, so that `--env sim --fault flip` does not silently ignore the
+/// fault. Also requires DOMAIN and PROBLEM with `--env symbolic` (clap's
+/// `required_if_eq` does not see a default value).
+pub fn check_env_flags(m: &clap::ArgMatches) -> Result<(), (clap::error::ErrorKind, String)> {
+    use clap::error::ErrorKind;
+    use clap::parser::ValueSource;
+    let env = m.get_one::<EnvArg>("env").copied().unwrap_or(EnvArg::Symbolic);
+    let on_command_line = |id: &str| m.try_get_raw(id).is_ok() && m.value_source(id) == Some(ValueSource::CommandLine);
+    let given = |cmd: clap::Command| -> Vec<String> {
+        cmd.get_arguments()
+            .filter(|a| on_command_line(a.get_id().as_str()))
+            .map(|a| a.get_long().map_or_else(|| a.get_id().as_str().to_uppercase(), |l| format!("--{l}")))
+            .collect()
+    };
+    let (unused, other) = match env {
+        EnvArg::Symbolic => {
+            let missing: Vec<&str> = ["DOMAIN", "PROBLEM"].into_iter().filter(|p| !on_command_line(&p.to_lowercase())).collect();
+            if !missing.is_empty() {
+                return Err((
+                    ErrorKind::MissingRequiredArgument,
+                    format!("`--env symbolic` needs {} (or `--env sim` for the simulator)", missing.join(" and ")),
+                ));
+            }
+            (given(super::sim::SimEvalOptions::augment_args(clap::Command::new("sim"))), "sim")
+        }
+        EnvArg::Sim => {
+            let mut u: Vec<String> = ["domain", "problem"].into_iter().filter(|p| on_command_line(p)).map(str::to_uppercase).collect();
+            u.extend(given(SymbolicArgs::augment_args(clap::Command::new("symbolic"))));
+            (u, "symbolic")
+        }
+    };
+    if unused.is_empty() {
+        return Ok(());
+    }
+    let what = if env == EnvArg::Sim { "the simulator runs its scene's tasks (`--scene`)" } else { "the symbolic environment runs DOMAIN PROBLEM" };
+    let verb = if unused.len() == 1 { "applies" } else { "apply" };
+    Err((ErrorKind::ArgumentConflict, format!("{} only {verb} with `--env {other}`; {what}", unused.join(", "))))
 }
 
 /// The true initial state from `--truth`, by name in the problem's world.
-fn truth(args: &EvalArgs, vocab: &Vocabulary, io: &mut Io) -> Result<Option<AtomSet>, u8> {
+fn truth(domain: &Path, problem: &Path, args: &SymbolicArgs, vocab: &Vocabulary, io: &mut Io) -> Result<Option<AtomSet>, u8> {
     let Some(path) = &args.truth else { return Ok(None) };
-    let loaded = domain_and_problem(&args.domain, path, io)?;
+    let loaded = domain_and_problem(domain, path, io)?;
     let tv = Vocabulary::new(loaded.domain, loaded.problem);
     match bladec_runtime::eval::truth_from(vocab, &tv) {
         Ok(t) => Ok(Some(t)),
         Err(e) => {
             let _ = writeln!(io.err, "error: {}: {e}", path.display());
-            let _ = writeln!(io.err, "help: the --truth problem must declare the same objects as {}", args.problem.display());
+            let _ = writeln!(io.err, "help: the --truth problem must declare the same objects as {}", problem.display());
             Err(EXIT_USAGE)
         }
     }
 }
 
-pub fn run(args: &EvalArgs, io: &mut Io) -> u8 {
-    if !(0.0..=1.0).contains(&args.fault_rate) {
-        let _ = writeln!(io.err, "error: --fault-rate must be in [0, 1], got {}", args.fault_rate);
-        return EXIT_USAGE;
+pub fn run(a: &EvalArgs, io: &mut Io) -> u8 {
+    match (a.env, &a.domain, &a.problem) {
+        (EnvArg::Sim, _, _) => super::sim::eval(&a.sim, &a.outcome, io),
+        (EnvArg::Symbolic, Some(domain), Some(problem)) => symbolic(domain, problem, &a.symbolic, &a.outcome, io),
+        // `check_env_flags` refuses this when the flags are parsed.
+        (EnvArg::Symbolic, _, _) => {
+            let _ = writeln!(io.err, "error: `--env symbolic` needs DOMAIN and PROBLEM");
+            EXIT_USAGE
+        }
     }
-    if !(args.time_limit.is_finite() && args.time_limit > 0.0) {
-        let _ = writeln!(io.err, "error: --time-limit must be a positive number of seconds, got {}", args.time_limit);
-        return EXIT_USAGE;
-    }
-    let loaded = match domain_and_problem(&args.domain, &args.problem, io) {
+}
+
+fn symbolic(domain: &Path, problem: &Path, args: &SymbolicArgs, outcome: &OutcomeArgs, io: &mut Io) -> u8 {
+    let loaded = match domain_and_problem(domain, problem, io) {
         Ok(l) => l,
         Err(code) => return code,
     };
     let vocab = Vocabulary::new(loaded.domain, loaded.problem);
-    let truth = match truth(args, &vocab, io) {
+    let truth = match truth(domain, problem, args, &vocab, io) {
         Ok(t) => t,
         Err(code) => return code,
     };
@@ -134,21 +214,23 @@ pub fn run(args: &EvalArgs, io: &mut Io) -> u8 {
             max_replans: args.max_replans,
             max_steps: args.max_steps,
             max_behavior_steps: args.max_behavior_steps,
-            time: Duration::from_secs_f64(args.time_limit),
+            time: args.time_limit,
             max_depth: args.max_depth,
         },
         ..ExecutorConfig::default()
     };
-    executor.planner.limits.time = Some(Duration::from_secs_f64(args.time_limit));
+    executor.planner.limits.time = Some(args.time_limit);
     let config = EvalConfig {
-        episodes: args.episodes,
+        // At most 10^7 (clap checks), which every usize holds.
+        episodes: usize::try_from(args.episodes).unwrap_or(usize::MAX),
         seed: args.seed,
         faults: Faults { kind, rate: if kind == FaultKind::None { 0.0 } else { args.fault_rate } },
         executor,
         truth,
         events,
     };
-    if let Some(dir) = &args.traces {
+    let traces = args.out_dir.as_ref().map(OutDir::path);
+    if let Some(dir) = traces {
         if let Err(e) = std::fs::create_dir_all(dir) {
             let _ = writeln!(io.err, "error: cannot create {}: {e}", dir.display());
             return EXIT_USAGE;
@@ -156,7 +238,7 @@ pub fn run(args: &EvalArgs, io: &mut Io) -> u8 {
     }
     let mut write_error = None;
     let summary = evaluate(&vocab, &config, |i, e| {
-        let Some(dir) = &args.traces else { return };
+        let Some(dir) = traces else { return };
         let path = dir.join(format!("episode-{i:04}.json"));
         let text = match serde_json::to_string_pretty(&e.report.trace) {
             Ok(t) => t + "\n",
@@ -180,7 +262,7 @@ pub fn run(args: &EvalArgs, io: &mut Io) -> u8 {
         let _ = writeln!(io.err, "error: {e}");
         return EXIT_USAGE;
     }
-    match args.format {
+    match outcome.report.format {
         Format::Json => {
             let _ = writeln!(io.out, "{}", serde_json::to_string(&summary).unwrap_or_default());
         }
@@ -192,5 +274,5 @@ pub fn run(args: &EvalArgs, io: &mut Io) -> u8 {
             let _ = writeln!(io.out, "mean replans {:.2}, mean steps {:.2}", summary.mean_replans, summary.mean_steps);
         }
     }
-    EXIT_OK
+    outcome.exit_code([summary.success_rate])
 }

@@ -1,4 +1,5 @@
-//! `bladec explain [CODE]`.
+//! `bladec explain [CODE]` and `bladec explain --list`: one code's title
+//! and where its rules are documented, or every code.
 
 use super::{EXIT_OK, EXIT_USAGE};
 use crate::Io;

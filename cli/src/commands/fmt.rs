@@ -38,8 +38,9 @@ pub fn run(paths: &[PathBuf], write: bool, check: bool, width: usize, io: &mut I
             }
             Err(FormatError::Syntax(diags)) => {
                 status = EXIT_ERRORS;
+                let mut human = render::Human::new(&files, io.color());
                 for d in &diags {
-                    let _ = render::human(&files, d, io.err_is_terminal, io.err);
+                    let _ = human.write(d, io.err);
                 }
                 let _ = writeln!(io.err, "error: `{}` has syntax errors and was not formatted", path.display());
             }

@@ -16,11 +16,9 @@ pub mod sim;
 pub mod validate;
 pub mod verify;
 
-use crate::{ColorChoice, Io};
+use crate::Io;
 
-pub const EXIT_OK: u8 = 0;
-pub const EXIT_ERRORS: u8 = 1;
-pub const EXIT_USAGE: u8 = 2;
+pub use crate::exit::{FAILED as EXIT_ERRORS, OK as EXIT_OK, USAGE as EXIT_USAGE};
 
 /// Reads `path` into `files`; an unreadable file is reported as a usage/IO error.
 pub fn read(files: &mut crate::files::Files, path: &std::path::Path, io: &mut Io) -> Result<bladec_grammar::FileId, u8> {
@@ -30,10 +28,12 @@ pub fn read(files: &mut crate::files::Files, path: &std::path::Path, io: &mut Io
     })
 }
 
-pub fn use_color(choice: ColorChoice, io: &Io) -> bool {
-    match choice {
-        ColorChoice::Always => true,
-        ColorChoice::Never => false,
-        ColorChoice::Auto => io.err_is_terminal && std::env::var_os("NO_COLOR").is_none(),
-    }
+/// Refuses an output file that is one of the inputs (writing it would
+/// destroy what is being read): a usage error.
+pub fn refuse_output_among_inputs(out: Option<&crate::args::OutFile>, inputs: &[&std::path::Path], io: &mut Io) -> Result<(), u8> {
+    let Some(out) = out else { return Ok(()) };
+    crate::args::output_is_not_an_input(out.path(), inputs).map_err(|e| {
+        let _ = writeln!(io.err, "error: {e}");
+        EXIT_USAGE
+    })
 }

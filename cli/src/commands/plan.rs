@@ -6,6 +6,7 @@
 
 use super::load::{domain_and_problem, Loaded};
 use super::{EXIT_ERRORS, EXIT_OK, EXIT_USAGE};
+use crate::args::OutFile;
 use crate::{Format, Io};
 use bladec_compiler::ir::{Domain, Problem};
 use bladec_planner::state::has;
@@ -26,9 +27,9 @@ pub struct PlanOptions {
     pub algorithm: Algorithm,
     pub heuristic: HeuristicKind,
     pub heuristic_costs: HeuristicCosts,
-    pub time_limit: Option<f64>,
+    pub time_limit: Option<Duration>,
     pub memory_limit_mb: Option<u64>,
-    pub out: Option<PathBuf>,
+    pub out: Option<OutFile>,
     pub format: Format,
     pub all_levels: bool,
     pub explain: bool,
@@ -41,7 +42,7 @@ fn ground_error(io: &mut Io, e: &GroundError, loaded: &Loaded) {
         d = d.help(h.clone());
     }
     if e.span.is_some() {
-        let _ = crate::render::human(&loaded.files, &d, io.err_is_terminal, io.err);
+        let _ = crate::render::human(&loaded.files, &d, io.color(), io.err);
     } else {
         let _ = writeln!(io.err, "error: {}", e.message);
         if let Some(h) = &e.help {
@@ -180,6 +181,9 @@ fn explain(loaded: &Loaded, outcome: &Outcome, plan: &[OpId], io: &mut Io) {
 }
 
 pub fn run(opts: &PlanOptions, io: &mut Io) -> u8 {
+    if let Err(code) = super::refuse_output_among_inputs(opts.out.as_ref(), &[&opts.domain, &opts.problem], io) {
+        return code;
+    }
     let loaded = match domain_and_problem(&opts.domain, &opts.problem, io) {
         Ok(l) => l,
         Err(code) => return code,
@@ -189,7 +193,8 @@ pub fn run(opts: &PlanOptions, io: &mut Io) -> u8 {
         heuristic: opts.heuristic,
         heuristic_costs: opts.heuristic_costs,
         ground: GroundOptions { all_levels: opts.all_levels },
-        limits: Limits { time: opts.time_limit.map(Duration::from_secs_f64), memory: opts.memory_limit_mb.map(|m| (m as usize) << 20) },
+        // `--memory-limit` is at most MAX_MEMORY_MIB (clap checks), so the bytes fit.
+        limits: Limits { time: opts.time_limit, memory: opts.memory_limit_mb.and_then(|m| usize::try_from(m).ok()?.checked_mul(1 << 20)) },
         eliminate_redundant: !opts.keep_redundant,
     };
     let outcome = match bladec_planner::plan(&loaded.domain, &loaded.problem, &config) {
@@ -225,7 +230,8 @@ pub fn run(opts: &PlanOptions, io: &mut Io) -> u8 {
         }
         text.push_str(&format!("; cost = {} ({})\n", outcome.cost().unwrap_or(0), if task.uses_costs { "general cost" } else { "unit cost" }));
     }
-    if let (Some(path), Some(_)) = (&opts.out, &plan) {
+    if let (Some(out), Some(_)) = (&opts.out, &plan) {
+        let path = out.path();
         if let Err(e) = crate::atomic::write(path, text.as_bytes()) {
             let _ = writeln!(io.err, "error: cannot write `{}`: {e}", path.display());
             return EXIT_USAGE;

@@ -16,6 +16,7 @@
 
 use super::demos::{self, Bad, Item};
 use super::{EXIT_ERRORS, EXIT_OK, EXIT_USAGE};
+use crate::args::OutFile;
 use crate::{Format, Io};
 use bladec_demo::agreement::{compare, Comparison, Step};
 use bladec_demo::proprio::{parse_csv, parse_jsonl};
@@ -28,21 +29,25 @@ pub struct SegmentOptions {
     pub stream: Option<PathBuf>,
     pub domain: Option<PathBuf>,
     pub demo: Option<PathBuf>,
-    pub out: Option<PathBuf>,
+    pub out: Option<OutFile>,
     pub id: Option<String>,
     pub thresholds: Thresholds,
     pub reference: Option<PathBuf>,
     pub format: Format,
 }
 
-fn read(path: &PathBuf, io: &mut Io) -> Result<String, u8> {
-    std::fs::read_to_string(path).map_err(|e| {
-        let _ = writeln!(io.err, "error: cannot read `{}`: {e}", path.display());
+fn read(path: &std::path::Path, io: &mut Io) -> Result<String, u8> {
+    crate::files::read_text(path).map_err(|e| {
+        let _ = writeln!(io.err, "error: {e}");
         EXIT_USAGE
     })
 }
 
 pub fn run(o: &SegmentOptions, io: &mut Io) -> u8 {
+    let inputs: Vec<&std::path::Path> = [&o.stream, &o.domain, &o.demo, &o.reference].into_iter().flatten().map(PathBuf::as_path).collect();
+    if let Err(code) = super::refuse_output_among_inputs(o.out.as_ref(), &inputs, io) {
+        return code;
+    }
     if o.domain.is_some() != o.demo.is_some() {
         let _ = writeln!(io.err, "error: re-segmentation needs both `--domain` and `--demo`");
         return EXIT_USAGE;
@@ -114,7 +119,7 @@ pub fn run(o: &SegmentOptions, io: &mut Io) -> u8 {
     };
     let mut text = serde_json::to_string_pretty(&doc).unwrap_or_default();
     text.push('\n');
-    match &o.out {
+    match o.out.as_ref().map(OutFile::path) {
         Some(p) => {
             if let Err(e) = crate::atomic::write(p, text.as_bytes()) {
                 let _ = writeln!(io.err, "error: cannot write `{}`: {e}", p.display());
@@ -133,7 +138,7 @@ pub fn run(o: &SegmentOptions, io: &mut Io) -> u8 {
 }
 
 /// `--reference`: the segmentation against the reference demo's primitives.
-fn score(path: &PathBuf, stream: &std::path::Path, segmented: &[PrimitiveCall], format: Format, io: &mut Io) -> u8 {
+fn score(path: &std::path::Path, stream: &std::path::Path, segmented: &[PrimitiveCall], format: Format, io: &mut Io) -> u8 {
     let text = match read(path, io) {
         Ok(t) => t,
         Err(c) => return c,

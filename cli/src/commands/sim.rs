@@ -5,20 +5,24 @@
 //! "success_rate", "mean_replans", "mean_steps"}]}`, and the noise plot).
 //! `bladec sim demos` writes play-like demonstrations.
 
-use super::load::domain_and_problem;
+use super::eval::OutcomeArgs;
+use super::load::texts_and_check;
 use super::{EXIT_ERRORS, EXIT_OK, EXIT_USAGE};
+use crate::args::{self, OutDir, OutFile};
+use crate::scenes::SceneRoot;
 use crate::{Format, Io};
 use bladec_runtime::Vocabulary;
 use bladec_sim::episode::{category_of, explain_failure, run_task_episode, sim_executor_config, TaskSetup};
 use bladec_sim::evaluate::{evaluate_task, noise_plot, table, EvalOptions, TaskEval, TaskSpec};
 use bladec_sim::{EpisodeSpec, SceneSpec};
 use clap::{Args, Subcommand};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 #[derive(Args)]
 pub struct SceneArg {
-    /// A scene name under `domains/` (`calvin`) or a scene file; the domain
-    /// is the `domain.bpddl` beside it, the tasks its `problems/task*.bpddl`.
+    /// A shipped scene by name (calvin, boil-water, make-tea; built into
+    /// bladec) or the path of a `scene.toml` or of its folder, which holds
+    /// `domain.bpddl`, `problems/taskN.bpddl` and optionally `truth/taskN.bpddl`.
     #[arg(long, default_value = "calvin")]
     pub scene: String,
 }
@@ -37,20 +41,20 @@ pub struct RunArgs {
     #[arg(long, default_value_t = 0)]
     pub state: u64,
     /// Probability that a perceived fluent atom is flipped.
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true, value_parser = args::probability)]
     pub noise: f64,
     /// Probability of each of the scene's scripted perturbations for this
     /// task (the paper's: a person moves the kettle out of the sink, closes
     /// the drawer); in a scene without any, that a person disturbs the
     /// scene as a behavior starts.
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true, value_parser = args::probability)]
     pub perturb: f64,
-    /// Where to write the execution trace (demo-trace JSON).
-    #[arg(long, default_value = "trace.json")]
-    pub trace: PathBuf,
+    /// Write the execution trace (demo-trace JSON) here.
+    #[arg(long, short, value_name = "FILE", value_parser = args::out_file)]
+    pub out: Option<OutFile>,
     /// Also write a frame-by-frame replay page (HTML) here.
-    #[arg(long)]
-    pub record: Option<PathBuf>,
+    #[arg(long, value_name = "FILE", value_parser = args::out_file)]
+    pub record: Option<OutFile>,
 }
 
 #[derive(Subcommand)]
@@ -66,147 +70,132 @@ pub struct DemosArgs {
     #[command(flatten)]
     pub scene: SceneArg,
     /// How many demos.
-    #[arg(long, default_value_t = 100)]
+    #[arg(long, default_value_t = 100, value_parser = clap::value_parser!(u64).range(1..=10_000_000))]
     pub n: u64,
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Output directory: DEMO.json (demo trace), DEMO.proprio.csv and
-    /// DEMO.features.jsonl per demo.
-    #[arg(short, long, default_value = "demos")]
-    pub out: PathBuf,
-    #[arg(long, default_value_t = 3)]
-    pub min_behaviors: usize,
-    #[arg(long, default_value_t = 6)]
-    pub max_behaviors: usize,
+    /// Output folder (created if missing): DEMO.json (demo trace),
+    /// DEMO.proprio.csv and DEMO.features.jsonl per demo.
+    #[arg(long, value_name = "DIR", value_parser = args::out_dir)]
+    pub out_dir: OutDir,
+    #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..=1000))]
+    pub min_behaviors: u32,
+    #[arg(long, default_value_t = 6, value_parser = clap::value_parser!(u32).range(1..=1000))]
+    pub max_behaviors: u32,
     /// Largest shift of an annotated segment boundary, in frames.
-    #[arg(long, default_value_t = 6)]
-    pub boundary_noise: u64,
+    #[arg(long, default_value_t = 6, value_parser = clap::value_parser!(u32).range(0..=100_000))]
+    pub boundary_noise: u32,
 }
 
+/// The simulator evaluation's options (`bladec sim eval`, `bladec eval --env sim`).
 #[derive(Args)]
-pub struct SimEvalArgs {
+#[command(next_help_heading = "Simulator (--env sim)")]
+pub struct SimEvalOptions {
     #[command(flatten)]
     pub scene: SceneArg,
     /// Task numbers (default: every `problems/task*.bpddl`).
     #[arg(long, value_delimiter = ',')]
     pub tasks: Vec<u32>,
-    #[arg(long, default_value_t = 20)]
+    #[arg(long, default_value_t = 20, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
     pub states: u64,
-    #[arg(long, default_value_t = 3)]
+    #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
     pub seeds: u64,
     /// Probability that a perceived fluent atom is flipped.
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true, value_parser = args::probability)]
     pub noise: f64,
     /// Probability of each of the scene's scripted perturbations per task
     /// (the paper's real-world ones); in a scene without any, that a person
     /// disturbs the scene as a behavior starts (closes an open drawer or
     /// door, moves a block elsewhere).
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true, value_parser = args::probability)]
     pub perturb: f64,
     /// Write an SVG of success rate against these noise levels (runs each).
-    #[arg(long)]
-    pub plot: Option<PathBuf>,
-    #[arg(long, value_delimiter = ',', default_value = "0,0.01,0.02,0.05,0.1")]
+    #[arg(long, value_name = "FILE", value_parser = args::out_file)]
+    pub plot: Option<OutFile>,
+    #[arg(long, value_delimiter = ',', default_value = "0,0.01,0.02,0.05,0.1", allow_negative_numbers = true, value_parser = args::probability)]
     pub noise_levels: Vec<f64>,
-    #[arg(long, value_enum, default_value = "human")]
-    pub format: Format,
 }
 
-/// `bladec eval --env sim ...` is `bladec sim eval ...`: the symbolic
-/// evaluation's arguments (a domain and a problem) do not apply to the
-/// simulator, which reads its scene's tasks.
-pub fn route_eval_env_sim(args: Vec<std::ffi::OsString>) -> Vec<std::ffi::OsString> {
-    let is_sim =
-        |k: usize| args.get(k).is_some_and(|a| a == "--env") && args.get(k + 1).is_some_and(|a| a == "sim") || args.get(k).is_some_and(|a| a == "--env=sim");
-    if args.get(1).is_none_or(|a| a != "eval") {
-        return args;
-    }
-    let Some(k) = (2..args.len()).find(|&k| is_sim(k)) else { return args };
-    let width = if args[k] == "--env=sim" { 1 } else { 2 };
-    let mut out: Vec<std::ffi::OsString> = vec![args[0].clone(), "sim".into(), "eval".into()];
-    out.extend(args[2..k].iter().cloned());
-    out.extend(args[k + width..].iter().cloned());
-    out
+#[derive(Args)]
+pub struct SimEvalArgs {
+    #[command(flatten)]
+    pub options: SimEvalOptions,
+    #[command(flatten)]
+    pub outcome: OutcomeArgs,
 }
 
 struct Scene {
     spec: SceneSpec,
-    dir: PathBuf,
+    root: SceneRoot,
 }
 
 fn scene(arg: &SceneArg, io: &mut Io) -> Result<Scene, u8> {
-    let path = if arg.scene.ends_with(".toml") || arg.scene.contains('/') {
-        PathBuf::from(&arg.scene)
-    } else {
-        Path::new("domains").join(&arg.scene).join("scene.toml")
-    };
-    let spec = SceneSpec::load(&path).map_err(|e| {
+    let fail = |io: &mut Io, e: &dyn std::fmt::Display| {
         let _ = writeln!(io.err, "error: {e}");
-        if !path.exists() {
-            let shipped = shipped_scenes();
-            if !shipped.is_empty() {
-                let _ = writeln!(io.err, "help: scenes under domains/: {}; or give a path to a scene.toml", shipped.join(", "));
-            }
-        }
         EXIT_USAGE
-    })?;
-    let dir = path.parent().map(Path::to_path_buf).unwrap_or_else(|| PathBuf::from("."));
-    Ok(Scene { spec, dir })
+    };
+    let root = SceneRoot::resolve(&arg.scene).map_err(|e| fail(io, &e))?;
+    let file = match root.file("scene.toml") {
+        Ok(Some(f)) => f,
+        Ok(None) => return Err(fail(io, &format!("{} does not exist", root.describe("scene.toml")))),
+        Err(e) => return Err(fail(io, &e)),
+    };
+    let spec = SceneSpec::parse(&file.text, Path::new(&file.name)).map_err(|e| fail(io, &e))?;
+    Ok(Scene { spec, root })
 }
 
-/// Names of the folders under `domains/` that hold a scene, sorted.
-fn shipped_scenes() -> Vec<String> {
-    let mut names: Vec<String> = std::fs::read_dir("domains")
-        .into_iter()
-        .flatten()
-        .flatten()
-        .filter(|e| e.path().join("scene.toml").is_file())
-        .filter_map(|e| e.file_name().into_string().ok())
-        .collect();
-    names.sort();
-    names
+/// A file of the scene that must exist.
+fn scene_file(scene: &Scene, rel: &str, io: &mut Io) -> Result<(String, String), u8> {
+    match scene.root.file(rel) {
+        Ok(Some(f)) => Ok((f.name, f.text)),
+        Ok(None) => {
+            let _ = writeln!(io.err, "error: scene `{}`: {} does not exist", scene.spec.name, scene.root.describe(rel));
+            Err(EXIT_USAGE)
+        }
+        Err(e) => {
+            let _ = writeln!(io.err, "error: {e}");
+            Err(EXIT_USAGE)
+        }
+    }
 }
 
 fn task(scene: &Scene, n: u32, io: &mut Io) -> Result<TaskSpec, u8> {
-    let problem = scene.dir.join("problems").join(format!("task{n}.bpddl"));
-    if !problem.exists() {
-        let _ = writeln!(io.err, "error: task {n} of scene `{}`: {} does not exist", scene.spec.name, problem.display());
+    let problem_rel = format!("problems/task{n}.bpddl");
+    if !matches!(scene.root.file(&problem_rel), Ok(Some(_))) {
+        let known = scene.root.tasks().iter().map(u32::to_string).collect::<Vec<_>>().join(", ");
+        let _ = writeln!(io.err, "error: task {n} of scene `{}`: {} does not exist (its tasks: {known})", scene.spec.name, scene.root.describe(&problem_rel));
         return Err(EXIT_USAGE);
     }
-    let domain = scene.dir.join("domain.bpddl");
-    let loaded = domain_and_problem(&domain, &problem, io)?;
-    let category = std::fs::read_to_string(&problem).map(|t| category_of(&t)).unwrap_or_default();
+    let domain = scene_file(scene, "domain.bpddl", io)?;
+    let problem = scene_file(scene, &problem_rel, io)?;
+    let category = category_of(&problem.1);
+    let problem_name = problem.0.clone();
+    let loaded = texts_and_check(domain.clone(), problem, io)?;
     let vocab = Vocabulary::new(loaded.domain, loaded.problem);
     // A task whose robot does not know the true initial state (partial
     // observability) has it in `truth/taskN.bpddl`; that is what the scene realises.
-    let truth_file = scene.dir.join("truth").join(format!("task{n}.bpddl"));
-    let truth = if truth_file.exists() {
-        let t = domain_and_problem(&domain, &truth_file, io)?;
-        let tv = Vocabulary::new(t.domain, t.problem);
-        match bladec_runtime::eval::truth_from(&vocab, &tv) {
-            Ok(atoms) => Some(atoms),
-            Err(e) => {
-                let _ = writeln!(io.err, "error: {}: {e}", truth_file.display());
-                let _ = writeln!(io.err, "help: the true initial state must declare the same objects as {}", problem.display());
-                return Err(EXIT_USAGE);
+    let truth_rel = format!("truth/task{n}.bpddl");
+    let truth = match scene.root.file(&truth_rel) {
+        Ok(Some(f)) => {
+            let truth_name = f.name.clone();
+            let t = texts_and_check(domain, (f.name, f.text), io)?;
+            let tv = Vocabulary::new(t.domain, t.problem);
+            match bladec_runtime::eval::truth_from(&vocab, &tv) {
+                Ok(atoms) => Some(atoms),
+                Err(e) => {
+                    let _ = writeln!(io.err, "error: {truth_name}: {e}");
+                    let _ = writeln!(io.err, "help: the true initial state must declare the same objects as {problem_name}");
+                    return Err(EXIT_USAGE);
+                }
             }
         }
-    } else {
-        None
+        Ok(None) => None,
+        Err(e) => {
+            let _ = writeln!(io.err, "error: {e}");
+            return Err(EXIT_USAGE);
+        }
     };
     Ok(TaskSpec { name: format!("task{n}"), category, vocab, truth })
-}
-
-fn all_tasks(scene: &Scene) -> Vec<u32> {
-    let mut out: Vec<u32> = std::fs::read_dir(scene.dir.join("problems"))
-        .map(|rd| {
-            rd.filter_map(|e| e.ok())
-                .filter_map(|e| e.file_name().to_str().and_then(|n| n.strip_prefix("task")?.strip_suffix(".bpddl")?.parse().ok()))
-                .collect()
-        })
-        .unwrap_or_default();
-    out.sort_unstable();
-    out
 }
 
 fn write(path: &Path, text: &str, io: &mut Io) -> Result<(), u8> {
@@ -216,14 +205,6 @@ fn write(path: &Path, text: &str, io: &mut Io) -> Result<(), u8> {
     })
 }
 
-fn check_noise(p: f64, io: &mut Io) -> Result<(), u8> {
-    if (0.0..=1.0).contains(&p) {
-        return Ok(());
-    }
-    let _ = writeln!(io.err, "error: --noise and --perturb must be probabilities in [0, 1], got {p}");
-    Err(EXIT_USAGE)
-}
-
 pub fn run(args: &RunArgs, io: &mut Io) -> u8 {
     match run_inner(args, io) {
         Ok(code) | Err(code) => code,
@@ -231,10 +212,8 @@ pub fn run(args: &RunArgs, io: &mut Io) -> u8 {
 }
 
 fn run_inner(args: &RunArgs, io: &mut Io) -> Result<u8, u8> {
-    check_noise(args.noise, io)?;
     let scene = scene(&args.scene, io)?;
     let t = task(&scene, args.task, io)?;
-    check_noise(args.perturb, io)?;
     let ep = EpisodeSpec { state: args.state, seed: args.seed, noise: args.noise, perturb: args.perturb, record: args.record.is_some() };
     let _ = writeln!(io.out, "{} {} ({}), state {}, seed {}", scene.spec.name, t.name, t.category, args.state, args.seed);
     let mut k = 0;
@@ -262,10 +241,12 @@ fn run_inner(args: &RunArgs, io: &mut Io) -> Result<u8, u8> {
     }
     let verdict = if e.success { "success".to_string() } else { format!("failure: {}", explain_failure(&e)) };
     let _ = writeln!(io.out, "{verdict}; {} replans, {} steps, {} physics steps", e.report.replans, e.report.steps, e.physics_steps);
-    let text = serde_json::to_string_pretty(&e.report.trace).unwrap_or_default() + "\n";
-    write(&args.trace, &text, io)?;
-    let _ = writeln!(io.out, "trace: {}", args.trace.display());
-    if let (Some(path), Some(frames)) = (&args.record, &e.recording) {
+    if let Some(out) = &args.out {
+        let text = serde_json::to_string_pretty(&e.report.trace).unwrap_or_default() + "\n";
+        write(out.path(), &text, io)?;
+        let _ = writeln!(io.out, "trace: {}", out.path().display());
+    }
+    if let (Some(path), Some(frames)) = (args.record.as_ref().map(OutFile::path), &e.recording) {
         let marks: Vec<(u64, String)> = e.report.trace.segments.iter().map(|s| (s.start, format!("({} {})", s.behavior, s.args.join(" ")))).collect();
         let page = bladec_sim::record::html(&scene.spec, frames, &marks, &format!("{} {} state {} seed {}", scene.spec.name, t.name, args.state, args.seed));
         write(path, &page, io)?;
@@ -276,7 +257,7 @@ fn run_inner(args: &RunArgs, io: &mut Io) -> Result<u8, u8> {
 
 pub fn sim(cmd: &SimCommand, io: &mut Io) -> u8 {
     let r = match cmd {
-        SimCommand::Eval(a) => eval(a, io),
+        SimCommand::Eval(a) => return eval(&a.options, &a.outcome, io),
         SimCommand::Demos(a) => demos(a, io),
     };
     match r {
@@ -298,20 +279,23 @@ fn evaluate_all(scene: &Scene, tasks: &[TaskSpec], opts: &EvalOptions, io: &mut 
     Ok(out)
 }
 
-fn eval(args: &SimEvalArgs, io: &mut Io) -> Result<u8, u8> {
-    check_noise(args.noise, io)?;
-    for &p in &args.noise_levels {
-        check_noise(p, io)?;
+/// `bladec sim eval` and `bladec eval --env sim`.
+pub fn eval(args: &SimEvalOptions, outcome: &OutcomeArgs, io: &mut Io) -> u8 {
+    match eval_inner(args, outcome, io) {
+        Ok(code) | Err(code) => code,
     }
+}
+
+fn eval_inner(args: &SimEvalOptions, outcome: &OutcomeArgs, io: &mut Io) -> Result<u8, u8> {
     let scene = scene(&args.scene, io)?;
-    let numbers = if args.tasks.is_empty() { all_tasks(&scene) } else { args.tasks.clone() };
+    let numbers = if args.tasks.is_empty() { scene.root.tasks() } else { args.tasks.clone() };
     let tasks = numbers.iter().map(|&n| task(&scene, n, io)).collect::<Result<Vec<_>, _>>()?;
-    check_noise(args.perturb, io)?;
     let opts = EvalOptions { states: args.states, seeds: args.seeds, noise: args.noise, perturb: args.perturb, executor: sim_executor_config() };
     let evals = evaluate_all(&scene, &tasks, &opts, io)?;
     let steps: u64 = evals.iter().map(|e| e.physics_steps).sum();
     let secs: f64 = evals.iter().map(|e| e.physics_time.as_secs_f64()).sum();
-    match args.format {
+    let format = outcome.report.format;
+    match format {
         Format::Json => {
             let results: Vec<_> = evals.iter().map(|e| &e.result).collect();
             let _ = writeln!(io.out, "{}", serde_json::json!({ "tasks": results }));
@@ -335,7 +319,7 @@ fn eval(args: &SimEvalArgs, io: &mut Io) -> Result<u8, u8> {
             );
         }
     }
-    if let Some(path) = &args.plot {
+    if let Some(path) = args.plot.as_ref().map(OutFile::path) {
         let mut series: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
         for &p in &args.noise_levels {
             let evals = evaluate_all(&scene, &tasks, &EvalOptions { noise: p, ..opts.clone() }, io)?;
@@ -349,11 +333,11 @@ fn eval(args: &SimEvalArgs, io: &mut Io) -> Result<u8, u8> {
         }
         let svg = noise_plot(&format!("{}: success rate against perception noise ({} states x {} seeds)", scene.spec.name, args.states, args.seeds), &series);
         write(path, &svg, io)?;
-        if args.format == Format::Human {
+        if format == Format::Human {
             let _ = writeln!(io.out, "plot: {}", path.display());
         }
     }
-    Ok(EXIT_OK)
+    Ok(outcome.exit_code(evals.iter().map(|e| e.result.success_rate)))
 }
 
 fn demos(args: &DemosArgs, io: &mut Io) -> Result<u8, u8> {
@@ -362,19 +346,20 @@ fn demos(args: &DemosArgs, io: &mut Io) -> Result<u8, u8> {
         return Err(EXIT_USAGE);
     }
     let scene = scene(&args.scene, io)?;
-    let vocabs = all_tasks(&scene).into_iter().map(|n| task(&scene, n, io).map(|t| t.vocab)).collect::<Result<Vec<_>, _>>()?;
+    let vocabs = scene.root.tasks().into_iter().map(|n| task(&scene, n, io).map(|t| t.vocab)).collect::<Result<Vec<_>, _>>()?;
     if vocabs.is_empty() {
         let _ = writeln!(io.err, "error: scene `{}` has no problems/task*.bpddl to start demos from", scene.spec.name);
         return Err(EXIT_USAGE);
     }
-    if let Err(e) = std::fs::create_dir_all(&args.out) {
-        let _ = writeln!(io.err, "error: cannot create {}: {e}", args.out.display());
+    let out_dir = args.out_dir.path();
+    if let Err(e) = std::fs::create_dir_all(out_dir) {
+        let _ = writeln!(io.err, "error: cannot create {}: {e}", out_dir.display());
         return Err(EXIT_USAGE);
     }
     let opts = bladec_sim::demos::DemoOptions {
-        min_behaviors: args.min_behaviors,
-        max_behaviors: args.max_behaviors,
-        boundary_noise: args.boundary_noise,
+        min_behaviors: args.min_behaviors as usize,
+        max_behaviors: args.max_behaviors as usize,
+        boundary_noise: u64::from(args.boundary_noise),
         ..Default::default()
     };
     let (mut segments, mut frames) = (0usize, 0u64);
@@ -387,7 +372,7 @@ fn demos(args: &DemosArgs, io: &mut Io) -> Result<u8, u8> {
                 return Err(EXIT_USAGE);
             }
         };
-        let stem = args.out.join(&d.trace.id);
+        let stem = out_dir.join(&d.trace.id);
         let csv = d.proprio_csv();
         let mut jsonl = String::new();
         for f in &d.features {
@@ -403,6 +388,6 @@ fn demos(args: &DemosArgs, io: &mut Io) -> Result<u8, u8> {
             let _ = writeln!(io.err, "{} / {} demos", i + 1, args.n);
         }
     }
-    let _ = writeln!(io.out, "{} demos, {segments} segments, {frames} frames in {} ({:.1} s)", args.n, args.out.display(), t0.elapsed().as_secs_f64());
+    let _ = writeln!(io.out, "{} demos, {segments} segments, {frames} frames in {} ({:.1} s)", args.n, out_dir.display(), t0.elapsed().as_secs_f64());
     Ok(EXIT_OK)
 }
