@@ -721,15 +721,16 @@ mod tests {
         }
     }
 
+    /// Formatting speed is measured by `bench/parse-check.sh` (no
+    /// wall-clock asserts in tests); here every IPC file must format.
     #[test]
-    fn ipc_files_format_fast() {
-        let texts: Vec<String> = ipc_files().iter().map(|f| std::fs::read_to_string(f).expect("readable")).collect();
-        let t = std::time::Instant::now();
-        for text in &texts {
-            assert!(format_source(text, &FormatOptions::default()).is_ok());
+    fn ipc_files_format() {
+        let files = ipc_files();
+        assert!(files.len() >= 90, "the IPC benchmarks hold {} files", files.len());
+        for f in &files {
+            let text = std::fs::read_to_string(f).expect("readable");
+            assert!(format_source(&text, &FormatOptions::default()).is_ok(), "{}", f.display());
         }
-        let limit = if cfg!(debug_assertions) { 10.0 } else { 1.0 };
-        assert!(t.elapsed().as_secs_f64() < limit, "formatting all IPC files took {:?}", t.elapsed());
     }
 
     #[test]

@@ -9,8 +9,8 @@
 
 pub mod ast;
 mod balance;
-mod build;
 pub mod cst;
+mod cst_to_ast;
 pub mod diagnostic;
 pub mod lexer;
 pub mod span;
@@ -22,9 +22,9 @@ mod sexpr {
 }
 
 pub use balance::MAX_DEPTH;
-pub use build::{ACTION_KEYS, DOMAIN_SECTIONS, PROBLEM_SECTIONS};
+pub use cst_to_ast::{ACTION_KEYS, DOMAIN_SECTIONS, PROBLEM_SECTIONS};
 pub use diagnostic::{Code, Diagnostic, Label, Severity, Suggestion};
-pub use span::{FileId, LineCol, LineIndex, Span};
+pub use span::{line_col, FileId, LineCol, LineIndex, Span, Utf16Pos};
 
 use lexer::Comment;
 
@@ -58,7 +58,7 @@ pub fn parse_cst(file: FileId, text: &str) -> (Vec<cst::SExpr>, Vec<Comment>, Ve
 /// Parses a BPDDL/PDDL file into AST documents, recovering from errors.
 pub fn parse(file: FileId, text: &str) -> Parsed {
     let (cst, comments, mut diagnostics) = parse_cst(file, text);
-    let documents = build::Builder { src: text, comments: &comments, diags: &mut diagnostics }.file(&cst, Span::new(file, 0, text.len()));
+    let documents = cst_to_ast::Builder { src: text, comments: &comments, diags: &mut diagnostics }.file(&cst, Span::new(file, 0, text.len()));
     diagnostics.sort_by_key(|d| (d.primary.span.start, d.primary.span.end));
     Parsed { cst, documents, comments, diagnostics }
 }

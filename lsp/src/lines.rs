@@ -1,29 +1,23 @@
-//! Byte offsets <-> LSP positions. LSP counts columns in UTF-16 code units
-//! (the protocol's default encoding); the compiler counts bytes.
+//! Byte offsets <-> LSP positions: a thin layer over the grammar's
+//! [`LineIndex`], which holds bladec's one line/column convention (LSP
+//! positions are 0-based, columns in UTF-16 code units, the protocol's
+//! default encoding; every conversion is O(log n), so a document of one
+//! very long line answers as fast as any other).
 
+use bladec_grammar::{LineIndex, Utf16Pos};
 use lsp_types::{Position, Range};
 
 #[derive(Clone, Debug, PartialEq, Eq)]
-pub struct Lines {
-    starts: Vec<u32>,
-}
+pub struct Lines(LineIndex);
 
 impl Lines {
     pub fn new(text: &str) -> Self {
-        let mut starts = vec![0];
-        starts.extend(text.bytes().enumerate().filter(|&(_, b)| b == b'\n').map(|(i, _)| i as u32 + 1));
-        Lines { starts }
+        Lines(LineIndex::new(text))
     }
 
     pub fn position(&self, text: &str, offset: u32) -> Position {
-        let mut offset = (offset as usize).min(text.len());
-        while !text.is_char_boundary(offset) {
-            offset -= 1;
-        }
-        let line = self.starts.partition_point(|&s| s as usize <= offset) - 1;
-        let start = self.starts[line] as usize;
-        let character = text[start..offset].encode_utf16().count() as u32;
-        Position { line: line as u32, character }
+        let p = self.0.utf16(text, offset);
+        Position { line: p.line, character: p.character }
     }
 
     pub fn range(&self, text: &str, start: u32, end: u32) -> Range {
@@ -33,19 +27,7 @@ impl Lines {
     /// The byte offset of `pos`, clamped: past the last line is the end of
     /// the text, past the end of a line is the end of that line.
     pub fn offset(&self, text: &str, pos: Position) -> usize {
-        let Some(&start) = self.starts.get(pos.line as usize) else {
-            return text.len();
-        };
-        let start = start as usize;
-        let line_end = self.starts.get(pos.line as usize + 1).map_or(text.len(), |&s| s as usize - 1);
-        let mut units = 0u32;
-        for (i, c) in text[start..line_end].char_indices() {
-            if units >= pos.character {
-                return start + i;
-            }
-            units += c.len_utf16() as u32;
-        }
-        line_end
+        self.0.offset_of_utf16(text, Utf16Pos { line: pos.line, character: pos.character })
     }
 }
 

@@ -163,12 +163,10 @@ pub struct Manifest {
     pub behaviors: BTreeMap<String, PolicyArtifact>,
 }
 
-/// Line and column (1-based) of a byte offset.
+/// Line and column (1-based, columns in characters: the grammar's one convention) of a byte offset.
 pub fn line_col(text: &str, offset: usize) -> (usize, usize) {
-    let before = &text[..offset.min(text.len())];
-    let line = before.matches('\n').count() + 1;
-    let column = before.rfind('\n').map_or(before.chars().count(), |i| before[i + 1..].chars().count()) + 1;
-    (line, column)
+    let p = bladec_grammar::line_col(text, offset);
+    (p.line as usize, p.column as usize)
 }
 
 struct Ctx<'a> {

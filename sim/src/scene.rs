@@ -338,11 +338,10 @@ impl fmt::Display for SceneError {
 
 impl std::error::Error for SceneError {}
 
+/// Line and column (1-based, columns in characters: the grammar's one convention).
 fn line_col(text: &str, offset: usize) -> (usize, usize) {
-    let before = &text[..offset.min(text.len())];
-    let line = before.matches('\n').count() + 1;
-    let col = before.rfind('\n').map_or(before.len(), |i| before.len() - i - 1) + 1;
-    (line, col)
+    let p = bladec_grammar::line_col(text, offset);
+    (p.line as usize, p.column as usize)
 }
 
 /// Finds where `needle` (a quoted name) first appears, for errors about

@@ -48,9 +48,16 @@ fn diagnostic_cases() {
             failures.push(format!("{rel}: exit code {} (errors expected: {has_error})", json.code));
         }
         let human = bladec(&["check", "--color", "never", &rel]);
-        insta::with_settings!({ snapshot_path => repo_root().join("tests/snapshots"), prepend_module_to_snapshot => false, omit_expression => true }, {
-            insta::assert_snapshot!(name, human.stderr);
-        });
+        // Every case is compared, and all that differ are reported together
+        // (insta prints each diff and stops at its first one otherwise).
+        let compared = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            insta::with_settings!({ snapshot_path => repo_root().join("tests/snapshots"), prepend_module_to_snapshot => false, omit_expression => true }, {
+                insta::assert_snapshot!(name.clone(), human.stderr);
+            });
+        }));
+        if compared.is_err() {
+            failures.push(format!("{rel}: the rendering differs from tests/snapshots/{name}.snap (diff above)"));
+        }
     }
-    assert!(failures.is_empty(), "\n{}", failures.join("\n"));
+    assert!(failures.is_empty(), "{} failing case(s):\n{}", failures.len(), failures.join("\n"));
 }

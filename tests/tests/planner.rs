@@ -751,10 +751,7 @@ const IPC_SAMPLE: [(&str, &str); 18] = [
 #[test]
 fn ipc_sample_is_solved_within_ten_seconds_and_validates() {
     let suites = ipc_suites();
-    if suites.is_empty() {
-        eprintln!("IPC benchmarks not found; skipping");
-        return;
-    }
+    assert!(!suites.is_empty(), "the IPC benchmarks are missing at {}", bladec_tests::ipc_dir().display());
     let find = |name: &str, problem: &str| -> Option<(PathBuf, PathBuf)> {
         suites
             .iter()
@@ -764,9 +761,8 @@ fn ipc_sample_is_solved_within_ten_seconds_and_validates() {
     for (suite, problem) in IPC_SAMPLE {
         let (d, p) = find(suite, problem).unwrap_or_else(|| panic!("{suite}/{problem} not found"));
         let (d, p) = (d.display().to_string(), p.display().to_string());
-        let t0 = std::time::Instant::now();
         let s = solve_files(&d, &p, "ff", "ff", &["--time-limit", "10"]);
-        assert_eq!(s.status, "solved", "{suite}/{problem} after {:?}", t0.elapsed());
+        assert_eq!(s.status, "solved", "{suite}/{problem}");
     }
 }
 
@@ -779,7 +775,7 @@ fn ipc_first_problems_astar_optimal_on_tiny_ones() {
         .find(|(d, _)| d.parent().and_then(Path::file_name).is_some_and(|n| n == "blocks"))
         .and_then(|(d, ps)| ps.first().cloned().map(|p| (d, p)))
     else {
-        return;
+        panic!("IPC blocks p01 is missing at {}", bladec_tests::ipc_dir().display());
     };
     let s = solve_files(&d.display().to_string(), &p.display().to_string(), "astar", "max", &["--time-limit", "10"]);
     assert_eq!(s.cost, Some(6));
@@ -1051,9 +1047,9 @@ fn ehc_falls_into_a_dead_end_trap_but_ff_solves_it() {
 fn time_limit_exits_4() {
     // visitall's 12x12 grid takes FF far longer than 1 ms.
     let Some((d, ps)) = ipc_suites().into_iter().find(|(d, _)| d.parent().and_then(Path::file_name).is_some_and(|n| n == "visitall-sat11-strips")) else {
-        return;
+        panic!("IPC visitall is missing at {}", bladec_tests::ipc_dir().display());
     };
-    let Some(p) = ps.first() else { return };
+    let p = ps.first().expect("visitall has problems");
     let run = bladec(&["plan", &d.display().to_string(), &p.display().to_string(), "--time-limit", "0.001"]);
     assert_eq!(run.code, 4, "{}", run.stderr);
     assert!(run.stderr.contains("no plan found within the time limit"), "{}", run.stderr);
