@@ -81,3 +81,65 @@ fn the_exit_code_table_is_the_same_in_help_and_docs() {
         assert!(help.contains(&format!("{code:>3}  {meaning}")), "`bladec --help` lacks exit code {code}:\n{help}");
     }
 }
+
+/// A task blind A* needs minutes for: 24 independent switches to turn on.
+fn slow_task(dir: &Path) -> (String, String) {
+    let n = 24;
+    let preds: String = (0..n).map(|i| format!("(on{i}) ")).collect();
+    let actions: String =
+        (0..n).map(|i| format!("(:action set{i} :effect (on{i}))\n(:action clear{i} :precondition (on{i}) :effect (not (on{i})))\n")).collect();
+    let goal: String = (0..n).map(|i| format!("(on{i}) ")).collect();
+    let d = dir.join("switches.pddl");
+    let p = dir.join("all-on.pddl");
+    std::fs::write(&d, format!("(define (domain switches) (:predicates {preds})\n{actions})")).expect("writable");
+    std::fs::write(&p, format!("(define (problem all-on) (:domain switches) (:goal (and {goal})))")).expect("writable");
+    (d.display().to_string(), p.display().to_string())
+}
+
+#[test]
+fn a_signal_stops_the_run_and_leaves_no_temporary_behind() {
+    for (signal, code) in [("TERM", 143), ("INT", 130)] {
+        let dir = empty_dir(&format!("signal-{signal}"));
+        let (d, p) = slow_task(&dir);
+        let out = dir.join("plan.txt");
+        std::fs::write(&out, "an earlier plan\n").expect("writable");
+        let mut child = bladec()
+            .args(["plan", &d, &p, "--search", "astar", "--heuristic", "blind", "-o", &out.display().to_string()])
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .expect("bladec starts");
+        // The output's temporary exists while the search runs.
+        let temporaries = || -> Vec<String> {
+            std::fs::read_dir(&dir)
+                .into_iter()
+                .flatten()
+                .flatten()
+                .map(|e| e.file_name().to_string_lossy().into_owned())
+                .filter(|n| n.ends_with(".tmp"))
+                .collect()
+        };
+        let mut waited = 0;
+        while temporaries().is_empty() && child.try_wait().ok().flatten().is_none() && waited < 6000 {
+            std::thread::sleep(std::time::Duration::from_millis(10));
+            waited += 1;
+        }
+        assert_eq!(temporaries().len(), 1, "the search is running with its output open");
+        let killed = Command::new("kill").args([&format!("-{signal}"), &child.id().to_string()]).status().expect("kill runs");
+        assert!(killed.success());
+        let status = child.wait().expect("bladec exits");
+        assert_eq!(status.code(), Some(code), "SIG{signal}");
+        assert!(temporaries().is_empty(), "SIG{signal} left {:?}", temporaries());
+        assert_eq!(std::fs::read_to_string(&out).expect("still there"), "an earlier plan\n", "the earlier output is untouched");
+    }
+}
+
+#[test]
+fn an_output_that_is_an_input_is_refused_before_anything_is_written() {
+    let dir = empty_dir("out-is-input");
+    let (d, p) = slow_task(&dir);
+    let before = std::fs::read_to_string(&p).expect("readable");
+    let o = bladec().args(["plan", "-o", &p, &d, &p]).output().expect("runs");
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("is also an input"), "{}", text(&o));
+    assert_eq!(std::fs::read_to_string(&p).expect("readable"), before);
+}

@@ -27,7 +27,12 @@ pub fn run(paths: &[PathBuf], write: bool, check: bool, width: usize, io: &mut I
                     }
                 } else if write {
                     if &formatted != text {
-                        if let Err(e) = crate::atomic::write(path, formatted.as_bytes()) {
+                        // Replaced only if the file still holds what was formatted (an editor may have saved meanwhile).
+                        let written = crate::atomic::AtomicFile::replacing(path, text.as_bytes()).and_then(|mut f| {
+                            std::io::Write::write_all(&mut f, formatted.as_bytes())?;
+                            f.commit()
+                        });
+                        if let Err(e) = written {
                             let _ = writeln!(io.err, "error: cannot write `{}`: {e}", path.display());
                             return EXIT_USAGE;
                         }

@@ -188,6 +188,16 @@ pub fn run(opts: &PlanOptions, io: &mut Io) -> u8 {
         Ok(l) => l,
         Err(code) => return code,
     };
+    // The output is opened before the search, so an unwritable `-o` is
+    // reported at once rather than after it; it is committed only with a plan.
+    let mut out_file = match opts.out.as_ref().map(|o| crate::atomic::AtomicFile::create(o.path())) {
+        Some(Ok(f)) => Some(f),
+        Some(Err(e)) => {
+            let _ = writeln!(io.err, "error: cannot write `{}`: {e}", opts.out.as_ref().map_or(String::new(), |o| o.path().display().to_string()));
+            return EXIT_USAGE;
+        }
+        None => None,
+    };
     let config = Config {
         algorithm: opts.algorithm,
         heuristic: opts.heuristic,
@@ -232,7 +242,11 @@ pub fn run(opts: &PlanOptions, io: &mut Io) -> u8 {
     }
     if let (Some(out), Some(_)) = (&opts.out, &plan) {
         let path = out.path();
-        if let Err(e) = crate::atomic::write(path, text.as_bytes()) {
+        let written = out_file.take().map_or(Ok(()), |mut f| {
+            std::io::Write::write_all(&mut f, text.as_bytes())?;
+            f.commit()
+        });
+        if let Err(e) = written {
             let _ = writeln!(io.err, "error: cannot write `{}`: {e}", path.display());
             return EXIT_USAGE;
         }
