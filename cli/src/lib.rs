@@ -448,7 +448,8 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>, io: &mut
             commands::segment::run(&commands::segment::SegmentOptions { stream, domain, demo, out, id, thresholds, reference, format: report.format }, io)
         }
         Command::Lsp { stdio: _ } => match bladec_lsp::run_stdio(io.out) {
-            Ok(()) => exit::OK,
+            // 0 after `shutdown` and `exit`, 1 otherwise, as the protocol says.
+            Ok(ending) => ending.exit_code(),
             Err(e) => {
                 let _ = writeln!(io.err, "error: the language server stopped: {e}");
                 exit::USAGE

@@ -577,5 +577,5 @@ fn requests_before_initialize_are_refused_and_exit_ends_the_process() {
     let out = child.wait_with_output().expect("wait");
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(text.contains("-32002"), "ServerNotInitialized: {text}");
-    assert!(out.status.success());
+    assert_eq!(out.status.code(), Some(1), "`exit` without `shutdown` exits 1, as the protocol says");
 }

@@ -1,10 +1,12 @@
 //! Lowers a problem's AST to the typed IR against an already lowered domain.
 
 use crate::domain::{check_requirements, tables_of};
+use crate::intern::Symbol;
 use crate::ir::*;
 use crate::resolve::{type_names, Place, Resolver, Scope};
 use bladec_grammar::ast;
 use bladec_grammar::{Code, Diagnostic};
+use std::collections::HashMap;
 
 pub(crate) fn lower(p: &ast::Problem, domain: &Domain, pred_uses: &mut [u32], diags: &mut Vec<Diagnostic>) -> Problem {
     let mut symbols = domain.symbols.clone();
@@ -37,7 +39,10 @@ pub(crate) fn lower(p: &ast::Problem, domain: &Domain, pred_uses: &mut [u32], di
         }
     };
     let mut t = tables_of(domain);
-    let mut new_objects = Vec::new();
+    let mut new_objects: Vec<ObjectDef> = Vec::new();
+    // Where each new object is in `new_objects`, by name: a hash lookup
+    // per object, so a million objects are checked in linear time.
+    let mut new_index: HashMap<Symbol, usize> = HashMap::new();
     {
         let mut no_uses: Vec<u32> = Vec::new();
         let mut r = Resolver { symbols: &mut symbols, t: &t, diags, pred_uses: &mut no_uses };
@@ -56,7 +61,7 @@ pub(crate) fn lower(p: &ast::Problem, domain: &Domain, pred_uses: &mut [u32], di
                 }
                 continue;
             }
-            if let Some(prev) = new_objects.iter().find(|x: &&ObjectDef| x.name == sym) {
+            if let Some(prev) = new_index.get(&sym).map(|&k| &new_objects[k]) {
                 let d = Diagnostic::new(Code::Duplicate, o.name.span, format!("object `{}` is declared twice", o.name.text))
                     .label("second declaration")
                     .with_label(prev.span, "first declared here")
@@ -64,6 +69,7 @@ pub(crate) fn lower(p: &ast::Problem, domain: &Domain, pred_uses: &mut [u32], di
                 r.diags.push(d);
                 continue;
             }
+            new_index.insert(sym, new_objects.len());
             new_objects.push(ObjectDef { name: sym, types, span: o.name.span });
         }
     }

@@ -9,7 +9,8 @@
 //! runs under `catch_unwind`, so a bug in one answer is logged and answered
 //! with an error instead of killing the session.
 //!
-//! Modules: `server` (state, loop, dispatch), `world` (the files and the
+//! Modules: `framing` (the base protocol, read so that no frame stops the
+//! server), `server` (state, loop, dispatch), `world` (the files and the
 //! database queries the features read), `lines` (UTF-16 positions),
 //! `symbols` (name occurrences), then one module per feature: `diagnostics`,
 //! `nav` (definition, references, rename), `hover`, `complete`, `outline`,
@@ -24,6 +25,7 @@ mod complete;
 mod config;
 mod demos;
 mod diagnostics;
+pub mod framing;
 mod hover;
 pub mod lines;
 mod nav;
@@ -37,4 +39,4 @@ pub mod symbols;
 mod tokens;
 mod world;
 
-pub use server::{run_stdio, serve};
+pub use server::{run_stdio, serve, Ending};

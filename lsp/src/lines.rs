@@ -24,6 +24,11 @@ impl Lines {
         Range { start: self.position(text, start), end: self.position(text, end) }
     }
 
+    /// How many lines the text has (one more than it has `\n`s).
+    pub fn line_count(&self) -> usize {
+        self.0.line_count()
+    }
+
     /// The byte offset of `pos`, clamped: past the last line is the end of
     /// the text, past the end of a line is the end of that line.
     pub fn offset(&self, text: &str, pos: Position) -> usize {

@@ -79,29 +79,68 @@ fn capabilities() -> ServerCapabilities {
     }
 }
 
+/// How a session ended, for the exit code (the protocol asks for 0 after
+/// `shutdown` then `exit`, 1 otherwise).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Ending {
+    /// `exit` after `shutdown`.
+    Clean,
+    /// `exit` without `shutdown`.
+    ExitWithoutShutdown,
+    /// The input ended without `exit` (the client is gone).
+    InputClosed,
+}
+
+impl Ending {
+    /// The exit code the protocol gives this ending.
+    pub fn exit_code(self) -> u8 {
+        if self == Ending::Clean {
+            0
+        } else {
+            1
+        }
+    }
+}
+
 /// Serves one client over standard input, writing to `output` (the
 /// caller's standard output) until `exit`.
-pub fn run_stdio(output: &mut dyn Write) -> Result<(), String> {
+pub fn run_stdio(output: &mut dyn Write) -> Result<Ending, String> {
     let stdin = std::io::stdin();
     let mut input = stdin.lock();
     serve(&mut input, output)
 }
 
-/// Serves one client: reads JSON-RPC messages (Content-Length framing)
-/// from `input` and answers on `output`, on the calling thread. Returns at
-/// `exit` or at the end of the input.
-pub fn serve(input: &mut dyn BufRead, output: &mut dyn Write) -> Result<(), String> {
+/// Serves one client: reads JSON-RPC messages (Content-Length framing,
+/// read defensively by `framing`) from `input` and answers on `output`, on
+/// the calling thread. Returns at `exit` or at the end of the input; a bad
+/// frame is answered with an error and the session goes on.
+pub fn serve(input: &mut dyn BufRead, output: &mut dyn Write) -> Result<Ending, String> {
     let mut server: Option<Server> = None;
     let mut shut_down = false;
     loop {
-        let msg = match Message::read(&mut &mut *input) {
-            Ok(Some(m)) => m,
-            Ok(None) => return Ok(()),
+        let msg = match crate::framing::read(input) {
+            Ok(Some(crate::framing::Frame::Message(m))) => m,
+            Ok(Some(crate::framing::Frame::Bad { id, code, message })) => {
+                let answer = serde_json::json!({"jsonrpc": "2.0", "id": id, "error": {"code": code, "message": message}});
+                write_raw(output, &answer)?;
+                continue;
+            }
+            Ok(None) => return Ok(Ending::InputClosed),
             Err(e) => return Err(format!("cannot read a message: {e}")),
         };
         let mut outbox = Vec::new();
         match (msg, server.as_mut()) {
-            (Message::Notification(n), _) if n.method == notification::Exit::METHOD => return Ok(()),
+            (Message::Notification(n), _) if n.method == notification::Exit::METHOD => {
+                return Ok(if shut_down { Ending::Clean } else { Ending::ExitWithoutShutdown });
+            }
+            (Message::Request(req), Some(_)) if req.method == request::Initialize::METHOD => outbox.push(
+                Response::new_err(
+                    req.id,
+                    ErrorCode::InvalidRequest as i32,
+                    "the server is already initialized: `initialize` may be sent only once".to_string(),
+                )
+                .into(),
+            ),
             (Message::Request(req), None) if req.method == request::Initialize::METHOD => match serde_json::from_value::<InitializeParams>(req.params) {
                 Ok(init) => {
                     let result = InitializeResult {
@@ -141,6 +180,41 @@ pub fn serve(input: &mut dyn BufRead, output: &mut dyn Write) -> Result<(), Stri
         }
         output.flush().map_err(|e| format!("cannot write a message: {e}"))?;
     }
+}
+
+/// Whether an incremental change's range lies in the document: its start
+/// not after its end, and its lines existing (a position one line past the
+/// end, at column 0, is the end of the text). Columns past a line's end
+/// are the line's end, as the protocol says.
+fn applicable(lines: &crate::lines::Lines, r: Range) -> Result<(), String> {
+    let key = |p: Position| (p.line, p.character);
+    if key(r.start) > key(r.end) {
+        return Err(format!("a change's range ends ({}:{}) before it starts ({}:{})", r.end.line, r.end.character, r.start.line, r.start.character));
+    }
+    let n = lines.line_count() as u32;
+    let inside = |p: Position| p.line < n || (p.line == n && p.character == 0);
+    if !inside(r.end) {
+        return Err(format!("a change at line {} of a document of {n} lines could not be applied", r.end.line + 1));
+    }
+    Ok(())
+}
+
+/// The diagnostic on a document whose server copy may have diverged.
+fn out_of_sync_diagnostic(why: &str) -> Diagnostic {
+    Diagnostic {
+        range: Range::default(),
+        severity: Some(DiagnosticSeverity::ERROR),
+        source: Some("bladec".into()),
+        message: format!("bladec's copy of this document may differ from the editor's ({why}); the diagnostics below may be wrong: close and reopen the file to resynchronise"),
+        ..Diagnostic::default()
+    }
+}
+
+/// Writes one JSON-RPC message that `lsp_server` has no type for (an
+/// error answer to an unreadable frame, whose id may be `null`).
+fn write_raw(output: &mut dyn Write, v: &Value) -> Result<(), String> {
+    let body = v.to_string();
+    write!(output, "Content-Length: {}\r\n\r\n{body}", body.len()).and_then(|()| output.flush()).map_err(|e| format!("cannot write a message: {e}"))
 }
 
 fn panic_text(p: &(dyn std::any::Any + Send)) -> String {
@@ -395,34 +469,56 @@ impl Server {
             }
             notification::DidOpenTextDocument::METHOD => {
                 let Ok(p) = serde_json::from_value::<DidOpenTextDocumentParams>(n.params) else {
+                    self.log(MessageType::WARNING, "didOpen ignored: its parameters do not parse".into());
                     return;
                 };
                 let i = self.world.set(&p.text_document.uri, p.text_document.text);
                 self.world.files[i].open = true;
+                self.world.files[i].out_of_sync = None;
                 self.publish(Some(i));
             }
             notification::DidChangeTextDocument::METHOD => {
                 let Ok(p) = serde_json::from_value::<DidChangeTextDocumentParams>(n.params) else {
+                    self.log(MessageType::WARNING, "didChange ignored: its parameters do not parse".into());
                     return;
                 };
-                let Some(i) = self.world.lookup(&p.text_document.uri) else {
+                let Some(i) = self.world.lookup(&p.text_document.uri).filter(|&i| self.world.files[i].open) else {
+                    self.log(MessageType::WARNING, format!("didChange for {}, which is not open, ignored", p.text_document.uri));
                     return;
                 };
                 let mut text = self.world.text(i).to_string();
+                let mut out_of_sync = self.world.files[i].out_of_sync.take();
                 // The first change applies to the text the database has indexed.
                 let mut cached = Some(self.world.lines(i));
                 for change in p.content_changes {
                     let known = cached.take();
                     match change.range {
+                        // A copy that has diverged takes only whole texts.
+                        Some(_) if out_of_sync.is_some() => {}
                         Some(r) => {
                             let lines = known.unwrap_or_else(|| std::sync::Arc::new(crate::lines::Lines::new(&text)));
-                            let (a, b) = (lines.offset(&text, r.start), lines.offset(&text, r.end));
-                            text.replace_range(a.min(b)..b.max(a), &change.text);
+                            match applicable(&lines, r) {
+                                Ok(()) => {
+                                    let (a, b) = (lines.offset(&text, r.start), lines.offset(&text, r.end));
+                                    text.replace_range(a..b, &change.text);
+                                }
+                                Err(why) => out_of_sync = Some(why),
+                            }
                         }
-                        None => text = change.text,
+                        None => {
+                            text = change.text;
+                            out_of_sync = None;
+                        }
                     }
                 }
+                if let Some(why) = &out_of_sync {
+                    self.log_once(
+                        MessageType::WARNING,
+                        format!("{}: {why}; its diagnostics are marked until the editor sends the whole text", p.text_document.uri),
+                    );
+                }
                 self.world.set(&p.text_document.uri, text);
+                self.world.files[i].out_of_sync = out_of_sync;
                 self.publish(Some(i));
             }
             notification::DidCloseTextDocument::METHOD => {
@@ -542,6 +638,9 @@ impl Server {
         }
         for i in changed.into_iter().chain(open.into_iter().filter(|&i| Some(i) != changed)) {
             let mut diags = diagnostics::for_file(&self.world, i);
+            if let Some(why) = &self.world.files[i].out_of_sync {
+                diags.insert(0, out_of_sync_diagnostic(why));
+            }
             let (found, logs) = demos::diagnostics(&self.world, i);
             diags.extend(found);
             for l in logs {

@@ -79,8 +79,8 @@ fn type_text(t: &ast::TypeSpec) -> Option<String> {
 
 struct Walker {
     out: Vec<Occurrence>,
-    /// Objects of the problem being walked, and the problem's span.
-    objects: Option<(Span, Vec<String>)>,
+    /// Objects of the problem being walked (a set: a lookup per term), and the problem's span.
+    objects: Option<(Span, std::collections::HashSet<String>)>,
 }
 
 impl Walker {
@@ -247,7 +247,7 @@ impl Walker {
         if let Some(d) = &p.domain {
             self.push(Key::Domain(lower(&d.text)), d.span, false);
         }
-        let names: Vec<String> = p.objects.iter().map(|o| lower(&o.name.text)).collect();
+        let names: std::collections::HashSet<String> = p.objects.iter().map(|o| lower(&o.name.text)).collect();
         self.objects = Some((p.span, names));
         for o in &p.objects {
             self.push(Key::Object(p.span, lower(&o.name.text)), o.name.span, true);

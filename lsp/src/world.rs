@@ -31,6 +31,9 @@ pub struct Entry {
     pub open: bool,
     /// Closed and gone from disk: out of the workspace (ids are never reused).
     pub removed: bool,
+    /// Why the server's copy may differ from the editor's (a change that
+    /// could not be applied), until the editor sends the whole text again.
+    pub out_of_sync: Option<String>,
 }
 
 pub struct World {
@@ -70,7 +73,7 @@ impl World {
         }
         let i = self.files.len();
         let source = SourceFile::new(&self.db, FileId(i as u32 + 1), uri.to_string(), text);
-        self.files.push(Entry { uri: uri.clone(), source, open: false, removed: false });
+        self.files.push(Entry { uri: uri.clone(), source, open: false, removed: false, out_of_sync: None });
         self.by_uri.insert(uri.clone(), i);
         self.update_workspace();
         i
