@@ -128,24 +128,95 @@ pub struct Comparison {
     pub alignment: Vec<Step>,
 }
 
+/// Alignments of at most this many DP cells are computed with the full
+/// table (16 MiB of `u32`); larger ones in linear space (Hirschberg), so
+/// memory stays O(n + m) however long the demos are.
+const FULL_TABLE_CELLS: usize = 1 << 22;
+
 /// A minimum-cost alignment of the two name sequences. On ties the
 /// backtrace prefers pairing (match or substitution) over a gap, so
-/// neighbouring errors stay local.
+/// neighbouring errors stay local. Time is O(n·m); memory is O(n + m)
+/// beyond [`FULL_TABLE_CELLS`] (Hirschberg's divide and conquer), after a
+/// common prefix and suffix are paired off, which makes agreeing
+/// sequences linear in time too.
 pub fn align(reference: &[PrimitiveCall], segmented: &[PrimitiveCall]) -> Vec<Step> {
-    let (n, m) = (reference.len(), segmented.len());
-    let same = |i: usize, j: usize| reference[i].name.eq_ignore_ascii_case(&segmented[j].name);
+    align_within(reference, segmented, FULL_TABLE_CELLS)
+}
+
+/// [`align`] with the full table used up to `cells` cells.
+fn align_within(reference: &[PrimitiveCall], segmented: &[PrimitiveCall], cells: usize) -> Vec<Step> {
+    // Names as small integers, compared without regard to case.
+    let mut ids: std::collections::HashMap<String, u32> = std::collections::HashMap::new();
+    let mut id = |p: &PrimitiveCall| {
+        let n = ids.len() as u32;
+        *ids.entry(p.name.to_ascii_lowercase()).or_insert(n)
+    };
+    let a: Vec<u32> = reference.iter().map(&mut id).collect();
+    let b: Vec<u32> = segmented.iter().map(&mut id).collect();
+    let prefix = a.iter().zip(&b).take_while(|(x, y)| x == y).count();
+    let suffix = a[prefix..].iter().rev().zip(b[prefix..].iter().rev()).take_while(|(x, y)| x == y).count();
+    let mut steps: Vec<Step> = (0..prefix).map(|k| Step::Match { r: k, s: k }).collect();
+    steps.reserve(a.len().max(b.len()));
+    divide(&a[prefix..a.len() - suffix], &b[prefix..b.len() - suffix], prefix, prefix, cells, &mut steps);
+    steps.extend((0..suffix).map(|k| Step::Match { r: a.len() - suffix + k, s: b.len() - suffix + k }));
+    steps
+}
+
+/// Hirschberg: aligns `a` (reference ids, from index `ra`) with `b`
+/// (segmented ids, from `sb`), appending the steps in order.
+fn divide(a: &[u32], b: &[u32], ra: usize, sb: usize, cells: usize, out: &mut Vec<Step>) {
+    if a.is_empty() {
+        out.extend((0..b.len()).map(|j| Step::Extra { s: sb + j }));
+        return;
+    }
+    if b.is_empty() {
+        out.extend((0..a.len()).map(|i| Step::Missing { r: ra + i }));
+        return;
+    }
+    if a.len() == 1 || (a.len() + 1).saturating_mul(b.len() + 1) <= cells {
+        full_table(a, b, ra, sb, out);
+        return;
+    }
+    let mid = a.len() / 2;
+    let forward = last_row(a[..mid].iter(), b.iter(), b.len());
+    let backward = last_row(a[mid..].iter().rev(), b.iter().rev(), b.len());
+    // Where the optimal path crosses row `mid`: the first split of least cost.
+    let k = (0..=b.len()).min_by_key(|&j| forward[j] + backward[b.len() - j]).unwrap_or(0);
+    divide(&a[..mid], &b[..k], ra, sb, cells, out);
+    divide(&a[mid..], &b[k..], ra + mid, sb + k, cells, out);
+}
+
+/// The last row of the edit-distance table of `a` against `b` (two rows of memory).
+fn last_row<'x>(a: impl Iterator<Item = &'x u32>, b: impl Iterator<Item = &'x u32> + Clone, m: usize) -> Vec<u32> {
+    let mut prev: Vec<u32> = (0..=m as u32).collect();
+    let mut row = vec![0u32; m + 1];
+    for (i, x) in a.enumerate() {
+        row[0] = i as u32 + 1;
+        for (j, y) in b.clone().enumerate() {
+            let diag = prev[j] + u32::from(x != y);
+            row[j + 1] = diag.min(prev[j + 1] + 1).min(row[j] + 1);
+        }
+        std::mem::swap(&mut prev, &mut row);
+    }
+    prev
+}
+
+/// The whole table and its backtrace, for a small enough subproblem.
+fn full_table(a: &[u32], b: &[u32], ra: usize, sb: usize, out: &mut Vec<Step>) {
+    let (n, m) = (a.len(), b.len());
+    let same = |i: usize, j: usize| a[i] == b[j];
     // d[i][j]: distance between the first i reference and first j segmented primitives.
     let w = m + 1;
-    let mut d = vec![0usize; (n + 1) * w];
+    let mut d = vec![0u32; (n + 1) * w];
     for i in 0..=n {
-        d[i * w] = i;
+        d[i * w] = i as u32;
     }
     for (j, cell) in d.iter_mut().enumerate().take(w) {
-        *cell = j;
+        *cell = j as u32;
     }
     for i in 1..=n {
         for j in 1..=m {
-            let diag = d[(i - 1) * w + j - 1] + usize::from(!same(i - 1, j - 1));
+            let diag = d[(i - 1) * w + j - 1] + u32::from(!same(i - 1, j - 1));
             d[i * w + j] = diag.min(d[(i - 1) * w + j] + 1).min(d[i * w + j - 1] + 1);
         }
     }
@@ -153,20 +224,19 @@ pub fn align(reference: &[PrimitiveCall], segmented: &[PrimitiveCall]) -> Vec<St
     let (mut i, mut j) = (n, m);
     while i > 0 || j > 0 {
         let here = d[i * w + j];
-        if i > 0 && j > 0 && here == d[(i - 1) * w + j - 1] + usize::from(!same(i - 1, j - 1)) {
-            steps.push(if same(i - 1, j - 1) { Step::Match { r: i - 1, s: j - 1 } } else { Step::Substitute { r: i - 1, s: j - 1 } });
+        if i > 0 && j > 0 && here == d[(i - 1) * w + j - 1] + u32::from(!same(i - 1, j - 1)) {
+            steps.push(if same(i - 1, j - 1) { Step::Match { r: ra + i - 1, s: sb + j - 1 } } else { Step::Substitute { r: ra + i - 1, s: sb + j - 1 } });
             i -= 1;
             j -= 1;
         } else if i > 0 && here == d[(i - 1) * w + j] + 1 {
-            steps.push(Step::Missing { r: i - 1 });
+            steps.push(Step::Missing { r: ra + i - 1 });
             i -= 1;
         } else {
-            steps.push(Step::Extra { s: j - 1 });
+            steps.push(Step::Extra { s: sb + j - 1 });
             j -= 1;
         }
     }
-    steps.reverse();
-    steps
+    out.extend(steps.into_iter().rev());
 }
 
 /// Scores `segmented` against `reference` (one demo).
@@ -286,5 +356,54 @@ mod tests {
         assert_eq!((total.demos, total.edit_distance, total.longest, total.exact_demos), (2, 4, 7, 1));
         assert!((total.name_agreement() - 3.0 / 7.0).abs() < 1e-12);
         assert_eq!(compare(&[], &[]).agreement.name_agreement(), 1.0);
+    }
+
+    /// The linear-space alignment costs what the full table does, and is a
+    /// valid alignment (every index once, in order).
+    #[test]
+    fn linear_space_alignment_is_optimal_and_valid() {
+        let names = ["grasp", "move", "place", "push"];
+        let mut seed = 7u64;
+        let mut next = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 33) as usize
+        };
+        for _ in 0..200 {
+            let (n, m) = (next() % 120, next() % 120);
+            let r: Vec<PrimitiveCall> = (0..n).map(|_| p(names[next() % 4], &[], 0, 0)).collect();
+            let s: Vec<PrimitiveCall> = (0..m).map(|_| p(names[next() % 4], &[], 0, 0)).collect();
+            let (a, b): (Vec<u32>, Vec<u32>) = (
+                r.iter().map(|x| names.iter().position(|y| *y == x.name).unwrap_or(0) as u32).collect(),
+                s.iter().map(|x| names.iter().position(|y| *y == x.name).unwrap_or(0) as u32).collect(),
+            );
+            let best = last_row(a.iter(), b.iter(), b.len())[m];
+            // A tiny full-table budget, so the divide and conquer runs at these sizes.
+            let steps = align_within(&r, &s, 16);
+            assert_eq!(
+                steps.iter().filter(|st| !matches!(st, Step::Match { .. })).count(),
+                align(&r, &s).iter().filter(|st| !matches!(st, Step::Match { .. })).count()
+            );
+            let cost = steps.iter().filter(|st| !matches!(st, Step::Match { .. })).count() as u32;
+            assert_eq!(cost, best, "{n} x {m}");
+            let (mut i, mut j) = (0, 0);
+            for st in &steps {
+                match *st {
+                    Step::Match { r: x, s: y } | Step::Substitute { r: x, s: y } => {
+                        assert_eq!((x, y), (i, j));
+                        i += 1;
+                        j += 1;
+                    }
+                    Step::Missing { r: x } => {
+                        assert_eq!(x, i);
+                        i += 1;
+                    }
+                    Step::Extra { s: y } => {
+                        assert_eq!(y, j);
+                        j += 1;
+                    }
+                }
+            }
+            assert_eq!((i, j), (n, m));
+        }
     }
 }

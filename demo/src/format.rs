@@ -189,10 +189,20 @@ pub fn check_frames(demo: &DemoTrace) -> Result<(), DemoError> {
     check_view_frames(&DemoView::of(demo))
 }
 
+/// The most frames a demo may have: 1,000,000 (over 9 hours at 30 Hz).
+/// A larger count is a mistake, not a recording, and per-frame output
+/// (`annotate --per-frame`) would be that many rows per atom.
+pub const MAX_FRAMES: u32 = 1_000_000;
+
 /// [`check_frames`] on a view.
 pub fn check_view_frames(demo: &DemoView) -> Result<(), DemoError> {
     if demo.frames == 0 {
         return Err(DemoError::new("frames", "a demo needs at least one frame").expected("a positive number of observations").code(Code::DemoFrames));
+    }
+    if demo.frames > MAX_FRAMES {
+        return Err(DemoError::new("frames", format!("{} frames is more than any recording: the limit is {MAX_FRAMES} (over 9 hours at 30 Hz)", demo.frames))
+            .expected(format!("at most {MAX_FRAMES} frames"))
+            .code(Code::DemoFrames));
     }
     let last = demo.frames - 1;
     let range = |field: &dyn Fn() -> String, start: u32, end: u32| -> Result<(), DemoError> {

@@ -115,8 +115,10 @@ pub fn run(o: &AnnotateOptions, io: &mut Io) -> u8 {
                 parse_view(it.text).and_then(|d| {
                     let ann = annotate_view(&ix, &d, mode, reuse)?;
                     let mut text = Vec::new();
-                    // Parquet columns are filled in order below; text is rendered here, in parallel.
-                    let n = if format == LabelFormat::Parquet { 0 } else { write_rows(&mut text, &d.id, &ann, format, per_frame) };
+                    // Parquet columns, and per-frame rows (which may be many
+                    // more than the labels), are written in order below,
+                    // streaming; ranges are rendered here, in parallel.
+                    let n = if format == LabelFormat::Parquet || per_frame { 0 } else { write_rows(&mut text, &d.id, &ann, format, false, &mut |_| true) };
                     Ok((d.id.to_string(), ann, text, n))
                 })
             })
@@ -141,6 +143,16 @@ pub fn run(o: &AnnotateOptions, io: &mut Io) -> u8 {
                         conflicts += 1;
                     }
                     buf.extend_from_slice(&text);
+                    if per_frame && format != LabelFormat::Parquet {
+                        let mut failed = false;
+                        rows += write_rows(&mut buf, &id, &ann, format, true, &mut |b| {
+                            failed = failed || flush(b, file.as_mut(), io).is_err();
+                            !failed
+                        });
+                        if failed {
+                            return Err(EXIT_USAGE);
+                        }
+                    }
                     if let Some(w) = parquet.as_mut() {
                         let demo = LabelWriter::<AtomicFile>::demo_value(&id);
                         let mut failed = None;
@@ -226,15 +238,44 @@ fn flush(buf: &mut Vec<u8>, file: Option<&mut AtomicFile>, io: &mut Io) -> Resul
 
 /// Calls `row(atom, value, start, end)` for each output row of the demo:
 /// its labels as ranges, or frame by frame (atoms in order within a frame)
-/// with `per_frame`. Returns how many.
+/// with `per_frame`. Returns how many. Frame by frame is a sweep over the
+/// frames with the labels active at each, so memory is the labels' and
+/// not one entry per (frame, atom) row.
 fn for_each_row(ann: &Annotation, per_frame: bool, mut row: impl FnMut(&str, bool, u32, u32)) -> u64 {
     let mut n = 0;
     if per_frame {
-        let mut frames: Vec<(u32, &str, bool)> = ann.labels.iter().flat_map(|l| (l.start..=l.end).map(move |f| (f, l.atom.as_str(), l.value))).collect();
-        frames.sort_unstable();
-        for (f, atom, value) in frames {
-            row(atom, value, f, f);
-            n += 1;
+        // Labels by start frame; the active ones ordered as rows are within a frame.
+        let mut by_start: Vec<usize> = (0..ann.labels.len()).collect();
+        by_start.sort_unstable_by_key(|&k| ann.labels[k].start);
+        let mut active: std::collections::BTreeSet<(&str, bool, usize)> = std::collections::BTreeSet::new();
+        let mut ends: std::collections::BinaryHeap<std::cmp::Reverse<(u32, usize)>> = std::collections::BinaryHeap::new();
+        let mut next = 0;
+        let mut frame = by_start.first().map_or(0, |&k| ann.labels[k].start);
+        while next < by_start.len() || !active.is_empty() {
+            if active.is_empty() {
+                frame = frame.max(ann.labels[by_start[next]].start);
+            }
+            while next < by_start.len() && ann.labels[by_start[next]].start <= frame {
+                let l = &ann.labels[by_start[next]];
+                active.insert((l.atom.as_str(), l.value, by_start[next]));
+                ends.push(std::cmp::Reverse((l.end, by_start[next])));
+                next += 1;
+            }
+            for &(atom, value, _) in &active {
+                row(atom, value, frame, frame);
+                n += 1;
+            }
+            while let Some(&std::cmp::Reverse((end, k))) = ends.peek() {
+                if end > frame {
+                    break;
+                }
+                ends.pop();
+                active.remove(&(ann.labels[k].atom.as_str(), ann.labels[k].value, k));
+            }
+            match frame.checked_add(1) {
+                Some(f) => frame = f,
+                None => break,
+            }
         }
     } else {
         for l in &ann.labels {
@@ -245,14 +286,23 @@ fn for_each_row(ann: &Annotation, per_frame: bool, mut row: impl FnMut(&str, boo
     n
 }
 
+/// Text rows buffered before `spill` is asked to write them out.
+const SPILL_BYTES: usize = 8 << 20;
+
 /// Appends the demo's label rows as JSONL or CSV text; returns how many.
-fn write_rows(out: &mut Vec<u8>, demo: &str, ann: &Annotation, format: LabelFormat, per_frame: bool) -> u64 {
+/// Past [`SPILL_BYTES`] the buffer is handed to `spill` (which writes and
+/// empties it; `false` stops the rows).
+fn write_rows(out: &mut Vec<u8>, demo: &str, ann: &Annotation, format: LabelFormat, per_frame: bool, spill: &mut dyn FnMut(&mut Vec<u8>) -> bool) -> u64 {
+    let mut stopped = false;
     let demo_field = match format {
         LabelFormat::Csv => csv_field(demo),
         _ => serde_json::to_string(demo).unwrap_or_default(),
     };
     let mut digits = Digits([0; 10]);
     for_each_row(ann, per_frame, |atom, value, start, end| {
+        if stopped {
+            return;
+        }
         // Built by hand: `write!` per row dominated annotation time.
         let v: &[u8] = if value { b"true" } else { b"false" };
         if format == LabelFormat::Csv {
@@ -278,6 +328,9 @@ fn write_rows(out: &mut Vec<u8>, demo: &str, ann: &Annotation, format: LabelForm
             out.extend_from_slice(b",\"end\":");
             out.extend_from_slice(digits.of(end));
             out.extend_from_slice(b"}\n");
+        }
+        if out.len() >= SPILL_BYTES && !spill(out) {
+            stopped = true;
         }
     })
 }
@@ -339,6 +392,23 @@ fn csv_field(s: &str) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn per_frame_rows_are_the_labels_expanded_in_frame_and_atom_order() {
+        use bladec_demo::Label;
+        let label = |atom: &str, value, start, end| Label { atom: atom.into(), value, start, end };
+        let ann = Annotation {
+            labels: vec![label("(b)", true, 2, 5), label("(a)", false, 0, 3), label("(c)", true, 9, 9), label("(a)", true, 4, 4), label("(b)", false, 7, 8)],
+            ..Annotation::default()
+        };
+        let mut swept = Vec::new();
+        let n = for_each_row(&ann, true, |a, v, s, e| swept.push((s, a.to_string(), v, e)));
+        let mut naive: Vec<(u32, String, bool, u32)> =
+            ann.labels.iter().flat_map(|l| (l.start..=l.end).map(move |f| (f, l.atom.clone(), l.value, f))).collect();
+        naive.sort();
+        assert_eq!(swept, naive);
+        assert_eq!(n as usize, naive.len());
+    }
 
     #[test]
     fn digits_and_escaping() {
