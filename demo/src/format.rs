@@ -189,6 +189,15 @@ pub fn check_frames(demo: &DemoTrace) -> Result<(), DemoError> {
     check_view_frames(&DemoView::of(demo))
 }
 
+/// Whether a file in a folder of demos is a demo file, by its name:
+/// `.json` or `.jsonl`, but not the per-frame observations `bladec sim
+/// demos` writes beside each demo (`DEMO.features.jsonl`). The CLI and
+/// the editor walk demo folders by this one rule.
+pub fn is_demo_file_name(p: &std::path::Path) -> bool {
+    let name = p.file_name().and_then(|n| n.to_str()).unwrap_or("");
+    (name.ends_with(".json") || name.ends_with(".jsonl")) && !name.ends_with(".features.jsonl")
+}
+
 /// The most frames a demo may have: 1,000,000 (over 9 hours at 30 Hz).
 /// A larger count is a mistake, not a recording, and per-frame output
 /// (`annotate --per-frame`) would be that many rows per atom.

@@ -37,7 +37,7 @@ pub mod view;
 pub mod world;
 
 pub use annotate::{annotate_demo, annotate_demo_with, annotate_view, Annotation, Conflict, Label, Mode};
-pub use format::{parse_demo, parse_view, DemoError, DemoTrace, PrimitiveCall, Segment};
+pub use format::{is_demo_file_name, parse_demo, parse_view, DemoError, DemoTrace, PrimitiveCall, Segment};
 pub use verify::{verify_demo, verify_demo_with, verify_view, BehaviorStat, DemoReport, Finding, FindingKind, Tally};
 pub use view::DemoView;
 pub use world::{DomainIndex, ObjectSource, Reuse};

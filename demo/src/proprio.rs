@@ -121,6 +121,16 @@ pub fn parse_jsonl(text: &str) -> Result<Vec<ProprioRow>, DemoError> {
 }
 
 fn check_time(rows: &[ProprioRow], line: usize) -> Result<(), DemoError> {
+    // Frames are numbered below the demo format's limit, so `t + 1` (the
+    // frame count of the demo written) never wraps.
+    if let Some(last) = rows.last().filter(|r| r.t >= crate::format::MAX_FRAMES) {
+        return Err(at_line(
+            DemoError::new("t", format!("frame {} is past the last frame a demo may have", last.t))
+                .expected(format!("frame indices below {}", crate::format::MAX_FRAMES))
+                .hint("t is the frame index (0, 1, 2, ...), not a timestamp"),
+            line,
+        ));
+    }
     if let [.., a, b] = rows {
         if b.t <= a.t {
             return Err(at_line(

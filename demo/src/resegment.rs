@@ -44,8 +44,7 @@ pub fn resegment(ix: &DomainIndex, demo: &DemoTrace, primitives: &[PrimitiveCall
     let mut cursor = 0usize;
     for (i, seg) in demo.segments.iter().enumerate() {
         let Some(a) = ix.action(&seg.behavior) else {
-            return Err(DemoError::new(format!("segments[{i}].behavior"), format!("the domain has no behavior `{}`", seg.behavior))
-                .expected("the name of a behavior of the domain"));
+            return Err(ix.unknown_action(format!("segments[{i}].behavior"), &seg.behavior));
         };
         let action = &domain.actions[a.index()];
         let miss = |reason: String| Unmatched { segment: i as u32, behavior: ix.action_name(a), reason };

@@ -118,7 +118,10 @@ impl<'d> DomainIndex<'d> {
         self.domain.name_of(self.domain.predicates[p.index()].name).to_ascii_lowercase()
     }
 
-    fn unknown_action(&self, field: String, name: &str) -> DemoError {
+    /// The error for a behavior name the domain lacks (E0305, with "did
+    /// you mean"): the same wherever a demo names one (verify, annotate,
+    /// re-segmentation).
+    pub fn unknown_action(&self, field: String, name: &str) -> DemoError {
         let mut names: Vec<&str> = self.actions.keys().map(String::as_str).collect();
         names.sort_unstable(); // a deterministic choice among equally close names
         let mut e =

@@ -47,6 +47,10 @@ pub fn balance(file: FileId, text: &str, tokens: Vec<Token>, diags: &mut Vec<Dia
     let mut stack: Vec<Open> = Vec::new();
     let mut skip_depth = 0usize;
     let mut prev_line = usize::MAX;
+    // The column of the first token of the current line: a list is taken to
+    // end before the first later line indented no deeper than the line it
+    // opened on (so `:precondition (and` followed by deeper lines is fine).
+    let mut line_indent = 0u32;
     for tok in tokens {
         if skip_depth > 0 {
             match tok.kind {
@@ -59,6 +63,9 @@ pub fn balance(file: FileId, text: &str, tokens: Vec<Token>, diags: &mut Vec<Dia
         let (line, col) = line_col(tok.start);
         let starts_line = line != prev_line;
         prev_line = line;
+        if starts_line {
+            line_indent = col;
+        }
         if budget > 0 && starts_line && matches!(tok.kind, Tok::LParen | Tok::Keyword) {
             while budget > 0 {
                 let Some(top) = stack.last() else { break };
@@ -87,7 +94,7 @@ pub fn balance(file: FileId, text: &str, tokens: Vec<Token>, diags: &mut Vec<Dia
                 skip_depth = 1;
             }
             Tok::LParen => {
-                stack.push(Open { index: out.len(), line, col });
+                stack.push(Open { index: out.len(), line, col: line_indent });
                 out.push(tok);
             }
             Tok::RParen if stack.is_empty() => {

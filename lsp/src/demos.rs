@@ -49,11 +49,10 @@ pub struct Found {
     pub config: Option<(Config, String)>,
 }
 
-/// `.json` and `.jsonl` files of `dir`, sorted (as `bladec verify DIR`).
+/// Demo files of `dir` (`bladec_demo::is_demo_file_name`), sorted (as `bladec verify DIR`).
 fn demo_files_in(dir: &Path) -> Vec<PathBuf> {
     let Ok(entries) = std::fs::read_dir(dir) else { return Vec::new() };
-    let mut found: Vec<PathBuf> =
-        entries.flatten().map(|e| e.path()).filter(|p| p.is_file() && p.extension().is_some_and(|x| x == "json" || x == "jsonl")).collect();
+    let mut found: Vec<PathBuf> = entries.flatten().map(|e| e.path()).filter(|p| p.is_file() && bladec_demo::is_demo_file_name(p)).collect();
     found.sort();
     found
 }
@@ -67,7 +66,7 @@ pub fn discover(world: &mut World, i: Idx) -> Found {
         return found;
     };
     let dir = path.parent().unwrap_or(Path::new("/")).to_path_buf();
-    let cfg = config::find(&dir).and_then(|p| match std::fs::read_to_string(&p) {
+    let cfg = config::find(&dir).and_then(|p| match crate::server::read_regular(&p, 1 << 20).and_then(|b| String::from_utf8(b).map_err(std::io::Error::other)) {
         Ok(text) => Some((config::parse(&p, &text), text)),
         Err(e) => {
             found.logs.push(format!("bladec: cannot read {}: {e}", p.display()));
@@ -101,7 +100,8 @@ pub fn discover(world: &mut World, i: Idx) -> Found {
             ));
             break;
         }
-        let text = match std::fs::read(&p).map(String::from_utf8) {
+        // At most what is left of the budget, plus one record's worth for a JSONL cut.
+        let text = match crate::server::read_regular(&p, MAX_BYTES).map(String::from_utf8) {
             Ok(Ok(t)) => t,
             Ok(Err(_)) => {
                 found.logs.push(format!("bladec: demo file {} is not UTF-8 text; skipped", p.display()));

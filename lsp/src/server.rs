@@ -258,11 +258,29 @@ fn collect(dir: &Path, out: &mut Vec<std::path::PathBuf>, depth: usize, budget: 
 }
 
 fn read_small(path: &Path) -> Option<String> {
-    let meta = std::fs::metadata(path).ok()?;
-    if meta.len() > MAX_FILE_BYTES {
-        return None;
+    String::from_utf8(read_regular(path, MAX_FILE_BYTES).ok()?).ok()
+}
+
+/// Reads a regular file of at most `cap` bytes. A FIFO named in
+/// `bladec.toml` would block the server forever and a device such as
+/// `/dev/zero` never ends, so only regular files are opened, and the cap
+/// is enforced on what is read, not on the size the file system reports.
+pub(crate) fn read_regular(path: &Path, cap: u64) -> std::io::Result<Vec<u8>> {
+    use std::io::Read;
+    let not_regular = || std::io::Error::other("not a regular file (a pipe, a device or a folder); bladec reads only regular files");
+    if !std::fs::metadata(path)?.is_file() {
+        return Err(not_regular());
     }
-    String::from_utf8(std::fs::read(path).ok()?).ok()
+    let file = std::fs::File::open(path)?;
+    if !file.metadata()?.is_file() {
+        return Err(not_regular());
+    }
+    let mut bytes = Vec::new();
+    file.take(cap + 1).read_to_end(&mut bytes)?;
+    if bytes.len() as u64 > cap {
+        return Err(std::io::Error::other(format!("larger than {} MiB", cap >> 20)));
+    }
+    Ok(bytes)
 }
 
 impl Server {

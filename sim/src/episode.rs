@@ -255,5 +255,10 @@ pub fn explain_failure(e: &SimEpisode) -> String {
         .last()
         .map(|s| format!("last behavior ({} {}){}", s.behavior, s.args.join(" "), if s.finished { "" } else { " did not finish" }))
         .unwrap_or_else(|| "no behavior ran".into());
+    // The executor stopped believing the goal held (it perceived it so) while
+    // the scene's ground truth says otherwise: perception was wrong.
+    if e.report.trace.outcome.stop == "goal" {
+        return format!("the executor stopped at the goal as it perceived it, but the goal does not hold in the scene (perception was wrong); {last}");
+    }
     format!("{}: {}; {}", t.outcome.stop, t.outcome.detail, last)
 }

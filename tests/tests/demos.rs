@@ -253,7 +253,7 @@ fn malformed_demos_are_located_and_skipped_only_with_keep_going() {
     assert!(r.stderr.contains(&format!("error[E0302]: {jsonl}:3: field `segments[0].start`: invalid type: string \"0\" (expected u32)")), "{}", r.stderr);
     assert!(!r.stdout.contains("Verified"), "no report after a malformed demo");
     let (code, v) = json(&["verify", DOMAIN, &jsonl, "--keep-going", "--format", "json"]);
-    assert_eq!(code, 0);
+    assert_eq!(code, 1, "skipped demos are input errors, with --keep-going too");
     assert_eq!(v["demos"], 1);
     let skipped = v["skipped"].as_array().expect("skipped");
     assert_eq!(skipped.len(), 2);
@@ -266,6 +266,12 @@ fn malformed_demos_are_located_and_skipped_only_with_keep_going() {
     assert!(explained.stdout.contains("a segment whose behavior the domain lacks") && explained.stdout.contains("docs/demos.md"), "{}", explained.stdout);
     let r = bladec(&["verify", DOMAIN, &jsonl, "--keep-going"]);
     snapshot("demos-verify-keep-going", r.stderr.replace(&jsonl, "set.jsonl"));
+    assert!(r.stdout.contains("No behavior needs regenerating by the 1 demo verified; 2 malformed demos could not be"), "{}", r.stdout);
+    // Nothing readable: no claim about the behaviors.
+    let all_bad = write(&dir, "bad.jsonl", &format!("{bad_type}\n{bad_name}\n"));
+    let r = bladec(&["verify", DOMAIN, &all_bad, "--keep-going"]);
+    assert_eq!(r.code, 1);
+    assert!(r.stdout.contains("No demo could be verified: all 2 were malformed") && !r.stdout.contains("No behavior needs regenerating"), "{}", r.stdout);
     // Unknown objects when the demo lists them, and arity.
     let e = write(
         &dir,

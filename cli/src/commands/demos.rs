@@ -121,7 +121,8 @@ pub fn collect(paths: &[PathBuf], io: &mut Io) -> Result<Vec<PathBuf>, u8> {
             })?;
             let mut found: Vec<PathBuf> = entries
                 .filter_map(|e| e.ok().map(|e| e.path()))
-                .filter(|f| f.is_file() && f.extension().is_some_and(|x| x == "json" || x == "jsonl"))
+                // One rule for the CLI and the editor: `.json`/`.jsonl`, not the simulator's `*.features.jsonl`.
+                .filter(|f| f.is_file() && bladec_demo::is_demo_file_name(f))
                 .collect();
             found.sort();
             if found.is_empty() {
@@ -195,9 +196,11 @@ fn read_all(files: &[PathBuf], full: &std::sync::mpsc::SyncSender<Result<Batch, 
                 batch.clear();
             }};
         }
-        let file = match std::fs::File::open(path) {
+        // Only regular files: a FIFO would block and a device never end.
+        let file = match crate::files::open_regular(path) {
             Ok(f) => f,
-            Err(e) => fail!(cannot(e, None)),
+            Err(crate::files::ReadFailure::Io(e)) => fail!(cannot(e, None)),
+            Err(other) => fail!(crate::files::ReadError { path: path.clone(), failure: other }.to_string().replacen("cannot", "error: cannot", 1)),
         };
         let mut reader = BufReader::with_capacity(1 << 20, file);
         if path.extension().is_some_and(|x| x == "jsonl") {

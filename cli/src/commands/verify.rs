@@ -3,8 +3,8 @@
 //! with findings in input order.
 //!
 //! Exit codes: 0 no behavior needs regenerating; 1 some behavior does, a
-//! demo is malformed (without `--keep-going`), or the domain has errors;
-//! 2 an unreadable file.
+//! demo is malformed (with `--keep-going` too: the rates then cover only
+//! the demos read), or the domain has errors; 2 an unreadable file.
 
 use super::demos::{self, Bad, Batch};
 use super::{EXIT_ERRORS, EXIT_OK};
@@ -174,7 +174,18 @@ pub fn run(o: &VerifyOptions, io: &mut Io) -> u8 {
                     context(&loaded.files, &ix, b, f, io);
                 }
             }
-            if regen.is_empty() {
+            if tally.demos == 0 && !skipped.is_empty() {
+                let _ = writeln!(io.out, "\nNo demo could be verified: all {} were malformed (reported above), so nothing is known about the behaviors.", skipped.len());
+            } else if regen.is_empty() && !skipped.is_empty() {
+                let _ = writeln!(
+                    io.out,
+                    "\nNo behavior needs regenerating by the {} demo{} verified; {} malformed demo{} could not be (reported above).",
+                    tally.demos,
+                    if tally.demos == 1 { "" } else { "s" },
+                    skipped.len(),
+                    if skipped.len() == 1 { "" } else { "s" }
+                );
+            } else if regen.is_empty() {
                 let _ = writeln!(io.out, "\nNo behavior needs regenerating.");
             } else {
                 let _ = writeln!(
@@ -188,7 +199,9 @@ pub fn run(o: &VerifyOptions, io: &mut Io) -> u8 {
             }
         }
     }
-    if regenerate {
+    // Skipped demos are input errors even with `--keep-going`: the rates
+    // cover only what could be read.
+    if regenerate || !skipped.is_empty() {
         EXIT_ERRORS
     } else {
         EXIT_OK
