@@ -66,13 +66,14 @@ pub fn discover(world: &mut World, i: Idx) -> Found {
         return found;
     };
     let dir = path.parent().unwrap_or(Path::new("/")).to_path_buf();
-    let cfg = config::find(&dir).and_then(|p| match crate::server::read_regular(&p, 1 << 20).and_then(|b| String::from_utf8(b).map_err(std::io::Error::other)) {
-        Ok(text) => Some((config::parse(&p, &text), text)),
-        Err(e) => {
-            found.logs.push(format!("bladec: cannot read {}: {e}", p.display()));
-            None
-        }
-    });
+    let cfg =
+        config::find(&dir).and_then(|p| match crate::server::read_regular(&p, 1 << 20).and_then(|b| String::from_utf8(b).map_err(std::io::Error::other)) {
+            Ok(text) => Some((config::parse(&p, &text), text)),
+            Err(e) => {
+                found.logs.push(format!("bladec: cannot read {}: {e}", p.display()));
+                None
+            }
+        });
     let source = cfg.as_ref().and_then(|(c, _)| c.demos.clone()).or_else(|| Some(dir.join("demos")).filter(|d| d.is_dir()));
     found.config.clone_from(&cfg);
     let Some(source) = source else {

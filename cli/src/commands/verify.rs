@@ -175,7 +175,11 @@ pub fn run(o: &VerifyOptions, io: &mut Io) -> u8 {
                 }
             }
             if tally.demos == 0 && !skipped.is_empty() {
-                let _ = writeln!(io.out, "\nNo demo could be verified: all {} were malformed (reported above), so nothing is known about the behaviors.", skipped.len());
+                let _ = writeln!(
+                    io.out,
+                    "\nNo demo could be verified: all {} were malformed (reported above), so nothing is known about the behaviors.",
+                    skipped.len()
+                );
             } else if regen.is_empty() && !skipped.is_empty() {
                 let _ = writeln!(
                     io.out,
