@@ -106,7 +106,7 @@ enum Command {
         #[arg(long)]
         check: bool,
         /// Line width to fit lists into.
-        #[arg(long, default_value_t = 80, value_parser = clap::value_parser!(u32).range(1..=100_000))]
+        #[arg(long, default_value_t = 80, allow_negative_numbers = true, value_parser = clap::value_parser!(u32).range(1..=100_000))]
         width: u32,
     },
     /// Find a plan (FF: enforced hill-climbing, then greedy best-first search).
@@ -124,7 +124,7 @@ enum Command {
         #[arg(long, value_name = "SECONDS", allow_negative_numbers = true, value_parser = args::seconds)]
         time_limit: Option<std::time::Duration>,
         /// MiB for the search's state tables.
-        #[arg(long, value_name = "MIB", value_parser = clap::value_parser!(u64).range(1..=args::MAX_MEMORY_MIB))]
+        #[arg(long, value_name = "MIB", allow_negative_numbers = true, value_parser = clap::value_parser!(u64).range(1..=args::MAX_MEMORY_MIB))]
         memory_limit: Option<u64>,
         /// Write the plan here (atomically) instead of standard output.
         #[arg(long, short, value_name = "FILE", value_parser = args::out_file)]
@@ -250,7 +250,7 @@ enum Command {
         #[arg(long, allow_negative_numbers = true, value_parser = args::positive)]
         tolerance: Option<f64>,
         /// Stable gripper states shorter than this many rows are noise.
-        #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
+        #[arg(long, default_value_t = 1, allow_negative_numbers = true, value_parser = clap::value_parser!(u32).range(1..))]
         min_rows: u32,
         /// Score the segmentation against this demo's primitives (its top-level
         /// `primitives`, else its segments'): name and argument agreement, boundary error.

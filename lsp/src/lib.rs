@@ -39,4 +39,5 @@ pub mod symbols;
 mod tokens;
 mod world;
 
+pub use config::parse as parse_config;
 pub use server::{run_stdio, serve, Ending};

@@ -78,7 +78,7 @@ pub struct EvalArgs {
 #[derive(Args)]
 #[command(next_help_heading = "Symbolic environment (--env symbolic)")]
 pub struct SymbolicArgs {
-    #[arg(long, default_value_t = 20, value_parser = clap::value_parser!(u64).range(1..=10_000_000))]
+    #[arg(long, default_value_t = 20, allow_negative_numbers = true, value_parser = clap::value_parser!(u64).range(1..=10_000_000))]
     pub episodes: u64,
     #[arg(long, default_value_t = 0)]
     pub seed: u64,

@@ -70,7 +70,7 @@ pub struct DemosArgs {
     #[command(flatten)]
     pub scene: SceneArg,
     /// How many demos.
-    #[arg(long, default_value_t = 100, value_parser = clap::value_parser!(u64).range(1..=10_000_000))]
+    #[arg(long, default_value_t = 100, allow_negative_numbers = true, value_parser = clap::value_parser!(u64).range(1..=10_000_000))]
     pub n: u64,
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -78,12 +78,12 @@ pub struct DemosArgs {
     /// DEMO.proprio.csv and DEMO.features.jsonl per demo.
     #[arg(long, value_name = "DIR", value_parser = args::out_dir)]
     pub out_dir: OutDir,
-    #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..=1000))]
+    #[arg(long, default_value_t = 3, allow_negative_numbers = true, value_parser = clap::value_parser!(u32).range(1..=1000))]
     pub min_behaviors: u32,
-    #[arg(long, default_value_t = 6, value_parser = clap::value_parser!(u32).range(1..=1000))]
+    #[arg(long, default_value_t = 6, allow_negative_numbers = true, value_parser = clap::value_parser!(u32).range(1..=1000))]
     pub max_behaviors: u32,
     /// Largest shift of an annotated segment boundary, in frames.
-    #[arg(long, default_value_t = 6, value_parser = clap::value_parser!(u32).range(0..=100_000))]
+    #[arg(long, default_value_t = 6, allow_negative_numbers = true, value_parser = clap::value_parser!(u32).range(0..=100_000))]
     pub boundary_noise: u32,
 }
 
@@ -96,9 +96,9 @@ pub struct SimEvalOptions {
     /// Task numbers (default: every `problems/task*.bpddl`).
     #[arg(long, value_delimiter = ',')]
     pub tasks: Vec<u32>,
-    #[arg(long, default_value_t = 20, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
+    #[arg(long, default_value_t = 20, allow_negative_numbers = true, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
     pub states: u64,
-    #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
+    #[arg(long, default_value_t = 3, allow_negative_numbers = true, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
     pub seeds: u64,
     /// Probability that a perceived fluent atom is flipped.
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true, value_parser = args::probability)]
