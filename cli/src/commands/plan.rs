@@ -6,6 +6,7 @@
 
 use super::load::{domain_and_problem, Loaded};
 use super::{EXIT_ERRORS, EXIT_OK, EXIT_USAGE};
+use crate::args::OutFile;
 use crate::{Format, Io};
 use bladec_compiler::ir::{Domain, Problem};
 use bladec_planner::state::has;
@@ -26,9 +27,9 @@ pub struct PlanOptions {
     pub algorithm: Algorithm,
     pub heuristic: HeuristicKind,
     pub heuristic_costs: HeuristicCosts,
-    pub time_limit: Option<f64>,
+    pub time_limit: Option<Duration>,
     pub memory_limit_mb: Option<u64>,
-    pub out: Option<PathBuf>,
+    pub out: Option<OutFile>,
     pub format: Format,
     pub all_levels: bool,
     pub explain: bool,
@@ -41,7 +42,7 @@ fn ground_error(io: &mut Io, e: &GroundError, loaded: &Loaded) {
         d = d.help(h.clone());
     }
     if e.span.is_some() {
-        let _ = crate::render::human(&loaded.files, &d, io.err_is_terminal, io.err);
+        let _ = crate::render::human(&loaded.files, &d, io.color(), io.err);
     } else {
         let _ = writeln!(io.err, "error: {}", e.message);
         if let Some(h) = &e.help {
@@ -180,16 +181,30 @@ fn explain(loaded: &Loaded, outcome: &Outcome, plan: &[OpId], io: &mut Io) {
 }
 
 pub fn run(opts: &PlanOptions, io: &mut Io) -> u8 {
+    if let Err(code) = super::refuse_output_among_inputs(opts.out.as_ref(), &[&opts.domain, &opts.problem], io) {
+        return code;
+    }
     let loaded = match domain_and_problem(&opts.domain, &opts.problem, io) {
         Ok(l) => l,
         Err(code) => return code,
+    };
+    // The output is opened before the search, so an unwritable `-o` is
+    // reported at once rather than after it; it is committed only with a plan.
+    let mut out_file = match opts.out.as_ref().map(|o| crate::atomic::AtomicFile::create(o.path())) {
+        Some(Ok(f)) => Some(f),
+        Some(Err(e)) => {
+            let _ = writeln!(io.err, "error: cannot write `{}`: {e}", opts.out.as_ref().map_or(String::new(), |o| o.path().display().to_string()));
+            return EXIT_USAGE;
+        }
+        None => None,
     };
     let config = Config {
         algorithm: opts.algorithm,
         heuristic: opts.heuristic,
         heuristic_costs: opts.heuristic_costs,
         ground: GroundOptions { all_levels: opts.all_levels },
-        limits: Limits { time: opts.time_limit.map(Duration::from_secs_f64), memory: opts.memory_limit_mb.map(|m| (m as usize) << 20) },
+        // `--memory-limit` is at most MAX_MEMORY_MIB (clap checks), so the bytes fit.
+        limits: Limits { time: opts.time_limit, memory: opts.memory_limit_mb.and_then(|m| usize::try_from(m).ok()?.checked_mul(1 << 20)) },
         eliminate_redundant: !opts.keep_redundant,
     };
     let outcome = match bladec_planner::plan(&loaded.domain, &loaded.problem, &config) {
@@ -225,8 +240,13 @@ pub fn run(opts: &PlanOptions, io: &mut Io) -> u8 {
         }
         text.push_str(&format!("; cost = {} ({})\n", outcome.cost().unwrap_or(0), if task.uses_costs { "general cost" } else { "unit cost" }));
     }
-    if let (Some(path), Some(_)) = (&opts.out, &plan) {
-        if let Err(e) = crate::atomic::write(path, text.as_bytes()) {
+    if let (Some(out), Some(_)) = (&opts.out, &plan) {
+        let path = out.path();
+        let written = out_file.take().map_or(Ok(()), |mut f| {
+            std::io::Write::write_all(&mut f, text.as_bytes())?;
+            f.commit()
+        });
+        if let Err(e) = written {
             let _ = writeln!(io.err, "error: cannot write `{}`: {e}", path.display());
             return EXIT_USAGE;
         }
