@@ -27,7 +27,12 @@ pub fn run(paths: &[PathBuf], write: bool, check: bool, width: usize, io: &mut I
                     }
                 } else if write {
                     if &formatted != text {
-                        if let Err(e) = crate::atomic::write(path, formatted.as_bytes()) {
+                        // Replaced only if the file still holds what was formatted (an editor may have saved meanwhile).
+                        let written = crate::atomic::AtomicFile::replacing(path, text.as_bytes()).and_then(|mut f| {
+                            std::io::Write::write_all(&mut f, formatted.as_bytes())?;
+                            f.commit()
+                        });
+                        if let Err(e) = written {
                             let _ = writeln!(io.err, "error: cannot write `{}`: {e}", path.display());
                             return EXIT_USAGE;
                         }
@@ -38,8 +43,9 @@ pub fn run(paths: &[PathBuf], write: bool, check: bool, width: usize, io: &mut I
             }
             Err(FormatError::Syntax(diags)) => {
                 status = EXIT_ERRORS;
+                let mut human = render::Human::new(&files, io.color());
                 for d in &diags {
-                    let _ = render::human(&files, d, io.err_is_terminal, io.err);
+                    let _ = human.write(d, io.err);
                 }
                 let _ = writeln!(io.err, "error: `{}` has syntax errors and was not formatted", path.display());
             }
