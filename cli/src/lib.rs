@@ -85,23 +85,24 @@ struct ModelArgs {
     #[arg(long)]
     model: String,
     /// Keep every exchange here, by a hash of the request (reruns are reproducible).
-    #[arg(long)]
-    cache: Option<PathBuf>,
+    #[arg(long, value_name = "DIR", value_parser = args::out_dir)]
+    cache: Option<args::OutDir>,
     /// Fail instead of calling the model when the cache has no answer.
     #[arg(long)]
     offline: bool,
-    #[arg(long, default_value_t = 0.0)]
+    /// Sampling temperature (0: the most likely answer).
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true, value_parser = args::non_negative)]
     temperature: f64,
     #[arg(long, default_value_t = 0)]
     seed: u64,
     /// Completions per request (the first usable one is taken).
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, allow_negative_numbers = true, value_parser = clap::value_parser!(u32).range(1..=16))]
     samples: u32,
     /// Seconds per request.
-    #[arg(long, default_value_t = 120.0)]
-    timeout: f64,
+    #[arg(long, value_name = "SECONDS", default_value = "120", allow_negative_numbers = true, value_parser = args::seconds)]
+    timeout: std::time::Duration,
     /// Retries on timeouts, 429 and 5xx (exponential backoff with jitter).
-    #[arg(long, default_value_t = 4)]
+    #[arg(long, default_value_t = 4, allow_negative_numbers = true, value_parser = clap::value_parser!(u32).range(0..=100))]
     retries: u32,
     /// A folder of prompt templates replacing the shipped ones by name (system.md, task.md, ...).
     #[arg(long)]
@@ -113,7 +114,7 @@ impl ModelArgs {
         commands::propose::ModelOptions {
             base_url: self.base_url,
             model: self.model,
-            cache: self.cache,
+            cache: self.cache.map(|d| d.0),
             offline: self.offline,
             temperature: self.temperature,
             seed: Some(self.seed),
@@ -269,22 +270,22 @@ enum Command {
         #[arg(long)]
         environment: Option<PathBuf>,
         /// Write the library here (atomically, formatted).
-        #[arg(long, short)]
-        out: PathBuf,
+        #[arg(long, short, value_name = "FILE", value_parser = args::out_file)]
+        out: OutFile,
         /// Write the JSON report here: rounds, error rates, every request's tokens and latency.
-        #[arg(long)]
-        report: Option<PathBuf>,
+        #[arg(long, value_name = "FILE", value_parser = args::out_file)]
+        report: Option<OutFile>,
         /// Write the mapped, re-segmented demos here (JSONL).
-        #[arg(long)]
-        demos_out: Option<PathBuf>,
+        #[arg(long, value_name = "FILE", value_parser = args::out_file)]
+        demos_out: Option<OutFile>,
         /// Regeneration rounds after the first proposal.
-        #[arg(long, default_value_t = 3)]
+        #[arg(long, default_value_t = 3, allow_negative_numbers = true, value_parser = clap::value_parser!(u32).range(0..=100))]
         rounds: u32,
         /// Regenerate a behavior when its error rate exceeds this.
-        #[arg(long, default_value_t = 0.2)]
+        #[arg(long, default_value_t = 0.2, allow_negative_numbers = true, value_parser = args::probability)]
         threshold: f64,
         /// Repairs per request for syntax, type and format problems.
-        #[arg(long, default_value_t = 2)]
+        #[arg(long, default_value_t = 2, allow_negative_numbers = true, value_parser = clap::value_parser!(u32).range(0..=100))]
         repairs: u32,
         /// Skip the primitive-level checks in verification.
         #[arg(long)]
@@ -292,6 +293,9 @@ enum Command {
         /// Drop the predicates no behavior uses from the library (default: keep and report them).
         #[arg(long)]
         prune_unused: bool,
+        /// `json`: print the report on standard output instead of the summary.
+        #[command(flatten)]
+        format: ReportArgs,
         #[command(flatten)]
         model: ModelArgs,
     },
@@ -300,11 +304,11 @@ enum Command {
         domain: PathBuf,
         problem: PathBuf,
         instruction: String,
-        /// Write the problem here (atomically); default standard output.
-        #[arg(long, short)]
-        out: Option<PathBuf>,
+        /// Write the problem here (atomically; it may be the problem itself); default standard output.
+        #[arg(long, short, value_name = "FILE", value_parser = args::out_file)]
+        out: Option<OutFile>,
         /// Repairs for goals that do not check.
-        #[arg(long, default_value_t = 2)]
+        #[arg(long, default_value_t = 2, allow_negative_numbers = true, value_parser = clap::value_parser!(u32).range(0..=100))]
         repairs: u32,
         #[command(flatten)]
         model: ModelArgs,
@@ -544,7 +548,22 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>, io: &mut
                 io,
             )
         }
-        Command::Propose { skeleton, demos, problem, environment, out, report, demos_out, rounds, threshold, repairs, no_primitives, prune_unused, model } => {
+        Command::Propose {
+            skeleton,
+            demos,
+            problem,
+            environment,
+            out,
+            report,
+            demos_out,
+            rounds,
+            threshold,
+            repairs,
+            no_primitives,
+            prune_unused,
+            format,
+            model,
+        } => {
             let o = commands::propose::ProposeOptions {
                 skeleton,
                 demos,
@@ -558,6 +577,7 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>, io: &mut
                 repairs,
                 no_primitives,
                 prune_unused,
+                format: format.format,
                 model: model.into_options(),
             };
             commands::propose::run(&o, io)

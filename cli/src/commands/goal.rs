@@ -8,6 +8,7 @@
 
 use super::propose::{config, store, templates, ModelOptions};
 use super::{EXIT_ERRORS, EXIT_OK, EXIT_USAGE};
+use crate::args::OutFile;
 use crate::Io;
 use bladec_propose::goal::{translate, GoalError};
 use bladec_propose::Client;
@@ -17,7 +18,8 @@ pub struct GoalOptions {
     pub domain: PathBuf,
     pub problem: PathBuf,
     pub instruction: String,
-    pub out: Option<PathBuf>,
+    /// May be the problem itself: it is read whole before the atomic write.
+    pub out: Option<OutFile>,
     pub repairs: u32,
     pub model: ModelOptions,
 }
@@ -33,9 +35,10 @@ pub fn run(o: &GoalOptions, io: &mut Io) -> u8 {
         (Ok(d), Ok(p)) => (d, p),
         (Err(c), _) | (_, Err(c)) => return c,
     };
-    let (store, config, templates) = match (store(&o.model, io), config(&o.model, io), templates(&o.model, io)) {
-        (Ok(s), Ok(c), Ok(t)) => (s, c, t),
-        (Err(c), _, _) | (_, Err(c), _) | (_, _, Err(c)) => return c,
+    let config = config(&o.model);
+    let (store, templates) = match (store(&o.model, io), templates(&o.model, io)) {
+        (Ok(s), Ok(t)) => (s, t),
+        (Err(c), _) | (_, Err(c)) => return c,
     };
     let mut client = Client::new(config, store.as_ref());
     match translate(&domain, &problem, &o.instruction, &templates, &mut client, o.repairs) {
@@ -49,7 +52,7 @@ pub fn run(o: &GoalOptions, io: &mut Io) -> u8 {
                 if t.exchanges.len() == 1 { "" } else { "s" }
             );
             match &o.out {
-                Some(path) => match crate::atomic::write(path, t.problem.as_bytes()) {
+                Some(OutFile(path)) => match crate::atomic::write(path, t.problem.as_bytes()) {
                     Ok(()) => EXIT_OK,
                     Err(e) => {
                         let _ = writeln!(io.err, "error: cannot write `{}`: {e}", path.display());

@@ -10,6 +10,7 @@
 //! 2 usage, IO or model errors (nothing is written).
 
 use super::{EXIT_ERRORS, EXIT_OK, EXIT_USAGE};
+use crate::args::{Format, OutFile};
 use crate::Io;
 use bladec_propose::cache::{MemoryStore, Store};
 use bladec_propose::prompt::Templates;
@@ -26,7 +27,7 @@ pub struct ModelOptions {
     pub temperature: f64,
     pub seed: Option<u64>,
     pub samples: u32,
-    pub timeout: f64,
+    pub timeout: Duration,
     pub retries: u32,
     pub prompts: Option<PathBuf>,
 }
@@ -36,14 +37,15 @@ pub struct ProposeOptions {
     pub demos: Vec<PathBuf>,
     pub problem: Option<PathBuf>,
     pub environment: Option<PathBuf>,
-    pub out: PathBuf,
-    pub report: Option<PathBuf>,
-    pub demos_out: Option<PathBuf>,
+    pub out: OutFile,
+    pub report: Option<OutFile>,
+    pub demos_out: Option<OutFile>,
     pub rounds: u32,
     pub threshold: f64,
     pub repairs: u32,
     pub no_primitives: bool,
     pub prune_unused: bool,
+    pub format: Format,
     pub model: ModelOptions,
 }
 
@@ -80,23 +82,16 @@ pub fn store(m: &ModelOptions, io: &mut Io) -> Result<Box<dyn Store>, u8> {
     }
 }
 
-pub fn config(m: &ModelOptions, io: &mut Io) -> Result<Config, u8> {
-    if !(m.timeout.is_finite() && m.timeout > 0.0) {
-        let _ = writeln!(io.err, "error: --timeout must be a positive number of seconds, not {}", m.timeout);
-        return Err(EXIT_USAGE);
-    }
-    if m.samples == 0 {
-        let _ = writeln!(io.err, "error: --samples must be at least 1");
-        return Err(EXIT_USAGE);
-    }
+/// The client's configuration (clap has checked the numbers).
+pub fn config(m: &ModelOptions) -> Config {
     let mut c = Config::new(&m.base_url, &m.model);
     c.offline = m.offline;
     c.temperature = m.temperature;
     c.seed = m.seed;
     c.samples = m.samples;
-    c.timeout = Duration::from_secs_f64(m.timeout);
+    c.timeout = m.timeout;
     c.retries = m.retries;
-    Ok(c)
+    c
 }
 
 pub fn templates(m: &ModelOptions, io: &mut Io) -> Result<Templates, u8> {
@@ -130,14 +125,17 @@ pub fn run(o: &ProposeOptions, io: &mut Io) -> u8 {
 }
 
 fn run_inner(o: &ProposeOptions, io: &mut Io) -> Result<u8, u8> {
-    if !(0.0..=1.0).contains(&o.threshold) {
-        let _ = writeln!(io.err, "error: --threshold must lie in 0..=1 (an error rate), not {}", o.threshold);
-        return Err(EXIT_USAGE);
+    let files = super::demos::collect(&o.demos, io)?;
+    let mut inputs: Vec<&Path> = vec![o.skeleton.as_path()];
+    inputs.extend(o.problem.as_deref());
+    inputs.extend(o.environment.as_deref());
+    inputs.extend(files.iter().map(PathBuf::as_path));
+    for out in [Some(&o.out), o.report.as_ref(), o.demos_out.as_ref()] {
+        super::refuse_output_among_inputs(out, &inputs, io)?;
     }
     let skeleton = read(&o.skeleton, "skeleton", io)?;
     let problem = o.problem.as_deref().map(|p| read(p, "problem", io)).transpose()?;
     let environment = o.environment.as_deref().map(|p| read(p, "environment description", io)).transpose()?;
-    let files = super::demos::collect(&o.demos, io)?;
     let mut demos = Vec::new();
     for f in &files {
         let text = read(f, "demo file", io)?;
@@ -161,7 +159,7 @@ fn run_inner(o: &ProposeOptions, io: &mut Io) -> Result<u8, u8> {
         return Err(EXIT_USAGE);
     }
     let store = store(&o.model, io)?;
-    let config = config(&o.model, io)?;
+    let config = config(&o.model);
     let templates = templates(&o.model, io)?;
     let mut client = Client::new(config, store.as_ref());
     let opts =
@@ -170,16 +168,22 @@ fn run_inner(o: &ProposeOptions, io: &mut Io) -> Result<u8, u8> {
         let _ = writeln!(io.err, "error: {e}");
         EXIT_USAGE
     })?;
-    write(&o.out, &outcome.domain, io)?;
+    write(o.out.path(), &outcome.domain, io)?;
     let r = &outcome.report;
+    let json = serde_json::to_string_pretty(r).unwrap_or_default();
     if let Some(path) = &o.report {
-        write(path, &serde_json::to_string_pretty(r).unwrap_or_default(), io)?;
+        write(path.path(), &json, io)?;
     }
     if let Some(path) = &o.demos_out {
         let lines: Vec<String> = outcome.demos.iter().map(|d| serde_json::to_string(d).unwrap_or_default()).collect();
-        write(path, &(lines.join("\n") + "\n"), io)?;
+        write(path.path(), &(lines.join("\n") + "\n"), io)?;
     }
-    summary(r, &o.out, io);
+    match o.format {
+        Format::Human => summary(r, o.out.path(), io),
+        Format::Json => {
+            let _ = writeln!(io.out, "{json}");
+        }
+    }
     Ok(if r.clean { EXIT_OK } else { EXIT_ERRORS })
 }
 
