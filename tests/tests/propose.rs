@@ -307,3 +307,85 @@ fn simulator_demos_without_behavior_names_give_back_the_shipped_library() {
     assert_eq!(warned.len(), unused.len(), "only the unused predicates warn: {warned:?}");
     assert!(warned.iter().all(|w| w.starts_with("W0002")), "{warned:?}");
 }
+
+/// The vocabulary proposed when the skeleton has none (the paper's
+/// appendix on predicate generation). The answers in
+/// `tests/data/propose/predicates/` follow the paper's account of what
+/// its LLM did: specific predicates beside general ones (`on-table`,
+/// `in-slider` beside `on`, `in`), dropped in the review as meaning the
+/// same; one made-up type (`holding ?x - block`), which the front end
+/// sends back; and in the grounding step an example with an argument
+/// missing (`(on red-block)`), which the problem check sends back.
+#[test]
+fn a_skeleton_without_predicates_gets_a_vocabulary_first() {
+    let dir = scratch_dir("propose-predicates");
+    let demos = dir.join("demos");
+    std::fs::create_dir_all(&demos).expect("scratch");
+    // A shipped demo from its fourth segment on (lift, place in the slider,
+    // open and close the drawer, lift), names stripped; its init is in the
+    // shipped vocabulary, which the proposed one only partly shares.
+    let mut d: Value = serde_json::from_str(&std::fs::read_to_string(repo_root().join("domains/calvin/demos/task5-002.json")).expect("demo")).expect("JSON");
+    let segments: Vec<Value> = d["segments"].as_array().expect("segments")[3..]
+        .iter()
+        .map(|s| {
+            let mut s = s.clone();
+            let o = s.as_object_mut().expect("segment");
+            o.remove("behavior");
+            o.remove("args");
+            s
+        })
+        .collect();
+    d["segments"] = Value::Array(segments);
+    std::fs::write(demos.join("d.json"), d.to_string()).expect("write");
+    let rules = Rule::load_dir(&repo_root().join("tests/data/propose/predicates")).expect("scripted answers");
+    let server = Server::start(rules).expect("server");
+    let (out, report, mapped) = (dir.join("lib.bpddl"), dir.join("report.json"), dir.join("mapped.jsonl"));
+    let skeleton = path(&repo_root().join("tests/data/propose/predicates/skeleton.bpddl"));
+    let env = path(&repo_root().join("domains/calvin/prompts/environment.md"));
+    let r = bladec(&[
+        "propose",
+        &skeleton,
+        &path(&demos),
+        "--environment",
+        &env,
+        "--base-url",
+        &server.base_url(),
+        "--model",
+        "scripted",
+        "-o",
+        &path(&out),
+        "--report",
+        &path(&report),
+        "--demos-out",
+        &path(&mapped),
+    ]);
+    assert_eq!(r.code, 0, "{}\n{}", r.stdout, r.stderr);
+    let rep: Value = serde_json::from_str(&std::fs::read_to_string(&report).expect("report")).expect("JSON");
+    let names = |v: &Value| v.as_array().expect("list").iter().filter_map(Value::as_str).map(String::from).collect::<Vec<_>>();
+    let p = &rep["predicates"];
+    assert_eq!(names(&p["declared"]), ["is-table", "is-block", "is-drawer", "is-slider", "holding", "is-open", "is-closed", "on", "in"]);
+    assert_eq!(names(&p["removed_in_review"]), ["on-table", "in-slider", "in-drawer"]);
+    assert_eq!(p["repairs"], 2, "the made-up type, then the example without its second argument");
+    assert!(p["review_failure"].is_null());
+    // The init atoms over the shipped vocabulary's other names (is-on,
+    // is-close, is-visible, the colours, ...) are left out, the kinds kept.
+    assert_eq!(rep["init_atoms_dropped"], 14);
+    let purposes: Vec<String> = rep["requests"].as_array().expect("requests").iter().filter_map(|q| q["purpose"].as_str().map(String::from)).collect();
+    assert_eq!(&purposes[..4], ["predicates", "predicates", "predicates review", "predicates review"]);
+    let first = &server.seen()[0].body["messages"][0]["content"];
+    let first = first.as_str().expect("a prompt");
+    assert!(first.contains("**Task**\nYou will help the robot to write PDDL definitions for the following actions:\n1. close drawer drawer\n"), "{first}");
+    assert!(first.contains("- A drawer that can be opened."), "the environment description: {first}");
+    // The behaviors are written over the proposed vocabulary, and the
+    // library checks without a single diagnostic.
+    assert_eq!(rep["clean"], true, "{}", r.stdout);
+    let check = bladec(&["check", "--format", "json", &path(&out)]);
+    let diags: Value = serde_json::from_str(&check.stdout).expect("JSON");
+    assert_eq!(diags["diagnostics"].as_array().map(Vec::len), Some(0), "{}", check.stdout);
+    let text = std::fs::read_to_string(&out).expect("library");
+    assert!(text.contains("(holding ?x - item)") && text.contains(";; The gripper holds ?x.") && !text.contains("on-table"), "{text}");
+    assert!(text.contains("(:action lift-block-table") || text.contains("(:mechanism lift-block-table"), "{text}");
+    assert!(r.stdout.starts_with("predicates: 9 proposed (2 repairs); the review removed on-table, in-slider, in-drawer\n"), "{}", r.stdout);
+    let verify = bladec(&["verify", &path(&out), &path(&mapped)]);
+    assert_eq!(verify.code, 0, "{}", verify.stdout);
+}
