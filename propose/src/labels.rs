@@ -204,3 +204,47 @@ mod tests {
         assert!(!amb("lift the red block from the table", "Lift the blue block from the table."), "the same key");
     }
 }
+
+#[cfg(test)]
+mod properties {
+    use super::*;
+    use proptest::prelude::*;
+
+    const VERBS: &[&str] = &["lift", "push", "rotate", "place", "open", "stack", "slide"];
+    const COLOURS: &[&str] = &["red", "blue", "pink", "green"];
+
+    proptest! {
+        #[test]
+        fn reading_never_panics_and_keeps_only_known_objects(label in "\\PC{0,60}", objects in proptest::collection::vec("[a-z]{1,6}(-[a-z]{1,6})?", 0..6)) {
+            let names: Vec<&str> = objects.iter().map(String::as_str).collect();
+            let r = read(&label, &names);
+            prop_assert!(r.mentions.iter().all(|m| objects.contains(&m.object)));
+            prop_assert_eq!(r.mentions.len(), r.classes.len());
+            let _ = key(&r);
+        }
+
+        #[test]
+        fn one_task_whatever_the_object_filler_and_word_order(
+            verb in proptest::sample::select(VERBS),
+            a in proptest::sample::select(COLOURS),
+            b in proptest::sample::select(COLOURS),
+            filler in proptest::collection::vec(proptest::sample::select(&["the", "a", "please", "from", "to", "then"][..]), 0..3),
+            seed in any::<u64>(),
+        ) {
+            let objects: Vec<String> = COLOURS.iter().map(|c| format!("{c}-block")).chain(["table".to_string()]).collect();
+            let names: Vec<&str> = objects.iter().map(String::as_str).collect();
+            let plain = format!("{verb}_{a}_block_table");
+            // The same task said another way: another block of the class,
+            // filler words in between, the words in another order, plural.
+            let mut words: Vec<String> = vec![verb.to_string(), b.to_string(), "blocks".to_string(), "table".to_string()];
+            // Between the verb and the object, or between the object and the table.
+            let at = if seed % 4 < 2 { 1 } else { 3 };
+            words.splice(at..at, filler.iter().map(|f| f.to_string()));
+            let reordered = if seed % 2 == 0 { words.join(" ") } else { format!("{} {}", words[1..].join(" "), words[0]) };
+            let (x, y) = (read(&plain, &names), read(&reordered, &names));
+            prop_assert_eq!(&x.task, &format!("{verb}_block_table"));
+            prop_assert_eq!(key(&x), key(&y), "{} / {}", plain, reordered);
+            prop_assert_eq!(y.mentions.len(), 2, "{}", reordered);
+        }
+    }
+}

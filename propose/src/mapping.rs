@@ -66,7 +66,8 @@ pub fn map(domain: &Domain, types: &TypeTable, statics: &BTreeSet<u32>, action: 
         }
     };
     let mut bound: Vec<Option<String>> = vec![None; params.len()];
-    let mut how = "label";
+    // The strongest evidence used: body, then label, then facts.
+    let mut how = "facts";
     // 1. The body against the observed primitives: the first run that unifies.
     if let Some(body) = &action.body {
         let n = body.steps.len();
@@ -104,6 +105,9 @@ pub fn map(domain: &Domain, types: &TypeTable, statics: &BTreeSet<u32>, action: 
         }
         if let Some(p) = (0..params.len()).find(|&p| bound[p].is_none() && fits(m, p) && statically_ok(domain, statics, action, occ, p, m)) {
             bound[p] = Some(m.to_ascii_lowercase());
+            if how == "facts" {
+                how = "label";
+            }
         }
     }
     // 3. Static literals narrow what is left.
@@ -146,5 +150,43 @@ fn unary_literals(f: &Formula, p: u32, out: &mut Vec<u32>) {
         FormulaKind::And { args } => args.iter().for_each(|a| unary_literals(a, p, out)),
         FormulaKind::Atom { atom } if atom.args.len() == 1 && matches!(atom.args[0], Term::Var(v) if v.0 == p) => out.push(atom.predicate.0),
         _ => {}
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use bladec_compiler::{check, FileId, Input};
+
+    const LIB: &str = "(define (domain d) (:requirements :strips :typing :negative-preconditions :blade) (:types item)
+      (:predicates (is-led ?x - item) (is-bulb ?x - item) (on ?x - item) (off ?x - item))
+      (:action press :parameters (?x - item) :precondition (and (is-bulb ?x) (off ?x)) :effect (and (on ?x) (not (off ?x))) :body (then (close) (push ?x) (open))))";
+
+    fn mapped(primitives: &[(&str, &[&str])], mentions: &[&str], init: &[&str]) -> Mapped {
+        let a = check(Input { file: FileId(1), text: LIB }, &[]);
+        let d = a.domain.expect("lowers");
+        let objects: Vec<(String, String)> = ["led", "bulb"].iter().map(|o| (o.to_string(), "item".to_string())).collect();
+        let prims: Vec<(String, Vec<String>)> = primitives.iter().map(|(n, a)| (n.to_string(), a.iter().map(|x| x.to_string()).collect())).collect();
+        let mentions: Vec<String> = mentions.iter().map(|m| m.to_string()).collect();
+        let init: Vec<String> = init.iter().map(|m| m.to_string()).collect();
+        let occ = Occurrence { objects: &objects, init: &init, primitives: &prims, mentions: &mentions };
+        map(&d, &TypeTable::new(&d.types), &static_predicates(&d), &d.actions[0], &occ)
+    }
+
+    #[test]
+    fn the_body_the_label_and_the_facts_decide_in_that_order() {
+        let by_body = mapped(&[("close", &[]), ("push", &["bulb"]), ("open", &[])], &["led"], &[]);
+        assert_eq!(by_body, Mapped::Args { args: vec!["bulb".into()], how: "body" }, "the observed push outweighs the label");
+        let by_label = mapped(&[("close", &[]), ("push", &[]), ("open", &[])], &["bulb"], &[]);
+        assert_eq!(by_label, Mapped::Args { args: vec!["bulb".into()], how: "label" });
+        let by_facts = mapped(&[("close", &[]), ("push", &[]), ("open", &[])], &[], &["(is-bulb bulb)", "(is-led led)"]);
+        assert_eq!(by_facts, Mapped::Args { args: vec!["bulb".into()], how: "facts" }, "is-bulb is static: only the bulb fits");
+    }
+
+    #[test]
+    fn what_nothing_decides_is_left_open_with_its_candidates() {
+        // A push segmented without its object, a label that names none, no facts.
+        let open = mapped(&[("close", &[]), ("push", &[]), ("open", &[])], &[], &[]);
+        assert_eq!(open, Mapped::Open { partial: vec![None], candidates: vec![vec!["led".into(), "bulb".into()]] });
     }
 }

@@ -73,9 +73,12 @@ fn window(demo: &DemoTrace, s: &Segment) -> Vec<PrimitiveCall> {
 /// The paper's `primitive_sequence` block.
 pub fn sequence_text(prims: &[(String, Vec<String>)]) -> String {
     let mut s = String::from("<code name=\"primitive_sequence\">\nprimitives = [\n");
+    // The paper's layout (`{"name": ..., "arguments": [...]}`, name first),
+    // which serde_json's sorted keys would turn around.
+    let quote = |x: &str| serde_json::Value::from(x).to_string();
     for (name, args) in prims {
-        let args = if args.is_empty() { vec![String::new()] } else { args.clone() };
-        s.push_str(&format!("  {}\n", serde_json::json!({"name": name, "arguments": args})));
+        let args: Vec<String> = if args.is_empty() { vec![quote("")] } else { args.iter().map(|a| quote(a)).collect() };
+        s.push_str(&format!("  {{\"name\": {}, \"arguments\": [{}]}}\n", quote(name), args.join(", ")));
     }
     s.push_str("]\n</code>");
     s

@@ -85,6 +85,21 @@ fn the_papers_calvin_listing_is_repaired_into_a_library_that_verifies_clean() {
     assert_eq!(r.code, 0, "{}\n{}", r.stdout, r.stderr);
     let rep: Value = serde_json::from_str(&std::fs::read_to_string(&report).expect("report")).expect("JSON");
     eprintln!("cost: {} rounds, totals {}", rep["rounds"].as_array().map_or(0, Vec::len), rep["totals"]);
+    // The prompts as sent, for the first proposal and for the regeneration
+    // with its findings, and the human summary.
+    let rotate: Vec<Value> = server
+        .seen()
+        .into_iter()
+        .filter(|s| s.body["messages"][1]["content"].as_str().is_some_and(|u| u.starts_with("**Current Task:** rotate_block_left_block_table")))
+        .map(|s| s.body)
+        .collect();
+    let (first, regenerated) = (&rotate[0], rotate.last().expect("asked again"));
+    insta::with_settings!({ snapshot_path => repo_root().join("tests/snapshots"), prepend_module_to_snapshot => false, omit_expression => true }, {
+        insta::assert_snapshot!("propose-system-prompt", first["messages"][0]["content"].as_str().unwrap_or(""));
+        insta::assert_snapshot!("propose-task-prompt", first["messages"][1]["content"].as_str().unwrap_or(""));
+        insta::assert_snapshot!("propose-regenerate-prompt", regenerated["messages"][1]["content"].as_str().unwrap_or(""));
+        insta::assert_snapshot!("propose-summary", r.stdout.replace(&path(&dir), "[DIR]"));
+    });
     assert_eq!(rep["clean"], true);
     let rounds = rep["rounds"].as_array().expect("rounds");
     assert!(rounds.len() >= 2 && rounds.len() <= 4, "bounded, and verification asked for more: {}", rounds.len());
@@ -388,4 +403,104 @@ fn a_skeleton_without_predicates_gets_a_vocabulary_first() {
     assert!(r.stdout.starts_with("predicates: 9 proposed (2 repairs); the review removed on-table, in-slider, in-drawer\n"), "{}", r.stdout);
     let verify = bladec(&["verify", &path(&out), &path(&mapped)]);
     assert_eq!(verify.code, 0, "{}", verify.stdout);
+}
+
+/// A shipped demo (task2-000: the led on, the slider door left, the
+/// lightbulb on, the door right, the led off and on again, a block lifted
+/// and put back) annotated in sentences, as people describe play data, with
+/// no init (a researcher without a vocabulary has no symbolic state) and
+/// the push at the lightbulb segmented without its object.
+fn sentence_demo(dir: &Path) -> PathBuf {
+    let out = dir.join("demos");
+    std::fs::create_dir_all(&out).expect("scratch");
+    let mut d: Value = serde_json::from_str(&std::fs::read_to_string(repo_root().join("domains/calvin/demos/task2-000.json")).expect("demo")).expect("JSON");
+    let sentences = [
+        "turn on the led",
+        "move the sliding door to the left",
+        "press the button that turns on the light",
+        "slide the door to the right",
+        "turn off the led",
+        "switch on the led",
+        "pick up the blue block from the table",
+        "put the blue block back down on the table",
+    ];
+    d.as_object_mut().expect("demo").remove("init");
+    for (s, text) in d["segments"].as_array_mut().expect("segments").iter_mut().zip(sentences) {
+        let o = s.as_object_mut().expect("segment");
+        o.remove("behavior");
+        o.remove("args");
+        o.insert("language".into(), Value::from(text));
+    }
+    d["segments"][2]["primitives"][1]["args"] = Value::Array(vec![]);
+    std::fs::write(out.join("task2-000.json"), d.to_string()).expect("write");
+    out
+}
+
+/// Sentence labels that differ only in wording are one task, and an
+/// argument neither the body nor the label decides is asked of the model.
+/// The words group what they can ("turn on the led" and "turn off the
+/// led" stay apart by their opposites); the model is asked once about the
+/// rest, and its first answer ("4 and 5") is not in the form asked for,
+/// so it goes back. "press the button that turns on the light" names no
+/// object, its push was segmented without one and the demo states no
+/// facts: the model names the lightbulb, first under another behavior's
+/// name (sent back), then right.
+#[test]
+fn sentences_that_name_one_task_are_grouped_and_open_arguments_asked() {
+    let dir = scratch_dir("propose-sentences");
+    let demos = sentence_demo(&dir);
+    let rules = Rule::load_dir(&repo_root().join("tests/data/propose/sentences")).expect("scripted answers");
+    let server = Server::start(rules).expect("server");
+    let (r, rep) = propose_calvin(&dir, &demos, &server, &[]);
+    assert_eq!(r.code, 0, "{}\n{}", r.stdout, r.stderr);
+    assert_eq!(rep["clean"], true, "{}", r.stdout);
+    // One grouping request (and its repair) about the five sentences the
+    // words could not tell apart.
+    let seen = server.seen();
+    let grouping: Vec<_> = seen.iter().filter(|s| s.body.to_string().contains("**Grouping Annotations:**")).collect();
+    assert_eq!(grouping.len(), 2, "asked once, repaired once");
+    let prompt = grouping[0].body["messages"][0]["content"].as_str().expect("prompt").to_string();
+    insta::with_settings!({ snapshot_path => repo_root().join("tests/snapshots"), prepend_module_to_snapshot => false, omit_expression => true }, {
+        insta::assert_snapshot!("propose-same-task-prompt", prompt);
+    });
+    assert_eq!(rep["grouping"], "5 descriptions asked, 1 sets merged");
+    let tasks = rep["tasks"].as_array().expect("tasks");
+    assert_eq!(tasks.len(), 7, "eight sentences, two of them one task: {tasks:?}");
+    let led = tasks.iter().find(|t| t["label"] == "turn_on_led").expect("the led task");
+    assert_eq!(led["grouped_by"], "model");
+    assert_eq!(led["labels"], serde_json::json!({"switch on the led": 1, "turn on the led": 1}));
+    assert_eq!(led["occurrences"], 2);
+    let off = tasks.iter().find(|t| t["label"] == "turn_off_led").expect("kept apart");
+    assert_eq!(off["grouped_by"], "words");
+    // The lightbulb's argument came from the model, after one repair.
+    let light = tasks.iter().find(|t| t["label"] == "press_button_that_turns_on_light").expect("the light task");
+    assert_eq!(light["mapped_by"], serde_json::json!({"model": 1}), "{light}");
+    let maps: Vec<&Value> =
+        rep["requests"].as_array().expect("requests").iter().filter(|q| q["purpose"].as_str().is_some_and(|p| p.starts_with("map "))).collect();
+    assert_eq!(maps.len(), 2, "the wrong behavior name went back once: {maps:?}");
+    assert!(tasks.iter().filter(|t| t["label"] != "press_button_that_turns_on_light").all(|t| t["mapped_by"].get("model").is_none()), "{tasks:?}");
+    let mapped: Value = serde_json::from_str(std::fs::read_to_string(dir.join("mapped.jsonl")).expect("mapped").lines().next().expect("a demo")).expect("JSON");
+    let calls: Vec<String> = mapped["segments"]
+        .as_array()
+        .expect("segments")
+        .iter()
+        .map(|s| format!("({} {})", s["behavior"].as_str().unwrap_or(""), names(&s["args"]).join(" ")))
+        .collect();
+    assert_eq!(
+        calls,
+        [
+            "(turn-on-led led)",
+            "(move-slider-left slider table)",
+            "(turn-on-light lightbulb)",
+            "(move-slider-right slider table)",
+            "(turn-off-led led)",
+            "(turn-on-led led)",
+            "(lift-block-table blue-block table)",
+            "(place-on-table blue-block table)"
+        ]
+    );
+}
+
+fn names(v: &Value) -> Vec<String> {
+    v.as_array().into_iter().flatten().filter_map(Value::as_str).map(String::from).collect()
 }
