@@ -321,6 +321,24 @@ fn simulator_demos_without_behavior_names_give_back_the_shipped_library() {
         .collect();
     assert_eq!(warned.len(), unused.len(), "only the unused predicates warn: {warned:?}");
     assert!(warned.iter().all(|w| w.starts_with("W0002")), "{warned:?}");
+    // Asked to, the run drops them: a library that checks without a
+    // diagnostic, and demos (their init atoms over those predicates gone)
+    // that still verify clean against it.
+    let pruned = dir.join("pruned");
+    std::fs::create_dir_all(&pruned).expect("scratch");
+    let (r, rep) = propose_calvin(&pruned, &demos, &server, &["--prune-unused"]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    assert_eq!(rep["pruned_predicates"], serde_json::json!(unused));
+    assert_eq!(rep["unused_predicates"], serde_json::json!([]));
+    assert!(r.stdout.contains("pruned predicates (used by no behavior): is-red, is-blue, is-pink"), "{}", r.stdout);
+    let check = bladec(&["check", "--format", "json", &path(&pruned.join("calvin.bpddl"))]);
+    let diags: Value = serde_json::from_str(&check.stdout).expect("JSON");
+    assert_eq!(diags["diagnostics"].as_array().map(Vec::len), Some(0), "{}", check.stdout);
+    let text = std::fs::read_to_string(pruned.join("calvin.bpddl")).expect("library");
+    assert!(!text.contains("(is-red") && !text.contains("?x is red."), "the declaration and its comment go: {text}");
+    let verify = bladec(&["verify", &path(&pruned.join("calvin.bpddl")), &path(&pruned.join("mapped.jsonl"))]);
+    assert_eq!(verify.code, 0, "{}{}", verify.stdout, verify.stderr);
+    assert_eq!(compare(&shipped, &domain_of(&pruned.join("calvin.bpddl"))).matched.len(), matched.len());
 }
 
 /// The vocabulary proposed when the skeleton has none (the paper's
