@@ -75,57 +75,6 @@ pub enum HeuristicArg {
     Lmcut,
 }
 
-/// How to reach the model (OpenAI-compatible chat completions); the key,
-/// when the server needs one, comes from `BLADEC_LLM_API_KEY`.
-#[derive(clap::Args)]
-struct ModelArgs {
-    /// E.g. http://127.0.0.1:8000/v1 (vLLM), http://127.0.0.1:8080/v1 (llama.cpp), http://127.0.0.1:11434/v1 (Ollama).
-    #[arg(long)]
-    base_url: String,
-    #[arg(long)]
-    model: String,
-    /// Keep every exchange here, by a hash of the request (reruns are reproducible).
-    #[arg(long, value_name = "DIR", value_parser = args::out_dir)]
-    cache: Option<args::OutDir>,
-    /// Fail instead of calling the model when the cache has no answer.
-    #[arg(long)]
-    offline: bool,
-    /// Sampling temperature (0: the most likely answer).
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true, value_parser = args::non_negative)]
-    temperature: f64,
-    #[arg(long, default_value_t = 0)]
-    seed: u64,
-    /// Completions per request (the first usable one is taken).
-    #[arg(long, default_value_t = 1, allow_negative_numbers = true, value_parser = clap::value_parser!(u32).range(1..=16))]
-    samples: u32,
-    /// Seconds per request.
-    #[arg(long, value_name = "SECONDS", default_value = "120", allow_negative_numbers = true, value_parser = args::seconds)]
-    timeout: std::time::Duration,
-    /// Retries on timeouts, 429 and 5xx (exponential backoff with jitter).
-    #[arg(long, default_value_t = 4, allow_negative_numbers = true, value_parser = clap::value_parser!(u32).range(0..=100))]
-    retries: u32,
-    /// A folder of prompt templates replacing the shipped ones by name (system.md, task.md, ...).
-    #[arg(long)]
-    prompts: Option<PathBuf>,
-}
-
-impl ModelArgs {
-    fn into_options(self) -> commands::propose::ModelOptions {
-        commands::propose::ModelOptions {
-            base_url: self.base_url,
-            model: self.model,
-            cache: self.cache.map(|d| d.0),
-            offline: self.offline,
-            temperature: self.temperature,
-            seed: Some(self.seed),
-            samples: self.samples,
-            timeout: self.timeout,
-            retries: self.retries,
-            prompts: self.prompts,
-        }
-    }
-}
-
 #[derive(Subcommand)]
 enum Command {
     /// Parse, resolve and type-check a domain and its problems.
@@ -256,63 +205,9 @@ enum Command {
     /// verified against the demos and regenerated from the findings.
     ///
     /// Exit codes: 0 the library verifies clean, 1 written but not clean, 2 usage, IO or model errors.
-    Propose {
-        /// A domain with types and predicates (behaviors it has are kept as given);
-        /// without predicates, the model proposes the vocabulary first.
-        skeleton: PathBuf,
-        /// Demos whose segments carry `language` and `primitives` (files, JSONL, directories).
-        #[arg(required = true)]
-        demos: Vec<PathBuf>,
-        /// Objects for demos that list none.
-        #[arg(long)]
-        problem: Option<PathBuf>,
-        /// The environment description for the prompt (default: the demos' objects).
-        #[arg(long)]
-        environment: Option<PathBuf>,
-        /// Write the library here (atomically, formatted).
-        #[arg(long, short, value_name = "FILE", value_parser = args::out_file)]
-        out: OutFile,
-        /// Write the JSON report here: rounds, error rates, every request's tokens and latency.
-        #[arg(long, value_name = "FILE", value_parser = args::out_file)]
-        report: Option<OutFile>,
-        /// Write the mapped, re-segmented demos here (JSONL).
-        #[arg(long, value_name = "FILE", value_parser = args::out_file)]
-        demos_out: Option<OutFile>,
-        /// Regeneration rounds after the first proposal.
-        #[arg(long, default_value_t = 3, allow_negative_numbers = true, value_parser = clap::value_parser!(u32).range(0..=100))]
-        rounds: u32,
-        /// Regenerate a behavior when its error rate exceeds this.
-        #[arg(long, default_value_t = 0.2, allow_negative_numbers = true, value_parser = args::probability)]
-        threshold: f64,
-        /// Repairs per request for syntax, type and format problems.
-        #[arg(long, default_value_t = 2, allow_negative_numbers = true, value_parser = clap::value_parser!(u32).range(0..=100))]
-        repairs: u32,
-        /// Skip the primitive-level checks in verification.
-        #[arg(long)]
-        no_primitives: bool,
-        /// Drop the predicates no behavior uses from the library (default: keep and report them).
-        #[arg(long)]
-        prune_unused: bool,
-        /// `json`: print the report on standard output instead of the summary.
-        #[command(flatten)]
-        format: ReportArgs,
-        #[command(flatten)]
-        model: ModelArgs,
-    },
+    Propose(commands::propose::ProposeArgs),
     /// Translate an instruction into a goal formula, checked against the domain, written into the problem.
-    Goal {
-        domain: PathBuf,
-        problem: PathBuf,
-        instruction: String,
-        /// Write the problem here (atomically; it may be the problem itself); default standard output.
-        #[arg(long, short, value_name = "FILE", value_parser = args::out_file)]
-        out: Option<OutFile>,
-        /// Repairs for goals that do not check.
-        #[arg(long, default_value_t = 2, allow_negative_numbers = true, value_parser = clap::value_parser!(u32).range(0..=100))]
-        repairs: u32,
-        #[command(flatten)]
-        model: ModelArgs,
-    },
+    Goal(commands::goal::GoalArgs),
     /// Label atoms on frames from the behaviors (the paper's Algorithm 2).
     Annotate {
         domain: PathBuf,
@@ -548,43 +443,8 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>, io: &mut
                 io,
             )
         }
-        Command::Propose {
-            skeleton,
-            demos,
-            problem,
-            environment,
-            out,
-            report,
-            demos_out,
-            rounds,
-            threshold,
-            repairs,
-            no_primitives,
-            prune_unused,
-            format,
-            model,
-        } => {
-            let o = commands::propose::ProposeOptions {
-                skeleton,
-                demos,
-                problem,
-                environment,
-                out,
-                report,
-                demos_out,
-                rounds,
-                threshold,
-                repairs,
-                no_primitives,
-                prune_unused,
-                format: format.format,
-                model: model.into_options(),
-            };
-            commands::propose::run(&o, io)
-        }
-        Command::Goal { domain, problem, instruction, out, repairs, model } => {
-            commands::goal::run(&commands::goal::GoalOptions { domain, problem, instruction, out, repairs, model: model.into_options() }, io)
-        }
+        Command::Propose(args) => commands::propose::run(&args, io),
+        Command::Goal(args) => commands::goal::run(&args, io),
         Command::Annotate { domain, demos, out, out_format, per_frame, first_last_only, problem, keep_going, no_progress } => {
             let progress = !no_progress && io.err_is_terminal;
             commands::annotate::run(

@@ -71,22 +71,28 @@ pub fn code_block<'a>(answer: &'a str, name: &str) -> Result<&'a str, Malformed>
     }
 }
 
+/// The bytes of `text` outside `;` comments, with their offsets: what
+/// every scan for parentheses here and in `library` reads.
+pub fn code_bytes(text: &str) -> impl Iterator<Item = (usize, u8)> + '_ {
+    let mut in_comment = false;
+    text.bytes().enumerate().filter(move |&(_, b)| {
+        match b {
+            b';' => in_comment = true,
+            b'\n' => in_comment = false,
+            _ => {}
+        }
+        !in_comment
+    })
+}
+
 /// The top-level parenthesised forms of `text`, outside comments, with
 /// what lies between them that is not whitespace or a comment (`stray`).
 /// Used to check that a block holds only the sections it should.
 pub fn top_forms(text: &str) -> (Vec<&str>, Vec<&str>) {
     let (mut forms, mut stray) = (Vec::new(), Vec::new());
     let (mut depth, mut start, mut loose) = (0i64, 0usize, None::<usize>);
-    let bytes = text.as_bytes();
-    let mut i = 0;
-    while i < bytes.len() {
-        match bytes[i] {
-            b';' => {
-                while i < bytes.len() && bytes[i] != b'\n' {
-                    i += 1;
-                }
-                continue;
-            }
+    for (i, b) in code_bytes(text) {
+        match b {
             b'(' => {
                 if depth == 0 {
                     if let Some(l) = loose.take() {
@@ -106,28 +112,22 @@ pub fn top_forms(text: &str) -> (Vec<&str>, Vec<&str>) {
             c if depth == 0 && !c.is_ascii_whitespace() && loose.is_none() => loose = Some(i),
             _ => {}
         }
-        i += 1;
     }
     if let Some(l) = loose {
-        stray.push(text[l..].trim());
+        stray.push(text[l..].split(';').next().unwrap_or("").trim());
     }
     (forms, stray)
 }
 
 /// Open parentheses minus closed ones, outside comments.
 fn balance(text: &str) -> i64 {
-    let mut depth = 0i64;
-    for line in text.lines() {
-        let code = line.split(';').next().unwrap_or("");
-        for c in code.chars() {
-            match c {
-                '(' => depth += 1,
-                ')' => depth -= 1,
-                _ => {}
-            }
-        }
-    }
-    depth
+    code_bytes(text)
+        .map(|(_, b)| match b {
+            b'(' => 1,
+            b')' => -1,
+            _ => 0,
+        })
+        .sum()
 }
 
 #[cfg(test)]

@@ -5,6 +5,7 @@
 //! diagnostic inside a proposed part is handed back to the request that
 //! wrote it, located relative to that part's own text.
 
+use crate::answer::code_bytes;
 use bladec_compiler::{check, Analysis, FileId, Input, Severity};
 use bladec_grammar::{Code, LineIndex};
 use std::collections::BTreeMap;
@@ -36,36 +37,19 @@ pub struct Assembled {
 
 /// Where the skeleton's domain closes: its last `)` outside comments.
 fn closing_paren(text: &str) -> Option<usize> {
-    let mut last = None;
-    let mut offset = 0;
-    for line in text.split_inclusive('\n') {
-        let code = line.split(';').next().unwrap_or("");
-        if let Some(i) = code.rfind(')') {
-            last = Some(offset + i);
-        }
-        offset += line.len();
-    }
-    last
+    code_bytes(text).filter(|&(_, b)| b == b')').map(|(i, _)| i).last()
 }
 
 /// The byte range of the first `(KEYWORD ...)` form of `text` (at any
 /// depth), parentheses matched outside comments; `keyword` such as
 /// `:goal` or `:predicates`, matched without case.
 pub fn section_range(text: &str, keyword: &str) -> Option<Range<usize>> {
-    let bytes = text.as_bytes();
-    let (mut i, mut depth, mut start) = (0, 0i32, None);
-    while i < bytes.len() {
-        match bytes[i] {
-            b';' => {
-                while i < bytes.len() && bytes[i] != b'\n' {
-                    i += 1;
-                }
-                continue;
-            }
+    let (mut depth, mut start) = (0i32, None);
+    for (i, b) in code_bytes(text) {
+        match b {
             b'(' => {
                 if start.is_none() {
-                    let rest = text[i + 1..].trim_start();
-                    let word = rest.split(|c: char| c.is_whitespace() || c == '(' || c == ')').next().unwrap_or("");
+                    let word = text[i + 1..].trim_start().split(|c: char| c.is_whitespace() || c == '(' || c == ')').next().unwrap_or("");
                     if word.eq_ignore_ascii_case(keyword) {
                         start = Some(i);
                         depth = 0;
@@ -75,15 +59,12 @@ pub fn section_range(text: &str, keyword: &str) -> Option<Range<usize>> {
             }
             b')' => {
                 depth -= 1;
-                if let Some(s) = start {
-                    if depth == 0 {
-                        return Some(s..i + 1);
-                    }
+                if let Some(s) = start.filter(|_| depth == 0) {
+                    return Some(s..i + 1);
                 }
             }
             _ => {}
         }
-        i += 1;
     }
     None
 }

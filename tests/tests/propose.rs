@@ -41,11 +41,13 @@ fn domain_of(file: &Path) -> bladec_compiler::ir::Domain {
     a.domain.expect("lowers")
 }
 
-/// Runs `bladec propose` on the CALVIN skeleton and `demos` against
-/// `server`; the library, the report and the mapped demos are in `dir`.
-fn propose_calvin(dir: &Path, demos: &Path, server: &Server, extra: &[&str]) -> (bladec_tests::Run, Value) {
+/// Runs `bladec propose SKELETON DEMOS` with CALVIN's environment
+/// description against `server`; the library (`calvin.bpddl`), the
+/// report (`report.json`, also returned) and the mapped demos
+/// (`mapped.jsonl`) are in `dir`.
+fn propose_with(dir: &Path, skeleton: &Path, demos: &Path, server: &Server, extra: &[&str]) -> (bladec_tests::Run, Value) {
     let (out, report, mapped) = (dir.join("calvin.bpddl"), dir.join("report.json"), dir.join("mapped.jsonl"));
-    let skeleton = path(&repo_root().join("domains/calvin/skeleton.bpddl"));
+    let skeleton = path(skeleton);
     let env = path(&repo_root().join("domains/calvin/prompts/environment.md"));
     let mut args = vec!["propose", &skeleton, demos.to_str().expect("utf-8"), "--environment", &env];
     let (url, out, report, mapped) = (server.base_url(), path(&out), path(&report), path(&mapped));
@@ -56,34 +58,22 @@ fn propose_calvin(dir: &Path, demos: &Path, server: &Server, extra: &[&str]) -> 
     (r, rep)
 }
 
+/// [`propose_with`] on the shipped CALVIN skeleton.
+fn propose_calvin(dir: &Path, demos: &Path, server: &Server, extra: &[&str]) -> (bladec_tests::Run, Value) {
+    propose_with(dir, &repo_root().join("domains/calvin/skeleton.bpddl"), demos, server, extra)
+}
+
 #[test]
 fn the_papers_calvin_listing_is_repaired_into_a_library_that_verifies_clean() {
     let dir = scratch_dir("propose-listing");
     let demos = stripped_demos(&dir);
     let rules = Rule::load_dir(&repo_root().join("tests/data/propose/calvin-listing")).expect("scripted answers");
     let server = Server::start(rules).expect("a loopback port");
-    let (out, report, mapped) = (dir.join("calvin.bpddl"), dir.join("report.json"), dir.join("mapped.jsonl"));
+    let (out, mapped) = (dir.join("calvin.bpddl"), dir.join("mapped.jsonl"));
     let skeleton = path(&repo_root().join("domains/calvin/skeleton.bpddl"));
     let env = path(&repo_root().join("domains/calvin/prompts/environment.md"));
-    let r = bladec(&[
-        "propose",
-        &skeleton,
-        &path(&demos),
-        "--environment",
-        &env,
-        "--base-url",
-        &server.base_url(),
-        "--model",
-        "scripted",
-        "-o",
-        &path(&out),
-        "--report",
-        &path(&report),
-        "--demos-out",
-        &path(&mapped),
-    ]);
+    let (r, rep) = propose_calvin(&dir, &demos, &server, &[]);
     assert_eq!(r.code, 0, "{}\n{}", r.stdout, r.stderr);
-    let rep: Value = serde_json::from_str(&std::fs::read_to_string(&report).expect("report")).expect("JSON");
     eprintln!("cost: {} rounds, totals {}", rep["rounds"].as_array().map_or(0, Vec::len), rep["totals"]);
     // The prompts as sent, for the first proposal and for the regeneration
     // with its findings, and the human summary.
@@ -372,28 +362,9 @@ fn a_skeleton_without_predicates_gets_a_vocabulary_first() {
     std::fs::write(demos.join("d.json"), d.to_string()).expect("write");
     let rules = Rule::load_dir(&repo_root().join("tests/data/propose/predicates")).expect("scripted answers");
     let server = Server::start(rules).expect("server");
-    let (out, report, mapped) = (dir.join("lib.bpddl"), dir.join("report.json"), dir.join("mapped.jsonl"));
-    let skeleton = path(&repo_root().join("tests/data/propose/predicates/skeleton.bpddl"));
-    let env = path(&repo_root().join("domains/calvin/prompts/environment.md"));
-    let r = bladec(&[
-        "propose",
-        &skeleton,
-        &path(&demos),
-        "--environment",
-        &env,
-        "--base-url",
-        &server.base_url(),
-        "--model",
-        "scripted",
-        "-o",
-        &path(&out),
-        "--report",
-        &path(&report),
-        "--demos-out",
-        &path(&mapped),
-    ]);
+    let (out, mapped) = (dir.join("calvin.bpddl"), dir.join("mapped.jsonl"));
+    let (r, rep) = propose_with(&dir, &repo_root().join("tests/data/propose/predicates/skeleton.bpddl"), &demos, &server, &[]);
     assert_eq!(r.code, 0, "{}\n{}", r.stdout, r.stderr);
-    let rep: Value = serde_json::from_str(&std::fs::read_to_string(&report).expect("report")).expect("JSON");
     let names = |v: &Value| v.as_array().expect("list").iter().filter_map(Value::as_str).map(String::from).collect::<Vec<_>>();
     let p = &rep["predicates"];
     assert_eq!(names(&p["declared"]), ["is-table", "is-block", "is-drawer", "is-slider", "holding", "is-open", "is-closed", "on", "in"]);

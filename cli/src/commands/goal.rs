@@ -6,25 +6,31 @@
 //! Exit codes: 0 written; 1 the model's goal never checked; 2 usage, IO
 //! or model errors.
 
-use super::propose::{config, store, templates, ModelOptions};
+use super::propose::{config, store, templates, ModelArgs};
 use super::{EXIT_ERRORS, EXIT_OK, EXIT_USAGE};
-use crate::args::OutFile;
+use crate::args::{self, OutFile};
 use crate::Io;
 use bladec_propose::goal::{translate, GoalError};
 use bladec_propose::Client;
 use std::path::PathBuf;
 
-pub struct GoalOptions {
+/// `bladec goal`'s flags.
+#[derive(clap::Args)]
+pub struct GoalArgs {
     pub domain: PathBuf,
     pub problem: PathBuf,
     pub instruction: String,
-    /// May be the problem itself: it is read whole before the atomic write.
+    /// Write the problem here (atomically; it may be the problem itself); default standard output.
+    #[arg(long, short, value_name = "FILE", value_parser = args::out_file)]
     pub out: Option<OutFile>,
+    /// Repairs for goals that do not check.
+    #[arg(long, default_value_t = 2, allow_negative_numbers = true, value_parser = clap::value_parser!(u32).range(0..=100))]
     pub repairs: u32,
-    pub model: ModelOptions,
+    #[command(flatten)]
+    pub model: ModelArgs,
 }
 
-pub fn run(o: &GoalOptions, io: &mut Io) -> u8 {
+pub fn run(o: &GoalArgs, io: &mut Io) -> u8 {
     let read = |p: &PathBuf, io: &mut Io| {
         std::fs::read_to_string(p).map_err(|e| {
             let _ = writeln!(io.err, "error: cannot read `{}`: {e}", p.display());

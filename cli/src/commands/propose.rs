@@ -10,43 +10,91 @@
 //! 2 usage, IO or model errors (nothing is written).
 
 use super::{EXIT_ERRORS, EXIT_OK, EXIT_USAGE};
-use crate::args::{Format, OutFile};
+use crate::args::{self, Format, OutFile, ReportArgs};
 use crate::Io;
 use bladec_propose::cache::{MemoryStore, Store};
 use bladec_propose::prompt::Templates;
 use bladec_propose::{Client, Config, Options};
 use std::path::{Path, PathBuf};
-use std::time::Duration;
 
-/// The model flags `propose` and `goal` share.
-pub struct ModelOptions {
+/// How to reach the model (OpenAI-compatible chat completions); the key,
+/// when the server needs one, comes from `BLADEC_LLM_API_KEY`.
+#[derive(clap::Args)]
+pub struct ModelArgs {
+    /// E.g. http://127.0.0.1:8000/v1 (vLLM), http://127.0.0.1:8080/v1 (llama.cpp), http://127.0.0.1:11434/v1 (Ollama).
+    #[arg(long)]
     pub base_url: String,
+    #[arg(long)]
     pub model: String,
-    pub cache: Option<PathBuf>,
+    /// Keep every exchange here, by a hash of the request (reruns are reproducible).
+    #[arg(long, value_name = "DIR", value_parser = args::out_dir)]
+    pub cache: Option<args::OutDir>,
+    /// Fail instead of calling the model when the cache has no answer.
+    #[arg(long)]
     pub offline: bool,
+    /// Sampling temperature (0: the most likely answer).
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true, value_parser = args::non_negative)]
     pub temperature: f64,
-    pub seed: Option<u64>,
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Completions per request (the first usable one is taken).
+    #[arg(long, default_value_t = 1, allow_negative_numbers = true, value_parser = clap::value_parser!(u32).range(1..=16))]
     pub samples: u32,
-    pub timeout: Duration,
+    /// Seconds per request.
+    #[arg(long, value_name = "SECONDS", default_value = "120", allow_negative_numbers = true, value_parser = args::seconds)]
+    pub timeout: std::time::Duration,
+    /// Retries on timeouts, 429 and 5xx (exponential backoff with jitter).
+    #[arg(long, default_value_t = 4, allow_negative_numbers = true, value_parser = clap::value_parser!(u32).range(0..=100))]
     pub retries: u32,
+    /// A folder of prompt templates replacing the shipped ones by name (system.md, task.md, ...).
+    #[arg(long)]
     pub prompts: Option<PathBuf>,
 }
 
-pub struct ProposeOptions {
+/// `bladec propose`'s flags.
+#[derive(clap::Args)]
+pub struct ProposeArgs {
+    /// A domain with types and predicates (behaviors it has are kept as given);
+    /// without predicates, the model proposes the vocabulary first.
     pub skeleton: PathBuf,
+    /// Demos whose segments carry `language` and `primitives` (files, JSONL, directories).
+    #[arg(required = true)]
     pub demos: Vec<PathBuf>,
+    /// Objects for demos that list none.
+    #[arg(long)]
     pub problem: Option<PathBuf>,
+    /// The environment description for the prompt (default: the demos' objects).
+    #[arg(long)]
     pub environment: Option<PathBuf>,
+    /// Write the library here (atomically, formatted).
+    #[arg(long, short, value_name = "FILE", value_parser = args::out_file)]
     pub out: OutFile,
+    /// Write the JSON report here: rounds, error rates, every request's tokens and latency.
+    #[arg(long, value_name = "FILE", value_parser = args::out_file)]
     pub report: Option<OutFile>,
+    /// Write the mapped, re-segmented demos here (JSONL).
+    #[arg(long, value_name = "FILE", value_parser = args::out_file)]
     pub demos_out: Option<OutFile>,
+    /// Regeneration rounds after the first proposal.
+    #[arg(long, default_value_t = 3, allow_negative_numbers = true, value_parser = clap::value_parser!(u32).range(0..=100))]
     pub rounds: u32,
+    /// Regenerate a behavior when its error rate exceeds this.
+    #[arg(long, default_value_t = 0.2, allow_negative_numbers = true, value_parser = args::probability)]
     pub threshold: f64,
+    /// Repairs per request for syntax, type and format problems.
+    #[arg(long, default_value_t = 2, allow_negative_numbers = true, value_parser = clap::value_parser!(u32).range(0..=100))]
     pub repairs: u32,
+    /// Skip the primitive-level checks in verification.
+    #[arg(long)]
     pub no_primitives: bool,
+    /// Drop the predicates no behavior uses from the library (default: keep and report them).
+    #[arg(long)]
     pub prune_unused: bool,
-    pub format: Format,
-    pub model: ModelOptions,
+    /// `json`: print the report on standard output instead of the summary.
+    #[command(flatten)]
+    pub format: ReportArgs,
+    #[command(flatten)]
+    pub model: ModelArgs,
 }
 
 /// Cached exchanges as files `DIR/KEY.json`, written atomically.
@@ -72,8 +120,8 @@ impl Store for DirStore {
 }
 
 /// The store and the client for `m`, or a usage error.
-pub fn store(m: &ModelOptions, io: &mut Io) -> Result<Box<dyn Store>, u8> {
-    match &m.cache {
+pub fn store(m: &ModelArgs, io: &mut Io) -> Result<Box<dyn Store>, u8> {
+    match m.cache.as_ref().map(args::OutDir::path) {
         Some(dir) => DirStore::new(dir).map(|s| Box::new(s) as Box<dyn Store>).map_err(|e| {
             let _ = writeln!(io.err, "error: cannot use the cache folder `{}`: {e}", dir.display());
             EXIT_USAGE
@@ -83,18 +131,18 @@ pub fn store(m: &ModelOptions, io: &mut Io) -> Result<Box<dyn Store>, u8> {
 }
 
 /// The client's configuration (clap has checked the numbers).
-pub fn config(m: &ModelOptions) -> Config {
+pub fn config(m: &ModelArgs) -> Config {
     let mut c = Config::new(&m.base_url, &m.model);
     c.offline = m.offline;
     c.temperature = m.temperature;
-    c.seed = m.seed;
+    c.seed = Some(m.seed);
     c.samples = m.samples;
     c.timeout = m.timeout;
     c.retries = m.retries;
     c
 }
 
-pub fn templates(m: &ModelOptions, io: &mut Io) -> Result<Templates, u8> {
+pub fn templates(m: &ModelArgs, io: &mut Io) -> Result<Templates, u8> {
     match &m.prompts {
         Some(dir) => Templates::with_dir(dir).map_err(|e| {
             let _ = writeln!(io.err, "error: {e}");
@@ -118,13 +166,13 @@ fn write(path: &Path, text: &str, io: &mut Io) -> Result<(), u8> {
     })
 }
 
-pub fn run(o: &ProposeOptions, io: &mut Io) -> u8 {
+pub fn run(o: &ProposeArgs, io: &mut Io) -> u8 {
     match run_inner(o, io) {
         Ok(code) | Err(code) => code,
     }
 }
 
-fn run_inner(o: &ProposeOptions, io: &mut Io) -> Result<u8, u8> {
+fn run_inner(o: &ProposeArgs, io: &mut Io) -> Result<u8, u8> {
     let files = super::demos::collect(&o.demos, io)?;
     let mut inputs: Vec<&Path> = vec![o.skeleton.as_path()];
     inputs.extend(o.problem.as_deref());
@@ -178,7 +226,7 @@ fn run_inner(o: &ProposeOptions, io: &mut Io) -> Result<u8, u8> {
         let lines: Vec<String> = outcome.demos.iter().map(|d| serde_json::to_string(d).unwrap_or_default()).collect();
         write(path.path(), &(lines.join("\n") + "\n"), io)?;
     }
-    match o.format {
+    match o.format.format {
         Format::Human => summary(r, o.out.path(), io),
         Format::Json => {
             let _ = writeln!(io.out, "{json}");
