@@ -291,7 +291,14 @@ impl Run<'_, '_> {
         })?;
         Ok(match answered.value {
             Ok(sets) => {
-                self.report.grouping = Some(format!("{} descriptions asked, {} sets merged", n, sets.len()));
+                let merged: Vec<String> = sets
+                    .iter()
+                    .map(|set| set.iter().filter_map(|&k| groups[which[k]].labels.keys().next()).map(|l| format!("\"{l}\"")).collect::<Vec<_>>().join(" = "))
+                    .collect();
+                self.report.grouping = Some(format!(
+                    "{n} descriptions asked; {}",
+                    if merged.is_empty() { "none merged".to_string() } else { format!("merged {}", merged.join("; ")) }
+                ));
                 tasks::merge(segs, groups, which, &sets)
             }
             Err(p) => {

@@ -452,7 +452,7 @@ fn sentences_that_name_one_task_are_grouped_and_open_arguments_asked() {
     insta::with_settings!({ snapshot_path => repo_root().join("tests/snapshots"), prepend_module_to_snapshot => false, omit_expression => true }, {
         insta::assert_snapshot!("propose-same-task-prompt", prompt);
     });
-    assert_eq!(rep["grouping"], "5 descriptions asked, 1 sets merged");
+    assert_eq!(rep["grouping"], "5 descriptions asked; merged \"switch on the led\" = \"turn on the led\"");
     let tasks = rep["tasks"].as_array().expect("tasks");
     assert_eq!(tasks.len(), 7, "eight sentences, two of them one task: {tasks:?}");
     let led = tasks.iter().find(|t| t["label"] == "turn_on_led").expect("the led task");
