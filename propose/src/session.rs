@@ -99,6 +99,8 @@ impl From<DialogError> for ProposeError {
 
 /// Findings shown per behavior in a regeneration prompt.
 const MAX_FINDINGS: usize = 6;
+/// Descriptions put to the model in the one grouping request.
+const MAX_GROUPING: usize = 80;
 
 /// The demo's objects with type names: its own, the problem's, or the
 /// names its primitives use (typed as the domain's first type).
@@ -445,9 +447,16 @@ pub fn propose(
 
     // Tasks from the annotations; the model decides what the words cannot.
     let mut groups = tasks::groups(&segs);
-    let which = tasks::ambiguous(&groups);
+    let mut which = tasks::ambiguous(&groups);
+    let left_out = which.len().saturating_sub(MAX_GROUPING);
+    which.truncate(MAX_GROUPING);
     if !which.is_empty() {
         groups = run.ask_same_task(&segs, groups, &which)?;
+        if left_out > 0 {
+            if let Some(g) = run.report.grouping.as_mut() {
+                g.push_str(&format!("; {left_out} more descriptions not asked (one request holds at most {MAX_GROUPING}), kept apart"));
+            }
+        }
     }
     let tasks = tasks::tasks(demos, &segs, &groups);
     let task_of = tasks::task_of_segments(&tasks, segs.len());
