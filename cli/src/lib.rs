@@ -128,11 +128,11 @@ enum Command {
         /// Which action costs the heuristic counts (plan costs are always the domain's).
         #[arg(long, value_enum, default_value = "auto")]
         heuristic_costs: HeuristicCostsArg,
-        /// Seconds (grounding included).
-        #[arg(long)]
+        /// Seconds for the whole run (reading the input, grounding, search); more than 0, at most a year.
+        #[arg(long, value_parser = commands::plan::parse_time_limit)]
         time_limit: Option<f64>,
-        /// MiB for the search's state tables.
-        #[arg(long)]
+        /// MiB of peak resident memory for the whole process, checked in every phase.
+        #[arg(long, value_parser = commands::plan::parse_memory_limit)]
         memory_limit: Option<u64>,
         /// Write the plan here (atomically) instead of standard output.
         #[arg(long, short)]

@@ -77,6 +77,11 @@ impl Axioms {
         &self.rules
     }
 
+    /// Every derived fact with its complement, if some formula reads it negated.
+    pub fn derived_facts(&self) -> impl Iterator<Item = (FactId, Option<FactId>)> + '_ {
+        self.derived.iter().flatten().copied()
+    }
+
     /// Complements of derived facts. The delete relaxation cannot tell when
     /// a derived atom becomes false, so heuristics take these as free.
     pub fn derived_complements(&self) -> impl Iterator<Item = FactId> + '_ {

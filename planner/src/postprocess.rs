@@ -2,8 +2,11 @@
 //! Greedy search plans often carry detours: an action whose removal, with
 //! every later action that then no longer applies, still reaches the goal
 //! was redundant. Removing such sets never makes a plan invalid or
-//! costlier, and costs one simulation per step and pass.
+//! costlier, and costs one simulation per step and pass. On a long plan
+//! that is quadratic, so it stops (with the valid plan it has so far) when
+//! the budget runs out.
 
+use crate::limits::{Budget, Phase};
 use crate::successors::{apply, satisfies};
 use crate::task::{OpId, Task};
 
@@ -26,8 +29,10 @@ fn reaches_goal_without(task: &Task, plan: &[OpId], skip: &mut [bool], state: &m
 }
 
 /// `plan` with redundant steps removed, repeated until no single step can
-/// go; a plan that does not reach the goal is returned unchanged.
-pub fn eliminate_redundant(task: &Task, plan: &[OpId]) -> Vec<OpId> {
+/// go or `budget` runs out; a plan that does not reach the goal is
+/// returned unchanged.
+pub fn eliminate_redundant(task: &Task, plan: &[OpId], budget: &Budget) -> Vec<OpId> {
+    budget.enter(Phase::PostProcessing);
     let (mut state, mut next) = (Vec::new(), Vec::new());
     let mut plan = plan.to_vec();
     if !reaches_goal_without(task, &plan, &mut vec![false; plan.len()], &mut state, &mut next) {
@@ -37,6 +42,9 @@ pub fn eliminate_redundant(task: &Task, plan: &[OpId]) -> Vec<OpId> {
         let mut changed = false;
         let mut i = 0;
         while i < plan.len() {
+            if budget.check().is_err() {
+                return plan;
+            }
             let mut skip = vec![false; plan.len()];
             skip[i] = true;
             if reaches_goal_without(task, &plan, &mut skip, &mut state, &mut next) {

@@ -12,13 +12,13 @@
 //! safe: the delete relaxation never loses a solution.
 
 use crate::heuristic::{Heuristic, HeuristicCosts, HeuristicKind, RelaxedCost};
+use crate::limits::{Budget, LimitHit, Phase};
 use crate::state::{StateId, StateRegistry};
 use crate::successors::{apply, satisfies, Successors};
 use crate::task::{OpId, Task};
 use crate::type_buckets::TypeBuckets;
 use std::cmp::Reverse;
 use std::collections::{BinaryHeap, VecDeque};
-use std::time::{Duration, Instant};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Algorithm {
@@ -28,13 +28,6 @@ pub enum Algorithm {
     Astar,
 }
 
-#[derive(Clone, Debug)]
-pub struct Limits {
-    pub time: Option<Duration>,
-    /// Bytes the search's own tables may hold.
-    pub memory: Option<usize>,
-}
-
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum Status {
     Solved(Vec<OpId>),
@@ -42,8 +35,8 @@ pub enum Status {
     Unsolvable,
     /// An incomplete algorithm (EHC alone) gave up.
     Failed,
-    TimeLimit,
-    MemoryLimit,
+    /// A time or memory limit stopped the run (in the phase it names).
+    Limit(LimitHit),
 }
 
 #[derive(Clone, Debug, Default)]
@@ -64,13 +57,12 @@ struct Node {
 
 struct Ctx<'t> {
     task: &'t Task,
+    budget: &'t Budget,
     succ: Successors,
     heur: Heuristic,
     reg: StateRegistry,
     nodes: Vec<Node>,
     stats: Stats,
-    start: Instant,
-    limits: Limits,
     scratch: Vec<u64>,
     ops: Vec<OpId>,
 }
@@ -108,16 +100,18 @@ const TYPE_SEED: u64 = 0x5eed_b1ade;
 const EHC_PLATEAU_LIMIT: usize = 5_000;
 
 impl<'t> Ctx<'t> {
-    fn new(task: &'t Task, kind: HeuristicKind, costs: RelaxedCost, limits: Limits) -> Self {
+    fn new(task: &'t Task, kind: HeuristicKind, costs: RelaxedCost, budget: &'t Budget) -> Self {
+        budget.enter(Phase::HeuristicSetup);
+        let heur = Heuristic::new(task, kind, costs);
+        budget.enter(Phase::Search);
         Ctx {
             task,
+            budget,
             succ: Successors::new(task),
-            heur: Heuristic::new(task, kind, costs),
+            heur,
             reg: StateRegistry::new(task.num_facts()),
             nodes: Vec::new(),
             stats: Stats::default(),
-            start: Instant::now(),
-            limits,
             scratch: Vec::new(),
             ops: Vec::new(),
         }
@@ -137,20 +131,13 @@ impl<'t> Ctx<'t> {
         id
     }
 
-    /// Checked every few hundred expansions.
+    /// Counts an expansion against the budget.
     fn over_limit(&mut self) -> Option<Status> {
-        if !self.stats.expansions.is_multiple_of(256) {
-            return None;
+        if self.stats.expansions.is_multiple_of(256) {
+            let bytes = self.reg.bytes() + self.nodes.capacity() * std::mem::size_of::<Node>();
+            self.stats.search_bytes = self.stats.search_bytes.max(bytes);
         }
-        if self.limits.time.is_some_and(|t| self.start.elapsed() > t) {
-            return Some(Status::TimeLimit);
-        }
-        let bytes = self.reg.bytes() + self.nodes.capacity() * std::mem::size_of::<Node>();
-        self.stats.search_bytes = self.stats.search_bytes.max(bytes);
-        if self.limits.memory.is_some_and(|m| bytes > m) {
-            return Some(Status::MemoryLimit);
-        }
-        None
+        self.budget.tick().err().map(Status::Limit)
     }
 
     fn evaluate(&mut self, id: StateId) -> crate::heuristic::Evaluation {
@@ -374,12 +361,12 @@ impl<'t> Ctx<'t> {
 
 /// Runs `algorithm` with `heuristic` on `task`, the heuristic counting
 /// costs as [`HeuristicCosts::Auto`] says.
-pub fn search(task: &Task, algorithm: Algorithm, heuristic: HeuristicKind, limits: Limits) -> (Status, Stats) {
-    search_with_costs(task, algorithm, heuristic, HeuristicCosts::Auto, limits)
+pub fn search(task: &Task, algorithm: Algorithm, heuristic: HeuristicKind, budget: &Budget) -> (Status, Stats) {
+    search_with_costs(task, algorithm, heuristic, HeuristicCosts::Auto, budget)
 }
 
 /// [`search`] with an explicit choice of the costs the heuristic counts.
-pub fn search_with_costs(task: &Task, algorithm: Algorithm, heuristic: HeuristicKind, costs: HeuristicCosts, limits: Limits) -> (Status, Stats) {
+pub fn search_with_costs(task: &Task, algorithm: Algorithm, heuristic: HeuristicKind, costs: HeuristicCosts, budget: &Budget) -> (Status, Stats) {
     let costs = match costs {
         HeuristicCosts::Auto if algorithm == Algorithm::Astar => RelaxedCost::Action,
         HeuristicCosts::Auto => RelaxedCost::Unit,
@@ -387,7 +374,7 @@ pub fn search_with_costs(task: &Task, algorithm: Algorithm, heuristic: Heuristic
         HeuristicCosts::Unit => RelaxedCost::Unit,
         HeuristicCosts::PlusOne => RelaxedCost::PlusOne,
     };
-    let mut cx = Ctx::new(task, heuristic, costs, limits.clone());
+    let mut cx = Ctx::new(task, heuristic, costs, budget);
     let status = match algorithm {
         Algorithm::Ehc | Algorithm::Ff => match cx.ehc() {
             Ok(Some(plan)) => Status::Solved(plan),
@@ -397,8 +384,7 @@ pub fn search_with_costs(task: &Task, algorithm: Algorithm, heuristic: Heuristic
                 // FF's fallback: a complete search from scratch.
                 let expansions = cx.stats.expansions;
                 let evaluations = cx.stats.evaluations;
-                let mut fresh = Ctx::new(task, heuristic, costs, limits);
-                fresh.start = cx.start;
+                let mut fresh = Ctx::new(task, heuristic, costs, budget);
                 fresh.stats.expansions = expansions;
                 fresh.stats.evaluations = evaluations;
                 fresh.stats.ehc_failed = true;

@@ -12,8 +12,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         return Err("usage: symbolic_episode DOMAIN PROBLEM [EXTRA-TRUE-ATOM ...]".into());
     };
     let vocab = bladec_runtime::vocab::load(&std::fs::read_to_string(d)?, &std::fs::read_to_string(p)?)?;
-    let mut truth: bladec_runtime::behavior::AtomSet =
-        vocab.problem.init.iter().map(|a| bladec_planner::task::AtomKey { predicate: a.predicate, args: a.args.clone().into_boxed_slice() }).collect();
+    let mut truth: bladec_runtime::behavior::AtomSet = vocab.problem.init.iter().map(bladec_planner::task::AtomKey::from).collect();
     for t in &args[2..] {
         truth.insert(vocab.parse_atom(t)?);
     }

@@ -56,9 +56,7 @@ pub fn episode_seed(seed: u64, i: usize) -> u64 {
 }
 
 pub fn run_episode(vocab: &Vocabulary, config: &EvalConfig, i: usize) -> Result<Episode, RuntimeError> {
-    let truth = config.truth.clone().unwrap_or_else(|| {
-        vocab.problem.init.iter().map(|a| bladec_planner::task::AtomKey { predicate: a.predicate, args: a.args.clone().into_boxed_slice() }).collect()
-    });
+    let truth = config.truth.clone().unwrap_or_else(|| vocab.problem.init.iter().map(bladec_planner::task::AtomKey::from).collect());
     let mut env = SymbolicEnv::new(vocab, truth, config.faults, episode_seed(config.seed, i))?.with_events(config.events.clone());
     let mut perception = ReadingsPerception;
     let mut policies = SymbolicPolicies;
@@ -103,7 +101,7 @@ pub fn evaluate(vocab: &Vocabulary, config: &EvalConfig, mut each: impl FnMut(us
 pub fn truth_from(vocab: &Vocabulary, truth: &Vocabulary) -> Result<AtomSet, String> {
     let mut out = AtomSet::new();
     for a in &truth.problem.init {
-        let text = truth.atom_text(&bladec_planner::task::AtomKey { predicate: a.predicate, args: a.args.clone().into_boxed_slice() });
+        let text = truth.atom_text(&bladec_planner::task::AtomKey::from(a));
         out.insert(vocab.parse_atom(&text).map_err(|e| format!("the true state's atom {text} does not fit the problem: {e}"))?);
     }
     Ok(out)

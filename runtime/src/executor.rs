@@ -301,7 +301,7 @@ impl<'v> Executor<'v> {
 
     /// Runs one episode.
     pub fn run(&mut self, parts: Parts<'_>, id: &str) -> Result<RunReport, RuntimeError> {
-        let initial: AtomSet = self.vocab.problem.init.iter().map(|a| AtomKey { predicate: a.predicate, args: a.args.clone().into_boxed_slice() }).collect();
+        let initial: AtomSet = self.vocab.problem.init.iter().map(AtomKey::from).collect();
         let mut run = Run {
             parts,
             start: Instant::now(),

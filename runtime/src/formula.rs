@@ -42,7 +42,7 @@ fn go(f: &Formula, vars: &[VarDef], vocab: &Vocabulary, atoms: &AtomSet, binding
         FormulaKind::Imply { premise, conclusion } => !go(premise, vars, vocab, atoms, binding)? || go(conclusion, vars, vocab, atoms, binding)?,
         FormulaKind::Exists { vars: qv, body } => quantify(qv, body, vars, vocab, atoms, binding, true)?,
         FormulaKind::Forall { vars: qv, body } => quantify(qv, body, vars, vocab, atoms, binding, false)?,
-        FormulaKind::Atom { atom } => atoms.contains(&AtomKey { predicate: atom.predicate, args: atom.args.iter().map(|&t| term(t, binding)).collect() }),
+        FormulaKind::Atom { atom } => atoms.contains(&AtomKey::bind(atom, binding)),
         FormulaKind::Equal { left, right } => term(*left, binding) == term(*right, binding),
         FormulaKind::Compare { .. } | FormulaKind::Invalid => return None,
     })

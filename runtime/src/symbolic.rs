@@ -150,7 +150,7 @@ impl SymbolicEnv {
     /// behavior the executor can plan from its belief exists here.
     pub fn new(vocab: &Vocabulary, truth: AtomSet, faults: Faults, seed: u64) -> Result<Self, RuntimeError> {
         let mut union = truth.clone();
-        union.extend(vocab.problem.init.iter().map(|a| AtomKey { predicate: a.predicate, args: a.args.clone().into_boxed_slice() }));
+        union.extend(vocab.problem.init.iter().map(AtomKey::from));
         let g = ground(&vocab.domain, &problem_with_init(vocab, &union), &GroundOptions::default())
             .map_err(|e| RuntimeError::new(format!("cannot ground the world: {}", e.message)))?;
         let mut behaviors: HashMap<BehaviorCall, Vec<GroundBehavior>> = HashMap::new();
@@ -215,7 +215,7 @@ impl SymbolicEnv {
     }
 
     fn hidden(&self) -> BTreeSet<ObjectId> {
-        self.tracked.iter().filter(|(p, o)| !self.truth.contains(&AtomKey { predicate: *p, args: vec![*o].into_boxed_slice() })).map(|&(_, o)| o).collect()
+        self.tracked.iter().filter(|(p, o)| !self.truth.contains(&AtomKey::new(*p, vec![*o]))).map(|&(_, o)| o).collect()
     }
 
     fn is_visibility(&self, a: &AtomKey) -> bool {

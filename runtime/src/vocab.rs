@@ -95,7 +95,7 @@ impl Vocabulary {
         if args.len() != arity {
             return Err(format!("`{pname}` takes {arity} argument(s), `{t}` gives {}", args.len()));
         }
-        Ok(AtomKey { predicate, args: args.into_boxed_slice() })
+        Ok(AtomKey::new(predicate, args))
     }
 
     /// The objects of a union of types.
@@ -120,7 +120,7 @@ impl Vocabulary {
                 })
                 .collect();
         }
-        out.into_iter().map(|args| AtomKey { predicate: p, args: args.into_boxed_slice() }).collect()
+        out.into_iter().map(|args| AtomKey::new(p, args)).collect()
     }
 
     /// The unary visibility predicates (`(:visibility-predicates (is-visible ?x))`).

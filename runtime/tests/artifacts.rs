@@ -51,7 +51,7 @@ fn drive(task: &str, truth_task: Option<&str>, loader: &mut dyn ModelLoader) -> 
             let d = std::fs::read_to_string("../domains/make-tea/domain.bpddl").expect("domain");
             truth_from(&vocab, &bladec_runtime::vocab::load(&d, &std::fs::read_to_string(t).expect("truth")).expect("checks")).expect("fits")
         }
-        None => vocab.problem.init.iter().map(|a| bladec_planner::task::AtomKey { predicate: a.predicate, args: a.args.clone().into_boxed_slice() }).collect(),
+        None => vocab.problem.init.iter().map(bladec_planner::task::AtomKey::from).collect(),
     };
     let mut env = SymbolicEnv::new(&vocab, truth.clone(), Faults::NONE, 0).expect("world").with_features();
     let mut perception = ManifestPerception::new(manifest.clone(), &vocab, loader).expect("classifiers load");

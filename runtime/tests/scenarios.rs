@@ -17,7 +17,7 @@ fn atoms(v: &Vocabulary, texts: &[&str]) -> Vec<bladec_planner::task::AtomKey> {
 }
 
 fn init(v: &Vocabulary) -> AtomSet {
-    v.problem.init.iter().map(|a| bladec_planner::task::AtomKey { predicate: a.predicate, args: a.args.clone().into_boxed_slice() }).collect()
+    v.problem.init.iter().map(bladec_planner::task::AtomKey::from).collect()
 }
 
 fn config() -> EvalConfig {

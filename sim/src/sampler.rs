@@ -27,7 +27,7 @@ fn uniform(rng: &mut SplitMix64, lo: f32, hi: f32) -> f32 {
 
 /// The problem's initial atoms.
 pub fn init_atoms(vocab: &Vocabulary) -> AtomSet {
-    vocab.problem.init.iter().map(|a| AtomKey { predicate: a.predicate, args: a.args.clone().into_boxed_slice() }).collect()
+    vocab.problem.init.iter().map(AtomKey::from).collect()
 }
 
 /// Realises `init` in `world` with poses drawn from `seed`.

@@ -1056,7 +1056,7 @@ fn time_limit_exits_4() {
     let Some(p) = ps.first() else { return };
     let run = bladec(&["plan", &d.display().to_string(), &p.display().to_string(), "--time-limit", "0.001"]);
     assert_eq!(run.code, 4, "{}", run.stderr);
-    assert!(run.stderr.contains("no plan found within the time limit"), "{}", run.stderr);
+    assert!(run.stderr.contains("no plan found: the time limit (0.001 s) was reached during "), "{}", run.stderr);
 }
 
 #[test]

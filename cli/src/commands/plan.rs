@@ -10,15 +10,41 @@ use crate::{Format, Io};
 use bladec_compiler::ir::{Domain, Problem};
 use bladec_planner::state::has;
 use bladec_planner::task::{Fact, GroundLiteral, Task};
-use bladec_planner::{op_text, Algorithm, Config, GroundError, GroundOptions, HeuristicCosts, HeuristicKind, Limits, OpId, Outcome, Status};
+use bladec_planner::{
+    op_text, Algorithm, Budget, Config, GroundError, GroundOptions, HeuristicCosts, HeuristicKind, LimitHit, LimitKind, Limits, OpId, Outcome, Phase, Status,
+};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 pub const EXIT_UNSOLVABLE: u8 = 3;
 pub const EXIT_TIME_LIMIT: u8 = 4;
 pub const EXIT_MEMORY_LIMIT: u8 = 5;
 pub const EXIT_GAVE_UP: u8 = 6;
+
+/// The longest `--time-limit` accepted: a year, far beyond any real run
+/// and well inside what a `Duration` holds.
+pub const MAX_TIME_LIMIT_S: f64 = 365.0 * 24.0 * 3600.0;
+/// The largest `--memory-limit` accepted, in MiB (16 TiB).
+pub const MAX_MEMORY_LIMIT_MB: u64 = 1 << 24;
+
+/// `--time-limit`: seconds, a finite number above 0 and at most a year.
+pub fn parse_time_limit(text: &str) -> Result<f64, String> {
+    let s: f64 = text.trim().parse().map_err(|_| format!("`{text}` is not a number of seconds"))?;
+    if !s.is_finite() || s <= 0.0 || s > MAX_TIME_LIMIT_S {
+        return Err(format!("the time limit must be more than 0 and at most {MAX_TIME_LIMIT_S} seconds (a year), not `{text}`"));
+    }
+    Ok(s)
+}
+
+/// `--memory-limit`: MiB, a whole number from 1 to 16 TiB.
+pub fn parse_memory_limit(text: &str) -> Result<u64, String> {
+    let m: u64 = text.trim().parse().map_err(|_| format!("`{text}` is not a whole number of MiB"))?;
+    if m == 0 || m > MAX_MEMORY_LIMIT_MB {
+        return Err(format!("the memory limit must be from 1 to {MAX_MEMORY_LIMIT_MB} MiB, not `{text}`"));
+    }
+    Ok(m)
+}
 
 pub struct PlanOptions {
     pub domain: PathBuf,
@@ -91,10 +117,7 @@ fn unmet_levels(domain: &Domain, problem: &Problem, task: &Task, op: OpId) -> Ve
 }
 
 fn peak_rss_mb() -> Option<f64> {
-    let status = std::fs::read_to_string("/proc/self/status").ok()?;
-    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
-    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
-    Some(kb / 1024.0)
+    bladec_planner::limits::peak_rss_bytes().map(|b| b as f64 / (1024.0 * 1024.0))
 }
 
 #[derive(Serialize)]
@@ -116,6 +139,8 @@ struct JsonStats {
     /// Redundant steps removed from the search's plan.
     eliminated: usize,
     ground_seconds: f64,
+    /// The grounder's named stages with their times.
+    ground_stages: Vec<bladec_planner::ground::StageTime>,
     search_seconds: f64,
     peak_rss_mb: Option<f64>,
 }
@@ -129,6 +154,9 @@ struct JsonLevel {
 #[derive(Serialize)]
 struct JsonPlan {
     status: &'static str,
+    /// The limit that stopped the run and the phase it stopped.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    limit: Option<LimitHit>,
     plan: Option<Vec<JsonStep>>,
     cost: Option<u64>,
     unit_cost: bool,
@@ -140,8 +168,8 @@ fn status_name(s: &Status) -> (&'static str, u8) {
     match s {
         Status::Solved(_) => ("solved", EXIT_OK),
         Status::Unsolvable => ("unsolvable", EXIT_UNSOLVABLE),
-        Status::TimeLimit => ("time-limit", EXIT_TIME_LIMIT),
-        Status::MemoryLimit => ("memory-limit", EXIT_MEMORY_LIMIT),
+        Status::Limit(LimitHit { kind: LimitKind::Time, .. }) => ("time-limit", EXIT_TIME_LIMIT),
+        Status::Limit(LimitHit { kind: LimitKind::Memory, .. }) => ("memory-limit", EXIT_MEMORY_LIMIT),
         Status::Failed => ("gave-up", EXIT_GAVE_UP),
     }
 }
@@ -179,7 +207,21 @@ fn explain(loaded: &Loaded, outcome: &Outcome, plan: &[OpId], io: &mut Io) {
     }
 }
 
+/// What the run stopped on when a limit was hit before planning began.
+fn limit_outcome(hit: LimitHit) -> Outcome {
+    let solution = bladec_planner::Solution { status: Status::Limit(hit), stats: Default::default(), eliminated: 0, time: Duration::ZERO };
+    Outcome { task: Default::default(), ground_stats: Default::default(), ground_time: Duration::ZERO, solution }
+}
+
 pub fn run(opts: &PlanOptions, io: &mut Io) -> u8 {
+    // The time limit counts from here: reading and checking the input too.
+    let start = Instant::now();
+    let limits = Limits {
+        time: opts.time_limit.map(Duration::from_secs_f64),
+        memory: opts.memory_limit_mb.and_then(|m| usize::try_from(m).ok()).map(|m| m.saturating_mul(1 << 20)),
+    };
+    let budget = Budget::since(&limits, start);
+    budget.enter(Phase::Input);
     let loaded = match domain_and_problem(&opts.domain, &opts.problem, io) {
         Ok(l) => l,
         Err(code) => return code,
@@ -188,33 +230,37 @@ pub fn run(opts: &PlanOptions, io: &mut Io) -> u8 {
         algorithm: opts.algorithm,
         heuristic: opts.heuristic,
         heuristic_costs: opts.heuristic_costs,
-        ground: GroundOptions { all_levels: opts.all_levels },
-        limits: Limits { time: opts.time_limit.map(Duration::from_secs_f64), memory: opts.memory_limit_mb.map(|m| (m as usize) << 20) },
+        ground: GroundOptions { all_levels: opts.all_levels, keep_unsolvable: false },
+        limits,
         eliminate_redundant: !opts.keep_redundant,
     };
-    let outcome = match bladec_planner::plan(&loaded.domain, &loaded.problem, &config) {
-        Ok(o) => o,
-        Err(e) => {
-            ground_error(io, &e, &loaded);
-            return EXIT_ERRORS;
-        }
+    let outcome = match budget.check() {
+        Err(hit) => limit_outcome(hit),
+        Ok(()) => match bladec_planner::plan_within(&loaded.domain, &loaded.problem, &config, &budget) {
+            Ok(o) => o,
+            Err(e) => {
+                ground_error(io, &e, &loaded);
+                return EXIT_ERRORS;
+            }
+        },
     };
     let (d, p, task) = (&loaded.domain, &loaded.problem, &outcome.task);
-    let (status, code) = status_name(&outcome.status);
+    let (status, code) = status_name(outcome.status());
     let plan = outcome.plan();
     let unmet = plan.as_ref().and_then(|pl| pl.first()).map(|&op| unmet_levels(d, p, task, op)).unwrap_or_default();
     let stats = JsonStats {
         facts: task.num_facts(),
         operators: task.ops.len(),
         bindings: outcome.ground_stats.bindings,
-        expansions: outcome.search_stats.expansions,
-        evaluations: outcome.search_stats.evaluations,
-        generated: outcome.search_stats.generated,
-        states: outcome.search_stats.states,
-        ehc_failed: outcome.search_stats.ehc_failed,
-        eliminated: outcome.eliminated,
+        expansions: outcome.solution.stats.expansions,
+        evaluations: outcome.solution.stats.evaluations,
+        generated: outcome.solution.stats.generated,
+        states: outcome.solution.stats.states,
+        ehc_failed: outcome.solution.stats.ehc_failed,
+        eliminated: outcome.solution.eliminated,
         ground_seconds: outcome.ground_time.as_secs_f64(),
-        search_seconds: outcome.search_time.as_secs_f64(),
+        ground_stages: outcome.ground_stats.stages.clone(),
+        search_seconds: outcome.solution.time.as_secs_f64(),
         peak_rss_mb: peak_rss_mb(),
     };
     let mut text = String::new();
@@ -235,6 +281,10 @@ pub fn run(opts: &PlanOptions, io: &mut Io) -> u8 {
         Format::Json => {
             let doc = JsonPlan {
                 status,
+                limit: match outcome.status() {
+                    Status::Limit(hit) => Some(*hit),
+                    _ => None,
+                },
                 plan: plan.as_ref().map(|pl| pl.iter().map(|&op| JsonStep { action: op_text(d, p, task, op), cost: task.ops[op.index()].cost }).collect()),
                 cost: outcome.cost(),
                 unit_cost: !task.uses_costs,
@@ -269,19 +319,20 @@ pub fn run(opts: &PlanOptions, io: &mut Io) -> u8 {
             for (level, u) in &unmet {
                 let _ = writeln!(io.err, "note: before step 1 the runtime must still achieve its level-{level} precondition: {u}");
             }
-            match outcome.status {
+            match outcome.status() {
                 Status::Unsolvable => {
                     let _ = writeln!(
                         io.err,
                         "the problem is unsolvable: no plan exists (proven by exhausting the reachable states{})",
-                        if outcome.search_stats.expansions == 0 { "; the goal is not even relaxed-reachable" } else { "" }
+                        if outcome.solution.stats.expansions == 0 { "; the goal is not even relaxed-reachable" } else { "" }
                     );
                 }
-                Status::TimeLimit => {
-                    let _ = writeln!(io.err, "no plan found within the time limit (this proves nothing about solvability)");
-                }
-                Status::MemoryLimit => {
-                    let _ = writeln!(io.err, "no plan found within the memory limit (this proves nothing about solvability)");
+                Status::Limit(hit) => {
+                    let what = match hit.kind {
+                        LimitKind::Time => format!("time limit ({} s)", opts.time_limit.unwrap_or_default()),
+                        LimitKind::Memory => format!("memory limit ({} MiB of peak resident memory)", opts.memory_limit_mb.unwrap_or_default()),
+                    };
+                    let _ = writeln!(io.err, "no plan found: the {what} was reached during {} (this proves nothing about solvability)", hit.phase);
                 }
                 Status::Failed => {
                     let _ = writeln!(io.err, "enforced hill-climbing gave up; it is incomplete: try `--search ff` or `--search gbfs`");
@@ -298,7 +349,7 @@ pub fn ground_cmd(domain: &Path, problem: &Path, verbose: bool, all_levels: bool
         Ok(l) => l,
         Err(code) => return code,
     };
-    let grounded = match bladec_planner::ground(&loaded.domain, &loaded.problem, &GroundOptions { all_levels }) {
+    let grounded = match bladec_planner::ground(&loaded.domain, &loaded.problem, &GroundOptions { all_levels, keep_unsolvable: false }) {
         Ok(g) => g,
         Err(e) => {
             ground_error(io, &e, &loaded);
@@ -319,6 +370,9 @@ pub fn ground_cmd(domain: &Path, problem: &Path, verbose: bool, all_levels: bool
         if grounded.unsolvable { " (unreachable: unsolvable)" } else { "" }
     );
     let _ = writeln!(io.out, "costs: {}", if t.uses_costs { "from (total-cost)" } else { "unit" });
+    // Times vary from run to run, so they go to standard error.
+    let stages: Vec<String> = grounded.stats.stages.iter().map(|s| format!("{} {:.3} s", s.stage, s.seconds)).collect();
+    let _ = writeln!(io.err, "stages: {}", stages.join(", "));
     if verbose {
         let _ = writeln!(io.out, "\n; facts");
         for (i, f) in t.facts.iter().enumerate() {

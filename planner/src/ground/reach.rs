@@ -1,0 +1,258 @@
+//! Relaxed reachability, the grounder's first and decisive stage (as in
+//! Fast Downward's translator, which instantiates only what a relaxed
+//! exploration reaches): starting from the initial atoms, a behavior's (or
+//! rule's) parameters are bound by joining the positive atoms of its
+//! precondition's top-level conjunction against the atoms reached so far,
+//! semi-naively (one pivot atom matched against the newest atoms per join,
+//! so each binding is found once per round), and the add effects of every
+//! binding whose static part holds are reached in turn. Parameters that no
+//! join atom binds range over their type. The cartesian product of all
+//! objects is never built.
+
+use super::lifted::{source_params, Grounder, Source};
+use super::GroundFailure;
+use crate::fxhash::{FxHashMap, FxHashSet};
+use crate::limits::{Budget, LimitHit};
+use crate::task::AtomKey;
+use bladec_compiler::ir::*;
+
+/// The atoms reached so far, by predicate, in the order they were reached.
+pub(crate) struct Store {
+    pub(crate) atoms: Vec<AtomKey>,
+    index: FxHashMap<AtomKey, u32>,
+    by_pred: Vec<Vec<u32>>,
+}
+
+impl Store {
+    fn new(predicates: usize) -> Store {
+        Store { atoms: Vec::new(), index: FxHashMap::default(), by_pred: vec![Vec::new(); predicates] }
+    }
+
+    fn insert(&mut self, key: AtomKey) {
+        if self.index.contains_key(&key) {
+            return;
+        }
+        let id = self.atoms.len() as u32;
+        self.by_pred[key.predicate.index()].push(id);
+        self.index.insert(key.clone(), id);
+        self.atoms.push(key);
+    }
+
+    /// Atoms of `pred` with id in `lo..hi`.
+    fn range(&self, pred: PredId, lo: u32, hi: u32) -> &[u32] {
+        let list = &self.by_pred[pred.index()];
+        let a = list.partition_point(|&i| i < lo);
+        let b = list.partition_point(|&i| i < hi);
+        &list[a..b]
+    }
+}
+
+/// A reachable binding: what it instantiates and its parameters' objects.
+pub(crate) type Binding = (Source, Box<[ObjectId]>);
+
+/// What relaxed reachability found.
+pub(crate) struct Reached {
+    pub(crate) store: Store,
+    /// In the order they were found (which fixes the order of operators).
+    pub(crate) bindings: Vec<Binding>,
+}
+
+/// The join atoms of one source, and which objects each parameter allows.
+struct Schema<'f> {
+    atoms: Vec<&'f Atom>,
+    allowed: Vec<Vec<bool>>,
+}
+
+/// Positive atoms of a formula's top-level conjunction: the join atoms.
+fn join_atoms<'f>(f: &'f Formula, out: &mut Vec<&'f Atom>) {
+    match &f.kind {
+        FormulaKind::And { args } => args.iter().for_each(|x| join_atoms(x, out)),
+        FormulaKind::Atom { atom } => out.push(atom),
+        _ => {}
+    }
+}
+
+/// Enumerates bindings of a schema's parameters in which the join atom in
+/// `order[0]` (the pivot) matches an atom in its range and the others match
+/// older or all atoms.
+struct Join<'s> {
+    store: &'s Store,
+    schema: &'s Schema<'s>,
+    order: Vec<usize>,
+    /// For each atom (by position in `order`), the id range it may match.
+    ranges: Vec<(u32, u32)>,
+}
+
+type Emit<'e> = dyn FnMut(&[Option<ObjectId>]) -> Result<(), LimitHit> + 'e;
+
+impl Join<'_> {
+    fn run(&self, depth: usize, binding: &mut [Option<ObjectId>], budget: &Budget, out: &mut Emit) -> Result<(), LimitHit> {
+        if depth == self.order.len() {
+            return out(binding);
+        }
+        let atom = self.schema.atoms[self.order[depth]];
+        let (lo, hi) = self.ranges[depth];
+        let mut newly: Vec<usize> = Vec::with_capacity(atom.args.len());
+        for &fid in self.store.range(atom.predicate, lo, hi) {
+            budget.tick()?;
+            let fact = &self.store.atoms[fid as usize];
+            newly.clear();
+            let mut matches = true;
+            for (&t, &o) in atom.args.iter().zip(fact.args.iter()) {
+                match t {
+                    Term::Object(c) => matches = c == o,
+                    Term::Var(v) => match binding[v.index()] {
+                        Some(b) => matches = b == o,
+                        None => {
+                            matches = self.schema.allowed[v.index()].get(o.index()).copied().unwrap_or(false);
+                            if matches {
+                                binding[v.index()] = Some(o);
+                                newly.push(v.index());
+                            }
+                        }
+                    },
+                }
+                if !matches {
+                    break;
+                }
+            }
+            if matches {
+                self.run(depth + 1, binding, budget, out)?;
+            }
+            for &v in &newly {
+                binding[v] = None;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Every binding of a source's parameters that completes `partial`: the
+/// parameters no join atom bound range over the objects of their types.
+fn complete(g: &Grounder, src: Source, params: &[VarDef], partial: &[Option<ObjectId>], budget: &Budget, found: &mut Vec<Binding>) -> Result<(), LimitHit> {
+    let free: Vec<usize> = (0..params.len()).filter(|&i| partial[i].is_none()).collect();
+    let mut full: Vec<ObjectId> = partial.iter().map(|o| o.unwrap_or(ObjectId(0))).collect();
+    let choices: Vec<Vec<ObjectId>> = free.iter().map(|&i| g.candidates(&params[i].types)).collect();
+    if choices.iter().any(Vec::is_empty) {
+        return Ok(());
+    }
+    let mut idx = vec![0usize; free.len()];
+    loop {
+        budget.tick()?;
+        for (k, &i) in free.iter().enumerate() {
+            full[i] = choices[k][idx[k]];
+        }
+        found.push((src, full.clone().into_boxed_slice()));
+        // The next combination, like an odometer.
+        let mut k = 0;
+        while k < idx.len() {
+            idx[k] += 1;
+            if idx[k] < choices[k].len() {
+                break;
+            }
+            idx[k] = 0;
+            k += 1;
+        }
+        if k == idx.len() {
+            return Ok(());
+        }
+    }
+}
+
+/// The semi-naive fixpoint: rounds until no new atom is reached.
+pub(crate) fn relaxed_reachability(g: &Grounder, domain: &Domain, problem: &Problem, budget: &Budget) -> Result<Reached, GroundFailure> {
+    let n_obj = problem.objects.len();
+    let sources: Vec<Source> =
+        (0..domain.actions.len()).map(|a| Source::Action(ActionId(a as u32))).chain((0..domain.derived.len()).map(|r| Source::Rule(r as u32))).collect();
+    let schemas: Vec<Schema> = sources
+        .iter()
+        .map(|&src| {
+            let mut atoms = Vec::new();
+            for f in g.condition(domain, src).0 {
+                join_atoms(f, &mut atoms);
+            }
+            let allowed = source_params(domain, src)
+                .iter()
+                .map(|p| {
+                    let mut v = vec![false; n_obj];
+                    for o in g.candidates(&p.types) {
+                        v[o.index()] = true;
+                    }
+                    v
+                })
+                .collect();
+            Schema { atoms, allowed }
+        })
+        .collect();
+
+    let mut store = Store::new(domain.predicates.len());
+    for a in &problem.init {
+        store.insert(AtomKey::from(a));
+    }
+    let mut bindings: Vec<Binding> = Vec::new();
+    let mut seen: FxHashSet<Binding> = FxHashSet::default();
+    let mut old_end = 0u32;
+    let mut first_round = true;
+    loop {
+        let new_end = store.atoms.len() as u32;
+        if new_end == old_end && !first_round {
+            break;
+        }
+        let mut found: Vec<Binding> = Vec::new();
+        for (&src, schema) in sources.iter().zip(&schemas) {
+            let params = source_params(domain, src);
+            let mut binding = vec![None; params.len()];
+            if schema.atoms.is_empty() {
+                if first_round {
+                    complete(g, src, params, &binding, budget, &mut found)?;
+                }
+                continue;
+            }
+            let mut emit = |partial: &[Option<ObjectId>]| complete(g, src, params, partial, budget, &mut found);
+            for pivot in 0..schema.atoms.len() {
+                let mut order = vec![pivot];
+                order.extend((0..schema.atoms.len()).filter(|&i| i != pivot));
+                // Atoms before the pivot match only older atoms, so that a
+                // binding matching new atoms at several places is found once.
+                let ranges = order
+                    .iter()
+                    .map(|&i| match i.cmp(&pivot) {
+                        std::cmp::Ordering::Equal => (old_end, new_end),
+                        std::cmp::Ordering::Less => (0, old_end),
+                        std::cmp::Ordering::Greater => (0, new_end),
+                    })
+                    .collect();
+                let join = Join { store: &store, schema, order, ranges };
+                join.run(0, &mut binding, budget, &mut emit)?;
+            }
+        }
+        first_round = false;
+        old_end = new_end;
+        for (src, args) in found {
+            budget.tick()?;
+            if !seen.insert((src, args.clone())) {
+                continue;
+            }
+            // Static parts decide now; fluent literals count as reachable.
+            if g.ground_condition(domain, src, &args)? == super::formula::G::False {
+                continue;
+            }
+            match src {
+                Source::Action(ai) => {
+                    let action = &domain.actions[ai.index()];
+                    let mut full: Vec<ObjectId> = vec![ObjectId(0); action.vars.len()];
+                    full[..args.len()].copy_from_slice(&args);
+                    let mut lits = Vec::new();
+                    let mut cost = 0.0;
+                    g.effects(&action.effect, &action.vars, &mut full, &super::formula::G::True, &mut lits, &mut cost)?;
+                    for l in lits.into_iter().filter(|l| l.add) {
+                        store.insert(l.atom);
+                    }
+                }
+                Source::Rule(r) => store.insert(AtomKey::new(domain.derived[r as usize].predicate, args.clone())),
+            }
+            bindings.push((src, args));
+        }
+    }
+    Ok(Reached { store, bindings })
+}
