@@ -164,6 +164,14 @@ impl Budget {
         PhaseWatch(Arc::clone(&self.phase))
     }
 
+    /// This budget, reporting its phase to `watch` (made before the budget,
+    /// e.g. by the thread that will watch it).
+    pub fn watched_by(mut self, watch: &PhaseWatch) -> Budget {
+        self.phase = Arc::clone(&watch.0);
+        self.phase.store(Phase::Input as u8, Ordering::Relaxed);
+        self
+    }
+
     pub fn start(&self) -> Instant {
         self.start
     }
@@ -233,6 +241,12 @@ impl Budget {
 /// The phase of a running [`Budget`], from another thread.
 #[derive(Clone, Debug)]
 pub struct PhaseWatch(Arc<AtomicU8>);
+
+impl Default for PhaseWatch {
+    fn default() -> Self {
+        PhaseWatch(Arc::new(AtomicU8::new(Phase::Input as u8)))
+    }
+}
 
 impl PhaseWatch {
     pub fn phase(&self) -> Phase {

@@ -208,6 +208,9 @@ impl<'t> Ctx<'t> {
                     return Err(st);
                 }
                 for op in helpful {
+                    if let Some(st) = self.over_limit() {
+                        return Err(st);
+                    }
                     let c = self.child(s, op);
                     if !visited.insert(c) {
                         continue;
@@ -284,6 +287,9 @@ impl<'t> Ctx<'t> {
             preferred.extend_from_slice(preferred_of.get(id));
             let g = self.nodes[id as usize].g;
             for op in self.successors(id) {
+                if let Some(st) = self.over_limit() {
+                    return st;
+                }
                 let c = self.child(id, op);
                 ensure(c, &mut closed);
                 if self.nodes[c as usize].g != u64::MAX {
@@ -334,6 +340,9 @@ impl<'t> Ctx<'t> {
                 return st;
             }
             for op in self.successors(id) {
+                if let Some(st) = self.over_limit() {
+                    return st;
+                }
                 let c = self.child(id, op);
                 let gc = g + self.task.ops[op.index()].cost as u64;
                 if gc >= self.nodes[c as usize].g {

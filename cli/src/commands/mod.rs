@@ -15,6 +15,7 @@ pub mod segment;
 pub mod sim;
 pub mod validate;
 pub mod verify;
+pub mod watchdog;
 
 use crate::{ColorChoice, Io};
 

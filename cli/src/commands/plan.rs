@@ -8,6 +8,7 @@ use super::load::{domain_and_problem, Loaded};
 use super::{EXIT_ERRORS, EXIT_OK, EXIT_USAGE};
 use crate::{Format, Io};
 use bladec_compiler::ir::{Domain, Problem};
+use bladec_planner::limits::PhaseWatch;
 use bladec_planner::state::has;
 use bladec_planner::task::{Fact, GroundLiteral, Task};
 use bladec_planner::{
@@ -46,6 +47,7 @@ pub fn parse_memory_limit(text: &str) -> Result<u64, String> {
     Ok(m)
 }
 
+#[derive(Clone)]
 pub struct PlanOptions {
     pub domain: PathBuf,
     pub problem: PathBuf,
@@ -213,14 +215,43 @@ fn limit_outcome(hit: LimitHit) -> Outcome {
     Outcome { task: Default::default(), ground_stats: Default::default(), ground_time: Duration::ZERO, solution }
 }
 
+/// `bladec plan`. With a time limit, the run happens under the watchdog:
+/// the planner stops itself at the deadline in every phase, and if some
+/// stretch of code does not, the watchdog reports the limit and the phase
+/// shortly after.
 pub fn run(opts: &PlanOptions, io: &mut Io) -> u8 {
     // The time limit counts from here: reading and checking the input too.
     let start = Instant::now();
+    let watch = PhaseWatch::default();
+    let Some(limit) = opts.time_limit else { return run_within(opts, io, start, &watch) };
+    let deadline = start + Duration::from_secs_f64(limit);
+    let (worker_opts, worker_watch) = (opts.clone(), watch.clone());
+    super::watchdog::run(
+        io,
+        deadline,
+        move |io| run_within(&worker_opts, io, start, &worker_watch),
+        |io, _| {
+            let hit = LimitHit { kind: LimitKind::Time, phase: watch.phase() };
+            if opts.format == Format::Json {
+                let doc = serde_json::json!({ "status": "time-limit", "limit": hit, "plan": null, "cost": null, "watchdog": true });
+                let _ = writeln!(io.out, "{}", serde_json::to_string_pretty(&doc).unwrap_or_default());
+            }
+            let _ = writeln!(
+                io.err,
+                "no plan found: the time limit ({limit} s) was reached during {}; the watchdog stopped the run (this proves nothing about solvability)",
+                hit.phase
+            );
+            EXIT_TIME_LIMIT
+        },
+    )
+}
+
+fn run_within(opts: &PlanOptions, io: &mut Io, start: Instant, watch: &PhaseWatch) -> u8 {
     let limits = Limits {
         time: opts.time_limit.map(Duration::from_secs_f64),
         memory: opts.memory_limit_mb.and_then(|m| usize::try_from(m).ok()).map(|m| m.saturating_mul(1 << 20)),
     };
-    let budget = Budget::since(&limits, start);
+    let budget = Budget::since(&limits, start).watched_by(watch);
     budget.enter(Phase::Input);
     let loaded = match domain_and_problem(&opts.domain, &opts.problem, io) {
         Ok(l) => l,

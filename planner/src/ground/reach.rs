@@ -9,12 +9,15 @@
 //! join atom binds range over their type. The cartesian product of all
 //! objects is never built.
 
+use super::formula::G;
 use super::lifted::{source_params, Grounder, Source};
 use super::GroundFailure;
-use crate::fxhash::{FxHashMap, FxHashSet};
-use crate::limits::{Budget, LimitHit};
+use crate::fxhash::{FxBuild, FxHashMap};
+use crate::limits::Budget;
 use crate::task::AtomKey;
 use bladec_compiler::ir::*;
+use hashbrown::HashTable;
+use std::hash::BuildHasher;
 
 /// The atoms reached so far, by predicate, in the order they were reached.
 pub(crate) struct Store {
@@ -83,10 +86,10 @@ struct Join<'s> {
     ranges: Vec<(u32, u32)>,
 }
 
-type Emit<'e> = dyn FnMut(&[Option<ObjectId>]) -> Result<(), LimitHit> + 'e;
+type Emit<'e> = dyn FnMut(&[Option<ObjectId>]) -> Result<(), GroundFailure> + 'e;
 
 impl Join<'_> {
-    fn run(&self, depth: usize, binding: &mut [Option<ObjectId>], budget: &Budget, out: &mut Emit) -> Result<(), LimitHit> {
+    fn run(&self, depth: usize, binding: &mut [Option<ObjectId>], budget: &Budget, out: &mut Emit) -> Result<(), GroundFailure> {
         if depth == self.order.len() {
             return out(binding);
         }
@@ -127,9 +130,16 @@ impl Join<'_> {
     }
 }
 
-/// Every binding of a source's parameters that completes `partial`: the
-/// parameters no join atom bound range over the objects of their types.
-fn complete(g: &Grounder, src: Source, params: &[VarDef], partial: &[Option<ObjectId>], budget: &Budget, found: &mut Vec<Binding>) -> Result<(), LimitHit> {
+/// Every binding of a source's parameters that completes `partial`, given
+/// to `each`: the parameters no join atom bound range over the objects of
+/// their types.
+fn complete(
+    g: &Grounder,
+    params: &[VarDef],
+    partial: &[Option<ObjectId>],
+    budget: &Budget,
+    each: &mut dyn FnMut(&[ObjectId]) -> Result<(), GroundFailure>,
+) -> Result<(), GroundFailure> {
     let free: Vec<usize> = (0..params.len()).filter(|&i| partial[i].is_none()).collect();
     let mut full: Vec<ObjectId> = partial.iter().map(|o| o.unwrap_or(ObjectId(0))).collect();
     let choices: Vec<Vec<ObjectId>> = free.iter().map(|&i| g.candidates(&params[i].types)).collect();
@@ -142,7 +152,7 @@ fn complete(g: &Grounder, src: Source, params: &[VarDef], partial: &[Option<Obje
         for (k, &i) in free.iter().enumerate() {
             full[i] = choices[k][idx[k]];
         }
-        found.push((src, full.clone().into_boxed_slice()));
+        each(&full)?;
         // The next combination, like an odometer.
         let mut k = 0;
         while k < idx.len() {
@@ -159,7 +169,34 @@ fn complete(g: &Grounder, src: Source, params: &[VarDef], partial: &[Option<Obje
     }
 }
 
-/// The semi-naive fixpoint: rounds until no new atom is reached.
+/// The bindings found so far, each once: a table of indices into the list
+/// (the list is the output; a set of copies would double its memory).
+struct Found {
+    bindings: Vec<Binding>,
+    index: HashTable<u32>,
+}
+
+impl Found {
+    fn hash(src: Source, args: &[ObjectId]) -> u64 {
+        FxBuild::default().hash_one((src, args))
+    }
+
+    fn contains(&self, src: Source, args: &[ObjectId]) -> bool {
+        let b = &self.bindings;
+        self.index.find(Self::hash(src, args), |&i| b[i as usize].0 == src && *b[i as usize].1 == *args).is_some()
+    }
+
+    fn insert(&mut self, src: Source, args: &[ObjectId]) {
+        let id = self.bindings.len() as u32;
+        self.bindings.push((src, args.into()));
+        let b = &self.bindings;
+        self.index.insert_unique(Self::hash(src, args), id, |&i| Self::hash(b[i as usize].0, &b[i as usize].1));
+    }
+}
+
+/// The semi-naive fixpoint: rounds until no new atom is reached. Each
+/// binding is checked as it is found (its static part must hold), and the
+/// atoms it adds join the store after the round.
 pub(crate) fn relaxed_reachability(g: &Grounder, domain: &Domain, problem: &Problem, budget: &Budget) -> Result<Reached, GroundFailure> {
     let n_obj = problem.objects.len();
     let sources: Vec<Source> =
@@ -189,8 +226,7 @@ pub(crate) fn relaxed_reachability(g: &Grounder, domain: &Domain, problem: &Prob
     for a in &problem.init {
         store.insert(AtomKey::from(a));
     }
-    let mut bindings: Vec<Binding> = Vec::new();
-    let mut seen: FxHashSet<Binding> = FxHashSet::default();
+    let mut found = Found { bindings: Vec::new(), index: HashTable::new() };
     let mut old_end = 0u32;
     let mut first_round = true;
     loop {
@@ -198,17 +234,40 @@ pub(crate) fn relaxed_reachability(g: &Grounder, domain: &Domain, problem: &Prob
         if new_end == old_end && !first_round {
             break;
         }
-        let mut found: Vec<Binding> = Vec::new();
+        let mut pending: Vec<AtomKey> = Vec::new();
         for (&src, schema) in sources.iter().zip(&schemas) {
             let params = source_params(domain, src);
+            let mut each = |args: &[ObjectId]| -> Result<(), GroundFailure> {
+                if found.contains(src, args) {
+                    return Ok(());
+                }
+                // Static parts decide now; fluent literals count as reachable.
+                if g.ground_condition(domain, src, args)? == G::False {
+                    return Ok(());
+                }
+                match src {
+                    Source::Action(ai) => {
+                        let action = &domain.actions[ai.index()];
+                        let mut full: Vec<ObjectId> = vec![ObjectId(0); action.vars.len()];
+                        full[..args.len()].copy_from_slice(args);
+                        let mut lits = Vec::new();
+                        let mut cost = 0.0;
+                        g.effects(&action.effect, &action.vars, &mut full, &G::True, &mut lits, &mut cost)?;
+                        pending.extend(lits.into_iter().filter(|l| l.add).map(|l| l.atom));
+                    }
+                    Source::Rule(r) => pending.push(AtomKey::new(domain.derived[r as usize].predicate, args)),
+                }
+                found.insert(src, args);
+                Ok(())
+            };
             let mut binding = vec![None; params.len()];
             if schema.atoms.is_empty() {
                 if first_round {
-                    complete(g, src, params, &binding, budget, &mut found)?;
+                    complete(g, params, &binding, budget, &mut each)?;
                 }
                 continue;
             }
-            let mut emit = |partial: &[Option<ObjectId>]| complete(g, src, params, partial, budget, &mut found);
+            let mut emit = |partial: &[Option<ObjectId>]| complete(g, params, partial, budget, &mut each);
             for pivot in 0..schema.atoms.len() {
                 let mut order = vec![pivot];
                 order.extend((0..schema.atoms.len()).filter(|&i| i != pivot));
@@ -228,31 +287,9 @@ pub(crate) fn relaxed_reachability(g: &Grounder, domain: &Domain, problem: &Prob
         }
         first_round = false;
         old_end = new_end;
-        for (src, args) in found {
-            budget.tick()?;
-            if !seen.insert((src, args.clone())) {
-                continue;
-            }
-            // Static parts decide now; fluent literals count as reachable.
-            if g.ground_condition(domain, src, &args)? == super::formula::G::False {
-                continue;
-            }
-            match src {
-                Source::Action(ai) => {
-                    let action = &domain.actions[ai.index()];
-                    let mut full: Vec<ObjectId> = vec![ObjectId(0); action.vars.len()];
-                    full[..args.len()].copy_from_slice(&args);
-                    let mut lits = Vec::new();
-                    let mut cost = 0.0;
-                    g.effects(&action.effect, &action.vars, &mut full, &super::formula::G::True, &mut lits, &mut cost)?;
-                    for l in lits.into_iter().filter(|l| l.add) {
-                        store.insert(l.atom);
-                    }
-                }
-                Source::Rule(r) => store.insert(AtomKey::new(domain.derived[r as usize].predicate, args.clone())),
-            }
-            bindings.push((src, args));
+        for a in pending {
+            store.insert(a);
         }
     }
-    Ok(Reached { store, bindings })
+    Ok(Reached { store, bindings: found.bindings })
 }
