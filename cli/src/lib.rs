@@ -171,10 +171,10 @@ enum Command {
         #[arg(long, value_enum, default_value = "auto")]
         heuristic_costs: HeuristicCostsArg,
         /// Seconds for the whole run (reading the input, grounding, search); more than 0, at most a year.
-        #[arg(long, value_parser = commands::plan::parse_time_limit)]
+        #[arg(long, value_name = "SECONDS", allow_negative_numbers = true, value_parser = commands::plan::parse_time_limit)]
         time_limit: Option<f64>,
         /// MiB of peak resident memory for the whole process, checked in every phase.
-        #[arg(long, value_parser = commands::plan::parse_memory_limit)]
+        #[arg(long, value_name = "MIB", allow_negative_numbers = true, value_parser = commands::plan::parse_memory_limit)]
         memory_limit: Option<u64>,
         /// Write the plan here (atomically) instead of standard output.
         #[arg(long, short, value_name = "FILE", value_parser = args::out_file)]
