@@ -4,9 +4,10 @@
 //! (Algorithm 2), and temporal segmentation with re-segmentation by body.
 //! Floor 3, beside the planner: it may depend on `bladec-compiler` (the
 //! typed IR it checks demos against) and `bladec-grammar`, nothing above.
-//! It does no IO: functions take texts or parsed values and return values
-//! or located [`DemoError`]s; the CLI walks files, runs demos in parallel
-//! and writes.
+//! It does no printing, and its only IO is `corpus` (demo files read in
+//! batches): functions take texts or parsed values and return values or
+//! located [`DemoError`]s; the CLI and the Python package run demos in
+//! parallel and write.
 //!
 //! Modules: `format` (serde types of a demo trace), `view` (a demo over
 //! borrowed names) and `scan` (its fast reader, with the serde path as
@@ -14,7 +15,8 @@
 //! proprioception stream), `world` (a demo's objects and interned atoms),
 //! `ground` (grounding to negation normal form, three-valued evaluation),
 //! `episode` (the partial map atom -> value, unrolled segment by segment),
-//! `verify`, `findings` (verification summarised per behavior, for the
+//! `verify`, `report` (a corpus's verification and its JSON document, shared
+//! by `bladec verify` and the Python package), `findings` (verification summarised per behavior, for the
 //! editor), `annotate`, `segment` (stream -> primitives), `resegment`
 //! (segment boundaries moved onto the body's primitives) and `agreement`
 //! (a segmentation scored against the primitives that really happened);
@@ -23,12 +25,14 @@
 
 pub mod agreement;
 pub mod annotate;
+pub mod corpus;
 pub mod db;
 pub mod episode;
 pub mod findings;
 pub mod format;
 pub mod ground;
 pub mod proprio;
+pub mod report;
 pub mod resegment;
 mod scan;
 pub mod segment;

@@ -354,17 +354,16 @@ impl Tally {
     /// when the error rate exceeds `threshold` (Algorithm 1, last loop).
     pub fn behaviors(&self, ix: &DomainIndex, threshold: f64) -> Vec<BehaviorStat> {
         (0..self.occurrences.len())
-            .map(|i| {
-                let (occ, err) = (self.occurrences[i], self.erroneous[i]);
-                let rate = if occ == 0 { 0.0 } else { err as f64 / occ as f64 };
-                BehaviorStat {
-                    name: ix.action_name(bladec_compiler::ir::ActionId(i as u32)),
-                    occurrences: occ,
-                    erroneous: err,
-                    error_rate: rate,
-                    regenerate: rate > threshold,
-                }
-            })
+            .map(|i| BehaviorStat::new(ix.action_name(bladec_compiler::ir::ActionId(i as u32)), self.occurrences[i], self.erroneous[i], threshold))
             .collect()
+    }
+}
+
+impl BehaviorStat {
+    /// The row of a behavior seen `occurrences` times, `erroneous` of them
+    /// wrong: the one definition of the error rate and of `regenerate`.
+    pub fn new(name: String, occurrences: u64, erroneous: u64, threshold: f64) -> Self {
+        let rate = if occurrences == 0 { 0.0 } else { erroneous as f64 / occurrences as f64 };
+        BehaviorStat { name, occurrences, erroneous, error_rate: rate, regenerate: rate > threshold }
     }
 }

@@ -9,7 +9,7 @@ use crate::truth::Grounding;
 use crate::world::{v, World};
 use bladec_runtime::behavior::AtomSet;
 use bladec_runtime::rng::SplitMix64;
-use bladec_runtime::{BehaviorCall, Budgets, Executor, ExecutorConfig, Parts, Policies, Policy, RunReport, RuntimeError, Vocabulary};
+use bladec_runtime::{BehaviorCall, Budgets, Executor, ExecutorConfig, Parts, Perception, Policies, Policy, RunReport, RuntimeError, Vocabulary};
 use serde::Serialize;
 use std::cell::RefCell;
 use std::rc::Rc;
@@ -154,6 +154,22 @@ pub fn run_task_episode(
     config: &ExecutorConfig,
     progress: &mut dyn FnMut(&str),
 ) -> Result<SimEpisode, String> {
+    run_task_episode_perceiving(scene, vocab, task, ep, config, progress, None)
+}
+
+/// [`run_task_episode`] with the robot's perception given by the caller (a
+/// learned classifier, a Python object) instead of the scene's noisy ground
+/// truth; the observations it reads still carry the true atoms and the
+/// features, and `ep.noise` then has no effect.
+pub fn run_task_episode_perceiving(
+    scene: &SceneSpec,
+    vocab: &Vocabulary,
+    task: &TaskSetup,
+    ep: &EpisodeSpec,
+    config: &ExecutorConfig,
+    progress: &mut dyn FnMut(&str),
+    perception: Option<&mut dyn Perception>,
+) -> Result<SimEpisode, String> {
     let grounding = Grounding::new(scene, vocab)?;
     let mut world = World::new(scene.clone());
     let init = task.truth.clone().unwrap_or_else(|| init_atoms(vocab));
@@ -171,7 +187,11 @@ pub fn run_task_episode(
     if ep.record {
         env.recording = Some(Vec::new());
     }
-    let mut perception = TruthPerception::new(&grounding, ep.noise, ep.seed ^ ep.state.wrapping_mul(0x9E37_79B9_7F4A_7C15));
+    let mut truth_perception = TruthPerception::new(&grounding, ep.noise, ep.seed ^ ep.state.wrapping_mul(0x9E37_79B9_7F4A_7C15));
+    let perception: &mut dyn Perception = match perception {
+        Some(p) => p,
+        None => &mut truth_perception,
+    };
     let mut policies = ScriptedPolicies::new(scene.clone(), grounding.body_of.clone(), grounding.rules.clone());
     let disturb = std::rc::Rc::new(std::cell::Cell::new(false));
     env.disturb = Some((disturb.clone(), SplitMix64::new(ep.seed ^ ep.state.wrapping_mul(0x51_7CC1_B727_220A))));
@@ -196,10 +216,7 @@ pub fn run_task_episode(
     let mut exec = Executor::new(vocab, config.clone());
     let t0 = Instant::now();
     let report = exec
-        .run(
-            Parts { environment: &mut env, perception: &mut perception, policies: &mut announce, geometry: None },
-            &format!("{}-state{}-seed{}", scene.name, ep.state, ep.seed),
-        )
+        .run(Parts { environment: &mut env, perception, policies: &mut announce, geometry: None }, &format!("{}-state{}-seed{}", scene.name, ep.state, ep.seed))
         .map_err(|e| e.message)?;
     let physics_time = t0.elapsed();
     let mut report = report;

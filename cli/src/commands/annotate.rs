@@ -6,7 +6,7 @@
 //! Exit codes: 0 written; 1 a malformed demo (without `--keep-going`) or
 //! domain errors; 2 an unreadable or unwritable file.
 
-use super::demos::{self, Bad, Batch};
+use super::demos::{self, Bad, Batch, PrintBad};
 use super::label_parquet::LabelWriter;
 use super::{EXIT_ERRORS, EXIT_OK, EXIT_USAGE};
 use crate::atomic::AtomicFile;

@@ -14,7 +14,7 @@
 //! primitives, or a segment that no run of primitives matches (the demo is
 //! still written, that segment unchanged); 2 usage or IO errors.
 
-use super::demos::{self, Bad, Item};
+use super::demos::{self, Bad, Item, PrintBad};
 use super::{EXIT_ERRORS, EXIT_OK, EXIT_USAGE};
 use crate::{Format, Io};
 use bladec_demo::agreement::{compare, Comparison, Step};

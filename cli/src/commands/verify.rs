@@ -6,11 +6,12 @@
 //! demo is malformed (without `--keep-going`), or the domain has errors;
 //! 2 an unreadable file.
 
-use super::demos::{self, Bad, Batch};
+use super::demos::{self, Bad, Batch, PrintBad};
 use super::{EXIT_ERRORS, EXIT_OK};
 use crate::{Format, Io};
+use bladec_demo::report::VerifyReport;
 use bladec_demo::verify::Options;
-use bladec_demo::{parse_view, verify_view, BehaviorStat, DomainIndex, Finding, ObjectSource, Reuse, Tally};
+use bladec_demo::{parse_view, verify_view, BehaviorStat, DomainIndex, Finding, Reuse};
 use rayon::prelude::*;
 use std::path::PathBuf;
 
@@ -82,10 +83,7 @@ pub fn run(o: &VerifyOptions, io: &mut Io) -> u8 {
         Err(code) => return code,
     };
     let opts = Options { primitives: !o.no_primitives };
-    let mut tally = Tally::new(&ix);
-    let mut findings: Vec<Finding> = Vec::new();
-    let mut skipped: Vec<Bad> = Vec::new();
-    let mut sources = [0u64; 3];
+    let mut report = VerifyReport::new(&ix, o.threshold);
     let progress = super::progress::Bar::new(o.progress, &files, "verifying");
     let result = demos::batches(&files, io, |batch: &Batch, io| {
         let items = batch.items();
@@ -94,15 +92,7 @@ pub fn run(o: &VerifyOptions, io: &mut Io) -> u8 {
             items.par_iter().map_init(Reuse::default, |reuse, it| parse_view(it.text).and_then(|d| verify_view(&ix, &d, &opts, reuse))).collect();
         for (item, r) in items.iter().zip(results) {
             match r {
-                Ok(report) => {
-                    tally.add(&report);
-                    sources[match report.objects {
-                        ObjectSource::Demo => 0,
-                        ObjectSource::Problem => 1,
-                        ObjectSource::Inferred => 2,
-                    }] += 1;
-                    findings.extend(report.findings);
-                }
+                Ok(demo) => report.add(demo),
                 Err(e) => {
                     let bad = Bad::new(item, e);
                     bad.print(io);
@@ -110,7 +100,7 @@ pub fn run(o: &VerifyOptions, io: &mut Io) -> u8 {
                         let _ = writeln!(io.err, "error: stopping at the first malformed demo; `--keep-going` reports and skips such demos");
                         return Err(EXIT_ERRORS);
                     }
-                    skipped.push(bad);
+                    report.skip(bad);
                 }
             }
         }
@@ -121,19 +111,12 @@ pub fn run(o: &VerifyOptions, io: &mut Io) -> u8 {
     if let Err(code) = result {
         return code;
     }
-    let behaviors = tally.behaviors(&ix, o.threshold);
+    let behaviors = report.behaviors(&ix);
     let regenerate = behaviors.iter().any(|b| b.regenerate);
+    let (findings, skipped, sources, demos) = (&report.findings, &report.skipped, report.objects, report.tally.demos);
     match o.format {
         Format::Json => {
-            let doc = serde_json::json!({
-                "threshold": o.threshold,
-                "demos": tally.demos,
-                "behaviors": behaviors,
-                "findings": findings,
-                "skipped": skipped,
-                "objects": {"demo": sources[0], "problem": sources[1], "inferred": sources[2]},
-            });
-            let _ = writeln!(io.out, "{}", serde_json::to_string_pretty(&doc).unwrap_or_default());
+            let _ = writeln!(io.out, "{}", serde_json::to_string_pretty(&report.to_json(&ix)).unwrap_or_default());
         }
         Format::Human => {
             let from: Vec<String> = [("from the demos", sources[0]), ("from the problem", sources[1]), ("inferred from arguments", sources[2])]
@@ -144,8 +127,8 @@ pub fn run(o: &VerifyOptions, io: &mut Io) -> u8 {
             let _ = writeln!(
                 io.out,
                 "Verified {} demo{} against {} (objects: {}; threshold {})",
-                tally.demos,
-                if tally.demos == 1 { "" } else { "s" },
+                demos,
+                if demos == 1 { "" } else { "s" },
                 o.domain.display(),
                 if from.is_empty() { "none".into() } else { from.join(", ") },
                 o.threshold
