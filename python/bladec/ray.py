@@ -124,6 +124,15 @@ def read(shards: Sequence[PathLike]) -> Any:
     return ds.map_batches(name, batch_format="pyarrow")
 
 
+def _workers() -> int:
+    """Map workers for the cluster: one per CPU, less one left to the read
+    tasks (Ray Data's readers need a CPU of their own; actors holding every
+    CPU would leave them none)."""
+    import ray
+
+    return max(1, int(ray.cluster_resources().get("CPU", 1)) - 1)
+
+
 def _ordered() -> None:
     import ray.data
 
@@ -168,9 +177,7 @@ def verify(
     _ordered()
     ds = read(shards)
     if concurrency is None:
-        import ray
-
-        concurrency = max(1, int(ray.cluster_resources().get("CPU", 1)))
+        concurrency = _workers()
     reports = ds.map_batches(
         _Verifier,
         fn_constructor_kwargs=dict(domain=os.fspath(domain), problem=os.fspath(problem) if problem else None, threshold=threshold, keep_going=keep_going, primitives=primitives),
@@ -218,9 +225,7 @@ def annotate(
     _ordered()
     ds = read(shards)
     if concurrency is None:
-        import ray
-
-        concurrency = max(1, int(ray.cluster_resources().get("CPU", 1)))
+        concurrency = _workers()
     labels = ds.map_batches(
         _Annotator,
         fn_constructor_kwargs=dict(domain=os.fspath(domain), problem=os.fspath(problem) if problem else None, per_frame=per_frame, first_last_only=first_last_only, keep_going=keep_going),

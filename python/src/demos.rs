@@ -37,7 +37,7 @@ enum Corpus {
 
 /// Why a walk over the demos stopped.
 enum Stop {
-    Bad(BadDemo),
+    Bad(Box<BadDemo>),
     Read(String),
 }
 
@@ -194,7 +194,7 @@ fn run_verify(
                 match r {
                     Ok(demo) => report.add(demo),
                     Err(e) if keep_going => report.skip(BadDemo::new(item, e)),
-                    Err(e) => return Err(Stop::Bad(BadDemo::new(item, e))),
+                    Err(e) => return Err(Stop::Bad(Box::new(BadDemo::new(item, e)))),
                 }
             }
             Ok(())
@@ -379,7 +379,7 @@ fn run_annotate(
                 match r {
                     Ok((id, ann)) => cols.add(&id, ann, per_frame)?,
                     Err(e) if keep_going => cols.skipped.push(BadDemo::new(item, e)),
-                    Err(e) => return Err(Stop::Bad(BadDemo::new(item, e))),
+                    Err(e) => return Err(Stop::Bad(Box::new(BadDemo::new(item, e)))),
                 }
             }
             Ok(())

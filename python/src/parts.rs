@@ -273,7 +273,7 @@ impl GeometryOracle for PyGeometry {
             answer
                 .cast::<PyBool>()
                 .map(|b| Some(b.is_true()))
-                .map_err(|_| PyTypeError::new_err(format!("evaluate({text}) must return a bool or None, not {}", type_name(&answer))).into())
+                .map_err(|_| PyTypeError::new_err(format!("evaluate({text}) must return a bool or None, not {}", type_name(&answer))))
         })
         .ok()
         .flatten()

@@ -17,7 +17,7 @@ use pyo3::types::PyDict;
 use std::path::PathBuf;
 use std::sync::Arc;
 
-fn scene(path: &PathBuf) -> PyResult<SceneSpec> {
+fn scene(path: &std::path::Path) -> PyResult<SceneSpec> {
     SceneSpec::load(path).map_err(|e| PyValueError::new_err(e.to_string()))
 }
 

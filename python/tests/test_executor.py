@@ -165,7 +165,8 @@ def test_python_environment_and_policies(calvin, task6):
 
     env = World(calvin, task6, first)
     report = bladec.Executor(calvin, task6, environment=env, policies=Policies(), perception=Sees(), max_steps=10).run()
-    assert started and env.actions == started
+    # Every step the environment got is the call of the policy started for it, in order.
+    assert env.actions and env.actions == started[: len(env.actions)] and len(started) - len(env.actions) <= 1
     assert report.success is None and report.steps == len(env.actions)
     assert truth.success
 

@@ -16,8 +16,10 @@ import ray
 
 @pytest.fixture(scope="module")
 def cluster():
-    # A real local cluster (raylet, object store, worker processes), not local mode.
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False, configure_logging=False)
+    # A real local cluster (raylet, object store, worker processes), not
+    # local mode: two map workers and a CPU for the read tasks (logical
+    # CPUs; the machine has two cores).
+    ray.init(num_cpus=3, include_dashboard=False, log_to_driver=False, configure_logging=False)
     yield
     ray.shutdown()
 
