@@ -207,7 +207,15 @@ fn run_verify(
     }
 }
 
-/// Algorithm 1 over demo files and directories: the dict of `bladec verify --format json`.
+/// Algorithm 1 (abstract verification) over demo files and directories
+/// (`.json` files, `.jsonl` files of one demo per line): the dict of
+/// `bladec verify --format json`, built by the same code: `threshold`,
+/// `demos`, `behaviors` (name, occurrences, erroneous, error_rate,
+/// regenerate), `findings`, `skipped`, `objects`. A behavior is to be
+/// regenerated when its error rate exceeds `threshold`. `problem` supplies
+/// objects for demos that list none. A malformed demo raises `DemoError`
+/// unless `keep_going=True` (then it is listed in `skipped`);
+/// `primitives=False` skips the body and gripper checks.
 #[pyfunction]
 #[pyo3(signature = (domain, demos, *, problem = None, threshold = 0.2, keep_going = false, primitives = true))]
 fn verify(

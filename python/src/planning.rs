@@ -49,7 +49,18 @@ fn seconds(what: &str, s: Option<f64>) -> PyResult<Option<Duration>> {
     }
 }
 
-/// The plan for `problem` as step texts, `(move-slider-left slider table)`.
+/// Plans `problem` and returns the plan as a list of step texts, such as
+/// `["(move-slider-left slider table)"]` (the lines `bladec plan` prints).
+///
+/// `search` is "ff" (enforced hill-climbing, then greedy best-first search),
+/// "ehc", "gbfs" or "astar"; `heuristic` is "ff", "add", "max", "blind" or
+/// "lmcut" (optimal with A*). By default only level-1 preconditions are
+/// planned over (level 2 is checked in the now at run time);
+/// `all_levels=True` plans over every level. Greedy plans go through action
+/// elimination unless `keep_redundant=True`. Limits: `time_limit` in
+/// seconds, `memory_limit_mb`. The GIL is released while it grounds and
+/// searches. Without a plan it raises `PlanError`, whose `.status` is
+/// "unsolvable", "time_limit", "memory_limit", "failed" or "error".
 #[pyfunction]
 #[pyo3(signature = (domain, problem, *, search = "ff", heuristic = "ff", time_limit = None, memory_limit_mb = None, all_levels = false, keep_redundant = false))]
 #[allow(clippy::too_many_arguments)]
@@ -148,8 +159,11 @@ fn py_bool(b: bool) -> &'static str {
     }
 }
 
-/// Checks `steps` (a list of `(name arg ...)` texts, or one plan text in
-/// IPC syntax) against the problem, independently of the planner.
+/// Checks a plan against the problem with the validator, which shares no
+/// code with the planner below the IR. `steps` is a list of
+/// `(name arg ...)` texts or one plan text in IPC syntax. Returns a
+/// `Validation` (`.valid`, `.failure`, `.message`, `.steps_executed`,
+/// `.level2_unmet`, ...; `to_dict()` is `bladec validate --format json`).
 #[pyfunction]
 #[pyo3(signature = (domain, problem, steps, *, all_levels = false))]
 fn validate(py: Python<'_>, domain: &Domain, problem: &Problem, steps: &Bound<'_, PyAny>, all_levels: bool) -> PyResult<Validation> {

@@ -70,11 +70,7 @@ fn sim_episode(
         run_task_episode_perceiving(&spec, &vocab, &setup, &ep, &sim_executor_config(), &mut |_| {}, p)
     });
     match result {
-        Ok(e) => {
-            let mut report = e.report;
-            report.trace.faults.retain(|_| true);
-            RunReport::new(py, &report, &vocab, Some(e.success), e.physics_steps)
-        }
+        Ok(e) => RunReport::new(py, &e.report, &vocab, Some(e.success), e.physics_steps),
         Err(message) => Err(run_error(py, message, &slot)),
     }
 }
