@@ -122,6 +122,12 @@ impl<'d> DomainIndex<'d> {
     /// you mean"): the same wherever a demo names one (verify, annotate,
     /// re-segmentation).
     pub fn unknown_action(&self, field: String, name: &str) -> DemoError {
+        if name.is_empty() {
+            return DemoError::new(field, "the segment names no behavior (it has only its annotation)")
+                .expected("the name of a behavior of the domain")
+                .hint("map the annotations to behaviors first: `bladec propose` writes the library and the mapped demos")
+                .code(Code::DemoBehavior);
+        }
         let mut names: Vec<&str> = self.actions.keys().map(String::as_str).collect();
         names.sort_unstable(); // a deterministic choice among equally close names
         let mut e =
@@ -362,7 +368,8 @@ impl World {
         i
     }
 
-    fn key(&self, atom: u32) -> &[u32] {
+    /// `[predicate, args...]` of an atom.
+    pub fn key(&self, atom: u32) -> &[u32] {
         let a = atom as usize;
         &self.arena[self.offsets[a] as usize..self.offsets[a + 1] as usize]
     }
