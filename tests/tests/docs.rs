@@ -220,7 +220,7 @@ fn every_flag_of_every_synopsis_exists() {
             let mut lines: Vec<(usize, String)> = Vec::new();
             for (line, text) in &block.lines {
                 match lines.last_mut() {
-                    Some(last) if text.starts_with(char::is_whitespace) && text.trim_start().starts_with('[') => {
+                    Some(last) if text.starts_with(char::is_whitespace) && text.trim_start().starts_with(['[', '-']) => {
                         last.1 = format!("{} {}", last.1.split(" #").next().unwrap_or(""), text.trim());
                     }
                     _ => lines.push((*line, text.clone())),
