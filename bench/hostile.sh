@@ -6,12 +6,18 @@
 # LSP must answer a request on a 5 MB one-line document in under 1 s.
 #
 #   bench/hostile.sh            # builds target/release/bladec if needed
+#   BLADEC=path/to/bladec bench/hostile.sh   # measures that binary instead
 #
 # Needs python3 (to generate inputs and drive the language server) and GNU time.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-cargo build --release -q -p bladec
-B="$PWD/target/release/bladec"
+if [ -n "${BLADEC:-}" ]; then
+  B="$(realpath "$BLADEC")"
+else
+  cargo build --release -q -p bladec
+  B="$PWD/target/release/bladec"
+fi
+echo "binary: $B; $(nproc) cores, load average $(cut -d' ' -f1-3 /proc/loadavg)"
 tmp="$(mktemp -d)"
 trap 'rm -rf "$tmp"' EXIT
 
@@ -37,7 +43,7 @@ w("stream.csv", "\n".join(rows) + "\n")
 w("long-demo.json", json.dumps({"id": "long", "frames": 1_000_000, "objects": {"led": "item"}, "segments": [{"behavior": "turn-on-led", "args": ["led"], "start": 0, "end": 999_999}]}))
 w("huge-frames.json", json.dumps({"id": "huge", "frames": 10_000_000, "objects": {"led": "item"}, "segments": [{"behavior": "turn-on-led", "args": ["led"], "start": 0, "end": 9_999_999}]}))
 # A 5 MB one-line problem for the language server.
-n = 400_000
+n = 270_000
 w("lsp-domain.bpddl", "(define (domain long) (:predicates (p ?x)) (:action a :parameters (?x) :precondition (p ?x) :effect (not (p ?x))))\n")
 w("lsp-long.bpddl", "(define (problem long) (:domain long) (:objects " + " ".join(f"o{i}" for i in range(n)) + ") (:init " + " ".join(f"(p o{i})" for i in range(n)) + ") (:goal (not (p o0))))")
 EOF

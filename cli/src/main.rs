@@ -34,7 +34,10 @@ fn main() -> ExitCode {
     let stderr = std::io::stderr();
     let err_is_terminal = stderr.is_terminal();
     let mut out = stdout.lock();
-    let mut err = stderr.lock();
+    // Standard error is unbuffered; ariadne writes a diagnostic in many
+    // small pieces, which made rendering thousands of them a syscall storm.
+    // A line at a time keeps messages prompt and interleaved as before.
+    let mut err = std::io::LineWriter::new(stderr.lock());
     let code = bladec::run(std::env::args_os(), &mut bladec::Io::new(&mut out, &mut err, err_is_terminal));
     ExitCode::from(code)
 }

@@ -361,6 +361,9 @@ fn locate(text: &str, needle: &str) -> Option<(usize, usize)> {
         .map(|o| line_col(text, o))
 }
 
+/// A part a rule reads: its name, whether a body has it, and how to add it.
+type PartNeeded = (&'static str, fn(&BodySpec) -> bool, &'static str);
+
 impl SceneSpec {
     /// Parses and checks a scene; `file` names it in errors.
     pub fn parse(text: &str, file: &Path) -> Result<SceneSpec, SceneError> {
@@ -472,6 +475,26 @@ impl SceneSpec {
             }
         }
         let jointed = |n: &str| seen.get(n).is_some_and(|&i| self.bodies[i].joint.is_some());
+        // A rule that reads a part of a body (a switch, a joint, water) must
+        // apply to some body that has that part; otherwise its atoms are
+        // false forever and a behavior achieving them replans without end.
+        for (p, rule) in &self.predicates {
+            let needs: Option<PartNeeded> = match rule {
+                Rule::SwitchOn | Rule::SwitchOff => Some(("a switch", |b| b.switch.is_some(), "give the body `switch = { button = \"...\" }`")),
+                Rule::JointAbove(_) | Rule::JointBelow(_) => {
+                    Some(("a joint", |b| b.joint.is_some() || b.articulation.is_some(), "give the body a `joint` (or an `articulation` naming a jointed body)"))
+                }
+                Rule::Filled => Some(("a fillable interior", |b| b.fillable, "give the body `fillable = true` and an `interior`")),
+                _ => None,
+            };
+            let Some((part, has, help)) = needs else { continue };
+            let tag = self.scope.get(p).and_then(|t| t.first()).filter(|t| !t.is_empty());
+            let applies = |b: &&BodySpec| tag.is_none_or(|t| b.tags.iter().any(|x| x == t));
+            if !self.bodies.iter().filter(applies).any(has) {
+                let which = tag.map_or("no body".to_string(), |t| format!("no body tagged `{t}`"));
+                return Err(err(p, format!("the rule of `{p}` reads {part}, but {which} has one, so `{p}` could never hold"), help));
+            }
+        }
         for (p, rule) in &self.predicates {
             if let Rule::Blocks(n) = rule {
                 if !jointed(n) {
@@ -549,6 +572,17 @@ mod tests {
     }
 
     const HEAD: &str = "name = \"x\"\ncamera = { position = [0, 0, 1] }\n";
+
+    #[test]
+    fn a_rule_reading_a_part_no_body_has_is_an_error_at_its_line() {
+        let washer = "[[body]]\nname = \"washer\"\nkind = \"fixed\"\nposition = [0, 0, 0]\nshapes = [{ cuboid = [0.1, 0.1, 0.1] }]\ntags = [\"is-washer\"]\n";
+        let text = format!("{HEAD}[predicates]\nrunning = \"switch-on\"\n[scope]\nrunning = [\"is-washer\"]\n{washer}");
+        let e = SceneSpec::parse(&text, Path::new("s.toml")).expect_err("no switch");
+        assert!(e.message.contains("the rule of `running` reads a switch, but no body tagged `is-washer` has one"), "{e}");
+        assert_eq!(e.line, Some((4, 1)), "{e}");
+        let text = format!("{HEAD}[predicates]\nis-open = {{ joint-above = 0.1 }}\n{washer}");
+        assert!(SceneSpec::parse(&text, Path::new("s.toml")).expect_err("no joint").message.contains("reads a joint"));
+    }
 
     #[test]
     fn a_blocks_rule_must_name_a_jointed_body() {
