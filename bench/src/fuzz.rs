@@ -16,25 +16,8 @@ use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-/// A small deterministic generator (splitmix64), so a run is replayed by its seed.
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-    fn below(&mut self, n: usize) -> usize {
-        if n == 0 {
-            0
-        } else {
-            (self.next() % n as u64) as usize
-        }
-    }
-}
+/// The workspace's one seeded generator, so a run is replayed by its seed.
+use bladec_planner::rng::SplitMix64 as Rng;
 
 /// Fragments that have broken readers before: numbers at type limits,
 /// parentheses, quotes, a BOM, invalid UTF-8, huge counts.
@@ -309,7 +292,7 @@ fn main() {
     for d in [&scratch, &crashers] {
         std::fs::create_dir_all(d).expect("the output folder is writable");
     }
-    let mut rng = Rng(seed);
+    let mut rng = Rng::new(seed);
     let start = Instant::now();
     let (mut cases, mut found) = (0u64, 0u64);
     let mut per_kind: std::collections::BTreeMap<String, u64> = Default::default();
