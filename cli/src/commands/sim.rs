@@ -75,8 +75,9 @@ pub struct DemosArgs {
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
     /// Output folder (created if missing): DEMO.json (demo trace),
-    /// DEMO.proprio.csv and DEMO.features.jsonl per demo.
-    #[arg(long, value_name = "DIR", value_parser = args::out_dir)]
+    /// DEMO.proprio.csv and DEMO.features.jsonl per demo. `-o` is kept
+    /// for folders here (the documented `sim demos -o DIR`).
+    #[arg(short = 'o', long, value_name = "DIR", value_parser = args::out_dir)]
     pub out_dir: OutDir,
     #[arg(long, default_value_t = 3, allow_negative_numbers = true, value_parser = clap::value_parser!(u32).range(1..=1000))]
     pub min_behaviors: u32,
