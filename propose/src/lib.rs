@@ -21,7 +21,8 @@
 //! words, grouping keys), `tasks` (annotated segments grouped into tasks),
 //! `predicates` (the vocabulary, when the skeleton has none), `library`
 //! (skeleton plus proposals, checked; unused predicates), `mapping`
-//! (annotation -> behavior call), `session` (the loop), `report`, `goal`,
+//! (annotation -> behavior call), `verification` (a round's re-segmentation,
+//! Algorithm 1, blame and findings), `session` (the loop), `report`, `goal`,
 //! `equivalence` (two libraries compared up to renaming), `scripted`.
 
 pub mod answer;
@@ -39,6 +40,7 @@ pub mod report;
 pub mod scripted;
 pub mod session;
 pub mod tasks;
+pub mod verification;
 
 pub use client::{Client, Config, Exchange, LlmError, Message, Usage};
 pub use session::{propose, Options, Outcome, ProposeError};

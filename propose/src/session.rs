@@ -17,12 +17,10 @@ use crate::predicates::{self, Vocabulary};
 use crate::prompt::Templates;
 use crate::report::{Report, Round, TaskEntry};
 use crate::tasks::{self, Seg, Task};
+use crate::verification;
 use bladec_compiler::fmt::{format_source, FormatOptions};
 use bladec_compiler::ir::{ActionDef, Domain};
-use bladec_demo::blame::Blame;
-use bladec_demo::resegment::resegment;
-use bladec_demo::verify::{verify_demo, DemoReport, Options as VerifyOptions};
-use bladec_demo::{DemoTrace, DomainIndex, Finding, PrimitiveCall};
+use bladec_demo::{DemoTrace, DomainIndex};
 use bladec_grammar::ast::PredicateKind;
 use std::collections::{BTreeMap, BTreeSet};
 
@@ -97,8 +95,6 @@ impl From<DialogError> for ProposeError {
     }
 }
 
-/// Findings shown per behavior in a regeneration prompt.
-const MAX_FINDINGS: usize = 6;
 /// Descriptions put to the model in the one grouping request.
 const MAX_GROUPING: usize = 80;
 
@@ -366,33 +362,6 @@ fn problems(lib: &Library, skeleton_actions: usize, task: &str, answer: &str) ->
     Ok(p)
 }
 
-fn findings_text(name: &str, findings: &[&Finding]) -> String {
-    let mut own = Vec::new();
-    let mut caused = Vec::new();
-    for f in findings {
-        if f.behavior.eq_ignore_ascii_case(name) && own.len() < MAX_FINDINGS {
-            own.push(format!("- in demo {} segment {}: {}", f.demo, f.segment, f.message));
-        }
-        if let Some(top) = f.culprits.first().filter(|c| c.behavior.eq_ignore_ascii_case(name) && c.segment != f.segment) {
-            if caused.len() < MAX_FINDINGS {
-                caused.push(format!("- in demo {} segment {} ({}): {}; it shows at segment {}: {}", f.demo, top.segment, name, top.why, f.segment, f.message));
-            }
-        }
-    }
-    let mut s = String::new();
-    if !own.is_empty() {
-        s.push_str("Its preconditions fail in these occurrences:\n");
-        s.push_str(&own.join("\n"));
-        s.push('\n');
-    }
-    if !caused.is_empty() {
-        s.push_str("It is the likely cause of these failures of later behaviors:\n");
-        s.push_str(&caused.join("\n"));
-        s.push('\n');
-    }
-    s
-}
-
 /// The demo's init without atoms over predicates `domain` lacks (demos
 /// annotated before the vocabulary was proposed), and how many went.
 fn init_in(domain: &Domain, init: &[String]) -> (Vec<String>, usize) {
@@ -554,46 +523,25 @@ pub fn propose(
                 }
             }
         }
-        let mut reports: Vec<DemoReport> = Vec::new();
-        let mut verified: Vec<DemoTrace> = Vec::new();
-        let vopts = VerifyOptions { primitives: opts.primitives };
-        for d in mapped_demos.into_iter().flatten() {
-            let has_stream = !d.primitives.is_empty() || d.segments.iter().all(|s| s.primitives.is_some());
-            let stream: Vec<PrimitiveCall> =
-                if d.primitives.is_empty() { d.segments.iter().flat_map(|s| s.primitives.clone().unwrap_or_default()).collect() } else { Vec::new() };
-            let d = if has_stream { resegment(&ix, &d, &stream).map(|r| r.demo).unwrap_or(d) } else { d };
-            match verify_demo(&ix, &d, &vopts) {
-                Ok(r) => {
-                    reports.push(r);
-                    verified.push(d);
-                }
-                Err(e) => unmapped.push(format!("demo {}: {e}", d.id)),
-            }
-        }
-        let mut blame = Blame::new(domain.actions.len());
-        reports.iter().for_each(|r| blame.add(r));
-        let blamed = blame.finish();
-        let outliers: BTreeSet<&str> = blamed.outliers().collect();
-        let mut tally = bladec_demo::Tally::new(&ix);
-        reports.iter().filter(|r| !outliers.contains(r.id.as_str())).for_each(|r| tally.add(r));
-        let mut stats = tally.behaviors(&ix, opts.threshold);
-        blamed.annotate(&mut stats);
-        let findings: Vec<&Finding> = reports.iter().filter(|r| !outliers.contains(r.id.as_str())).flat_map(|r| &r.findings).collect();
+        let checked = verification::check(&ix, mapped_demos.into_iter().flatten(), opts.primitives, opts.threshold);
+        unmapped.extend(checked.failed.iter().cloned());
+        let findings = checked.findings();
+        let stats = checked.stats.clone();
         let flagged: Vec<String> = stats.iter().filter(|b| b.regenerate || b.culprit).map(|b| b.name.clone()).collect();
         // Only proposed behaviors are asked again; the skeleton's are the user's.
         to_ask = run.lib.behaviors.iter().filter(|(_, p)| flagged.contains(&p.name)).map(|(t, _)| t.clone()).collect();
         extra.clear();
         for t in &to_ask {
             let p = &run.lib.behaviors[t];
-            let f = findings_text(&p.name, &findings);
+            let f = verification::findings_text(&p.name, &findings);
             let text =
                 templates.render("regenerate", &[("label", t), ("behavior", p.text.trim()), ("findings", f.trim_end())]).map_err(ProposeError::Prompt)?;
             extra.insert(t.clone(), text);
         }
         round.verification = stats;
-        round.outliers = blamed.demos.into_iter().filter(|d| d.outlier).collect();
+        round.outliers = checked.outliers.clone();
         round.regenerate = flagged;
-        round.demos_verified = tally.demos;
+        round.demos_verified = checked.demos_verified;
         run.report.unmapped = unmapped;
         run.report.tasks = tasks
             .values()
@@ -610,7 +558,7 @@ pub fn propose(
         let done = to_ask.is_empty();
         run.report.clean = done && failures.is_empty() && run.report.unmapped.is_empty();
         run.report.rounds.push(round);
-        final_demos = verified;
+        final_demos = checked.demos;
         if done {
             break;
         }
