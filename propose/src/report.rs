@@ -21,6 +21,10 @@ pub struct Report {
     pub rounds: Vec<Round>,
     pub requests: Vec<Exchange>,
     pub totals: Totals,
+    /// Behaviors that demo segments named and the skeleton lacks: those
+    /// segments were proposed from as annotations (their `language`, else
+    /// the call read as a label), their names and arguments let go.
+    pub unknown_behaviors: Vec<String>,
     /// Segments that could not be mapped to a behavior call, and why; their
     /// demos are left out of verification.
     pub unmapped: Vec<String>,

@@ -390,6 +390,8 @@ pub fn propose(
     let Some(skel) = base.domain.as_ref().filter(|_| base.error_count() == 0) else {
         return Err(ProposeError::Skeleton(base.diagnostics.iter().filter(|d| d.is_error()).map(|d| format!("[{}] {}", d.code.as_str(), d.message)).collect()));
     };
+    let (demos, unknown) = tasks::unname_unknown(demos, |b| skel.actions.iter().any(|a| skel.name_of(a.name).eq_ignore_ascii_case(b)));
+    let demos = &demos[..];
     let fallback = skel.types.first().map_or("object".to_string(), |t| skel.name_of(t.name).to_string());
     let problem_objects: Option<Vec<(String, String)>> = base.problems.first().map(|p| {
         p.objects
@@ -410,6 +412,7 @@ pub fn propose(
         base_url: client.config.base_url.clone(),
         threshold: opts.threshold,
         max_rounds: opts.rounds,
+        unknown_behaviors: unknown.into_iter().collect(),
         ..Report::default()
     };
     let mut run = Run { lib, templates, client, system: String::new(), skeleton_actions: skel.actions.len(), opts, report, asked_maps: BTreeMap::new() };

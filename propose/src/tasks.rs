@@ -84,6 +84,31 @@ pub fn sequence_text(prims: &[(String, Vec<String>)]) -> String {
     s
 }
 
+/// `demos` with the segments that name a behavior `known` rejects (one the
+/// skeleton lacks) turned into annotations: their `language` where they
+/// have one, else the call itself (`rotate-block-left red-block table`,
+/// read like a label). Unstripped `bladec sim demos` output and demos
+/// written for another library are proposed from instead of failing to
+/// map. Returns the demos and the behavior names let go.
+pub fn unname_unknown(demos: &[DemoTrace], known: impl Fn(&str) -> bool) -> (Vec<DemoTrace>, BTreeSet<String>) {
+    let mut gone = BTreeSet::new();
+    let demos = demos
+        .iter()
+        .map(|d| {
+            let mut d = d.clone();
+            for s in d.segments.iter_mut().filter(|s| s.is_mapped() && !known(&s.behavior)) {
+                if s.language.as_deref().is_none_or(|l| l.trim().is_empty()) {
+                    s.language = Some(std::iter::once(s.behavior.as_str()).chain(s.args.iter().map(String::as_str)).collect::<Vec<_>>().join(" "));
+                }
+                gone.insert(std::mem::take(&mut s.behavior));
+                s.args.clear();
+            }
+            d
+        })
+        .collect();
+    (demos, gone)
+}
+
 /// The unmapped segments of `demos` (`objects[d]`: demo d's object names).
 /// A segment with neither a behavior nor a label is an error.
 pub fn segments(demos: &[DemoTrace], objects: &[Vec<String>]) -> Result<Vec<Seg>, String> {
@@ -364,6 +389,30 @@ mod tests {
         assert!(e.iter().any(|p| p.contains("1 is in more than one line")), "{e:?}");
         assert!(e.iter().any(|p| p.contains("`three`")), "{e:?}");
         assert!(parse_same("2", 3).expect_err("one").iter().any(|p| p.contains("names one description")));
+    }
+
+    #[test]
+    fn behaviors_the_skeleton_lacks_become_annotations() {
+        let mut d = demo(&["open the drawer", "", ""]);
+        d.segments[1].behavior = "lift-block-table".into();
+        d.segments[1].args = vec!["red-block".into(), "table".into()];
+        d.segments[1].language = None;
+        d.segments[2].behavior = "close-drawer".into();
+        d.segments[2].args = vec!["drawer".into()];
+        d.segments[2].language = Some("close the drawer".into());
+        let (out, gone) = unname_unknown(std::slice::from_ref(&d), |b| b == "close-drawer");
+        assert_eq!(gone.into_iter().collect::<Vec<_>>(), ["lift-block-table"]);
+        let s = &out[0].segments;
+        assert_eq!((s[1].behavior.as_str(), s[1].args.len(), s[1].language.as_deref()), ("", 0, Some("lift-block-table red-block table")));
+        assert_eq!((s[2].behavior.as_str(), s[2].args.len()), ("close-drawer", 1), "a behavior the skeleton has is kept as given");
+        let objects = vec![OBJECTS.iter().map(|s| s.to_string()).collect::<Vec<_>>()];
+        let segs = segments(&out, &objects).expect("labelled");
+        assert_eq!(segs.len(), 2);
+        // Read as the simulator's own annotation of that call ("lift block
+        // table red block table") is: the same task for every block.
+        let sim = labels::read("lift block table red block table", OBJECTS);
+        assert_eq!((segs[1].reading.as_str(), &segs[1].mentions), (sim.task.as_str(), &sim.mentions.into_iter().map(|m| m.object).collect::<Vec<_>>()));
+        assert!(segs[1].mentions.contains(&"red-block".to_string()));
     }
 
     #[test]

@@ -189,19 +189,25 @@ fn goal_translates_an_instruction_and_repairs_a_goal_that_does_not_check() {
     assert!(!none.exists());
 }
 
-/// The simulator's demos (`bladec sim demos`) with `behavior` and `args`
-/// taken out of every segment, as a researcher annotating play data has
-/// them; the originals are returned for comparison.
-fn stripped_sim_demos(dir: &Path, n: u32, seed: u64) -> (PathBuf, Vec<Value>) {
-    let out = dir.join("sim");
-    let r = bladec(&["sim", "demos", "--n", &n.to_string(), "--seed", &seed.to_string(), "-o", &path(&out)]);
+/// The simulator's demos (`bladec sim demos`, in `raw/` as it wrote them)
+/// and a copy with `behavior` and `args` taken out of every segment (in
+/// `sim/`), as a researcher annotating play data has them; the originals
+/// are returned for comparison.
+fn stripped_sim_demos(dir: &Path, n: u32, seed: u64) -> (PathBuf, PathBuf, Vec<Value>) {
+    let (raw, out) = (dir.join("raw"), dir.join("sim"));
+    let r = bladec(&["sim", "demos", "--n", &n.to_string(), "--seed", &seed.to_string(), "-o", &path(&raw)]);
     assert_eq!(r.code, 0, "{}", r.stderr);
-    let mut files: Vec<PathBuf> =
-        std::fs::read_dir(&out).expect("written").flatten().map(|e| e.path()).filter(|p| p.extension().is_some_and(|x| x == "json")).collect();
+    std::fs::create_dir_all(&out).expect("scratch");
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&raw).expect("written").flatten().map(|e| e.path()).collect();
     files.sort();
-    assert_eq!(files.len(), n as usize);
     let mut originals = Vec::new();
     for f in files {
+        let name = f.file_name().expect("a file name");
+        if f.extension().is_none_or(|x| x != "json") {
+            // The per-frame files stay beside the demos, as the simulator wrote them.
+            std::fs::copy(&f, out.join(name)).expect("copy");
+            continue;
+        }
         let mut v: Value = serde_json::from_str(&std::fs::read_to_string(&f).expect("readable")).expect("JSON");
         originals.push(v.clone());
         for s in v["segments"].as_array_mut().expect("segments") {
@@ -209,11 +215,11 @@ fn stripped_sim_demos(dir: &Path, n: u32, seed: u64) -> (PathBuf, Vec<Value>) {
             s.remove("behavior");
             s.remove("args");
         }
-        std::fs::write(&f, v.to_string()).expect("write");
+        std::fs::write(out.join(name), v.to_string()).expect("write");
     }
-    // The per-frame files stay beside the demos, as the simulator wrote them.
+    assert_eq!(originals.len(), n as usize);
     assert!(std::fs::read_dir(&out).expect("dir").flatten().any(|e| e.file_name().to_string_lossy().ends_with(".features.jsonl")));
-    (out, originals)
+    (out, raw, originals)
 }
 
 /// The second check. The answers in `tests/data/propose/calvin-sim/`
@@ -241,7 +247,7 @@ fn stripped_sim_demos(dir: &Path, n: u32, seed: u64) -> (PathBuf, Vec<Value>) {
 #[test]
 fn simulator_demos_without_behavior_names_give_back_the_shipped_library() {
     let dir = scratch_dir("propose-sim");
-    let (demos, originals) = stripped_sim_demos(&dir, 12, 6);
+    let (demos, raw, originals) = stripped_sim_demos(&dir, 12, 6);
     let rules = Rule::load_dir(&repo_root().join("tests/data/propose/calvin-sim")).expect("scripted answers");
     let server = Server::start(rules).expect("a loopback port");
     let (r, rep) = propose_calvin(&dir, &demos, &server, &[]);
@@ -329,6 +335,18 @@ fn simulator_demos_without_behavior_names_give_back_the_shipped_library() {
     let verify = bladec(&["verify", &path(&pruned.join("calvin.bpddl")), &path(&pruned.join("mapped.jsonl"))]);
     assert_eq!(verify.code, 0, "{}{}", verify.stdout, verify.stderr);
     assert_eq!(compare(&shipped, &domain_of(&pruned.join("calvin.bpddl"))).matched.len(), matched.len());
+
+    // The simulator's output as it wrote it, names not stripped: the names
+    // the skeleton lacks are let go (and listed), the labels carry the
+    // run, and it ends with the same library.
+    let unstripped = dir.join("unstripped");
+    std::fs::create_dir_all(&unstripped).expect("scratch");
+    let (r, rep) = propose_calvin(&unstripped, &raw, &server, &[]);
+    assert_eq!(r.code, 0, "{}\n{}", r.stdout, r.stderr);
+    assert_eq!(names(&rep["unknown_behaviors"]), exercised.iter().map(|b| b.to_string()).collect::<Vec<_>>());
+    assert!(r.stdout.contains("behaviors the demos name and the skeleton lacks, proposed from their annotations: "), "{}", r.stdout);
+    assert_eq!(rep["clean"], true, "{}", r.stdout);
+    assert_eq!(std::fs::read_to_string(unstripped.join("calvin.bpddl")).ok(), std::fs::read_to_string(dir.join("calvin.bpddl")).ok());
 }
 
 /// The vocabulary proposed when the skeleton has none (the paper's

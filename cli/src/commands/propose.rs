@@ -248,6 +248,9 @@ fn summary(r: &bladec_propose::report::Report, out: &Path, io: &mut Io) {
             p.review_failure.as_ref().map(|f| format!("; the review's answer was not used: {f}")).unwrap_or_default()
         );
     }
+    if !r.unknown_behaviors.is_empty() {
+        let _ = writeln!(io.out, "behaviors the demos name and the skeleton lacks, proposed from their annotations: {}", r.unknown_behaviors.join(", "));
+    }
     if r.init_atoms_dropped > 0 {
         let _ = writeln!(io.out, "{} demo init atoms over predicates the vocabulary lacks were left out", r.init_atoms_dropped);
     }
