@@ -53,6 +53,28 @@ impl Config {
     }
 }
 
+/// `s` as a base URL: `http://` or `https://`, a host, no spaces, and not
+/// the endpoint itself (the client adds `/chat/completions`). The error
+/// says what was expected, with the fix where one is likely.
+pub fn check_base_url(s: &str) -> Result<String, String> {
+    let s = s.trim();
+    let example = "such as http://127.0.0.1:8000/v1";
+    let Some(rest) = s.strip_prefix("http://").or_else(|| s.strip_prefix("https://")) else {
+        let hint = if s.contains("://") { String::new() } else { format!("; did you mean http://{s}?") };
+        return Err(format!("`{s}` is not an http:// or https:// URL (expected the server's API root, {example}){hint}"));
+    };
+    if rest.split(['/', '?', '#']).next().is_none_or(|host| host.is_empty() || host.starts_with(':')) {
+        return Err(format!("`{s}` names no host (expected the server's API root, {example})"));
+    }
+    if s.chars().any(char::is_whitespace) {
+        return Err(format!("`{s}` contains a space (expected the server's API root, {example})"));
+    }
+    if let Some(root) = s.trim_end_matches('/').strip_suffix("/chat/completions") {
+        return Err(format!("`{s}` is the endpoint; give its API root `{root}` (the client adds /chat/completions)"));
+    }
+    Ok(s.to_string())
+}
+
 /// One chat message.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Message {
@@ -122,7 +144,11 @@ impl std::fmt::Display for LlmError {
                 write!(f, "the server refused the API key (HTTP {status}): {}; set {KEY_VAR} to a key this server accepts", short(body))
             }
             LlmError::Offline { key } => write!(f, "--offline, and this request is not in the cache (key {key}); run once online with --cache DIR"),
-            LlmError::GaveUp { attempts, last } => write!(f, "no answer after {attempts} attempts; last: {last}"),
+            LlmError::GaveUp { attempts, last } => write!(
+                f,
+                "no answer after {attempts} attempt{}; last: {last}; check that the server is up and --base-url is its API root (the part before /chat/completions)",
+                if *attempts == 1 { "" } else { "s" }
+            ),
             LlmError::Rejected { status, body } => write!(f, "the server rejected the request (HTTP {status}): {}", short(body)),
             LlmError::Malformed(m) => write!(f, "the server's answer is not a chat completion: {m}"),
         }
@@ -306,4 +332,22 @@ fn parse_completion(text: &str) -> Result<Exchange, String> {
         waits_ms: Vec::new(),
         key: String::new(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::check_base_url;
+
+    #[test]
+    fn base_urls_are_checked_with_the_fix_in_the_message() {
+        assert_eq!(check_base_url("http://127.0.0.1:8000/v1").as_deref(), Ok("http://127.0.0.1:8000/v1"));
+        assert_eq!(check_base_url(" https://api.openai.com/v1 ").as_deref(), Ok("https://api.openai.com/v1"));
+        let e = |s: &str| check_base_url(s).expect_err(s);
+        assert!(e("localhost:8000/v1").contains("did you mean http://localhost:8000/v1?"), "{}", e("localhost:8000/v1"));
+        assert!(e("ftp://host/v1").contains("not an http:// or https:// URL") && !e("ftp://host/v1").contains("did you mean"));
+        assert!(e("http:///v1").contains("names no host"));
+        assert!(e("http://:8000/v1").contains("names no host"));
+        assert!(e("http://host/v 1").contains("contains a space"));
+        assert!(e("http://host:8000/v1/chat/completions").contains("give its API root `http://host:8000/v1`"));
+    }
 }

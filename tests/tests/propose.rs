@@ -511,3 +511,28 @@ fn sentences_that_name_one_task_are_grouped_and_open_arguments_asked() {
 fn names(v: &Value) -> Vec<String> {
     v.as_array().into_iter().flatten().filter_map(Value::as_str).map(String::from).collect()
 }
+
+/// What a user who mistypes the server gets: a base URL that is not one is
+/// refused before anything is read, with the likely fix; a server that is
+/// not there is named as the likely cause once the retries are spent.
+/// Nothing is written either way.
+#[test]
+fn a_wrong_base_url_or_a_server_that_is_not_there_is_a_clear_error() {
+    let dir = scratch_dir("propose-base-url");
+    let demos = stripped_demos(&dir);
+    let out = dir.join("calvin.bpddl");
+    let skeleton = path(&repo_root().join("domains/calvin/skeleton.bpddl"));
+    let run = |url: &str| bladec(&["propose", &skeleton, &path(&demos), "--base-url", url, "--model", "m", "--retries", "0", "-o", &path(&out)]);
+    let r = run("localhost:8000/v1");
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    assert!(r.stderr.contains("did you mean http://localhost:8000/v1?"), "{}", r.stderr);
+    let r = run("http://127.0.0.1:8000/v1/chat/completions");
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    assert!(r.stderr.contains("give its API root `http://127.0.0.1:8000/v1`"), "{}", r.stderr);
+    // A port nobody listens on: bound, then let go.
+    let port = std::net::TcpListener::bind("127.0.0.1:0").expect("a port").local_addr().expect("addr").port();
+    let r = run(&format!("http://127.0.0.1:{port}/v1"));
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    assert!(r.stderr.contains("no answer after 1 attempt;") && r.stderr.contains("check that the server is up"), "{}", r.stderr);
+    assert!(!out.exists());
+}

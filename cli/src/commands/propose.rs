@@ -22,7 +22,7 @@ use std::path::{Path, PathBuf};
 #[derive(clap::Args)]
 pub struct ModelArgs {
     /// E.g. http://127.0.0.1:8000/v1 (vLLM), http://127.0.0.1:8080/v1 (llama.cpp), http://127.0.0.1:11434/v1 (Ollama).
-    #[arg(long)]
+    #[arg(long, value_name = "URL", value_parser = bladec_propose::client::check_base_url)]
     pub base_url: String,
     #[arg(long)]
     pub model: String,
