@@ -536,3 +536,29 @@ fn a_wrong_base_url_or_a_server_that_is_not_there_is_a_clear_error() {
     assert!(r.stderr.contains("no answer after 1 attempt;") && r.stderr.contains("check that the server is up"), "{}", r.stderr);
     assert!(!out.exists());
 }
+
+/// Bad input is reported where it is, before the model is asked: a
+/// skeleton with an error as `bladec check` shows it (file, line, column,
+/// the hint), a malformed demo with its file; exit 1, nothing written.
+#[test]
+fn a_skeleton_or_demo_with_errors_is_located_before_anything_is_asked() {
+    let dir = scratch_dir("propose-bad-input");
+    let demos = stripped_demos(&dir);
+    let out = dir.join("calvin.bpddl");
+    let server = Server::start(vec![]).expect("server");
+    let bad = dir.join("skeleton.bpddl");
+    std::fs::write(&bad, "(define (domain x)\n  (:types block)\n  (:predicates (on ?x - blok)))\n").expect("write");
+    let run = |skeleton: &Path, demos: &Path| {
+        bladec(&["propose", &path(skeleton), &path(demos), "--base-url", &server.base_url(), "--model", "m", "-o", &path(&out)])
+    };
+    let r = run(&bad, &demos);
+    assert_eq!(r.code, 1, "{}", r.stderr);
+    assert!(r.stderr.contains(&format!("{}:3:25", path(&bad))) && r.stderr.contains("did you mean `block`?"), "{}", r.stderr);
+    let broken = dir.join("broken");
+    std::fs::create_dir_all(&broken).expect("scratch");
+    std::fs::write(broken.join("d.json"), "{\"id\": 3").expect("write");
+    let r = run(&repo_root().join("domains/calvin/skeleton.bpddl"), &broken);
+    assert_eq!(r.code, 1, "{}", r.stderr);
+    assert!(r.stderr.contains(&format!("{}:", path(&broken.join("d.json")))), "{}", r.stderr);
+    assert!(server.seen().is_empty() && !out.exists());
+}

@@ -37,6 +37,10 @@ pub fn run(o: &GoalArgs, io: &mut Io) -> u8 {
             EXIT_USAGE
         })
     };
+    // Checked first, their errors rendered at file, line and column.
+    if let Err(code) = super::load::read_and_check(&o.domain, Some(&o.problem), io) {
+        return code;
+    }
     let (domain, problem) = match (read(&o.domain, io), read(&o.problem, io)) {
         (Ok(d), Ok(p)) => (d, p),
         (Err(c), _) | (_, Err(c)) => return c,

@@ -14,7 +14,7 @@ use crate::args::{self, Format, OutFile, ReportArgs};
 use crate::Io;
 use bladec_propose::cache::{MemoryStore, Store};
 use bladec_propose::prompt::Templates;
-use bladec_propose::{Client, Config, Options};
+use bladec_propose::{Client, Config, Options, ProposeError};
 use std::path::{Path, PathBuf};
 
 /// How to reach the model (OpenAI-compatible chat completions); the key,
@@ -181,6 +181,9 @@ fn run_inner(o: &ProposeArgs, io: &mut Io) -> Result<u8, u8> {
     for out in [Some(&o.out), o.report.as_ref(), o.demos_out.as_ref()] {
         super::refuse_output_among_inputs(out, &inputs, io)?;
     }
+    // The skeleton (and problem) checked first, its errors rendered at
+    // their file, line and column as `bladec check` shows them.
+    super::load::read_and_check(&o.skeleton, o.problem.as_deref(), io)?;
     let skeleton = read(&o.skeleton, "skeleton", io)?;
     let problem = o.problem.as_deref().map(|p| read(p, "problem", io)).transpose()?;
     let environment = o.environment.as_deref().map(|p| read(p, "environment description", io)).transpose()?;
@@ -197,7 +200,7 @@ fn run_inner(o: &ProposeArgs, io: &mut Io) -> Result<u8, u8> {
                     if let Some(h) = &e.hint {
                         let _ = writeln!(io.err, "  = help: {h}");
                     }
-                    return Err(EXIT_USAGE);
+                    return Err(EXIT_ERRORS);
                 }
             }
         }
@@ -214,7 +217,12 @@ fn run_inner(o: &ProposeArgs, io: &mut Io) -> Result<u8, u8> {
         Options { rounds: o.rounds, threshold: o.threshold, repairs: o.repairs, primitives: !o.no_primitives, environment, prune_unused: o.prune_unused };
     let outcome = bladec_propose::propose(&skeleton, problem.as_deref(), &demos, &opts, &templates, &mut client).map_err(|e| {
         let _ = writeln!(io.err, "error: {e}");
-        EXIT_USAGE
+        // The exit-code table: bad input or a result that fails its check
+        // is 1; the server, the prompts (files) are 2.
+        match e {
+            ProposeError::Skeleton(_) | ProposeError::Demo(_) | ProposeError::Predicates(_) => EXIT_ERRORS,
+            ProposeError::Llm(_) | ProposeError::Prompt(_) => EXIT_USAGE,
+        }
     })?;
     write(o.out.path(), &outcome.domain, io)?;
     let r = &outcome.report;
