@@ -526,6 +526,9 @@ fn a_wrong_base_url_or_a_server_that_is_not_there_is_a_clear_error() {
     let r = run("localhost:8000/v1");
     assert_eq!(r.code, 2, "{}", r.stderr);
     assert!(r.stderr.contains("did you mean http://localhost:8000/v1?"), "{}", r.stderr);
+    let r = bladec(&["propose", &skeleton, &path(&demos), "--base-url", "http://127.0.0.1:8000/v1", "--model", "", "-o", &path(&out)]);
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    assert!(r.stderr.contains("--model"), "{}", r.stderr);
     let r = run("http://127.0.0.1:8000/v1/chat/completions");
     assert_eq!(r.code, 2, "{}", r.stderr);
     assert!(r.stderr.contains("give its API root `http://127.0.0.1:8000/v1`"), "{}", r.stderr);

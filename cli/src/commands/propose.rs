@@ -24,7 +24,8 @@ pub struct ModelArgs {
     /// E.g. http://127.0.0.1:8000/v1 (vLLM), http://127.0.0.1:8080/v1 (llama.cpp), http://127.0.0.1:11434/v1 (Ollama).
     #[arg(long, value_name = "URL", value_parser = bladec_propose::client::check_base_url)]
     pub base_url: String,
-    #[arg(long)]
+    /// The model's name as the server knows it (`GET {base-url}/models` lists them).
+    #[arg(long, value_parser = clap::builder::NonEmptyStringValueParser::new())]
     pub model: String,
     /// Keep every exchange here, by a hash of the request (reruns are reproducible).
     #[arg(long, value_name = "DIR", value_parser = args::out_dir)]
