@@ -14,7 +14,11 @@ Mirrors the Rust library rather than the CLI:
   a ``pyarrow.Table`` (demo, atom, value, start, end); ``segment(stream)``
   cuts a proprioception stream into contact primitives.
 - ``Executor(domain, problem, perception=..., policies=..., environment=...,
-  geometry=...)`` runs the bi-level executor with parts written in Python.
+  geometry=..., observer=...)`` runs the bi-level executor with parts written
+  in Python: ``run()`` a whole episode, or ``start()`` an ``Episode`` that a
+  robot loop steps with ``step(observation)`` -> ``Decision`` (act, observe,
+  stop) and ends with ``finish()``; ``symbolic_environment()`` is the
+  built-in symbolic world to step against.
 - ``bladec.sim`` runs simulator episodes and generates demos; ``bladec.ray``
   annotates and verifies sharded corpora on a Ray cluster; ``bladec.torch``
   turns labels and per-frame observations into a PyTorch dataset.
@@ -31,8 +35,10 @@ from ._native import (
     Behavior,
     CheckError,
     DemoError,
+    Decision,
     Diagnostic,
     Domain,
+    Episode,
     Executor,
     ExecutorError,
     Label,
@@ -43,6 +49,7 @@ from ._native import (
     Predicate,
     Problem,
     RunReport,
+    SymbolicEnvironment,
     Tensor,
     Type,
     Validation,
@@ -60,8 +67,10 @@ __all__ = [
     "Behavior",
     "CheckError",
     "DemoError",
+    "Decision",
     "Diagnostic",
     "Domain",
+    "Episode",
     "Executor",
     "ExecutorError",
     "Label",
@@ -72,6 +81,7 @@ __all__ = [
     "Predicate",
     "Problem",
     "RunReport",
+    "SymbolicEnvironment",
     "Tensor",
     "Type",
     "Validation",

@@ -1,7 +1,7 @@
 """Type stubs of the pyo3 extension (see docs/python.md)."""
 
 from os import PathLike
-from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
+from typing import Any, Dict, List, Optional, Protocol, Sequence, Tuple, Union
 
 _Path = Union[str, PathLike[str]]
 _Readings = Union[Dict[str, Union[bool, Tuple[bool, float]]], Sequence[Tuple[Any, ...]]]
@@ -184,6 +184,44 @@ class RunReport:
     success: Optional[bool]
     physics_steps: int
 
+class Decision:
+    """What the robot loop does next (``Episode.step``'s answer)."""
+
+    kind: str  # "act" | "observe" | "stop"
+    action: Optional[Union[str, List[float]]]  # "act": "(behavior arg ...)" or a command
+    behavior: Optional[str]  # the running behavior's call
+    behavior_done: bool  # this action is its policy's last
+    stop: Optional[str]  # "stop": "goal" | "dead_end" | "budget"
+    detail: Optional[str]  # "stop": why, in words
+
+class Episode:
+    """One episode stepped from Python: step(observation) -> Decision, then finish()."""
+
+    id: str
+    belief: List[str]
+    current_behavior: Optional[str]
+    behaviors_started: int
+    stopped: bool
+    def step(self, observation: Union[Observation, Dict[str, Any]]) -> Decision: ...
+    def finish(self) -> RunReport: ...
+
+class SymbolicEnvironment:
+    """The built-in symbolic world (``Executor.symbolic_environment``)."""
+
+    truth: List[str]
+    goal_holds: bool
+    log: List[str]
+    def observe(self) -> Observation: ...
+    def step(self, action: Union[str, Sequence[float]]) -> Observation: ...
+
+class Observer(Protocol):
+    """Any subset of these methods; each is called as the event happens."""
+
+    def planned(self, record: Dict[str, Any]) -> None: ...
+    def behavior_started(self, call: str, frame: int) -> None: ...
+    def behavior_ended(self, segment: Dict[str, Any]) -> None: ...
+    def stopped(self, stop: str, detail: str) -> None: ...
+
 class Executor:
     def __init__(
         self,
@@ -194,6 +232,7 @@ class Executor:
         policies: Any = None,
         environment: Any = None,
         geometry: Any = None,
+        observer: Any = None,
         max_replans: int = 20,
         max_steps: int = 200,
         max_behavior_steps: int = 100,
@@ -206,7 +245,9 @@ class Executor:
         fault: str = "none",
         fault_rate: float = 0.0,
     ) -> None: ...
-    def run(self, id: str = "episode", *, seed: int = 0) -> RunReport: ...
+    def run(self, id: str = "episode", *, seed: int = 0, observer: Any = None) -> RunReport: ...
+    def start(self, id: str = "episode", *, observer: Any = None) -> Episode: ...
+    def symbolic_environment(self, *, seed: int = 0) -> SymbolicEnvironment: ...
 
 def sim_episode(scene_path: _Path, problem: Problem, **options: Any) -> RunReport: ...
 def sim_demo(scene_path: _Path, problems: Sequence[Problem], **options: Any) -> Dict[str, Any]: ...

@@ -1,18 +1,25 @@
 //! `bladec.Executor`: the runtime's bi-level executor (plan, check level 2
 //! in the now, act, replan) run from Python, with any of its parts written
-//! in Python (`parts`). The loop runs in Rust with the GIL released; each
-//! call into a Python part takes it for that call only. Parts left out are
-//! the runtime's own: the ground-truth symbolic environment (with seeded
-//! faults), the one-step symbolic policies, and perception that trusts the
-//! observation's readings.
+//! in Python (`parts`, `observer`): a whole episode with `run`, or step by
+//! step with `start` (`episode`). The loop runs in Rust with the GIL
+//! released; each call into a Python part takes it for that call only.
+//! Parts left out are the executor's defaults: the ground-truth symbolic
+//! environment (with seeded faults, `symbolic`), one-step symbolic
+//! policies, and perception that trusts the observation's readings.
 
+use crate::atoms::AtomNames;
 use crate::convert::serialize_py;
+use crate::episode::Episode;
 use crate::ir::{Domain, Problem};
+use crate::observer::PyObserver;
 use crate::parts::{require, ErrorSlot, PyEnvironment, PyGeometry, PyPerception, PyPolicies};
+use crate::symbolic::SymbolicEnvironment;
 use crate::ExecutorError;
-use bladec_runtime::behavior::AtomSet;
-use bladec_runtime::symbolic::{FaultKind, Faults, ReadingsPerception, SymbolicEnv, SymbolicPolicies};
-use bladec_runtime::{Budgets, Environment, ExecutorConfig, Parts, Perception, Policies, RunReport as Report, RuntimeError, Vocabulary};
+use bladec_runtime::testing::{FaultKind, Faults, ReadingsPerception, SymbolicEnv, SymbolicPolicies};
+use bladec_runtime::{
+    AtomReading, AtomSet, BehaviorCall, Budgets, ComponentError, ExecutorConfig, Observation, Parts, Perception, Policies, Policy, RunReport as Report, Stop,
+    Vocabulary,
+};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use std::sync::Arc;
@@ -65,7 +72,7 @@ impl RunReport {
 /// cause of an `ExecutorError` saying which part), else the runtime's.
 pub fn run_error(py: Python<'_>, message: String, slot: &ErrorSlot) -> PyErr {
     let err = ExecutorError::new_err(message);
-    if let Some(cause) = slot.take() {
+    if let Some((_, cause)) = slot.take() {
         err.set_cause(py, Some(cause));
     }
     err
@@ -103,34 +110,132 @@ pub fn config(
     Ok(c)
 }
 
+/// Perception: a Python object's, or the observation's own readings.
+enum PerceptionPart {
+    Python(PyPerception),
+    Readings(ReadingsPerception),
+}
+
+impl Perception for PerceptionPart {
+    fn perceive(&mut self, observation: &Observation, vocab: &Vocabulary) -> Result<Vec<AtomReading>, ComponentError> {
+        match self {
+            PerceptionPart::Python(p) => p.perceive(observation, vocab),
+            PerceptionPart::Readings(p) => p.perceive(observation, vocab),
+        }
+    }
+}
+
+/// Policies: a Python object's, or each behavior as one symbolic action.
+enum PoliciesPart {
+    Python(PyPolicies),
+    OneStep(SymbolicPolicies),
+}
+
+impl Policies for PoliciesPart {
+    fn start(&mut self, call: &BehaviorCall, vocab: &Vocabulary) -> Result<Box<dyn Policy>, ComponentError> {
+        match self {
+            PoliciesPart::Python(p) => p.start(call, vocab),
+            PoliciesPart::OneStep(p) => p.start(call, vocab),
+        }
+    }
+}
+
+/// The Python objects of one episode's parts (`Send`, unlike the
+/// runtime's `Parts`: built into those on the thread that runs the
+/// episode).
+pub struct PartObjects {
+    perception: Option<Py<PyAny>>,
+    policies: Option<Py<PyAny>>,
+    geometry: Option<Py<PyAny>>,
+    observer: Option<PyObserver>,
+}
+
+impl PartObjects {
+    /// The runtime's parts.
+    pub fn build(self, names: &Arc<AtomNames>, slot: &ErrorSlot) -> Parts<'static> {
+        let perception = match self.perception {
+            Some(o) => PerceptionPart::Python(PyPerception::new(o, names.clone(), slot.clone())),
+            None => PerceptionPart::Readings(ReadingsPerception),
+        };
+        let policies = match self.policies {
+            Some(o) => PoliciesPart::Python(PyPolicies::new(o, names.clone(), slot.clone())),
+            None => PoliciesPart::OneStep(SymbolicPolicies),
+        };
+        let mut parts = Parts::new(perception, policies);
+        if let Some(o) = self.geometry {
+            parts = parts.with_geometry(PyGeometry::new(o, names.clone(), slot.clone()));
+        }
+        if let Some(o) = self.observer {
+            parts = parts.with_observer(o);
+        }
+        parts
+    }
+}
+
+/// The built-in environment's settings: the true initial state and faults.
+#[derive(Clone, Debug)]
+pub struct WorldSettings {
+    pub truth: Option<AtomSet>,
+    pub faults: Faults,
+}
+
+impl WorldSettings {
+    pub fn world(&self, vocab: &Vocabulary, seed: u64) -> Result<SymbolicEnv, bladec_runtime::RuntimeError> {
+        SymbolicEnv::new(vocab, self.truth.clone().unwrap_or_else(|| vocab.initial_atoms()), self.faults, seed)
+    }
+}
+
 /// Runs episodes of a problem through the executor with Python parts.
 #[pyclass(module = "bladec", frozen)]
 #[derive(Debug)]
 pub struct Executor {
-    vocab: Arc<Vocabulary>,
+    exec: bladec_runtime::Executor,
+    names: Arc<AtomNames>,
     perception: Option<Py<PyAny>>,
     policies: Option<Py<PyAny>>,
     environment: Option<Py<PyAny>>,
     geometry: Option<Py<PyAny>>,
-    config: ExecutorConfig,
-    truth: Option<AtomSet>,
-    faults: Faults,
+    observer: Option<Py<PyAny>>,
+    world: WorldSettings,
+}
+
+impl Executor {
+    fn objects(&self, py: Python<'_>, observer: Option<&Bound<'_, PyAny>>, slot: &ErrorSlot) -> PyResult<PartObjects> {
+        let clone = |o: &Option<Py<PyAny>>| o.as_ref().map(|o| o.clone_ref(py));
+        let observer = match observer.map(|o| o.clone().unbind()).or_else(|| clone(&self.observer)) {
+            Some(o) => Some(PyObserver::new(o.bind(py), slot.clone())?),
+            None => None,
+        };
+        Ok(PartObjects { perception: clone(&self.perception), policies: clone(&self.policies), geometry: clone(&self.geometry), observer })
+    }
+}
+
+/// The true state of another problem over the same objects, in `vocab`'s ids.
+pub fn truth_of(vocab: &Vocabulary, truth: Option<&Problem>) -> PyResult<Option<AtomSet>> {
+    truth
+        .map(|t| {
+            let tv = Vocabulary::new(t.data.domain.clone(), t.data.problem.clone());
+            vocab.atoms_of_problem(&tv).map_err(|e| PyValueError::new_err(e.to_string()))
+        })
+        .transpose()
 }
 
 #[pymethods]
 impl Executor {
     #[new]
-    #[pyo3(signature = (domain, problem, *, perception = None, policies = None, environment = None, geometry = None,
+    #[pyo3(signature = (domain, problem, *, perception = None, policies = None, environment = None, geometry = None, observer = None,
         max_replans = 20, max_steps = 200, max_behavior_steps = 100, time_limit = 30.0, max_depth = 3,
         min_confidence = 0.6, confirm_stops = true, planner_time_limit = 5.0, truth = None, fault = "none", fault_rate = 0.0))]
     #[allow(clippy::too_many_arguments)]
     fn new(
+        py: Python<'_>,
         domain: &Domain,
         problem: &Problem,
         perception: Option<Bound<'_, PyAny>>,
         policies: Option<Bound<'_, PyAny>>,
         environment: Option<Bound<'_, PyAny>>,
         geometry: Option<Bound<'_, PyAny>>,
+        observer: Option<Bound<'_, PyAny>>,
         max_replans: u32,
         max_steps: u64,
         max_behavior_steps: u64,
@@ -156,6 +261,9 @@ impl Executor {
                 require(o, role, methods)?;
             }
         }
+        if let Some(o) = &observer {
+            PyObserver::new(o, ErrorSlot::default())?;
+        }
         let kind = FaultKind::parse(fault).ok_or_else(|| PyValueError::new_err(format!("unknown fault {fault:?}: expected none, fail, perturb or flip")))?;
         if !(0.0..=1.0).contains(&fault_rate) {
             return Err(PyValueError::new_err(format!("fault_rate must be a probability, not {fault_rate}")));
@@ -164,110 +272,113 @@ impl Executor {
             return Err(PyValueError::new_err("truth and fault configure the built-in symbolic environment: leave them out with a Python environment"));
         }
         let vocab = Arc::new(Vocabulary::new(problem.data.domain.clone(), problem.data.problem.clone()));
-        let truth = match truth {
-            Some(t) => {
-                let tv = Vocabulary::new(t.data.domain.clone(), t.data.problem.clone());
-                Some(bladec_runtime::eval::truth_from(&vocab, &tv).map_err(PyValueError::new_err)?)
-            }
-            None => None,
-        };
+        let truth = truth_of(&vocab, truth)?;
+        let config = config(max_replans, max_steps, max_behavior_steps, time_limit, max_depth, min_confidence, confirm_stops, planner_time_limit)?;
         Ok(Executor {
-            vocab,
+            exec: bladec_runtime::Executor::new(vocab.clone(), config),
+            names: AtomNames::new(py, vocab),
             perception: perception.map(Bound::unbind),
             policies: policies.map(Bound::unbind),
             environment: environment.map(Bound::unbind),
             geometry: geometry.map(Bound::unbind),
-            config: config(max_replans, max_steps, max_behavior_steps, time_limit, max_depth, min_confidence, confirm_stops, planner_time_limit)?,
-            truth,
-            faults: Faults { kind, rate: fault_rate },
+            observer: observer.map(Bound::unbind),
+            world: WorldSettings { truth, faults: Faults { kind, rate: fault_rate } },
         })
     }
 
-    /// Runs one episode to a stop (goal, dead end or budget); `seed` seeds
-    /// the symbolic environment's faults. Raises `ExecutorError` (caused by
-    /// the part's own exception when a Python part failed).
-    #[pyo3(signature = (id = "episode", *, seed = 0))]
-    fn run(&self, py: Python<'_>, id: &str, seed: u64) -> PyResult<RunReport> {
+    /// Runs one episode to a stop (goal, dead end or budget) in the
+    /// Python environment, or else the built-in symbolic one, whose faults
+    /// `seed` seeds. `observer` replaces the executor's for this episode.
+    /// Raises `ExecutorError` (caused by the part's own exception when a
+    /// Python part failed).
+    #[pyo3(signature = (id = "episode", *, seed = 0, observer = None))]
+    fn run(&self, py: Python<'_>, id: &str, seed: u64, observer: Option<Bound<'_, PyAny>>) -> PyResult<RunReport> {
         let slot = ErrorSlot::default();
-        let vocab = &self.vocab;
-        let outcome = py.detach(|| -> Result<(Report, Option<bool>), RuntimeError> {
-            let attach = |o: &Option<Py<PyAny>>| o.as_ref().map(|o| Python::attach(|py| o.clone_ref(py)));
-            let mut symbolic = match &self.environment {
-                Some(_) => None,
-                None => {
-                    let truth = self.truth.clone().unwrap_or_else(|| {
-                        vocab
-                            .problem
-                            .init
-                            .iter()
-                            .map(|a| bladec_planner::task::AtomKey { predicate: a.predicate, args: a.args.clone().into_boxed_slice() })
-                            .collect()
-                    });
-                    Some(SymbolicEnv::new(vocab, truth, self.faults, seed)?)
+        let objects = self.objects(py, observer.as_ref(), &slot)?;
+        let environment = self.environment.as_ref().map(|o| o.clone_ref(py));
+        let (names, exec) = (&self.names, &self.exec);
+        let vocab = exec.vocabulary();
+        let outcome = py.detach(|| -> Result<(Report, Option<bool>), bladec_runtime::RuntimeError> {
+            let parts = objects.build(names, &slot);
+            match environment {
+                Some(o) => {
+                    let mut env = PyEnvironment::new(o, names.clone(), slot.clone());
+                    Ok((exec.run(&mut env, parts, id)?, None))
                 }
-            };
-            let mut py_env = attach(&self.environment).map(|o| PyEnvironment::new(o, vocab.clone(), slot.clone()));
-            let mut py_perception = attach(&self.perception).map(|o| PyPerception::new(o, vocab.clone(), slot.clone()));
-            let mut py_policies = attach(&self.policies).map(|o| PyPolicies::new(o, vocab.clone(), slot.clone()));
-            let mut py_geometry = attach(&self.geometry).map(|o| PyGeometry::new(o, vocab.clone(), slot.clone()));
-            let (mut readings, mut one_step) = (ReadingsPerception, SymbolicPolicies);
-            let environment: &mut dyn Environment = match (&mut py_env, &mut symbolic) {
-                (Some(e), _) => e,
-                (None, Some(s)) => s,
-                (None, None) => return Err(RuntimeError::new("no environment")),
-            };
-            let perception: &mut dyn Perception = match &mut py_perception {
-                Some(p) => p,
-                None => &mut readings,
-            };
-            let policies: &mut dyn Policies = match &mut py_policies {
-                Some(p) => p,
-                None => &mut one_step,
-            };
-            let geometry = py_geometry.as_mut().map(|g| g as &mut dyn bladec_runtime::GeometryOracle);
-            let mut exec = bladec_runtime::Executor::new(vocab, self.config.clone());
-            let mut report = exec.run(Parts { environment, perception, policies, geometry }, id)?;
-            let success = symbolic.as_ref().map(|s| {
-                report.stop == bladec_runtime::Stop::Goal
-                    && bladec_runtime::formula::eval(&vocab.problem.goal, &vocab.problem.goal_vars, vocab, s.truth()).unwrap_or(false)
-            });
-            if let Some(s) = &symbolic {
-                report.trace.faults = s.log.clone();
+                None => {
+                    let mut env = self.world.world(vocab, seed)?;
+                    let mut report = exec.run(&mut env, parts, id)?;
+                    report.trace.faults = env.log.clone();
+                    let success = report.stop == Stop::Goal && vocab.goal_holds(env.truth());
+                    Ok((report, Some(success)))
+                }
             }
-            Ok((report, success))
         });
         match outcome {
             Ok((report, success)) => match slot.take() {
-                // A geometry oracle's failure does not stop the executor (its
-                // interface has no error path); it is raised all the same.
-                Some(e) => {
-                    let err = ExecutorError::new_err(format!("a Python part failed during the episode: {}", e.value(py)));
-                    err.set_cause(py, Some(e));
-                    Err(err)
-                }
+                // A geometry oracle's or an observer's failure does not stop
+                // the executor (their interfaces have no error path); it is
+                // raised all the same.
+                Some(e) => Err(part_failed(py, e)),
                 None => RunReport::new(py, &report, vocab, success, 0),
             },
-            Err(e) => Err(run_error(py, e.message, &slot)),
+            Err(e) => Err(run_error(py, e.to_string(), &slot)),
         }
     }
 
+    /// Starts an episode to step through from Python: `step(observation)`
+    /// decides, `finish()` reports. `observer` replaces the executor's for
+    /// this episode. A Python `environment` given to the executor is not
+    /// used here: the caller observes and acts.
+    #[pyo3(signature = (id = "episode", *, observer = None))]
+    fn start(&self, py: Python<'_>, id: &str, observer: Option<Bound<'_, PyAny>>) -> PyResult<Episode> {
+        let slot = ErrorSlot::default();
+        let objects = self.objects(py, observer.as_ref(), &slot)?;
+        Episode::start(self.exec.clone(), objects, self.names.clone(), slot, id)
+    }
+
+    /// The built-in symbolic environment that `run` uses without a Python
+    /// one (the executor's `truth` and `fault`, seeded by `seed`), to step
+    /// an episode against.
+    #[pyo3(signature = (*, seed = 0))]
+    fn symbolic_environment(&self, seed: u64) -> PyResult<SymbolicEnvironment> {
+        let env = self.world.world(self.exec.vocabulary(), seed).map_err(|e| PyValueError::new_err(e.to_string()))?;
+        Ok(SymbolicEnvironment::new(env, self.names.clone()))
+    }
+
     fn __repr__(&self) -> String {
-        let python: Vec<&str> =
-            [("perception", &self.perception), ("policies", &self.policies), ("environment", &self.environment), ("geometry", &self.geometry)]
-                .iter()
-                .filter(|(_, o)| o.is_some())
-                .map(|(n, _)| *n)
-                .collect();
+        let python: Vec<&str> = [
+            ("perception", &self.perception),
+            ("policies", &self.policies),
+            ("environment", &self.environment),
+            ("geometry", &self.geometry),
+            ("observer", &self.observer),
+        ]
+        .iter()
+        .filter(|(_, o)| o.is_some())
+        .map(|(n, _)| *n)
+        .collect();
+        let vocab = self.exec.vocabulary();
         format!(
             "Executor(problem={:?}, python parts: {})",
-            self.vocab.problem.symbols.resolve(self.vocab.problem.name),
+            vocab.problem.symbols.resolve(vocab.problem.name),
             if python.is_empty() { "none".into() } else { python.join(", ") }
         )
     }
 }
 
+/// A Python part's failure that did not stop the episode (a geometry
+/// oracle's, an observer's): `what` says which call raised what.
+pub fn part_failed(py: Python<'_>, (what, e): (String, PyErr)) -> PyErr {
+    let err = ExecutorError::new_err(format!("a Python part failed during the episode: {what}"));
+    err.set_cause(py, Some(e));
+    err
+}
+
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Executor>()?;
     m.add_class::<RunReport>()?;
+    crate::episode::register(m)?;
+    crate::symbolic::register(m)?;
     crate::parts::register(m)
 }

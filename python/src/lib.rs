@@ -9,19 +9,26 @@
 //! files of a load and diagnostics as Python objects), `ir` (`Domain`,
 //! `Problem` and their parts), `planning` (`plan`, `validate`), `demos`
 //! (`verify`, `annotate`, `segment`), `sim` (simulator episodes and
-//! demos), `parts` (Python objects as the runtime's four interfaces), `executor`
-//! (the runtime's executor driving them).
+//! demos), `atoms` (atom texts made once per vocabulary), `parts` (Python
+//! objects as the runtime's four interfaces), `observer` (a Python object
+//! as its observer), `executor` (the runtime's executor driving them, a
+//! whole episode at a time), `episode` (one episode stepped from Python)
+//! and `symbolic` (the symbolic test world as a Python object).
 //! Every call that works for long releases the GIL; every error is a
 //! Python exception.
 
+mod atoms;
 mod convert;
 mod demos;
+mod episode;
 mod executor;
 mod ir;
+mod observer;
 mod parts;
 mod planning;
 mod sim;
 mod sources;
+mod symbolic;
 
 use pyo3::prelude::*;
 

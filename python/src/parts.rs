@@ -8,45 +8,53 @@
 //! the executor as a `RuntimeError`, which ends the run, and the caller
 //! raises the kept error after it.
 
-use bladec_planner::task::AtomKey;
+use crate::atoms::{AtomNames, Table};
 use bladec_runtime::{
-    Action, AtomReading, BehaviorCall, Environment, GeometryOracle, Observation as Obs, Perception, Policies, Policy, PolicyStep, RuntimeError,
+    Action, Atom, AtomReading, BehaviorCall, ComponentError, Environment, GeometryOracle, Observation as Obs, Perception, Policies, Policy, PolicyStep,
     Tensor as RTensor, Vocabulary,
 };
 use pyo3::exceptions::{PyTypeError, PyValueError};
+use pyo3::intern;
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyBytes, PyDict, PyList, PyString, PyTuple};
-use std::collections::{BTreeMap, HashMap};
+use std::collections::BTreeMap;
 use std::sync::{Arc, Mutex};
 
-/// The first Python error of a run, shared by its parts.
+/// The first Python error of a run, shared by its parts: what failed
+/// (`perception.perceive(observation) raised ...`) and the exception.
 #[derive(Clone, Debug, Default)]
-pub struct ErrorSlot(Arc<Mutex<Option<PyErr>>>);
+pub struct ErrorSlot(Arc<Mutex<Option<(String, PyErr)>>>);
 
 impl ErrorSlot {
-    /// Keeps `e` (unless an earlier error is kept) and words it for the executor.
-    fn fail(&self, what: &str, e: PyErr) -> RuntimeError {
+    /// Keeps `e` (unless an earlier error is kept) and words it for the
+    /// executor, which adds the component it came from.
+    fn fail(&self, what: &str, e: PyErr) -> ComponentError {
         let message = Python::attach(|py| format!("{what} raised {}", e.value(py)));
         if let Ok(mut slot) = self.0.lock() {
             if slot.is_none() {
-                *slot = Some(e);
+                *slot = Some((message.clone(), e));
             }
         }
-        RuntimeError::new(message)
+        message.into()
     }
 
-    pub fn take(&self) -> Option<PyErr> {
+    /// Whether an error is kept.
+    pub fn is_set(&self) -> bool {
+        self.0.lock().map(|s| s.is_some()).unwrap_or(true)
+    }
+
+    pub fn take(&self) -> Option<(String, PyErr)> {
         self.0.lock().ok().and_then(|mut s| s.take())
     }
 }
 
-/// Calls `obj.name(*args)` with the GIL held for the call alone; signals
+/// Calls into Python with the GIL held for the call alone; signals
 /// (Ctrl-C) are checked first, so an episode can be interrupted.
-fn call<T>(slot: &ErrorSlot, what: &str, f: impl for<'py> FnOnce(Python<'py>) -> PyResult<T>) -> Result<T, RuntimeError> {
+pub fn call<T>(slot: &ErrorSlot, what: &str, f: impl for<'py> FnOnce(Python<'py>) -> PyResult<T>) -> Result<T, ComponentError> {
     Python::attach(|py| py.check_signals().and_then(|()| f(py))).map_err(|e| slot.fail(what, e))
 }
 
-fn type_name(obj: &Bound<'_, PyAny>) -> String {
+pub fn type_name(obj: &Bound<'_, PyAny>) -> String {
     obj.get_type().name().map(|n| n.to_string()).unwrap_or_else(|_| "?".into())
 }
 
@@ -93,18 +101,31 @@ impl Tensor {
 /// What the robot senses at one frame: `frame`, `features` (name ->
 /// `Tensor`), and `atoms` (atom text -> value) from sensors that report
 /// symbols (a simulator's ground truth, the symbolic environment).
-/// `readings` has the same as `(atom, value, confidence)` tuples. Each is
-/// converted when first read, so a perception pays only for what it uses.
+/// `readings` has the same as `(atom, value, confidence)` tuples. The
+/// atoms are held as ids of the vocabulary's atom table (`atoms`), so
+/// their texts are made once per run, not once per read.
 #[pyclass(module = "bladec", frozen)]
 #[derive(Debug)]
 pub struct Observation {
-    pub inner: Obs,
-    vocab: Arc<Vocabulary>,
+    frame: u64,
+    features: BTreeMap<String, RTensor>,
+    /// (atom id, value, confidence).
+    atoms: Vec<(u32, bool, f32)>,
+    names: Arc<AtomNames>,
 }
 
 impl Observation {
-    pub fn new(inner: Obs, vocab: Arc<Vocabulary>) -> Self {
-        Observation { inner, vocab }
+    pub fn new(py: Python<'_>, observation: &Obs, names: &Arc<AtomNames>) -> Self {
+        let mut table = names.lock(py);
+        let atoms = observation.atoms.iter().map(|r| (table.id(py, &names.vocab, &r.atom), r.value, r.confidence)).collect();
+        Observation { frame: observation.frame, features: observation.features.clone(), atoms, names: names.clone() }
+    }
+
+    /// The runtime's observation.
+    pub fn to_runtime(&self, py: Python<'_>) -> Obs {
+        let table = self.names.lock(py);
+        let atoms = self.atoms.iter().map(|&(id, value, confidence)| table.reading(id, value, confidence)).collect();
+        Obs { frame: self.frame, features: self.features.clone(), atoms }
     }
 }
 
@@ -112,24 +133,25 @@ impl Observation {
 impl Observation {
     #[getter]
     fn frame(&self) -> u64 {
-        self.inner.frame
+        self.frame
     }
 
     #[getter]
     fn features(&self) -> BTreeMap<String, Tensor> {
-        self.inner.features.iter().map(|(k, t)| (k.clone(), Tensor { inner: t.clone() })).collect()
+        self.features.iter().map(|(k, t)| (k.clone(), Tensor { inner: t.clone() })).collect()
     }
 
     /// One feature, or `None`.
     fn feature(&self, name: &str) -> Option<Tensor> {
-        self.inner.features.get(name).map(|t| Tensor { inner: t.clone() })
+        self.features.get(name).map(|t| Tensor { inner: t.clone() })
     }
 
     #[getter]
     fn atoms<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
-        for r in &self.inner.atoms {
-            d.set_item(self.vocab.atom_text(&r.atom), r.value)?;
+        let table = self.names.lock(py);
+        for &(id, value, _) in &self.atoms {
+            d.set_item(table.text(py, id), PyBool::new(py, value))?;
         }
         Ok(d)
     }
@@ -137,39 +159,24 @@ impl Observation {
     #[getter]
     fn readings<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
         let l = PyList::empty(py);
-        for r in &self.inner.atoms {
-            l.append((self.vocab.atom_text(&r.atom), r.value, r.confidence))?;
+        let table = self.names.lock(py);
+        for &(id, value, confidence) in &self.atoms {
+            l.append((table.text(py, id), value, confidence))?;
         }
         Ok(l)
     }
 
     fn __repr__(&self) -> String {
-        format!("Observation(frame={}, {} features, {} atoms)", self.inner.frame, self.inner.features.len(), self.inner.atoms.len())
-    }
-}
-
-/// Atom texts read back into keys, remembered (perception answers the same
-/// atoms every frame).
-#[derive(Debug, Default)]
-pub struct AtomCache(HashMap<String, AtomKey>);
-
-impl AtomCache {
-    fn key(&mut self, vocab: &Vocabulary, text: &str) -> PyResult<AtomKey> {
-        if let Some(k) = self.0.get(text) {
-            return Ok(k.clone());
-        }
-        let k = vocab.parse_atom(text).map_err(PyValueError::new_err)?;
-        self.0.insert(text.to_string(), k.clone());
-        Ok(k)
+        format!("Observation(frame={}, {} features, {} atoms)", self.frame, self.features.len(), self.atoms.len())
     }
 }
 
 const READINGS: &str = "a dict {atom: bool} or {atom: (bool, confidence)}, or a list of (atom, bool[, confidence]) tuples";
 
-fn reading(cache: &mut AtomCache, vocab: &Vocabulary, atom: &Bound<'_, PyAny>, value: &Bound<'_, PyAny>) -> PyResult<AtomReading> {
+fn reading(table: &mut Table, vocab: &Vocabulary, atom: &Bound<'_, PyAny>, value: &Bound<'_, PyAny>) -> PyResult<AtomReading> {
     let text =
         atom.cast::<PyString>().map_err(|_| PyTypeError::new_err(format!("an atom must be a str like \"(is-open drawer)\", not {}", type_name(atom))))?;
-    let key = cache.key(vocab, &text.to_cow()?)?;
+    let id = table.read(atom.py(), vocab, text)?;
     let (v, confidence) = if let Ok(b) = value.cast::<PyBool>() {
         (b.is_true(), 1.0)
     } else if let Ok(t) = value.cast::<PyTuple>() {
@@ -183,15 +190,19 @@ fn reading(cache: &mut AtomCache, vocab: &Vocabulary, atom: &Bound<'_, PyAny>, v
     if !(0.0..=1.0).contains(&confidence) {
         return Err(PyValueError::new_err(format!("the confidence of {text} must lie in [0, 1], not {confidence}")));
     }
-    Ok(AtomReading { atom: key, value: v, confidence })
+    Ok(table.reading(id, v, confidence))
 }
 
 /// Atom readings from a perception's answer (or an observation's `atoms`).
-fn readings(obj: &Bound<'_, PyAny>, vocab: &Vocabulary, cache: &mut AtomCache) -> PyResult<Vec<AtomReading>> {
+fn readings(obj: &Bound<'_, PyAny>, names: &AtomNames) -> PyResult<Vec<AtomReading>> {
+    let py = obj.py();
+    let mut table = names.lock(py);
+    let vocab = &names.vocab;
     let mut out = Vec::new();
     if let Ok(d) = obj.cast::<PyDict>() {
+        out.reserve(d.len());
         for (k, v) in d.iter() {
-            out.push(reading(cache, vocab, &k, &v)?);
+            out.push(reading(&mut table, vocab, &k, &v)?);
         }
         return Ok(out);
     }
@@ -200,10 +211,10 @@ fn readings(obj: &Bound<'_, PyAny>, vocab: &Vocabulary, cache: &mut AtomCache) -
             let item = item?;
             let t = item.cast::<PyTuple>().map_err(|_| PyTypeError::new_err(format!("expected {READINGS}; an item is a {}", type_name(&item))))?;
             match t.len() {
-                2 => out.push(reading(cache, vocab, &t.get_item(0)?, &t.get_item(1)?)?),
+                2 => out.push(reading(&mut table, vocab, &t.get_item(0)?, &t.get_item(1)?)?),
                 3 => {
-                    let pair = PyTuple::new(obj.py(), [t.get_item(1)?, t.get_item(2)?])?;
-                    out.push(reading(cache, vocab, &t.get_item(0)?, pair.as_any())?);
+                    let pair = PyTuple::new(py, [t.get_item(1)?, t.get_item(2)?])?;
+                    out.push(reading(&mut table, vocab, &t.get_item(0)?, pair.as_any())?);
                 }
                 n => return Err(PyTypeError::new_err(format!("expected {READINGS}; a tuple has {n} items"))),
             }
@@ -216,24 +227,23 @@ fn readings(obj: &Bound<'_, PyAny>, vocab: &Vocabulary, cache: &mut AtomCache) -
 /// A Python perception: `perceive(observation) -> readings`.
 pub struct PyPerception {
     obj: Py<PyAny>,
-    vocab: Arc<Vocabulary>,
-    cache: AtomCache,
+    names: Arc<AtomNames>,
     slot: ErrorSlot,
 }
 
 impl PyPerception {
-    pub fn new(obj: Py<PyAny>, vocab: Arc<Vocabulary>, slot: ErrorSlot) -> Self {
-        PyPerception { obj, vocab, cache: AtomCache::default(), slot }
+    pub fn new(obj: Py<PyAny>, names: Arc<AtomNames>, slot: ErrorSlot) -> Self {
+        PyPerception { obj, names, slot }
     }
 }
 
 impl Perception for PyPerception {
-    fn perceive(&mut self, observation: &Obs, _vocab: &Vocabulary) -> Result<Vec<AtomReading>, RuntimeError> {
-        let (obj, vocab, cache) = (&self.obj, &self.vocab, &mut self.cache);
+    fn perceive(&mut self, observation: &Obs, _vocab: &Vocabulary) -> Result<Vec<AtomReading>, ComponentError> {
+        let (obj, names) = (&self.obj, &self.names);
         call(&self.slot, "perception.perceive(observation)", |py| {
-            let o = Bound::new(py, Observation::new(observation.clone(), vocab.clone()))?;
-            let answer = obj.bind(py).call_method1("perceive", (o,))?;
-            readings(&answer, vocab, cache).map_err(|e| {
+            let o = Bound::new(py, Observation::new(py, observation, names))?;
+            let answer = obj.bind(py).call_method1(intern!(py, "perceive"), (o,))?;
+            readings(&answer, names).map_err(|e| {
                 let why = e.value(py).to_string();
                 if e.is_instance_of::<PyValueError>(py) {
                     PyValueError::new_err(format!("perceive returned {why}"))
@@ -248,25 +258,29 @@ impl Perception for PyPerception {
 /// A Python geometry oracle: `evaluate(atom, observation) -> bool | None`.
 pub struct PyGeometry {
     obj: Py<PyAny>,
-    vocab: Arc<Vocabulary>,
+    names: Arc<AtomNames>,
     slot: ErrorSlot,
 }
 
 impl PyGeometry {
-    pub fn new(obj: Py<PyAny>, vocab: Arc<Vocabulary>, slot: ErrorSlot) -> Self {
-        PyGeometry { obj, vocab, slot }
+    pub fn new(obj: Py<PyAny>, names: Arc<AtomNames>, slot: ErrorSlot) -> Self {
+        PyGeometry { obj, names, slot }
     }
 }
 
 impl GeometryOracle for PyGeometry {
-    fn evaluate(&mut self, atom: &AtomKey, observation: &Obs, vocab: &Vocabulary) -> Option<bool> {
+    fn evaluate(&mut self, atom: &Atom, observation: &Obs, vocab: &Vocabulary) -> Option<bool> {
         // The trait has no error path: a failure is kept and undecided here,
-        // and the executor's caller raises it after the run.
-        let text = vocab.atom_text(atom);
-        let (obj, v) = (&self.obj, &self.vocab);
+        // and the executor's caller raises it after the call.
+        let (obj, names) = (&self.obj, &self.names);
         call(&self.slot, "geometry.evaluate(atom, observation)", |py| {
-            let o = Bound::new(py, Observation::new(observation.clone(), v.clone()))?;
-            let answer = obj.bind(py).call_method1("evaluate", (text.as_str(), o))?;
+            let text = {
+                let mut table = names.lock(py);
+                let id = table.id(py, vocab, atom);
+                table.text(py, id)
+            };
+            let o = Bound::new(py, Observation::new(py, observation, names))?;
+            let answer = obj.bind(py).call_method1(intern!(py, "evaluate"), (&text, o))?;
             if answer.is_none() {
                 return Ok(None);
             }
@@ -280,39 +294,37 @@ impl GeometryOracle for PyGeometry {
     }
 }
 
-/// `(name arg ...)` of a behavior call, for Python.
-fn call_text(call: &BehaviorCall, vocab: &Vocabulary) -> String {
-    call.text(vocab)
-}
-
 /// An action for Python: a behavior call's text, or the command as a list of floats.
-fn action_to_py<'py>(py: Python<'py>, action: &Action, vocab: &Vocabulary) -> PyResult<Bound<'py, PyAny>> {
+pub fn action_to_py<'py>(py: Python<'py>, action: &Action, vocab: &Vocabulary) -> PyResult<Bound<'py, PyAny>> {
     Ok(match action {
-        Action::Behavior(c) => PyString::new(py, &call_text(c, vocab)).into_any(),
+        Action::Behavior(c) => PyString::new(py, &c.text(vocab)).into_any(),
         Action::Command(v) => PyList::new(py, v)?.into_any(),
     })
 }
 
+/// A behavior call from its text `(name arg ...)`.
+pub fn call_from_text(text: &str, vocab: &Vocabulary) -> PyResult<BehaviorCall> {
+    let t = text.trim();
+    let inner = t
+        .strip_prefix('(')
+        .and_then(|x| x.strip_suffix(')'))
+        .ok_or_else(|| PyValueError::new_err(format!("`{t}` is not a behavior call: expected `(name arg ...)`")))?;
+    let mut words = inner.split_whitespace();
+    let name = words.next().ok_or_else(|| PyValueError::new_err(format!("`{t}` names no behavior")))?;
+    let action = vocab.domain.action_by_name(name).ok_or_else(|| PyValueError::new_err(format!("unknown behavior `{name}` in `{t}`")))?;
+    let args = words.map(|w| vocab.object(w).ok_or_else(|| PyValueError::new_err(format!("unknown object `{w}` in `{t}`")))).collect::<PyResult<Vec<_>>>()?;
+    let arity = vocab.domain.actions[action.index()].arity as usize;
+    if args.len() != arity {
+        return Err(PyValueError::new_err(format!("`{name}` takes {arity} argument(s), `{t}` gives {}", args.len())));
+    }
+    Ok(BehaviorCall { action, args })
+}
+
 /// A Python action: `"(name arg ...)"` for a behavior executed as one
 /// step, or a sequence of floats for a robot command.
-fn action_from_py(obj: &Bound<'_, PyAny>, vocab: &Vocabulary) -> PyResult<Action> {
+pub fn action_from_py(obj: &Bound<'_, PyAny>, vocab: &Vocabulary) -> PyResult<Action> {
     if let Ok(s) = obj.cast::<PyString>() {
-        let owned = s.to_cow()?;
-        let t = owned.trim();
-        let inner = t
-            .strip_prefix('(')
-            .and_then(|x| x.strip_suffix(')'))
-            .ok_or_else(|| PyValueError::new_err(format!("`{t}` is not a behavior call: expected `(name arg ...)`")))?;
-        let mut words = inner.split_whitespace();
-        let name = words.next().ok_or_else(|| PyValueError::new_err(format!("`{t}` names no behavior")))?;
-        let action = vocab.domain.action_by_name(name).ok_or_else(|| PyValueError::new_err(format!("unknown behavior `{name}` in `{t}`")))?;
-        let args =
-            words.map(|w| vocab.object(w).ok_or_else(|| PyValueError::new_err(format!("unknown object `{w}` in `{t}`")))).collect::<PyResult<Vec<_>>>()?;
-        let arity = vocab.domain.actions[action.index()].arity as usize;
-        if args.len() != arity {
-            return Err(PyValueError::new_err(format!("`{name}` takes {arity} argument(s), `{t}` gives {}", args.len())));
-        }
-        return Ok(Action::Behavior(BehaviorCall { action, args }));
+        return Ok(Action::Behavior(call_from_text(&s.to_cow()?, vocab)?));
     }
     let v: Vec<f32> = obj
         .extract()
@@ -323,41 +335,45 @@ fn action_from_py(obj: &Bound<'_, PyAny>, vocab: &Vocabulary) -> PyResult<Action
 /// Python policies: `start(call) -> policy`, the policy's `act(observation) -> (action, done)`.
 pub struct PyPolicies {
     obj: Py<PyAny>,
-    vocab: Arc<Vocabulary>,
+    names: Arc<AtomNames>,
     slot: ErrorSlot,
 }
 
 impl PyPolicies {
-    pub fn new(obj: Py<PyAny>, vocab: Arc<Vocabulary>, slot: ErrorSlot) -> Self {
-        PyPolicies { obj, vocab, slot }
+    pub fn new(obj: Py<PyAny>, names: Arc<AtomNames>, slot: ErrorSlot) -> Self {
+        PyPolicies { obj, names, slot }
     }
 }
 
 struct PyPolicy {
     obj: Py<PyAny>,
-    vocab: Arc<Vocabulary>,
+    names: Arc<AtomNames>,
     slot: ErrorSlot,
 }
 
 impl Policies for PyPolicies {
-    fn start(&mut self, c: &BehaviorCall, vocab: &Vocabulary) -> Result<Box<dyn Policy>, RuntimeError> {
-        let text = call_text(c, vocab);
-        let obj = call(&self.slot, "policies.start(call)", |py| Ok(self.obj.bind(py).call_method1("start", (text.as_str(),))?.unbind()))?;
-        Ok(Box::new(PyPolicy { obj, vocab: self.vocab.clone(), slot: self.slot.clone() }))
+    fn start(&mut self, c: &BehaviorCall, vocab: &Vocabulary) -> Result<Box<dyn Policy>, ComponentError> {
+        let text = c.text(vocab);
+        let obj = call(&self.slot, "policies.start(call)", |py| {
+            let policy = self.obj.bind(py).call_method1(intern!(py, "start"), (text.as_str(),))?;
+            require(&policy, "policy", &["act"])?;
+            Ok(policy.unbind())
+        })?;
+        Ok(Box::new(PyPolicy { obj, names: self.names.clone(), slot: self.slot.clone() }))
     }
 }
 
 impl Policy for PyPolicy {
-    fn act(&mut self, observation: &Obs) -> Result<PolicyStep, RuntimeError> {
-        let (obj, vocab) = (&self.obj, &self.vocab);
+    fn act(&mut self, observation: &Obs) -> Result<PolicyStep, ComponentError> {
+        let (obj, names) = (&self.obj, &self.names);
         call(&self.slot, "policy.act(observation)", |py| {
-            let o = Bound::new(py, Observation::new(observation.clone(), vocab.clone()))?;
-            let answer = obj.bind(py).call_method1("act", (o,))?;
+            let o = Bound::new(py, Observation::new(py, observation, names))?;
+            let answer = obj.bind(py).call_method1(intern!(py, "act"), (o,))?;
             let t = answer.cast::<PyTuple>().map_err(|_| PyTypeError::new_err(format!("act must return (action, done), not {}", type_name(&answer))))?;
             if t.len() != 2 {
                 return Err(PyTypeError::new_err(format!("act must return (action, done), not a tuple of {}", t.len())));
             }
-            let action = action_from_py(&t.get_item(0)?, vocab)?;
+            let action = action_from_py(&t.get_item(0)?, &names.vocab)?;
             let done = t.get_item(1)?.cast::<PyBool>().map_err(|_| PyTypeError::new_err("act's `done` must be a bool"))?.is_true();
             Ok(PolicyStep { action, done })
         })
@@ -367,23 +383,35 @@ impl Policy for PyPolicy {
 /// A Python environment: `observe() -> observation`, `step(action) -> observation`.
 pub struct PyEnvironment {
     obj: Py<PyAny>,
-    vocab: Arc<Vocabulary>,
-    cache: AtomCache,
+    names: Arc<AtomNames>,
     slot: ErrorSlot,
 }
 
 impl PyEnvironment {
-    pub fn new(obj: Py<PyAny>, vocab: Arc<Vocabulary>, slot: ErrorSlot) -> Self {
-        PyEnvironment { obj, vocab, cache: AtomCache::default(), slot }
+    pub fn new(obj: Py<PyAny>, names: Arc<AtomNames>, slot: ErrorSlot) -> Self {
+        PyEnvironment { obj, names, slot }
     }
 }
 
 const OBSERVATION: &str = "a bladec.Observation or a dict {\"frame\": int, \"atoms\": {atom: bool}, \"features\": {name: [float] or (shape, [float])}}";
 
 /// An observation from Python: a `bladec.Observation` as it is, or a dict.
-fn observation_from_py(obj: &Bound<'_, PyAny>, vocab: &Vocabulary, cache: &mut AtomCache) -> PyResult<Obs> {
+pub fn observation_from_py(obj: &Bound<'_, PyAny>, names: &AtomNames) -> PyResult<Obs> {
+    let py = obj.py();
     if let Ok(o) = obj.cast::<Observation>() {
-        return Ok(o.get().inner.clone());
+        let o = o.get();
+        if !Arc::ptr_eq(&o.names.vocab, &names.vocab) {
+            // Another executor's observation: its atom ids are not ours.
+            let theirs = o.to_runtime(py);
+            let mut atoms = Vec::with_capacity(theirs.atoms.len());
+            for r in &theirs.atoms {
+                let text = o.names.vocab.atom_text(&r.atom);
+                let atom = names.vocab.parse_atom(&text).map_err(|e| PyValueError::new_err(format!("the observation is of another problem: {e}")))?;
+                atoms.push(AtomReading { atom, ..r.clone() });
+            }
+            return Ok(Obs { atoms, ..theirs });
+        }
+        return Ok(o.to_runtime(py));
     }
     let d = obj.cast::<PyDict>().map_err(|_| PyTypeError::new_err(format!("expected {OBSERVATION}, got {}", type_name(obj))))?;
     let frame: u64 = match d.get_item("frame")? {
@@ -391,7 +419,7 @@ fn observation_from_py(obj: &Bound<'_, PyAny>, vocab: &Vocabulary, cache: &mut A
         None => return Err(PyTypeError::new_err(format!("the observation has no `frame`: expected {OBSERVATION}"))),
     };
     let atoms = match d.get_item("atoms")? {
-        Some(a) => readings(&a, vocab, cache)?,
+        Some(a) => readings(&a, names)?,
         None => Vec::new(),
     };
     let mut features = BTreeMap::new();
@@ -414,20 +442,20 @@ fn observation_from_py(obj: &Bound<'_, PyAny>, vocab: &Vocabulary, cache: &mut A
 }
 
 impl Environment for PyEnvironment {
-    fn observe(&mut self, _vocab: &Vocabulary) -> Result<Obs, RuntimeError> {
-        let (obj, vocab, cache) = (&self.obj, &self.vocab, &mut self.cache);
+    fn observe(&mut self, _vocab: &Vocabulary) -> Result<Obs, ComponentError> {
+        let (obj, names) = (&self.obj, &self.names);
         call(&self.slot, "environment.observe()", |py| {
-            let answer = obj.bind(py).call_method0("observe")?;
-            observation_from_py(&answer, vocab, cache)
+            let answer = obj.bind(py).call_method0(intern!(py, "observe"))?;
+            observation_from_py(&answer, names)
         })
     }
 
-    fn step(&mut self, action: &Action, _vocab: &Vocabulary) -> Result<Obs, RuntimeError> {
-        let (obj, vocab, cache) = (&self.obj, &self.vocab, &mut self.cache);
+    fn step(&mut self, action: &Action, vocab: &Vocabulary) -> Result<Obs, ComponentError> {
+        let (obj, names) = (&self.obj, &self.names);
         call(&self.slot, "environment.step(action)", |py| {
             let a = action_to_py(py, action, vocab)?;
-            let answer = obj.bind(py).call_method1("step", (a,))?;
-            observation_from_py(&answer, vocab, cache)
+            let answer = obj.bind(py).call_method1(intern!(py, "step"), (a,))?;
+            observation_from_py(&answer, names)
         })
     }
 }

@@ -6,7 +6,7 @@ use crate::convert::serialize_py;
 use crate::ir::{Domain, Problem};
 use crate::PlanError;
 use bladec_planner::validate::{parse_plan, validate as validate_plan, Options, Report};
-use bladec_planner::{op_text, Algorithm, Config, GroundOptions, HeuristicCosts, HeuristicKind, Limits, Status};
+use bladec_planner::{op_text, Algorithm, Config, GroundOptions, HeuristicCosts, HeuristicKind, LimitHit, LimitKind, Limits, Status};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyString;
@@ -80,7 +80,7 @@ fn plan(
         algorithm: algorithm(search)?,
         heuristic: self::heuristic(heuristic)?,
         heuristic_costs: HeuristicCosts::Auto,
-        ground: GroundOptions { all_levels },
+        ground: GroundOptions { all_levels, ..GroundOptions::default() },
         limits: Limits { time: seconds("time_limit", time_limit)?, memory: memory_limit_mb.map(|m| (m as usize) << 20) },
         eliminate_redundant: !keep_redundant,
     };
@@ -93,15 +93,19 @@ fn plan(
         }
         plan_error(py, message, "error")
     })?;
-    let (status, why) = match &outcome.status {
+    let (status, why) = match outcome.status() {
         Status::Solved(_) => {
             let steps = outcome.plan().unwrap_or_default();
             return Ok(steps.into_iter().map(|op| op_text(&data.domain, &data.problem, &outcome.task, op)).collect());
         }
         Status::Unsolvable => ("unsolvable", "the problem is unsolvable: no plan exists".to_string()),
         Status::Failed => ("failed", "enforced hill-climbing gave up (it is incomplete; `search=\"ff\"` falls back to best-first search)".to_string()),
-        Status::TimeLimit => ("time_limit", format!("no plan found within the time limit of {} s", time_limit.unwrap_or_default())),
-        Status::MemoryLimit => ("memory_limit", "no plan found within the memory limit (this proves nothing about solvability)".to_string()),
+        Status::Limit(hit @ LimitHit { kind: LimitKind::Time, .. }) => {
+            ("time_limit", format!("no plan found within the time limit of {} s ({hit})", time_limit.unwrap_or_default()))
+        }
+        Status::Limit(hit @ LimitHit { kind: LimitKind::Memory, .. }) => {
+            ("memory_limit", format!("no plan found within the memory limit ({hit}; this proves nothing about solvability)"))
+        }
     };
     Err(plan_error(py, why, status))
 }

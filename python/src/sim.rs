@@ -4,8 +4,9 @@
 //! (`bladec.sim`) finds a scene's domain, task problems and true states;
 //! here they arrive loaded.
 
+use crate::atoms::AtomNames;
 use crate::convert::{serialize_py, to_py};
-use crate::executor::{run_error, RunReport};
+use crate::executor::{run_error, truth_of, RunReport};
 use crate::ir::Problem;
 use crate::parts::{require, ErrorSlot, PyPerception};
 use bladec_runtime::Vocabulary;
@@ -53,19 +54,14 @@ fn sim_episode(
     }
     let spec = scene(&scene_path)?;
     let vocab = Arc::new(Vocabulary::new(problem.data.domain.clone(), problem.data.problem.clone()));
-    let truth = match truth {
-        Some(t) => {
-            let tv = Vocabulary::new(t.data.domain.clone(), t.data.problem.clone());
-            Some(bladec_runtime::eval::truth_from(&vocab, &tv).map_err(PyValueError::new_err)?)
-        }
-        None => None,
-    };
+    let truth = truth_of(&vocab, truth)?;
+    let names = AtomNames::new(py, vocab.clone());
     let setup = TaskSetup { name: task.to_string(), truth };
     let ep = EpisodeSpec { state, seed, noise, perturb, record: false };
     let slot = ErrorSlot::default();
     let perception = perception.map(Bound::unbind);
     let result = py.detach(|| {
-        let mut py_perception = perception.map(|o| PyPerception::new(o, vocab.clone(), slot.clone()));
+        let mut py_perception = perception.map(|o| PyPerception::new(o, names.clone(), slot.clone()));
         let p = py_perception.as_mut().map(|p| p as &mut dyn bladec_runtime::Perception);
         run_task_episode_perceiving(&spec, &vocab, &setup, &ep, &sim_executor_config(), &mut |_| {}, p)
     });

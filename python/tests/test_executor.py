@@ -218,6 +218,13 @@ def test_truth_and_faults_in_the_symbolic_environment():
     report = bladec.Executor(d, p, truth=truth).run("task7")
     assert report.success and report.replans >= 1
     faulty = bladec.Executor(d, p, truth=truth, fault="fail", fault_rate=0.5)
-    assert faulty.run(seed=1).trace == faulty.run(seed=1).trace
+    first, again = faulty.run(seed=1).trace, faulty.run(seed=1).trace
+    # The second episode re-uses the first one's grounding (one executor
+    # shares the planner's cache); all else is the seed's.
+    assert any(r["reused_grounding"] for r in again["plans"])
+    for t in (first, again):
+        for r in t["plans"]:
+            del r["reused_grounding"]
+    assert first == again and first["faults"]
     with pytest.raises(ValueError, match="unknown fault"):
         bladec.Executor(d, p, fault="meteor")
