@@ -61,33 +61,57 @@ class Empty:
         return {}
 
 
-def executor_overhead(episodes):
+class Pairs:
+    """Perception that answers with (atom, value, confidence) tuples it builds."""
+
+    def perceive(self, obs):
+        return [(a, v, 0.9) for a, v, _ in obs.readings]
+
+
+def executor_overhead(episodes, calls):
     d = bladec.Domain.load(DOMAIN)
     p = bladec.Problem.load(ROOT / "domains" / "calvin" / "problems" / "task6.bpddl", d)
     rust = bladec.Executor(d, p)
-    calls = Passthrough()
-    py = bladec.Executor(d, p, perception=calls)
-    empty = Empty()
-    py_empty = bladec.Executor(d, p, perception=empty)
+    n_atoms = len(rust.symbolic_environment().observe().atoms)
+    # Per perception, exactly: the path an episode takes for one perception
+    # (observation wrapped, GIL taken, answer read back), n calls in a row,
+    # against the runtime's own pass-through on the same observation.
+    timings = {name: [] for name in ("rust", "empty", "atoms", "pairs")}
+    for _ in range(5):  # interleaved rounds: the machine's load varies
+        timings["rust"].append(rust._time_perception(None, calls))
+        timings["empty"].append(rust._time_perception(Empty(), calls))
+        timings["atoms"].append(rust._time_perception(Passthrough(), calls))
+        timings["pairs"].append(rust._time_perception(Pairs(), calls))
+    print(f"### one perception through Python (CALVIN task 6, {n_atoms} atoms observed; {calls} calls x 5 interleaved rounds, median)\n")
+    print("| perception | µs per call | overhead vs Rust µs |")
+    print("|---|---:|---:|")
+    base = statistics.median(timings["rust"]) * 1e6
+    print(f"| runtime's pass-through (Rust) | {base:.1f} | - |")
+    for key, name in [
+        ("empty", "Python, returns `{}` (the call alone)"),
+        ("atoms", f"Python, returns `obs.atoms` (all {n_atoms} atoms out and back)"),
+        ("pairs", f"Python, returns `[(a, v, 0.9) for a, v, _ in obs.readings]` ({n_atoms} tuples)"),
+    ]:
+        m = statistics.median(timings[key]) * 1e6
+        print(f"| {name} | {m:.1f} | {m - base:.1f} |")
+    print()
+
+    calls_made = Passthrough()
+    py = bladec.Executor(d, p, perception=calls_made)
 
     def many(e):
         return lambda: [e.run() for _ in range(episodes)]
 
-    # Interleaved rounds: the machine's load varies.
-    r, q, z = [], [], []
+    r, q = [], []
     for _ in range(5):
         r.append(best(many(rust), 1)[0])
         q.append(best(many(py), 1)[0])
-        z.append(best(many(py_empty), 1)[0])
-    per = calls.calls / 5
-    print(f"### executor step through a Python perception (CALVIN task 6, symbolic environment, {episodes} episodes x 5 rounds, {per / episodes:.0f} perceptions per episode)\n")
-    print("| perception | median s per round | per episode ms | overhead per perception µs |")
-    print("|---|---:|---:|---:|")
-    base = statistics.median(r)
-    print(f"| runtime's pass-through (Rust) | {base:.3f} | {base / episodes * 1e3:.2f} | - |")
-    for name, t in [("Python, returns `obs.atoms` (all 400+ atoms out and back)", q), ("Python, returns `{}` (call overhead alone)", z)]:
-        m = statistics.median(t)
-        print(f"| {name} | {m:.3f} | {m / episodes * 1e3:.2f} | {(m - base) / per * 1e6:.1f} |")
+    per = calls_made.calls / 5 / episodes
+    print(f"### whole episodes (symbolic environment, {episodes} episodes x 5 rounds, {per:.0f} perceptions per episode)\n")
+    print("| perception | per episode ms (median) |")
+    print("|---|---:|")
+    print(f"| runtime's pass-through (Rust) | {statistics.median(r) / episodes * 1e3:.2f} |")
+    print(f"| Python, returns `obs.atoms` | {statistics.median(q) / episodes * 1e3:.2f} |")
     print()
 
 
@@ -119,17 +143,24 @@ def ray_scaling(demos, tmp, workers):
 
 def main():
     a = argparse.ArgumentParser()
-    a.add_argument("--cli", required=True)
-    a.add_argument("--demos", required=True)
-    a.add_argument("--tmp", required=True)
+    a.add_argument("--cli", help="the bladec binary (annotate)")
+    a.add_argument("--demos", help="a JSONL demo corpus (annotate, ray)")
+    a.add_argument("--tmp", help="a scratch folder (annotate, ray)")
     a.add_argument("--runs", type=int, default=5)
     a.add_argument("--episodes", type=int, default=200)
     a.add_argument("--workers", default="1,2")
+    a.add_argument("--calls", type=int, default=2000)
+    a.add_argument("--only", choices=["annotate", "executor", "ray"], help="run one section")
     o = a.parse_args()
+    if o.only != "executor" and not (o.cli and o.demos and o.tmp):
+        a.error("--cli, --demos and --tmp are needed unless --only executor")
     print(f"load average before: {os.getloadavg()[0]:.1f}\n")
-    annotate_table(o.cli, o.demos, o.tmp, o.runs)
-    executor_overhead(o.episodes)
-    ray_scaling(o.demos, o.tmp, [int(k) for k in o.workers.split(",")])
+    if o.only in (None, "annotate"):
+        annotate_table(o.cli, o.demos, o.tmp, o.runs)
+    if o.only in (None, "executor"):
+        executor_overhead(o.episodes, o.calls)
+    if o.only in (None, "ray"):
+        ray_scaling(o.demos, o.tmp, [int(k) for k in o.workers.split(",")])
     print(f"load average after: {os.getloadavg()[0]:.1f}")
 
 

@@ -17,8 +17,8 @@ use crate::symbolic::SymbolicEnvironment;
 use crate::ExecutorError;
 use bladec_runtime::testing::{FaultKind, Faults, ReadingsPerception, SymbolicEnv, SymbolicPolicies};
 use bladec_runtime::{
-    AtomReading, AtomSet, BehaviorCall, Budgets, ComponentError, ExecutorConfig, Observation, Parts, Perception, Policies, Policy, RunReport as Report, Stop,
-    Vocabulary,
+    AtomReading, AtomSet, BehaviorCall, Budgets, ComponentError, Environment, ExecutorConfig, Observation, Parts, Perception, Policies, Policy,
+    RunReport as Report, Stop, Vocabulary,
 };
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -344,6 +344,41 @@ impl Executor {
     fn symbolic_environment(&self, seed: u64) -> PyResult<SymbolicEnvironment> {
         let env = self.world.world(self.exec.vocabulary(), seed).map_err(|e| PyValueError::new_err(e.to_string()))?;
         Ok(SymbolicEnvironment::new(env, self.names.clone()))
+    }
+
+    /// For `bench/python.sh`: the mean seconds of `n` perceptions of the
+    /// symbolic world's first observation through the path an episode
+    /// takes (the observation wrapped, the GIL taken, the answer read back
+    /// into readings), by `perception` or, when it is `None`, by the
+    /// runtime's pass-through; the GIL is released between calls, as in
+    /// an episode.
+    #[pyo3(signature = (perception = None, n = 1000))]
+    fn _time_perception(&self, py: Python<'_>, perception: Option<Bound<'_, PyAny>>, n: u32) -> PyResult<f64> {
+        if let Some(p) = &perception {
+            require(p, "perception", &["perceive"])?;
+        }
+        let vocab = self.exec.vocabulary();
+        let obs = self.world.world(vocab, 0).and_then(|mut w| w.observe(vocab).map_err(bladec_runtime::RuntimeError::Environment));
+        let obs = obs.map_err(|e| PyValueError::new_err(e.to_string()))?;
+        let slot = ErrorSlot::default();
+        let perception = perception.map(Bound::unbind);
+        let names = &self.names;
+        let elapsed = py.detach(|| -> Result<Duration, ComponentError> {
+            let mut part = match perception {
+                Some(o) => PerceptionPart::Python(PyPerception::new(o, names.clone(), slot.clone())),
+                None => PerceptionPart::Readings(ReadingsPerception),
+            };
+            part.perceive(&obs, vocab)?;
+            let t = std::time::Instant::now();
+            for _ in 0..n {
+                std::hint::black_box(part.perceive(&obs, vocab)?);
+            }
+            Ok(t.elapsed())
+        });
+        match elapsed {
+            Ok(t) => Ok(t.as_secs_f64() / f64::from(n.max(1))),
+            Err(e) => Err(run_error(py, e.to_string(), &slot)),
+        }
     }
 
     fn __repr__(&self) -> String {

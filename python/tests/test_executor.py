@@ -228,3 +228,25 @@ def test_truth_and_faults_in_the_symbolic_environment():
     assert first == again and first["faults"]
     with pytest.raises(ValueError, match="unknown fault"):
         bladec.Executor(d, p, fault="meteor")
+
+
+def test_perception_timing_hook_takes_the_episode_path(calvin, task6):
+    """bench/python.sh times perceptions with this: the same path as an episode."""
+    seen = []
+
+    class Counting:
+        def perceive(self, obs):
+            seen.append(len(obs.atoms))
+            return obs.atoms
+
+    ex = bladec.Executor(calvin, task6)
+    assert ex._time_perception(Counting(), 3) >= 0 and ex._time_perception(None, 3) >= 0
+    # One warm-up call, then the timed ones, each with the whole observation.
+    assert len(seen) == 4 and len(set(seen)) == 1 and seen[0] > 100
+
+    class Wrong:
+        def perceive(self, obs):
+            return 7
+
+    with pytest.raises(bladec.ExecutorError, match="wrong type"):
+        ex._time_perception(Wrong(), 3)
