@@ -39,8 +39,10 @@ impl From<LlmError> for DialogError {
     }
 }
 
-/// Asks `q` until `check` accepts an answer (its first completion) or the
-/// repairs run out. `record` sees every exchange.
+/// Asks `q` until `check` accepts an answer or the repairs run out. Of a
+/// request's completions (`--samples`) the first that passes is taken;
+/// when none does, the first goes back with its problems. `record` sees
+/// every exchange.
 pub fn ask<T>(
     client: &mut Client,
     templates: &Templates,
@@ -53,11 +55,18 @@ pub fn ask<T>(
     loop {
         let ex = client.complete(&q.purpose, &messages)?;
         record(&ex);
-        let answer = ex.answers.first().cloned().unwrap_or_default();
-        let problems = match check(&answer) {
-            Ok(v) => return Ok(Answered { value: Ok(v), repairs }),
-            Err(p) => p,
-        };
+        // A completion list the client accepted is never empty; should one
+        // be, the empty answer is what is checked and sent back.
+        let answers = if ex.answers.is_empty() { vec![String::new()] } else { ex.answers };
+        let mut problems = Vec::new();
+        for (k, a) in answers.iter().enumerate() {
+            match check(a) {
+                Ok(v) => return Ok(Answered { value: Ok(v), repairs }),
+                Err(p) if k == 0 => problems = p,
+                Err(_) => {}
+            }
+        }
+        let answer = answers.into_iter().next().unwrap_or_default();
         if repairs == q.repairs {
             return Ok(Answered { value: Err(problems), repairs });
         }
@@ -67,5 +76,57 @@ pub fn ask<T>(
             .map_err(DialogError::Prompt)?;
         messages.push(Message::assistant(answer));
         messages.push(Message::user(repair));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cache::MemoryStore;
+    use crate::client::Config;
+    use crate::scripted::{Rule, Server};
+
+    fn question(repairs: u32) -> Question<'static> {
+        Question {
+            purpose: "test".into(),
+            messages: vec![Message::user("**Current Task:** open_drawer")],
+            label: "open_drawer",
+            what: "behavior",
+            block: "mechanism",
+            repairs,
+        }
+    }
+
+    /// Accepts answers that say `good`.
+    fn check(a: &str) -> Result<String, Vec<String>> {
+        if a.contains("good") {
+            Ok(a.to_string())
+        } else {
+            Err(vec![format!("- `{a}` is not good")])
+        }
+    }
+
+    #[test]
+    fn the_first_sample_that_passes_is_taken_and_else_the_first_goes_back() {
+        let rules = vec![
+            Rule::answer(&["open_drawer"], "").samples(&["bad one", "bad two", "good three"]),
+            Rule::answer(&["close_drawer"], "").samples(&["bad one", "bad two"]),
+            Rule::answer(&["close_drawer", "`bad one` is not good"], "good again"),
+        ];
+        let server = Server::start(rules).expect("server");
+        let store = MemoryStore::default();
+        let mut config = Config::new(&server.base_url(), "scripted");
+        config.samples = 3;
+        let mut client = Client::new(config, &store);
+        let t = Templates::default();
+        let mut seen = 0;
+        let a = ask(&mut client, &t, question(1), &mut |_| seen += 1, check).expect("answered");
+        assert_eq!((a.value, a.repairs, seen), (Ok("good three".to_string()), 0, 1));
+        let mut q = question(1);
+        q.messages = vec![Message::user("**Current Task:** close_drawer")];
+        let a = ask(&mut client, &t, q, &mut |_| seen += 1, check).expect("answered");
+        assert_eq!((a.value, a.repairs, seen), (Ok("good again".to_string()), 1, 3));
+        let repair = &server.seen()[2].body["messages"];
+        assert_eq!(repair[1]["content"], "bad one", "the first sample is the one sent back");
     }
 }

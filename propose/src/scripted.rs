@@ -43,6 +43,9 @@ pub struct Rule {
     /// Used at most this often.
     pub times: Option<u32>,
     pub delay: Duration,
+    /// Different completions for a request that asks for several (`n`):
+    /// choice k answers `samples[k % len]`; empty: every choice is `answer`.
+    pub samples: Vec<String>,
     /// Where it was read from, for messages.
     pub source: String,
 }
@@ -64,6 +67,11 @@ impl Rule {
 
     pub fn retry_after(mut self, s: &str) -> Self {
         self.retry_after = Some(s.to_string());
+        self
+    }
+
+    pub fn samples(mut self, answers: &[&str]) -> Self {
+        self.samples = answers.iter().map(|a| a.to_string()).collect();
         self
     }
 
@@ -298,14 +306,18 @@ fn answer(state: &Mutex<State>, path: &str, body: serde_json::Value, auth: Optio
         return (r.status, r.answer.clone(), r.retry_after.clone(), r.delay);
     }
     let n = body["n"].as_u64().unwrap_or(1).clamp(1, 8) as usize;
-    let choices: Vec<serde_json::Value> =
-        (0..n).map(|k| serde_json::json!({"index": k, "message": {"role": "assistant", "content": r.answer}, "finish_reason": "stop"})).collect();
+    let answers: Vec<&str> = (0..n).map(|k| if r.samples.is_empty() { r.answer.as_str() } else { r.samples[k % r.samples.len()].as_str() }).collect();
+    let choices: Vec<serde_json::Value> = answers
+        .iter()
+        .enumerate()
+        .map(|(k, a)| serde_json::json!({"index": k, "message": {"role": "assistant", "content": a}, "finish_reason": "stop"}))
+        .collect();
     let completion = serde_json::json!({
         "id": format!("scripted-{i}"),
         "object": "chat.completion",
         "model": body["model"],
         "choices": choices,
-        "usage": {"prompt_tokens": tokens(text.len()), "completion_tokens": tokens(r.answer.len()) * n as u64},
+        "usage": {"prompt_tokens": tokens(text.len()), "completion_tokens": answers.iter().map(|a| tokens(a.len())).sum::<u64>()},
     });
     (200, completion.to_string(), r.retry_after.clone(), r.delay)
 }
