@@ -75,6 +75,39 @@ pub fn check_base_url(s: &str) -> Result<String, String> {
     Ok(s.to_string())
 }
 
+/// A `Retry-After` value in seconds from `now`: delay-seconds (`120`), or
+/// an HTTP date (`Wed, 21 Oct 2026 07:28:00 GMT`, RFC 9110's IMF-fixdate),
+/// a date in the past being 0. `None` for anything else (the backoff
+/// applies).
+pub fn retry_after_seconds(v: &str, now: std::time::SystemTime) -> Option<f64> {
+    let v = v.trim();
+    if let Ok(s) = v.parse::<f64>() {
+        return Some(s);
+    }
+    // `Day, DD Mon YYYY HH:MM:SS GMT`
+    let rest = v.split_once(", ")?.1;
+    let f: Vec<&str> = rest.split(' ').collect();
+    let [day, month, year, time, "GMT"] = f[..] else { return None };
+    const MONTHS: [&str; 12] = ["Jan", "Feb", "Mar", "Apr", "May", "Jun", "Jul", "Aug", "Sep", "Oct", "Nov", "Dec"];
+    let m = MONTHS.iter().position(|x| *x == month)? as i64 + 1;
+    let (d, y): (i64, i64) = (day.parse().ok()?, year.parse().ok()?);
+    let hms: Vec<i64> = time.split(':').map(|x| x.parse().ok()).collect::<Option<_>>()?;
+    let [hh, mm, ss] = hms[..] else { return None };
+    if !(1..=31).contains(&d) || !(0..24).contains(&hh) || !(0..60).contains(&mm) || !(0..=60).contains(&ss) {
+        return None;
+    }
+    // Days from the civil date (Howard Hinnant's algorithm).
+    let (y2, m2) = if m <= 2 { (y - 1, m + 9) } else { (y, m - 3) };
+    let era = y2.div_euclid(400);
+    let yoe = y2 - era * 400;
+    let doy = (153 * m2 + 2) / 5 + d - 1;
+    let doe = yoe * 365 + yoe / 4 - yoe / 100 + doy;
+    let days = era * 146_097 + doe - 719_468;
+    let at = days * 86_400 + hh * 3600 + mm * 60 + ss;
+    let now = now.duration_since(std::time::UNIX_EPOCH).ok()?.as_secs_f64();
+    Some((at as f64 - now).max(0.0))
+}
+
 /// One chat message.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Message {
@@ -265,7 +298,7 @@ impl<'s> Client<'s> {
             Err(e) => return Attempt::Retry { why: transport(&e), after: None },
         };
         let status = resp.status().as_u16();
-        let retry_after = resp.headers().get("retry-after").and_then(|v| v.to_str().ok()).and_then(|v| v.trim().parse::<f64>().ok());
+        let retry_after = resp.headers().get("retry-after").and_then(|v| v.to_str().ok()).and_then(|v| retry_after_seconds(v, std::time::SystemTime::now()));
         let text = match resp.body_mut().with_config().limit(64 << 20).read_to_string() {
             Ok(t) => t,
             Err(e) => return Attempt::Retry { why: format!("reading the answer: {}", transport(&e)), after: None },
@@ -349,5 +382,22 @@ mod tests {
         assert!(e("http://:8000/v1").contains("names no host"));
         assert!(e("http://host/v 1").contains("contains a space"));
         assert!(e("http://host:8000/v1/chat/completions").contains("give its API root `http://host:8000/v1`"));
+    }
+
+    #[test]
+    fn retry_after_is_seconds_or_an_http_date() {
+        use super::retry_after_seconds;
+        use std::time::{Duration, UNIX_EPOCH};
+        // 2026-10-21 07:28:00 UTC is 1792567680 seconds after the epoch.
+        let now = UNIX_EPOCH + Duration::from_secs(1_792_567_680 - 90);
+        assert_eq!(retry_after_seconds(" 120 ", now), Some(120.0));
+        assert_eq!(retry_after_seconds("Wed, 21 Oct 2026 07:28:00 GMT", now), Some(90.0));
+        assert_eq!(retry_after_seconds("Sun, 06 Nov 1994 08:49:37 GMT", now), Some(0.0), "a date in the past");
+        assert_eq!(retry_after_seconds("Thu, 29 Feb 2024 00:00:00 GMT", UNIX_EPOCH + Duration::from_secs(1_709_164_800)), Some(0.0));
+        assert_eq!(retry_after_seconds("Thu, 29 Feb 2024 00:00:10 GMT", UNIX_EPOCH + Duration::from_secs(1_709_164_800)), Some(10.0));
+        for bad in ["soon", "Wed, 21 Oct 2026 07:28:00 CET", "Wed, 32 Oct 2026 07:28:00 GMT", "Wed, 21 Foo 2026 07:28:00 GMT", "Wed, 21 Oct 2026 7:28 GMT", ""]
+        {
+            assert_eq!(retry_after_seconds(bad, now), None, "{bad}");
+        }
     }
 }
