@@ -51,8 +51,18 @@ pub enum SearchArg {
     Ehc,
     /// Greedy best-first search with preferred operators.
     Gbfs,
-    /// A* (optimal with --heuristic max or blind).
+    /// A* (optimal with --heuristic max, blind or lmcut).
     Astar,
+    /// LAMA's first iteration: lazy greedy search with h_FF and landmark count, preferred operators, boosting.
+    Lama,
+    /// IW(1): breadth-first search pruning states that make no fact true for the first time (incomplete).
+    Iw1,
+    /// IW(2): the same with pairs of facts (incomplete).
+    Iw2,
+    /// Best-first width search: novelty within (goals left, relevant facts reached), then goals left.
+    Bfws,
+    /// The default: lama and bfws interleaved in equal time slices; says which found the plan.
+    Portfolio,
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -121,7 +131,7 @@ enum Command {
     Plan {
         domain: PathBuf,
         problem: PathBuf,
-        #[arg(long, value_enum, default_value = "ff")]
+        #[arg(long, value_enum, default_value = "portfolio")]
         search: SearchArg,
         #[arg(long, value_enum, default_value = "ff")]
         heuristic: HeuristicArg,
@@ -148,6 +158,10 @@ enum Command {
         /// Keep the search's plan as found (no action elimination).
         #[arg(long)]
         keep_redundant: bool,
+        /// After the first plan, search for cheaper ones until the time limit
+        /// (restarting weighted A*), printing each better plan as it is found.
+        #[arg(long)]
+        anytime: bool,
     },
     /// Show the grounded task: counts, or everything with --verbose.
     Ground {
@@ -310,12 +324,31 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>, io: &mut
             commands::check::run(&commands::check::Options { domain, problems, format, emit, out, deny_warnings, color }, io)
         }
         Command::Fmt { files, write, check, width } => commands::fmt::run(&files, write, check, width, io),
-        Command::Plan { domain, problem, search, heuristic, heuristic_costs, time_limit, memory_limit, out, format, all_levels, explain, keep_redundant } => {
+        Command::Plan {
+            domain,
+            problem,
+            search,
+            heuristic,
+            heuristic_costs,
+            time_limit,
+            memory_limit,
+            out,
+            format,
+            all_levels,
+            explain,
+            keep_redundant,
+            anytime,
+        } => {
             let algorithm = match search {
                 SearchArg::Ff => bladec_planner::Algorithm::Ff,
                 SearchArg::Ehc => bladec_planner::Algorithm::Ehc,
                 SearchArg::Gbfs => bladec_planner::Algorithm::Gbfs,
                 SearchArg::Astar => bladec_planner::Algorithm::Astar,
+                SearchArg::Lama => bladec_planner::Algorithm::Lama,
+                SearchArg::Iw1 => bladec_planner::Algorithm::Iw1,
+                SearchArg::Iw2 => bladec_planner::Algorithm::Iw2,
+                SearchArg::Bfws => bladec_planner::Algorithm::Bfws,
+                SearchArg::Portfolio => bladec_planner::Algorithm::Portfolio,
             };
             let heuristic = match heuristic {
                 HeuristicArg::Ff => bladec_planner::HeuristicKind::Ff,
@@ -343,6 +376,7 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>, io: &mut
                 all_levels,
                 explain,
                 keep_redundant,
+                anytime,
             };
             commands::plan::run(&opts, io)
         }

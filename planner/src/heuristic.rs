@@ -5,6 +5,7 @@
 //! relaxed plan's operators applicable in the state). All scratch memory
 //! is allocated once per task, not per evaluation.
 
+use crate::relaxed::{Relaxation, AXIOM};
 use crate::state::has;
 use crate::task::{FactId, OpId, Task};
 use std::cmp::Reverse;
@@ -63,32 +64,12 @@ impl RelaxedCost {
 
 const UNREACHED: u64 = u64::MAX;
 const NONE: u32 = u32::MAX;
-/// The `op` of a relaxed derived-predicate rule: free, and not an action
-/// a relaxed plan could contain.
-const AXIOM: OpId = OpId(u32::MAX);
-
-/// A relaxed operator: an operator's precondition (plus a conditional
-/// effect's condition) and every fact it adds. Sharing one counter per
-/// precondition set, not per added fact, is what keeps evaluation cheap.
-struct Relaxed {
-    op: OpId,
-    cost: u64,
-    pre_start: u32,
-    pre_len: u32,
-    eff_start: u32,
-    eff_len: u32,
-}
 
 pub struct Heuristic {
     kind: HeuristicKind,
-    relaxed: Vec<Relaxed>,
-    pre_data: Vec<FactId>,
-    eff_data: Vec<FactId>,
-    /// Relaxed operators with each fact in their precondition, as one flat
-    /// array sliced by `pre_of_start` (fact f: `pre_of_start[f]..[f + 1]`).
-    pre_of_start: Vec<u32>,
-    pre_of: Vec<u32>,
-    no_pre: Vec<u32>,
+    rx: Relaxation,
+    /// Each relaxed operator's cost under the chosen [`RelaxedCost`].
+    op_cost: Vec<u64>,
     goal: Vec<FactId>,
     /// Reached in every exploration: complements of derived facts.
     free: Vec<FactId>,
@@ -172,78 +153,21 @@ pub struct Evaluation {
 impl Heuristic {
     /// `costs`: what each operator counts (see [`HeuristicCosts`]).
     pub fn new(task: &Task, kind: HeuristicKind, costs: RelaxedCost) -> Self {
-        let mut relaxed = Vec::new();
-        let (mut pre_data, mut eff_data) = (Vec::new(), Vec::new());
-        for (i, op) in task.ops.iter().enumerate() {
-            let mut add = |pre: &[FactId], effects: &[FactId]| {
-                if effects.is_empty() {
-                    return;
-                }
-                relaxed.push(Relaxed {
-                    op: OpId(i as u32),
-                    cost: costs.of(op.cost),
-                    pre_start: pre_data.len() as u32,
-                    pre_len: pre.len() as u32,
-                    eff_start: eff_data.len() as u32,
-                    eff_len: effects.len() as u32,
-                });
-                pre_data.extend_from_slice(pre);
-                eff_data.extend_from_slice(effects);
-            };
-            add(&op.pre, &op.add);
-            for c in &op.cond {
-                let mut pre = op.pre.clone();
-                pre.extend_from_slice(&c.condition);
-                pre.sort();
-                pre.dedup();
-                add(&pre, &c.add);
-            }
-        }
-        for ax in task.axioms.rules() {
-            relaxed.push(Relaxed {
-                op: AXIOM,
-                cost: 0,
-                pre_start: pre_data.len() as u32,
-                pre_len: ax.body.len() as u32,
-                eff_start: eff_data.len() as u32,
-                eff_len: 1,
-            });
-            pre_data.extend_from_slice(&ax.body);
-            eff_data.push(ax.head);
-        }
+        let rx = Relaxation::new(task);
+        let op_cost = rx.ops.iter().map(|r| if r.op == AXIOM { 0 } else { costs.of(r.cost) }).collect();
         let n = task.num_facts();
-        let mut pre_of_start = vec![0u32; n + 1];
-        for f in &pre_data {
-            pre_of_start[f.index() + 1] += 1;
-        }
-        for f in 0..n {
-            pre_of_start[f + 1] += pre_of_start[f];
-        }
-        let mut fill = pre_of_start.clone();
-        let mut pre_of = vec![0u32; pre_data.len()];
-        let mut no_pre = Vec::new();
-        for (r, rop) in relaxed.iter().enumerate() {
-            if rop.pre_len == 0 {
-                no_pre.push(r as u32);
-            }
-            for f in &pre_data[rop.pre_start as usize..(rop.pre_start + rop.pre_len) as usize] {
-                pre_of[fill[f.index()] as usize] = r as u32;
-                fill[f.index()] += 1;
-            }
-        }
         let min_cost = task.ops.iter().map(|o| costs.of(o.cost)).min().unwrap_or(0);
-        let progress_init: Vec<(u32, u64)> = relaxed.iter().map(|r| (r.pre_len, 0)).collect();
+        let progress_init: Vec<(u32, u64)> = rx.ops.iter().map(|r| (r.pre_len, 0)).collect();
+        let mut is_goal = vec![false; n];
+        for g in &task.goal {
+            is_goal[g.index()] = true;
+        }
         Heuristic {
             kind,
-            relaxed,
-            pre_data,
-            eff_data,
-            pre_of_start,
-            pre_of,
-            no_pre,
+            op_cost,
             goal: task.goal.clone(),
             free: task.axioms.derived_complements().collect(),
-            is_goal: (0..n).map(|f| task.goal.contains(&FactId(f as u32))).collect(),
+            is_goal,
             min_cost,
             cost: vec![UNREACHED; n],
             supporter: vec![NONE; n],
@@ -255,7 +179,14 @@ impl Heuristic {
             marked_ops: Vec::new(),
             stack: Vec::new(),
             lmcut: if kind == HeuristicKind::LmCut { crate::lmcut::LmCut::new(task, costs).ok() } else { None },
+            rx,
         }
+    }
+
+    /// The size of one relaxed exploration (relaxed operators and their
+    /// precondition entries): what an evaluation costs at most.
+    pub fn size(&self) -> usize {
+        self.rx.ops.len() + self.rx.pre_data.len()
     }
 
     pub fn kind(&self) -> HeuristicKind {
@@ -267,14 +198,14 @@ impl Heuristic {
     /// planner's hot loop, so it works on disjoint field borrows and flat
     /// slices, and the max/add choice is made at compile time.
     fn explore<const MAX: bool>(&mut self, state: &[u64]) {
-        let Heuristic { relaxed, eff_data, pre_of_start, pre_of, no_pre, is_goal, cost, supporter, progress, progress_init, queue, goal, free, .. } = self;
+        let Heuristic { rx, op_cost, is_goal, cost, supporter, progress, progress_init, queue, goal, free, .. } = self;
         cost.fill(UNREACHED);
         supporter.fill(NONE);
         queue.clear();
         progress.copy_from_slice(progress_init);
         // Plain slices keep base pointers and lengths in registers in the loop.
         let (cost, supporter, progress) = (&mut cost[..], &mut supporter[..], &mut progress[..]);
-        let (relaxed, eff_data, pre_of_start, pre_of, is_goal) = (&relaxed[..], &eff_data[..], &pre_of_start[..], &pre_of[..], &is_goal[..]);
+        let (relaxed, eff_data, op_cost, is_goal) = (&rx.ops[..], &rx.eff_data[..], &op_cost[..], &is_goal[..]);
         #[inline(always)]
         fn reach(cost: &mut [u64], supporter: &mut [u32], queue: &mut CostQueue, f: u32, c: u64, by: u32) {
             let slot = &mut cost[f as usize];
@@ -298,10 +229,10 @@ impl Heuristic {
         for f in free.iter() {
             reach(cost, supporter, queue, f.0, 0, NONE);
         }
-        for &r in no_pre.iter() {
+        for &r in rx.no_pre.iter() {
             let rop = &relaxed[r as usize];
             for e in &eff_data[rop.eff_start as usize..(rop.eff_start + rop.eff_len) as usize] {
-                reach(cost, supporter, queue, e.0, rop.cost, r);
+                reach(cost, supporter, queue, e.0, op_cost[r as usize], r);
             }
         }
         // Once every goal has its final cost, nothing later can matter.
@@ -316,14 +247,13 @@ impl Heuristic {
                     break;
                 }
             }
-            let users = &pre_of[pre_of_start[f as usize] as usize..pre_of_start[f as usize + 1] as usize];
-            for &r in users {
+            for &r in rx.pre_of.of(f as usize) {
                 let p = &mut progress[r as usize];
                 p.1 = if MAX { p.1.max(c) } else { p.1.saturating_add(c) };
                 p.0 -= 1;
                 if p.0 == 0 {
                     let rop = &relaxed[r as usize];
-                    let total = p.1.saturating_add(rop.cost);
+                    let total = p.1.saturating_add(op_cost[r as usize]);
                     for e in &eff_data[rop.eff_start as usize..(rop.eff_start + rop.eff_len) as usize] {
                         reach(cost, supporter, queue, e.0, total, r);
                     }
@@ -332,7 +262,14 @@ impl Heuristic {
         }
     }
 
+    /// The operators of the relaxed plan of the last h_FF evaluation that
+    /// was not at a goal (empty otherwise).
+    pub fn relaxed_plan(&self) -> &[OpId] {
+        &self.marked_ops
+    }
+
     pub fn evaluate(&mut self, task: &Task, state: &[u64]) -> Evaluation {
+        self.marked_ops.clear();
         let at_goal = self.goal.iter().all(|g| has(state, g.index()));
         match self.kind {
             HeuristicKind::Blind => return Evaluation { h: Some(if at_goal { 0 } else { self.min_cost }), preferred: vec![] },
@@ -374,14 +311,14 @@ impl Heuristic {
             if u == NONE {
                 continue;
             }
-            let rop = &self.relaxed[u as usize];
-            let (op, cost, start, len) = (rop.op, rop.cost, rop.pre_start as usize, rop.pre_len as usize);
+            let rop = &self.rx.ops[u as usize];
+            let (op, cost, start, len) = (rop.op, self.op_cost[u as usize], rop.pre_start as usize, rop.pre_len as usize);
             if op != AXIOM && !self.op_marked[op.index()] {
                 self.op_marked[op.index()] = true;
                 self.marked_ops.push(op);
                 plan_cost = plan_cost.saturating_add(cost);
             }
-            self.stack.extend_from_slice(&self.pre_data[start..start + len]);
+            self.stack.extend_from_slice(&self.rx.pre_data[start..start + len]);
         }
         // Preferred operators (FF's helpful actions as Fast Downward defines
         // them): the relaxed plan's operators that are applicable now.

@@ -13,13 +13,16 @@
 //! grounded tables, so planner bugs cannot hide behind shared code.
 //! Invariant: the search's hot loop touches only the flat tables.
 
+pub mod anytime;
 pub mod axioms;
 mod fxhash;
 pub mod ground;
 pub mod heuristic;
+pub mod landmarks;
 pub mod limits;
 pub mod lmcut;
 pub mod postprocess;
+mod relaxed;
 pub mod rng;
 pub mod search;
 pub mod state;
@@ -49,6 +52,9 @@ pub struct Config {
     /// Drop redundant steps from plans of the non-optimal searches
     /// (`postprocess::eliminate_redundant`).
     pub eliminate_redundant: bool,
+    /// After the first plan, keep looking for cheaper ones until the time
+    /// limit (`anytime`); every better plan is reported as it is found.
+    pub anytime: bool,
 }
 
 impl Default for Config {
@@ -60,18 +66,34 @@ impl Default for Config {
             ground: GroundOptions::default(),
             limits: Limits::default(),
             eliminate_redundant: true,
+            anytime: false,
         }
     }
 }
 
+/// A plan better than every one before it, as the anytime mode reports it.
+#[derive(Clone, Debug)]
+pub struct Improvement {
+    pub plan: Vec<OpId>,
+    pub cost: u64,
+    /// Seconds since solving began.
+    pub seconds: f64,
+    /// The search that found it.
+    pub by: &'static str,
+}
+
 /// What solving a grounded task gave.
-#[derive(Debug)]
+#[derive(Debug, Default)]
 pub struct Solution {
     pub status: Status,
     pub stats: Stats,
     /// Steps that action elimination removed from the search's plan.
     pub eliminated: usize,
     pub time: Duration,
+    /// The search (or portfolio component) that found the plan.
+    pub found_by: Option<&'static str>,
+    /// Every plan reported, in order (one unless `anytime`), without the plans.
+    pub improvements: Vec<(u64, f64, &'static str)>,
 }
 
 impl Solution {
@@ -119,12 +141,24 @@ pub fn plan(domain: &Domain, problem: &Problem, config: &Config) -> Result<Outco
 /// Grounds and solves a problem within `budget`. A limit hit while
 /// grounding is an [`Outcome`] (with an empty task), not an error.
 pub fn plan_within(domain: &Domain, problem: &Problem, config: &Config, budget: &Budget) -> Result<Outcome, GroundError> {
+    plan_observed(domain, problem, config, budget, &mut |_, _| {})
+}
+
+/// [`plan_within`], calling `on_plan` with the task and each plan as it is
+/// found (in anytime mode, each better one).
+pub fn plan_observed(
+    domain: &Domain,
+    problem: &Problem,
+    config: &Config,
+    budget: &Budget,
+    on_plan: &mut dyn FnMut(&Task, &Improvement),
+) -> Result<Outcome, GroundError> {
     let t0 = Instant::now();
     let grounded = match ground_within(domain, problem, &config.ground, budget) {
         Ok(g) => g,
         Err(GroundFailure::Invalid(e)) => return Err(e),
         Err(GroundFailure::Limit(hit)) => {
-            let solution = Solution { status: Status::Limit(hit), stats: Stats::default(), eliminated: 0, time: Duration::ZERO };
+            let solution = Solution { status: Status::Limit(hit), ..Solution::default() };
             return Ok(Outcome { task: Task::default(), ground_stats: GroundStats::default(), ground_time: t0.elapsed(), solution });
         }
     };
@@ -139,9 +173,9 @@ pub fn plan_within(domain: &Domain, problem: &Problem, config: &Config, budget: 
         }
     }
     let solution = if grounded.unsolvable {
-        Solution { status: Status::Unsolvable, stats: Stats::default(), eliminated: 0, time: Duration::ZERO }
+        Solution { status: Status::Unsolvable, ..Solution::default() }
     } else {
-        solve(&grounded.task, config, budget)
+        solve_observed(&grounded.task, config, budget, on_plan)
     };
     Ok(Outcome { task: grounded.task, ground_stats: grounded.stats, ground_time, solution })
 }
@@ -150,18 +184,52 @@ pub fn plan_within(domain: &Domain, problem: &Problem, config: &Config, budget: 
 /// post-processing, within `budget`: what [`plan`] does after grounding,
 /// for callers that derive tasks themselves ([`Grounding`]).
 pub fn solve(task: &Task, config: &Config, budget: &Budget) -> Solution {
+    solve_observed(task, config, budget, &mut |_, _| {})
+}
+
+/// [`solve`], calling `on_plan` with each plan as it is found.
+pub fn solve_observed(task: &Task, config: &Config, budget: &Budget, on_plan: &mut dyn FnMut(&Task, &Improvement)) -> Solution {
     let t = Instant::now();
     let (status, stats) = search::search_with_costs(task, config.algorithm, config.heuristic, config.heuristic_costs, budget);
-    let (status, eliminated) = match status {
-        // A*'s plans are optimal: nothing to remove.
-        Status::Solved(ops) if config.eliminate_redundant && config.algorithm != Algorithm::Astar => {
-            let kept = postprocess::eliminate_redundant(task, &ops, budget);
-            let eliminated = ops.len() - kept.len();
-            (Status::Solved(kept), eliminated)
-        }
-        other => (other, 0),
+    let found_by = stats.solved_by.or(matches!(status, Status::Solved(_)).then(|| config.algorithm.name()));
+    let mut solution = Solution { stats, found_by, ..Solution::default() };
+    let Status::Solved(ops) = status else {
+        solution.status = status;
+        solution.time = t.elapsed();
+        return solution;
     };
-    Solution { status, stats, eliminated, time: t.elapsed() }
+    // Optimal plans have nothing to remove.
+    let plan = if config.eliminate_redundant && !config.algorithm.optimal() {
+        let kept = postprocess::eliminate_redundant(task, &ops, budget);
+        solution.eliminated = ops.len() - kept.len();
+        kept
+    } else {
+        ops
+    };
+    let by = found_by.unwrap_or("search");
+    let cost = anytime::plan_cost(task, &plan);
+    let seconds = t.elapsed().as_secs_f64();
+    solution.improvements.push((cost, seconds, by));
+    on_plan(task, &Improvement { plan: plan.clone(), cost, seconds, by });
+    let plan = if config.anytime && !config.algorithm.optimal() {
+        let mut improvements = Vec::new();
+        let (best, more) = anytime::improve(task, plan, budget, &mut |p, cost| {
+            let seconds = t.elapsed().as_secs_f64();
+            improvements.push((cost, seconds, "anytime"));
+            on_plan(task, &Improvement { plan: p.to_vec(), cost, seconds, by: "anytime" });
+        });
+        solution.stats.absorb(&more);
+        if !improvements.is_empty() {
+            solution.found_by = Some("anytime");
+        }
+        solution.improvements.extend(improvements);
+        best
+    } else {
+        plan
+    };
+    solution.status = Status::Solved(plan);
+    solution.time = t.elapsed();
+    solution
 }
 
 /// `(name arg ...)` of an operator, with the problem's spelling of names.

@@ -911,7 +911,7 @@ proptest! {
         prop_assert_eq!(max.cost, optimum, "A*/max vs brute force\n{}\n{}", domain, problem);
         prop_assert_eq!(lmcut.cost, optimum, "A*/lmcut vs brute force\n{}\n{}", domain, problem);
 
-        for (search, heuristic) in [("ff", "ff"), ("gbfs", "ff"), ("gbfs", "add"), ("astar", "ff"), ("astar", "add")] {
+        for (search, heuristic) in [("ff", "ff"), ("gbfs", "ff"), ("gbfs", "add"), ("astar", "ff"), ("astar", "add"), ("lama", "ff"), ("bfws", "ff"), ("portfolio", "ff")] {
             let s = solve_files(&d, &p, search, heuristic, &[]);
             match optimum {
                 // Complete: a plan exists, so it must find one (no worse than optimal).
@@ -922,11 +922,22 @@ proptest! {
                 None => prop_assert_eq!(s.status.as_str(), "unsolvable", "{}/{} on an unsolvable task\n{}\n{}", search, heuristic, domain, problem),
             }
         }
-        // EHC alone: any plan validates (checked in solve_files); it may give up.
-        let ehc = solve_files(&d, &p, "ehc", "ff", &[]);
-        prop_assert!(matches!(ehc.status.as_str(), "solved" | "gave-up" | "unsolvable"), "ehc: {}", ehc.status);
-        if optimum.is_none() {
-            prop_assert!(ehc.plan.is_none());
+        // EHC and IW alone: any plan validates (checked in solve_files); they may give up.
+        for search in ["ehc", "iw1", "iw2"] {
+            let s = solve_files(&d, &p, search, "ff", &[]);
+            prop_assert!(matches!(s.status.as_str(), "solved" | "gave-up" | "unsolvable"), "{}: {}", search, s.status);
+            if optimum.is_none() {
+                prop_assert!(s.plan.is_none());
+            }
+        }
+        // The anytime mode ends with a plan no worse than its first, and
+        // at most as costly as the first search's.
+        if let Some(opt) = optimum {
+            let first = solve_files(&d, &p, "lama", "ff", &[]).cost.unwrap_or(u64::MAX);
+            let any = solve_files(&d, &p, "lama", "ff", &["--anytime", "--time-limit", "5"]);
+            prop_assert_eq!(any.status.as_str(), "solved");
+            let cost = any.cost.unwrap_or(u64::MAX);
+            prop_assert!(cost >= opt && cost <= first, "anytime cost {} against first {} and optimum {}", cost, first, opt);
         }
     }
 }
@@ -945,7 +956,7 @@ fn out_writes_the_plan_atomically_and_it_validates() {
     let run = bladec(&["plan", &d, &p, "--out", &out_s]);
     assert_eq!(run.code, 0, "{}", run.stderr);
     assert_eq!(run.stdout, "", "with --out the plan goes to the file only");
-    assert!(run.stderr.starts_with("solved: "), "{}", run.stderr);
+    assert!(run.stderr.starts_with("solved by "), "{}", run.stderr);
     let text = std::fs::read_to_string(&out).expect("the plan was written");
     assert_eq!(text, "(move r1 r2)\n(move r2 r3)\n(move r3 r4)\n; cost = 3 (unit cost)\n");
     // No temporary file is left beside it.
@@ -1041,7 +1052,7 @@ fn ehc_falls_into_a_dead_end_trap_but_ff_solves_it() {
     assert_eq!(s.status, "solved");
     assert_eq!(s.json["stats"]["ehc_failed"], true);
     assert_eq!(s.plan.as_deref().map(<[String]>::len), Some(5));
-    let run = bladec(&["plan", &d, &p]);
+    let run = bladec(&["plan", &d, &p, "--search", "ff"]);
     assert_eq!(run.code, 0);
     assert!(run.stderr.contains("(EHC failed, GBFS fallback)"), "{}", run.stderr);
     check_optimal(TRAP, TRAP_PROBLEM, 5);

@@ -61,6 +61,7 @@ pub struct PlanOptions {
     pub all_levels: bool,
     pub explain: bool,
     pub keep_redundant: bool,
+    pub anytime: bool,
 }
 
 fn ground_error(io: &mut Io, e: &GroundError, loaded: &Loaded) {
@@ -138,6 +139,8 @@ struct JsonStats {
     generated: u64,
     states: usize,
     ehc_failed: bool,
+    /// Landmarks the search used (lama, the portfolio, anytime).
+    landmarks: usize,
     /// Redundant steps removed from the search's plan.
     eliminated: usize,
     ground_seconds: f64,
@@ -145,6 +148,13 @@ struct JsonStats {
     ground_stages: Vec<bladec_planner::ground::StageTime>,
     search_seconds: f64,
     peak_rss_mb: Option<f64>,
+}
+
+#[derive(Serialize)]
+struct JsonImprovement {
+    cost: u64,
+    seconds: f64,
+    by: &'static str,
 }
 
 #[derive(Serialize)]
@@ -161,6 +171,10 @@ struct JsonPlan {
     limit: Option<LimitHit>,
     plan: Option<Vec<JsonStep>>,
     cost: Option<u64>,
+    /// The search (or portfolio component, or `anytime`) that found the plan.
+    found_by: Option<&'static str>,
+    /// Each plan found, in order (several with `--anytime`).
+    improvements: Vec<JsonImprovement>,
     unit_cost: bool,
     first_step_unmet: Vec<JsonLevel>,
     stats: JsonStats,
@@ -174,6 +188,17 @@ fn status_name(s: &Status) -> (&'static str, u8) {
         Status::Limit(LimitHit { kind: LimitKind::Memory, .. }) => ("memory-limit", EXIT_MEMORY_LIMIT),
         Status::Failed => ("gave-up", EXIT_GAVE_UP),
     }
+}
+
+/// A plan in IPC format with its cost line.
+fn plan_text(d: &Domain, p: &Problem, task: &Task, plan: &[OpId], cost: u64) -> String {
+    let mut text = String::new();
+    for &op in plan {
+        text.push_str(&op_text(d, p, task, op));
+        text.push('\n');
+    }
+    text.push_str(&format!("; cost = {cost} ({})\n", if task.uses_costs { "general cost" } else { "unit cost" }));
+    text
 }
 
 /// Causal links: for each step, which earlier step (or the initial state)
@@ -211,7 +236,7 @@ fn explain(loaded: &Loaded, outcome: &Outcome, plan: &[OpId], io: &mut Io) {
 
 /// What the run stopped on when a limit was hit before planning began.
 fn limit_outcome(hit: LimitHit) -> Outcome {
-    let solution = bladec_planner::Solution { status: Status::Limit(hit), stats: Default::default(), eliminated: 0, time: Duration::ZERO };
+    let solution = bladec_planner::Solution { status: Status::Limit(hit), ..Default::default() };
     Outcome { task: Default::default(), ground_stats: Default::default(), ground_time: Duration::ZERO, solution }
 }
 
@@ -264,10 +289,33 @@ fn run_within(opts: &PlanOptions, io: &mut Io, start: Instant, watch: &PhaseWatc
         ground: GroundOptions { all_levels: opts.all_levels, keep_unsolvable: false },
         limits,
         eliminate_redundant: !opts.keep_redundant,
+        anytime: opts.anytime,
+    };
+    // In anytime mode every better plan is printed (or written) when found,
+    // so that the best so far is out whenever the run ends.
+    let (d, p) = (&loaded.domain, &loaded.problem);
+    let mut write_failed = None;
+    let mut printed = 0usize;
+    let mut on_plan = |task: &Task, found: &bladec_planner::Improvement| {
+        if !opts.anytime {
+            return;
+        }
+        let text = plan_text(d, p, task, &found.plan, found.cost);
+        if let Some(path) = &opts.out {
+            if let Err(e) = crate::atomic::write(path, text.as_bytes()) {
+                write_failed = Some(format!("error: cannot write `{}`: {e}", path.display()));
+            }
+        } else if opts.format == Format::Human {
+            let _ = write!(io.out, "{}{text}", if printed > 0 { "\n" } else { "" });
+        }
+        if opts.format == Format::Human {
+            let _ = writeln!(io.err, "plan {} found by {} after {:.3} s: cost {}", printed + 1, found.by, found.seconds, found.cost);
+        }
+        printed += 1;
     };
     let outcome = match budget.check() {
         Err(hit) => limit_outcome(hit),
-        Ok(()) => match bladec_planner::plan_within(&loaded.domain, &loaded.problem, &config, &budget) {
+        Ok(()) => match bladec_planner::plan_observed(d, p, &config, &budget, &mut on_plan) {
             Ok(o) => o,
             Err(e) => {
                 ground_error(io, &e, &loaded);
@@ -275,7 +323,11 @@ fn run_within(opts: &PlanOptions, io: &mut Io, start: Instant, watch: &PhaseWatc
             }
         },
     };
-    let (d, p, task) = (&loaded.domain, &loaded.problem, &outcome.task);
+    if let Some(e) = write_failed {
+        let _ = writeln!(io.err, "{e}");
+        return EXIT_USAGE;
+    }
+    let task = &outcome.task;
     let (status, code) = status_name(outcome.status());
     let plan = outcome.plan();
     let unmet = plan.as_ref().and_then(|pl| pl.first()).map(|&op| unmet_levels(d, p, task, op)).unwrap_or_default();
@@ -288,21 +340,15 @@ fn run_within(opts: &PlanOptions, io: &mut Io, start: Instant, watch: &PhaseWatc
         generated: outcome.solution.stats.generated,
         states: outcome.solution.stats.states,
         ehc_failed: outcome.solution.stats.ehc_failed,
+        landmarks: outcome.solution.stats.landmarks,
         eliminated: outcome.solution.eliminated,
         ground_seconds: outcome.ground_time.as_secs_f64(),
         ground_stages: outcome.ground_stats.stages.clone(),
         search_seconds: outcome.solution.time.as_secs_f64(),
         peak_rss_mb: peak_rss_mb(),
     };
-    let mut text = String::new();
-    if let Some(pl) = &plan {
-        for &op in pl {
-            text.push_str(&op_text(d, p, task, op));
-            text.push('\n');
-        }
-        text.push_str(&format!("; cost = {} ({})\n", outcome.cost().unwrap_or(0), if task.uses_costs { "general cost" } else { "unit cost" }));
-    }
-    if let (Some(path), Some(_)) = (&opts.out, &plan) {
+    let text = plan.as_ref().map(|pl| plan_text(d, p, task, pl, outcome.cost().unwrap_or(0))).unwrap_or_default();
+    if let (Some(path), Some(_), false) = (&opts.out, &plan, opts.anytime) {
         if let Err(e) = crate::atomic::write(path, text.as_bytes()) {
             let _ = writeln!(io.err, "error: cannot write `{}`: {e}", path.display());
             return EXIT_USAGE;
@@ -318,6 +364,8 @@ fn run_within(opts: &PlanOptions, io: &mut Io, start: Instant, watch: &PhaseWatc
                 },
                 plan: plan.as_ref().map(|pl| pl.iter().map(|&op| JsonStep { action: op_text(d, p, task, op), cost: task.ops[op.index()].cost }).collect()),
                 cost: outcome.cost(),
+                found_by: outcome.solution.found_by,
+                improvements: outcome.solution.improvements.iter().map(|&(cost, seconds, by)| JsonImprovement { cost, seconds, by }).collect(),
                 unit_cost: !task.uses_costs,
                 first_step_unmet: unmet.iter().map(|(level, u)| JsonLevel { level: *level, unmet: u.clone() }).collect(),
                 stats,
@@ -325,7 +373,7 @@ fn run_within(opts: &PlanOptions, io: &mut Io, start: Instant, watch: &PhaseWatc
             let _ = writeln!(io.out, "{}", serde_json::to_string_pretty(&doc).unwrap_or_default());
         }
         Format::Human => {
-            if opts.out.is_none() {
+            if opts.out.is_none() && !opts.anytime {
                 let _ = write!(io.out, "{text}");
             }
             if opts.explain {
@@ -336,7 +384,8 @@ fn run_within(opts: &PlanOptions, io: &mut Io, start: Instant, watch: &PhaseWatc
             let s = &stats;
             let _ = writeln!(
                 io.err,
-                "{status}: {} facts, {} operators; {} expansions, {} evaluations{}{}; ground {:.3} s, search {:.3} s{}",
+                "{status}{}: {} facts, {} operators; {} expansions, {} evaluations{}{}; ground {:.3} s, search {:.3} s{}",
+                outcome.solution.found_by.map(|b| format!(" by {b}")).unwrap_or_default(),
                 s.facts,
                 s.operators,
                 s.expansions,
@@ -366,7 +415,11 @@ fn run_within(opts: &PlanOptions, io: &mut Io, start: Instant, watch: &PhaseWatc
                     let _ = writeln!(io.err, "no plan found: the {what} was reached during {} (this proves nothing about solvability)", hit.phase);
                 }
                 Status::Failed => {
-                    let _ = writeln!(io.err, "enforced hill-climbing gave up; it is incomplete: try `--search ff` or `--search gbfs`");
+                    let what = match opts.algorithm {
+                        Algorithm::Iw1 | Algorithm::Iw2 => "width-based search (IW) pruned every way on and gave up",
+                        _ => "enforced hill-climbing gave up",
+                    };
+                    let _ = writeln!(io.err, "{what}; it is incomplete: try the default portfolio, `--search lama` or `--search ff`");
                 }
                 Status::Solved(_) => {}
             }

@@ -19,16 +19,25 @@ use bladec_compiler::ir::*;
 use hashbrown::HashTable;
 use std::hash::BuildHasher;
 
-/// The atoms reached so far, by predicate, in the order they were reached.
+/// The atoms reached so far, by predicate, in the order they were reached,
+/// and by predicate, argument position and object (so that a join looks up
+/// the atoms that agree with a bound argument instead of scanning all).
 pub(crate) struct Store {
     pub(crate) atoms: Vec<AtomKey>,
     index: FxHashMap<AtomKey, u32>,
     by_pred: Vec<Vec<u32>>,
+    /// `[predicate][position]`: object -> the atoms with it there, by id.
+    by_arg: Vec<Vec<FxHashMap<ObjectId, Vec<u32>>>>,
 }
 
 impl Store {
-    fn new(predicates: usize) -> Store {
-        Store { atoms: Vec::new(), index: FxHashMap::default(), by_pred: vec![Vec::new(); predicates] }
+    fn new(domain: &Domain) -> Store {
+        Store {
+            atoms: Vec::new(),
+            index: FxHashMap::default(),
+            by_pred: vec![Vec::new(); domain.predicates.len()],
+            by_arg: domain.predicates.iter().map(|p| (0..p.params.len()).map(|_| FxHashMap::default()).collect()).collect(),
+        }
     }
 
     fn insert(&mut self, key: AtomKey) {
@@ -36,14 +45,27 @@ impl Store {
             return;
         }
         let id = self.atoms.len() as u32;
-        self.by_pred[key.predicate.index()].push(id);
+        let pred = key.predicate.index();
+        self.by_pred[pred].push(id);
+        for (pos, &o) in key.args.iter().enumerate() {
+            if let Some(m) = self.by_arg[pred].get_mut(pos) {
+                m.entry(o).or_default().push(id);
+            }
+        }
         self.index.insert(key.clone(), id);
         self.atoms.push(key);
     }
 
-    /// Atoms of `pred` with id in `lo..hi`.
-    fn range(&self, pred: PredId, lo: u32, hi: u32) -> &[u32] {
-        let list = &self.by_pred[pred.index()];
+    /// Atoms of `pred` with id in `lo..hi`, and with object `bound.1` at
+    /// position `bound.0` when given.
+    fn range(&self, pred: PredId, bound: Option<(usize, ObjectId)>, lo: u32, hi: u32) -> &[u32] {
+        let list: &[u32] = match bound {
+            None => &self.by_pred[pred.index()],
+            Some((pos, o)) => match self.by_arg[pred.index()].get(pos).and_then(|m| m.get(&o)) {
+                Some(l) => l,
+                None => &[],
+            },
+        };
         let a = list.partition_point(|&i| i < lo);
         let b = list.partition_point(|&i| i < hi);
         &list[a..b]
@@ -95,8 +117,19 @@ impl Join<'_> {
         }
         let atom = self.schema.atoms[self.order[depth]];
         let (lo, hi) = self.ranges[depth];
+        // The decided argument with the fewest atoms narrows the look-up.
+        let candidates = atom
+            .args
+            .iter()
+            .enumerate()
+            .filter_map(|(pos, t)| match *t {
+                Term::Object(o) => Some((pos, o)),
+                Term::Var(v) => binding[v.index()].map(|o| (pos, o)),
+            })
+            .map(|b| self.store.range(atom.predicate, Some(b), lo, hi));
+        let atoms = candidates.min_by_key(|l| l.len()).unwrap_or_else(|| self.store.range(atom.predicate, None, lo, hi));
         let mut newly: Vec<usize> = Vec::with_capacity(atom.args.len());
-        for &fid in self.store.range(atom.predicate, lo, hi) {
+        for &fid in atoms {
             budget.tick()?;
             let fact = &self.store.atoms[fid as usize];
             newly.clear();
@@ -194,6 +227,24 @@ impl Found {
     }
 }
 
+/// The pivot first, then repeatedly the atom with the most variables
+/// already bound (ties in precondition order), so that every lookup after
+/// the first is narrowed by a bound argument where the precondition allows.
+fn join_order(schema: &Schema, pivot: usize) -> Vec<usize> {
+    let vars = |i: usize| schema.atoms[i].args.iter().filter_map(|t| if let Term::Var(v) = t { Some(*v) } else { None }).collect::<Vec<VarId>>();
+    let mut order = vec![pivot];
+    let mut bound: Vec<VarId> = vars(pivot);
+    let mut left: Vec<usize> = (0..schema.atoms.len()).filter(|&i| i != pivot).collect();
+    while !left.is_empty() {
+        let (k, _) =
+            left.iter().enumerate().max_by_key(|&(k, &i)| (vars(i).iter().filter(|v| bound.contains(v)).count(), std::cmp::Reverse(k))).unwrap_or((0, &0));
+        let i = left.remove(k);
+        bound.extend(vars(i));
+        order.push(i);
+    }
+    order
+}
+
 /// The semi-naive fixpoint: rounds until no new atom is reached. Each
 /// binding is checked as it is found (its static part must hold), and the
 /// atoms it adds join the store after the round.
@@ -222,7 +273,7 @@ pub(crate) fn relaxed_reachability(g: &Grounder, domain: &Domain, problem: &Prob
         })
         .collect();
 
-    let mut store = Store::new(domain.predicates.len());
+    let mut store = Store::new(domain);
     for a in &problem.init {
         store.insert(AtomKey::from(a));
     }
@@ -269,8 +320,7 @@ pub(crate) fn relaxed_reachability(g: &Grounder, domain: &Domain, problem: &Prob
             }
             let mut emit = |partial: &[Option<ObjectId>]| complete(g, params, partial, budget, &mut each);
             for pivot in 0..schema.atoms.len() {
-                let mut order = vec![pivot];
-                order.extend((0..schema.atoms.len()).filter(|&i| i != pivot));
+                let order = join_order(schema, pivot);
                 // Atoms before the pivot match only older atoms, so that a
                 // binding matching new atoms at several places is found once.
                 let ranges = order

@@ -1,4 +1,4 @@
-//! Search algorithms over the grounded task.
+//! The eager searches: every generated state is evaluated at once.
 //!
 //! | algorithm | complete | optimal |
 //! |---|---|---|
@@ -11,63 +11,27 @@
 //! (states from which the relaxed goal is unreachable) are pruned, which is
 //! safe: the delete relaxation never loses a solution.
 
-use crate::heuristic::{Heuristic, HeuristicCosts, HeuristicKind, RelaxedCost};
-use crate::limits::{Budget, LimitHit, Phase};
-use crate::state::{StateId, StateRegistry};
+use super::space::{Node, Space};
+use super::{Algorithm, Stats, Status};
+use crate::heuristic::{Heuristic, HeuristicKind, RelaxedCost};
+use crate::limits::{Budget, Phase};
+use crate::state::StateId;
 use crate::successors::{apply, satisfies, Successors};
 use crate::task::{OpId, Task};
 use crate::type_buckets::TypeBuckets;
 use std::cmp::Reverse;
 use std::collections::{BinaryHeap, VecDeque};
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Algorithm {
-    Ff,
-    Ehc,
-    Gbfs,
-    Astar,
-}
-
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub enum Status {
-    Solved(Vec<OpId>),
-    /// The whole reachable space (modulo dead ends) was searched.
-    Unsolvable,
-    /// An incomplete algorithm (EHC alone) gave up.
-    Failed,
-    /// A time or memory limit stopped the run (in the phase it names).
-    Limit(LimitHit),
-}
-
-#[derive(Clone, Debug, Default)]
-pub struct Stats {
-    pub expansions: u64,
-    pub evaluations: u64,
-    pub generated: u64,
-    pub states: usize,
-    pub ehc_failed: bool,
-    pub search_bytes: usize,
-}
-
-struct Node {
-    parent: StateId,
-    op: OpId,
-    g: u64,
-}
-
 struct Ctx<'t> {
     task: &'t Task,
     budget: &'t Budget,
     succ: Successors,
     heur: Heuristic,
-    reg: StateRegistry,
-    nodes: Vec<Node>,
+    space: Space,
     stats: Stats,
     scratch: Vec<u64>,
     ops: Vec<OpId>,
 }
-
-const NO_PARENT: StateId = StateId::MAX;
 
 /// Each evaluated state's preferred operators, in one arena indexed by
 /// state id, so that no state owns a heap allocation.
@@ -104,17 +68,7 @@ impl<'t> Ctx<'t> {
         budget.enter(Phase::HeuristicSetup);
         let heur = Heuristic::new(task, kind, costs);
         budget.enter(Phase::Search);
-        Ctx {
-            task,
-            budget,
-            succ: Successors::new(task),
-            heur,
-            reg: StateRegistry::new(task.num_facts()),
-            nodes: Vec::new(),
-            stats: Stats::default(),
-            scratch: Vec::new(),
-            ops: Vec::new(),
-        }
+        Ctx { task, budget, succ: Successors::new(task), heur, space: Space::new(task), stats: Stats::default(), scratch: Vec::new(), ops: Vec::new() }
     }
 
     fn initial(&mut self) -> StateId {
@@ -122,36 +76,30 @@ impl<'t> Ctx<'t> {
         self.intern(&s)
     }
 
-    /// Registers a state, growing the node table for new ones.
     fn intern(&mut self, s: &[u64]) -> StateId {
-        let (id, new) = self.reg.insert(s);
-        if new {
-            self.nodes.push(Node { parent: NO_PARENT, op: OpId(0), g: u64::MAX });
-        }
-        id
+        self.space.intern(s).0
     }
 
     /// Counts an expansion against the budget.
     fn over_limit(&mut self) -> Option<Status> {
         if self.stats.expansions.is_multiple_of(256) {
-            let bytes = self.reg.bytes() + self.nodes.capacity() * std::mem::size_of::<Node>();
-            self.stats.search_bytes = self.stats.search_bytes.max(bytes);
+            self.stats.search_bytes = self.stats.search_bytes.max(self.space.bytes());
         }
         self.budget.tick().err().map(Status::Limit)
     }
 
     fn evaluate(&mut self, id: StateId) -> crate::heuristic::Evaluation {
         self.stats.evaluations += 1;
-        let state = self.reg.get(id).to_vec();
+        let state = self.space.state(id).to_vec();
         self.heur.evaluate(self.task, &state)
     }
 
     fn is_goal(&self, id: StateId) -> bool {
-        satisfies(self.reg.get(id), &self.task.goal)
+        satisfies(self.space.state(id), &self.task.goal)
     }
 
     fn successors(&mut self, id: StateId) -> Vec<OpId> {
-        let state = self.reg.get(id).to_vec();
+        let state = self.space.state(id).to_vec();
         let mut ops = std::mem::take(&mut self.ops);
         self.succ.applicable(self.task, &state, &mut ops);
         let out = ops.clone();
@@ -160,7 +108,7 @@ impl<'t> Ctx<'t> {
     }
 
     fn child(&mut self, id: StateId, op: OpId) -> StateId {
-        let state = self.reg.get(id).to_vec();
+        let state = self.space.state(id).to_vec();
         let mut scratch = std::mem::take(&mut self.scratch);
         apply(self.task, &state, op, &mut scratch);
         let c = self.intern(&scratch);
@@ -169,14 +117,8 @@ impl<'t> Ctx<'t> {
         c
     }
 
-    fn path(&self, mut id: StateId) -> Vec<OpId> {
-        let mut ops = Vec::new();
-        while self.nodes[id as usize].parent != NO_PARENT {
-            ops.push(self.nodes[id as usize].op);
-            id = self.nodes[id as usize].parent;
-        }
-        ops.reverse();
-        ops
+    fn path(&self, id: StateId) -> Vec<OpId> {
+        self.space.path(id)
     }
 
     /// FF's enforced hill-climbing. `Err` carries a final status (a limit,
@@ -238,7 +180,7 @@ impl<'t> Ctx<'t> {
     /// Eager greedy best-first search with a preferred-operator queue.
     fn gbfs(&mut self) -> Status {
         let init = self.initial();
-        self.nodes[init as usize].g = 0;
+        self.space.nodes[init as usize].g = 0;
         let e = self.evaluate(init);
         let Some(h0) = e.h else { return Status::Unsolvable };
         if self.is_goal(init) {
@@ -285,18 +227,18 @@ impl<'t> Ctx<'t> {
             }
             preferred.clear();
             preferred.extend_from_slice(preferred_of.get(id));
-            let g = self.nodes[id as usize].g;
+            let g = self.space.nodes[id as usize].g;
             for op in self.successors(id) {
                 if let Some(st) = self.over_limit() {
                     return st;
                 }
                 let c = self.child(id, op);
                 ensure(c, &mut closed);
-                if self.nodes[c as usize].g != u64::MAX {
+                if self.space.nodes[c as usize].g != u64::MAX {
                     continue;
                 }
                 let gc = g + self.task.ops[op.index()].cost as u64;
-                self.nodes[c as usize] = Node { parent: id, op, g: gc };
+                self.space.nodes[c as usize] = Node { parent: id, op, g: gc };
                 if self.is_goal(c) {
                     return Status::Solved(self.path(c));
                 }
@@ -319,7 +261,7 @@ impl<'t> Ctx<'t> {
     /// A* with reopening; optimal with an admissible heuristic.
     fn astar(&mut self) -> Status {
         let init = self.initial();
-        self.nodes[init as usize].g = 0;
+        self.space.nodes[init as usize].g = 0;
         let Some(h0) = self.evaluate(init).h else { return Status::Unsolvable };
         let mut h_of: Vec<u64> = vec![u64::MAX; init as usize + 1];
         h_of[init as usize] = h0;
@@ -327,7 +269,7 @@ impl<'t> Ctx<'t> {
         let mut counter = 0u64;
         open.push(Reverse((h0, h0, 0, init)));
         while let Some(Reverse((f, _, _, id))) = open.pop() {
-            let g = self.nodes[id as usize].g;
+            let g = self.space.nodes[id as usize].g;
             let hid = h_of[id as usize];
             if f > g.saturating_add(hid) {
                 continue; // stale entry
@@ -345,11 +287,11 @@ impl<'t> Ctx<'t> {
                 }
                 let c = self.child(id, op);
                 let gc = g + self.task.ops[op.index()].cost as u64;
-                if gc >= self.nodes[c as usize].g {
+                if gc >= self.space.nodes[c as usize].g {
                     continue;
                 }
-                let is_new = self.nodes[c as usize].g == u64::MAX;
-                self.nodes[c as usize] = Node { parent: id, op, g: gc };
+                let is_new = self.space.nodes[c as usize].g == u64::MAX;
+                self.space.nodes[c as usize] = Node { parent: id, op, g: gc };
                 if h_of.len() <= c as usize {
                     h_of.resize(c as usize + 1, u64::MAX);
                 }
@@ -368,21 +310,9 @@ impl<'t> Ctx<'t> {
     }
 }
 
-/// Runs `algorithm` with `heuristic` on `task`, the heuristic counting
-/// costs as [`HeuristicCosts::Auto`] says.
-pub fn search(task: &Task, algorithm: Algorithm, heuristic: HeuristicKind, budget: &Budget) -> (Status, Stats) {
-    search_with_costs(task, algorithm, heuristic, HeuristicCosts::Auto, budget)
-}
-
-/// [`search`] with an explicit choice of the costs the heuristic counts.
-pub fn search_with_costs(task: &Task, algorithm: Algorithm, heuristic: HeuristicKind, costs: HeuristicCosts, budget: &Budget) -> (Status, Stats) {
-    let costs = match costs {
-        HeuristicCosts::Auto if algorithm == Algorithm::Astar => RelaxedCost::Action,
-        HeuristicCosts::Auto => RelaxedCost::Unit,
-        HeuristicCosts::Action => RelaxedCost::Action,
-        HeuristicCosts::Unit => RelaxedCost::Unit,
-        HeuristicCosts::PlusOne => RelaxedCost::PlusOne,
-    };
+/// Runs one of the eager algorithms (`Ff`, `Ehc`, `Gbfs`, `Astar`) with
+/// `heuristic` on `task`.
+pub(crate) fn run(task: &Task, algorithm: Algorithm, heuristic: HeuristicKind, costs: RelaxedCost, budget: &Budget) -> (Status, Stats) {
     let mut cx = Ctx::new(task, heuristic, costs, budget);
     let status = match algorithm {
         Algorithm::Ehc | Algorithm::Ff => match cx.ehc() {
@@ -402,10 +332,10 @@ pub fn search_with_costs(task: &Task, algorithm: Algorithm, heuristic: Heuristic
                 st
             }
         },
-        Algorithm::Gbfs => cx.gbfs(),
         Algorithm::Astar => cx.astar(),
+        _ => cx.gbfs(),
     };
-    cx.stats.states = cx.reg.len();
-    cx.stats.search_bytes = cx.stats.search_bytes.max(cx.reg.bytes() + cx.nodes.capacity() * std::mem::size_of::<Node>());
+    cx.stats.states = cx.space.len();
+    cx.stats.search_bytes = cx.stats.search_bytes.max(cx.space.bytes());
     (status, cx.stats)
 }
