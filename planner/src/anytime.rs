@@ -32,7 +32,7 @@ pub fn improve(task: &Task, first: Vec<OpId>, budget: &Budget, better: &mut dyn 
         return (best, stats);
     }
     let costs = if task.uses_costs { RelaxedCost::PlusOne } else { RelaxedCost::Unit };
-    let options = LazyOptions { landmarks: true, landmark_preferred: false, costs, weight: Some(WEIGHTS[0]), boost: 1000, bound: Some(best_cost) };
+    let options = LazyOptions { landmarks: true, landmark_preferred: false, costs, weight: Some(WEIGHTS[0]), boost: 1000, bound: Some(best_cost), type_based: false };
     let Ok(mut lazy) = Lazy::new(task, options, budget) else { return (best, stats) };
     for i in 0.. {
         let w = WEIGHTS[i.min(WEIGHTS.len() - 1)];

@@ -5,17 +5,17 @@
 //! and h, which is what escapes long plateaus (driverlog, visitall).
 
 use crate::rng::SplitMix64;
-use crate::state::StateId;
 use std::collections::HashMap;
 
-pub(crate) struct TypeBuckets {
+/// Items (state ids, or a lazy search's entries) bucketed by type.
+pub(crate) struct TypeBuckets<T> {
     index: HashMap<(u64, u64), usize>,
-    buckets: Vec<((u64, u64), Vec<StateId>)>,
+    buckets: Vec<((u64, u64), Vec<T>)>,
     len: usize,
     rng: SplitMix64,
 }
 
-impl TypeBuckets {
+impl<T: Copy> TypeBuckets<T> {
     pub(crate) fn new(seed: u64) -> Self {
         TypeBuckets { index: HashMap::new(), buckets: Vec::new(), len: 0, rng: SplitMix64::new(seed) }
     }
@@ -24,7 +24,7 @@ impl TypeBuckets {
         self.len
     }
 
-    pub(crate) fn push(&mut self, key: (u64, u64), id: StateId) {
+    pub(crate) fn push(&mut self, key: (u64, u64), id: T) {
         let buckets = &mut self.buckets;
         let at = *self.index.entry(key).or_insert_with(|| {
             buckets.push((key, Vec::new()));
@@ -34,7 +34,7 @@ impl TypeBuckets {
         self.len += 1;
     }
 
-    pub(crate) fn pop(&mut self) -> Option<StateId> {
+    pub(crate) fn pop(&mut self) -> Option<T> {
         if self.buckets.is_empty() {
             return None;
         }
@@ -63,7 +63,7 @@ mod tests {
         for i in 0..100u32 {
             t.push(((i % 7) as u64, (i % 3) as u64), i);
         }
-        let mut seen: Vec<StateId> = std::iter::from_fn(|| t.pop()).collect();
+        let mut seen: Vec<u32> = std::iter::from_fn(|| t.pop()).collect();
         seen.sort();
         assert_eq!(seen, (0..100).collect::<Vec<_>>());
         assert_eq!(t.len(), 0);

@@ -20,7 +20,11 @@ use crate::limits::{Budget, LimitHit, Phase};
 use crate::state::StateId;
 use crate::successors::{apply, satisfies, Successors};
 use crate::task::{OpId, Task};
+use crate::type_buckets::TypeBuckets;
 use std::cmp::Reverse;
+
+/// The type-based list's seed: fixed, so that runs are reproducible.
+const TYPE_SEED: u64 = 0x1a2b_3c4d;
 use std::collections::BinaryHeap;
 
 #[derive(Clone, Copy, Debug)]
@@ -37,13 +41,16 @@ pub struct LazyOptions {
     pub boost: i64,
     /// Prune nodes whose g (action costs) is at least this.
     pub bound: Option<u64>,
+    /// Add a type-based list (Xie et al. 2014): entries bucketed by (h_FF,
+    /// g), a random one of a random bucket; it escapes plateaus.
+    pub type_based: bool,
 }
 
 impl LazyOptions {
     /// LAMA's first iteration: greedy, unit costs, h_FF and landmarks,
     /// h_FF's preferred operators, boost 1000.
     pub fn lama_first(costs: RelaxedCost) -> LazyOptions {
-        LazyOptions { landmarks: true, landmark_preferred: false, costs, weight: None, boost: 1000, bound: None }
+        LazyOptions { landmarks: true, landmark_preferred: false, costs, weight: None, boost: 1000, bound: None, type_based: std::env::var("XTB").is_ok() }
     }
 }
 
@@ -139,6 +146,8 @@ struct Run {
     words: usize,
     /// [h_FF all, h_FF preferred, landmarks all, landmarks preferred].
     queues: Vec<BinaryHeap<Entry>>,
+    /// The type-based list, served after the queues (last priority slot).
+    typed: Option<TypeBuckets<(StateId, OpId, u64)>>,
     priority: Vec<i64>,
     best: Vec<u64>,
     counter: u64,
@@ -158,7 +167,8 @@ impl Run {
             reached: Vec::new(),
             words: lazy.lm.as_ref().map_or(0, |l| l.words()),
             queues: (0..2 * heuristics).map(|_| BinaryHeap::new()).collect(),
-            priority: vec![0; 2 * heuristics],
+            typed: { if std::env::var("XDBG").is_ok() { let _ = std::fs::write("/tmp/dbg.txt", format!("run new tb={}\n", lazy.options.type_based)); } lazy.options.type_based.then(|| TypeBuckets::new(TYPE_SEED)) },
+            priority: vec![0; 2 * heuristics + 1],
             best: vec![u64::MAX; heuristics],
             counter: 0,
             is_preferred: vec![false; lazy.task.ops.len()],
@@ -221,6 +231,9 @@ impl Run {
                 }
                 self.queues[2 * i].push(entry);
             }
+            if let Some(t) = self.typed.as_mut() {
+                t.push((hs[0], g2), (id, op, g2));
+            }
         }
         for &op in &self.preferred {
             self.is_preferred[op.index()] = false;
@@ -237,7 +250,7 @@ impl Run {
             }
         }
         if improved {
-            for q in (1..self.priority.len()).step_by(2) {
+            for q in (1..self.queues.len()).step_by(2) {
                 self.priority[q] -= lazy.options.boost;
             }
         }
@@ -245,8 +258,13 @@ impl Run {
 
     /// The next entry: from the non-empty list served least so far.
     fn pop(&mut self) -> Option<(StateId, OpId, u64)> {
-        let q = (0..self.queues.len()).filter(|&q| !self.queues[q].is_empty()).min_by_key(|&q| (self.priority[q], q))?;
+        let n = self.queues.len();
+        let typed_len = self.typed.as_ref().map_or(0, |t| t.len());
+        let q = (0..=n).filter(|&q| if q == n { typed_len > 0 } else { !self.queues[q].is_empty() }).min_by_key(|&q| (self.priority[q], q))?;
         self.priority[q] += 1;
+        if q == n {
+            return self.typed.as_mut().and_then(|t| t.pop());
+        }
         self.queues[q].pop().map(|Reverse((_, _, parent, op, g))| (parent, op, g))
     }
 
