@@ -31,8 +31,14 @@ pub struct DemoTrace {
 }
 
 /// A segment covers frames `start..=end` and is one occurrence of `behavior`.
+/// A segment as a researcher first has it names no behavior: only its
+/// `language` annotation and `primitives` (`behavior` empty or absent, no
+/// `args`); `bladec propose` maps such segments to behaviors, and
+/// verification refuses them until then.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Segment {
+    /// The lifted behavior; empty when the segment is not mapped yet.
+    #[serde(default, skip_serializing_if = "String::is_empty")]
     pub behavior: String,
     #[serde(default)]
     pub args: Vec<String>,
@@ -72,6 +78,11 @@ impl PrimitiveCall {
 }
 
 impl Segment {
+    /// Whether the segment names its behavior (else only its annotation).
+    pub fn is_mapped(&self) -> bool {
+        !self.behavior.is_empty()
+    }
+
     /// `(lift-block-table red-block table)`, lowercase.
     pub fn text(&self) -> String {
         call_text(&self.behavior, &self.args)
@@ -197,10 +208,29 @@ pub fn check_frames(demo: &DemoTrace) -> Result<(), DemoError> {
     check_view_frames(&DemoView::of(demo))
 }
 
+/// Whether a file in a folder of demos is a demo file, by its name:
+/// `.json` or `.jsonl`, but not the per-frame observations `bladec sim
+/// demos` writes beside each demo (`DEMO.features.jsonl`). The CLI and
+/// the editor walk demo folders by this one rule.
+pub fn is_demo_file_name(p: &std::path::Path) -> bool {
+    let name = p.file_name().and_then(|n| n.to_str()).unwrap_or("");
+    (name.ends_with(".json") || name.ends_with(".jsonl")) && !name.ends_with(".features.jsonl")
+}
+
+/// The most frames a demo may have: 1,000,000 (over 9 hours at 30 Hz).
+/// A larger count is a mistake, not a recording, and per-frame output
+/// (`annotate --per-frame`) would be that many rows per atom.
+pub const MAX_FRAMES: u32 = 1_000_000;
+
 /// [`check_frames`] on a view.
 pub fn check_view_frames(demo: &DemoView) -> Result<(), DemoError> {
     if demo.frames == 0 {
         return Err(DemoError::new("frames", "a demo needs at least one frame").expected("a positive number of observations").code(Code::DemoFrames));
+    }
+    if demo.frames > MAX_FRAMES {
+        return Err(DemoError::new("frames", format!("{} frames is more than any recording: the limit is {MAX_FRAMES} (over 9 hours at 30 Hz)", demo.frames))
+            .expected(format!("at most {MAX_FRAMES} frames"))
+            .code(Code::DemoFrames));
     }
     let last = demo.frames - 1;
     let range = |field: &dyn Fn() -> String, start: u32, end: u32| -> Result<(), DemoError> {
@@ -298,6 +328,17 @@ mod tests {
         assert_eq!(d.segments[0].text(), "(open-drawer drawer)");
         let back = serde_json::to_string(&d).expect("serializes");
         assert_eq!(back, r#"{"id":"d1","frames":10,"segments":[{"behavior":"open-drawer","args":["drawer"],"start":0,"end":9}]}"#);
+    }
+
+    #[test]
+    fn an_unmapped_segment_has_only_its_annotation_and_primitives() {
+        let text = r#"{"id":"d","frames":10,"segments":[{"start":0,"end":9,"language":"lift_red_block_table","primitives":[{"name":"grasp","args":["red-block","table"],"start":0,"end":4}]}]}"#;
+        let d = parse_demo(text).expect("no behavior is fine");
+        assert!(!d.segments[0].is_mapped());
+        assert_eq!(d.segments[0].language.as_deref(), Some("lift_red_block_table"));
+        let back = serde_json::to_string(&d).expect("serializes");
+        assert_eq!(back, text.replace(r#"{"start""#, r#"{"args":[],"start""#), "an unmapped segment is written back without `behavior`");
+        assert_eq!(parse_view(text).expect("the scanner reads it too").to_trace(), d);
     }
 
     #[test]

@@ -6,9 +6,10 @@
 //! Exit codes: 0 written; 1 a malformed demo (without `--keep-going`) or
 //! domain errors; 2 an unreadable or unwritable file.
 
-use super::demos::{self, Bad, Batch};
+use super::demos::{self, Bad, Batch, PrintBad};
 use super::label_parquet::LabelWriter;
 use super::{EXIT_ERRORS, EXIT_OK, EXIT_USAGE};
+use crate::args::OutFile;
 use crate::atomic::AtomicFile;
 use crate::Io;
 use bladec_demo::{annotate_view, parse_view, Annotation, DomainIndex, Mode, Reuse};
@@ -30,7 +31,8 @@ pub struct AnnotateOptions {
     pub domain: PathBuf,
     pub demos: Vec<PathBuf>,
     pub problem: Option<PathBuf>,
-    pub out: Option<PathBuf>,
+    pub out: Option<OutFile>,
+    /// `--out-format`; default from the output's extension.
     pub format: Option<LabelFormat>,
     pub per_frame: bool,
     pub first_last_only: bool,
@@ -44,12 +46,15 @@ const SHOWN_CONFLICTS: usize = 20;
 pub fn run(o: &AnnotateOptions, io: &mut Io) -> u8 {
     let format = match (o.format, &o.out) {
         (Some(f), _) => f,
-        (None, Some(p)) => match p.extension().and_then(|x| x.to_str()) {
+        (None, Some(p)) => match p.path().extension().and_then(|x| x.to_str()) {
             Some("csv") => LabelFormat::Csv,
             Some("jsonl") | Some("json") | None => LabelFormat::Jsonl,
             Some("parquet") => LabelFormat::Parquet,
             Some(other) => {
-                let _ = writeln!(io.err, "error: cannot tell the label format from `.{other}`; use `--format jsonl`, `--format csv` or `--format parquet`");
+                let _ = writeln!(
+                    io.err,
+                    "error: cannot tell the label format from `.{other}`; use `--out-format jsonl`, `--out-format csv` or `--out-format parquet`"
+                );
                 return EXIT_USAGE;
             }
         },
@@ -68,8 +73,15 @@ pub fn run(o: &AnnotateOptions, io: &mut Io) -> u8 {
         Ok(f) => f,
         Err(code) => return code,
     };
+    let mut inputs: Vec<&std::path::Path> = files.iter().map(PathBuf::as_path).collect();
+    inputs.push(&o.domain);
+    inputs.extend(o.problem.as_deref());
+    if let Err(code) = super::refuse_output_among_inputs(o.out.as_ref(), &inputs, io) {
+        return code;
+    }
+    let out_path = o.out.as_ref().map(OutFile::path);
     let mode = if o.first_last_only { Mode::FirstLastOnly } else { Mode::Propagate };
-    let mut file = match &o.out {
+    let mut file = match out_path {
         Some(p) => match AtomicFile::create(p) {
             Ok(f) => Some(f),
             Err(e) => {
@@ -81,7 +93,7 @@ pub fn run(o: &AnnotateOptions, io: &mut Io) -> u8 {
     };
     let mut parquet = None;
     if format == LabelFormat::Parquet {
-        if let (Some(f), Some(p)) = (file.take(), &o.out) {
+        if let (Some(f), Some(p)) = (file.take(), out_path) {
             match LabelWriter::new(f) {
                 Ok(w) => parquet = Some(w),
                 Err(e) => return cannot_write(p, &e, io),
@@ -103,8 +115,10 @@ pub fn run(o: &AnnotateOptions, io: &mut Io) -> u8 {
                 parse_view(it.text).and_then(|d| {
                     let ann = annotate_view(&ix, &d, mode, reuse)?;
                     let mut text = Vec::new();
-                    // Parquet columns are filled in order below; text is rendered here, in parallel.
-                    let n = if format == LabelFormat::Parquet { 0 } else { write_rows(&mut text, &d.id, &ann, format, per_frame) };
+                    // Parquet columns, and per-frame rows (which may be many
+                    // more than the labels), are written in order below,
+                    // streaming; ranges are rendered here, in parallel.
+                    let n = if format == LabelFormat::Parquet || per_frame { 0 } else { write_rows(&mut text, &d.id, &ann, format, false, &mut |_| true) };
                     Ok((d.id.to_string(), ann, text, n))
                 })
             })
@@ -129,6 +143,16 @@ pub fn run(o: &AnnotateOptions, io: &mut Io) -> u8 {
                         conflicts += 1;
                     }
                     buf.extend_from_slice(&text);
+                    if per_frame && format != LabelFormat::Parquet {
+                        let mut failed = false;
+                        rows += write_rows(&mut buf, &id, &ann, format, true, &mut |b| {
+                            failed = failed || flush(b, file.as_mut(), io).is_err();
+                            !failed
+                        });
+                        if failed {
+                            return Err(EXIT_USAGE);
+                        }
+                    }
                     if let Some(w) = parquet.as_mut() {
                         let demo = LabelWriter::<AtomicFile>::demo_value(&id);
                         let mut failed = None;
@@ -137,7 +161,7 @@ pub fn run(o: &AnnotateOptions, io: &mut Io) -> u8 {
                                 failed = w.row(&demo, atom, value, start, end).err();
                             }
                         });
-                        if let (Some(e), Some(p)) = (failed, &o.out) {
+                        if let (Some(e), Some(p)) = (failed, out_path) {
                             return Err(cannot_write(p, &e, io));
                         }
                     }
@@ -154,7 +178,7 @@ pub fn run(o: &AnnotateOptions, io: &mut Io) -> u8 {
             }
         }
         flush(&mut buf, file.as_mut(), io)?;
-        if let (Some(w), Some(p)) = (parquet.as_mut(), &o.out) {
+        if let (Some(w), Some(p)) = (parquet.as_mut(), out_path) {
             w.flush().map_err(|e| cannot_write(p, &e, io))?;
         }
         progress.advance(batch.len() as u64, batch.bytes());
@@ -167,13 +191,13 @@ pub fn run(o: &AnnotateOptions, io: &mut Io) -> u8 {
     if let Err(code) = flush(&mut buf, file.as_mut(), io) {
         return code;
     }
-    if let (Some(w), Some(p)) = (parquet, &o.out) {
+    if let (Some(w), Some(p)) = (parquet, out_path) {
         match w.finish() {
             Ok(f) => file = Some(f),
             Err(e) => return cannot_write(p, &e, io),
         }
     }
-    if let (Some(f), Some(p)) = (file, &o.out) {
+    if let (Some(f), Some(p)) = (file, out_path) {
         if let Err(e) = f.commit() {
             let _ = writeln!(io.err, "error: cannot write `{}`: {e}", p.display());
             return EXIT_USAGE;
@@ -182,7 +206,7 @@ pub fn run(o: &AnnotateOptions, io: &mut Io) -> u8 {
     if conflicts > SHOWN_CONFLICTS as u64 {
         let _ = writeln!(io.err, "warning: ... {} more conflicts", conflicts - SHOWN_CONFLICTS as u64);
     }
-    let target = o.out.as_ref().map_or("standard output".to_string(), |p| format!("`{}`", p.display()));
+    let target = out_path.map_or("standard output".to_string(), |p| format!("`{}`", p.display()));
     let _ = writeln!(
         io.err,
         "Annotated {demos_done} demo{} ({}): {rows} label row{} to {target}, {conflicts} conflict{} left out{}",
@@ -214,15 +238,44 @@ fn flush(buf: &mut Vec<u8>, file: Option<&mut AtomicFile>, io: &mut Io) -> Resul
 
 /// Calls `row(atom, value, start, end)` for each output row of the demo:
 /// its labels as ranges, or frame by frame (atoms in order within a frame)
-/// with `per_frame`. Returns how many.
+/// with `per_frame`. Returns how many. Frame by frame is a sweep over the
+/// frames with the labels active at each, so memory is the labels' and
+/// not one entry per (frame, atom) row.
 fn for_each_row(ann: &Annotation, per_frame: bool, mut row: impl FnMut(&str, bool, u32, u32)) -> u64 {
     let mut n = 0;
     if per_frame {
-        let mut frames: Vec<(u32, &str, bool)> = ann.labels.iter().flat_map(|l| (l.start..=l.end).map(move |f| (f, l.atom.as_str(), l.value))).collect();
-        frames.sort_unstable();
-        for (f, atom, value) in frames {
-            row(atom, value, f, f);
-            n += 1;
+        // Labels by start frame; the active ones ordered as rows are within a frame.
+        let mut by_start: Vec<usize> = (0..ann.labels.len()).collect();
+        by_start.sort_unstable_by_key(|&k| ann.labels[k].start);
+        let mut active: std::collections::BTreeSet<(&str, bool, usize)> = std::collections::BTreeSet::new();
+        let mut ends: std::collections::BinaryHeap<std::cmp::Reverse<(u32, usize)>> = std::collections::BinaryHeap::new();
+        let mut next = 0;
+        let mut frame = by_start.first().map_or(0, |&k| ann.labels[k].start);
+        while next < by_start.len() || !active.is_empty() {
+            if active.is_empty() {
+                frame = frame.max(ann.labels[by_start[next]].start);
+            }
+            while next < by_start.len() && ann.labels[by_start[next]].start <= frame {
+                let l = &ann.labels[by_start[next]];
+                active.insert((l.atom.as_str(), l.value, by_start[next]));
+                ends.push(std::cmp::Reverse((l.end, by_start[next])));
+                next += 1;
+            }
+            for &(atom, value, _) in &active {
+                row(atom, value, frame, frame);
+                n += 1;
+            }
+            while let Some(&std::cmp::Reverse((end, k))) = ends.peek() {
+                if end > frame {
+                    break;
+                }
+                ends.pop();
+                active.remove(&(ann.labels[k].atom.as_str(), ann.labels[k].value, k));
+            }
+            match frame.checked_add(1) {
+                Some(f) => frame = f,
+                None => break,
+            }
         }
     } else {
         for l in &ann.labels {
@@ -233,14 +286,23 @@ fn for_each_row(ann: &Annotation, per_frame: bool, mut row: impl FnMut(&str, boo
     n
 }
 
+/// Text rows buffered before `spill` is asked to write them out.
+const SPILL_BYTES: usize = 8 << 20;
+
 /// Appends the demo's label rows as JSONL or CSV text; returns how many.
-fn write_rows(out: &mut Vec<u8>, demo: &str, ann: &Annotation, format: LabelFormat, per_frame: bool) -> u64 {
+/// Past [`SPILL_BYTES`] the buffer is handed to `spill` (which writes and
+/// empties it; `false` stops the rows).
+fn write_rows(out: &mut Vec<u8>, demo: &str, ann: &Annotation, format: LabelFormat, per_frame: bool, spill: &mut dyn FnMut(&mut Vec<u8>) -> bool) -> u64 {
+    let mut stopped = false;
     let demo_field = match format {
         LabelFormat::Csv => csv_field(demo),
         _ => serde_json::to_string(demo).unwrap_or_default(),
     };
     let mut digits = Digits([0; 10]);
     for_each_row(ann, per_frame, |atom, value, start, end| {
+        if stopped {
+            return;
+        }
         // Built by hand: `write!` per row dominated annotation time.
         let v: &[u8] = if value { b"true" } else { b"false" };
         if format == LabelFormat::Csv {
@@ -266,6 +328,9 @@ fn write_rows(out: &mut Vec<u8>, demo: &str, ann: &Annotation, format: LabelForm
             out.extend_from_slice(b",\"end\":");
             out.extend_from_slice(digits.of(end));
             out.extend_from_slice(b"}\n");
+        }
+        if out.len() >= SPILL_BYTES && !spill(out) {
+            stopped = true;
         }
     })
 }
@@ -327,6 +392,23 @@ fn csv_field(s: &str) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn per_frame_rows_are_the_labels_expanded_in_frame_and_atom_order() {
+        use bladec_demo::Label;
+        let label = |atom: &str, value, start, end| Label { atom: atom.into(), value, start, end };
+        let ann = Annotation {
+            labels: vec![label("(b)", true, 2, 5), label("(a)", false, 0, 3), label("(c)", true, 9, 9), label("(a)", true, 4, 4), label("(b)", false, 7, 8)],
+            ..Annotation::default()
+        };
+        let mut swept = Vec::new();
+        let n = for_each_row(&ann, true, |a, v, s, e| swept.push((s, a.to_string(), v, e)));
+        let mut naive: Vec<(u32, String, bool, u32)> =
+            ann.labels.iter().flat_map(|l| (l.start..=l.end).map(move |f| (f, l.atom.clone(), l.value, f))).collect();
+        naive.sort();
+        assert_eq!(swept, naive);
+        assert_eq!(n as usize, naive.len());
+    }
 
     #[test]
     fn digits_and_escaping() {

@@ -6,6 +6,7 @@
 
 use super::load::{domain_and_problem, Loaded};
 use super::{EXIT_ERRORS, EXIT_OK, EXIT_USAGE};
+use crate::args::OutFile;
 use crate::{Format, Io};
 use bladec_compiler::ir::{Domain, Problem};
 use bladec_planner::limits::PhaseWatch;
@@ -56,7 +57,7 @@ pub struct PlanOptions {
     pub heuristic_costs: HeuristicCosts,
     pub time_limit: Option<f64>,
     pub memory_limit_mb: Option<u64>,
-    pub out: Option<PathBuf>,
+    pub out: Option<OutFile>,
     pub format: Format,
     pub all_levels: bool,
     pub explain: bool,
@@ -70,7 +71,7 @@ fn ground_error(io: &mut Io, e: &GroundError, loaded: &Loaded) {
         d = d.help(h.clone());
     }
     if e.span.is_some() {
-        let _ = crate::render::human(&loaded.files, &d, io.err_is_terminal, io.err);
+        let _ = crate::render::human(&loaded.files, &d, io.color(), io.err);
     } else {
         let _ = writeln!(io.err, "error: {}", e.message);
         if let Some(h) = &e.help {
@@ -245,6 +246,9 @@ fn limit_outcome(hit: LimitHit) -> Outcome {
 /// stretch of code does not, the watchdog reports the limit and the phase
 /// shortly after.
 pub fn run(opts: &PlanOptions, io: &mut Io) -> u8 {
+    if let Err(code) = super::refuse_output_among_inputs(opts.out.as_ref(), &[&opts.domain, &opts.problem], io) {
+        return code;
+    }
     // The time limit counts from here: reading and checking the input too.
     let start = Instant::now();
     let watch = PhaseWatch::default();
@@ -282,6 +286,16 @@ fn run_within(opts: &PlanOptions, io: &mut Io, start: Instant, watch: &PhaseWatc
         Ok(l) => l,
         Err(code) => return code,
     };
+    // The output is opened before the search, so an unwritable `-o` is
+    // reported at once rather than after it; it is committed only with a plan.
+    let mut out_file = match opts.out.as_ref().map(|o| crate::atomic::AtomicFile::create(o.path())) {
+        Some(Ok(f)) => Some(f),
+        Some(Err(e)) => {
+            let _ = writeln!(io.err, "error: cannot write `{}`: {e}", opts.out.as_ref().map_or(String::new(), |o| o.path().display().to_string()));
+            return EXIT_USAGE;
+        }
+        None => None,
+    };
     let config = Config {
         algorithm: opts.algorithm,
         heuristic: opts.heuristic,
@@ -301,7 +315,7 @@ fn run_within(opts: &PlanOptions, io: &mut Io, start: Instant, watch: &PhaseWatc
             return;
         }
         let text = plan_text(d, p, task, &found.plan, found.cost);
-        if let Some(path) = &opts.out {
+        if let Some(path) = opts.out.as_ref().map(|o| o.path()) {
             if let Err(e) = crate::atomic::write(path, text.as_bytes()) {
                 write_failed = Some(format!("error: cannot write `{}`: {e}", path.display()));
             }
@@ -348,8 +362,14 @@ fn run_within(opts: &PlanOptions, io: &mut Io, start: Instant, watch: &PhaseWatc
         peak_rss_mb: peak_rss_mb(),
     };
     let text = plan.as_ref().map(|pl| plan_text(d, p, task, pl, outcome.cost().unwrap_or(0))).unwrap_or_default();
-    if let (Some(path), Some(_), false) = (&opts.out, &plan, opts.anytime) {
-        if let Err(e) = crate::atomic::write(path, text.as_bytes()) {
+    // In anytime mode each better plan was written when found (above).
+    if let (Some(out), Some(_), false) = (&opts.out, &plan, opts.anytime) {
+        let path = out.path();
+        let written = out_file.take().map_or(Ok(()), |mut f| {
+            std::io::Write::write_all(&mut f, text.as_bytes())?;
+            f.commit()
+        });
+        if let Err(e) = written {
             let _ = writeln!(io.err, "error: cannot write `{}`: {e}", path.display());
             return EXIT_USAGE;
         }

@@ -3,14 +3,15 @@
 //! with findings in input order.
 //!
 //! Exit codes: 0 no behavior needs regenerating; 1 some behavior does, a
-//! demo is malformed (without `--keep-going`), or the domain has errors;
-//! 2 an unreadable file.
+//! demo is malformed (with `--keep-going` too: the rates then cover only
+//! the demos read), or the domain has errors; 2 an unreadable file.
 
-use super::demos::{self, Bad, Batch};
+use super::demos::{self, Bad, Batch, PrintBad};
 use super::{EXIT_ERRORS, EXIT_OK};
 use crate::{Format, Io};
+use bladec_demo::report::VerifyReport;
 use bladec_demo::verify::Options;
-use bladec_demo::{parse_view, verify_view, BehaviorStat, DomainIndex, Finding, ObjectSource, Reuse, Tally};
+use bladec_demo::{parse_view, verify_view, BehaviorStat, DomainIndex, Finding, Reuse};
 use rayon::prelude::*;
 use std::path::PathBuf;
 
@@ -82,10 +83,7 @@ pub fn run(o: &VerifyOptions, io: &mut Io) -> u8 {
         Err(code) => return code,
     };
     let opts = Options { primitives: !o.no_primitives };
-    let mut tally = Tally::new(&ix);
-    let mut findings: Vec<Finding> = Vec::new();
-    let mut skipped: Vec<Bad> = Vec::new();
-    let mut sources = [0u64; 3];
+    let mut report = VerifyReport::new(&ix, o.threshold);
     let progress = super::progress::Bar::new(o.progress, &files, "verifying");
     let result = demos::batches(&files, io, |batch: &Batch, io| {
         let items = batch.items();
@@ -94,15 +92,7 @@ pub fn run(o: &VerifyOptions, io: &mut Io) -> u8 {
             items.par_iter().map_init(Reuse::default, |reuse, it| parse_view(it.text).and_then(|d| verify_view(&ix, &d, &opts, reuse))).collect();
         for (item, r) in items.iter().zip(results) {
             match r {
-                Ok(report) => {
-                    tally.add(&report);
-                    sources[match report.objects {
-                        ObjectSource::Demo => 0,
-                        ObjectSource::Problem => 1,
-                        ObjectSource::Inferred => 2,
-                    }] += 1;
-                    findings.extend(report.findings);
-                }
+                Ok(demo) => report.add(demo),
                 Err(e) => {
                     let bad = Bad::new(item, e);
                     bad.print(io);
@@ -110,7 +100,7 @@ pub fn run(o: &VerifyOptions, io: &mut Io) -> u8 {
                         let _ = writeln!(io.err, "error: stopping at the first malformed demo; `--keep-going` reports and skips such demos");
                         return Err(EXIT_ERRORS);
                     }
-                    skipped.push(bad);
+                    report.skip(bad);
                 }
             }
         }
@@ -121,19 +111,12 @@ pub fn run(o: &VerifyOptions, io: &mut Io) -> u8 {
     if let Err(code) = result {
         return code;
     }
-    let behaviors = tally.behaviors(&ix, o.threshold);
+    let behaviors = report.behaviors(&ix);
     let regenerate = behaviors.iter().any(|b| b.regenerate);
+    let (findings, skipped, sources, demos) = (&report.findings, &report.skipped, report.objects, report.tally.demos);
     match o.format {
         Format::Json => {
-            let doc = serde_json::json!({
-                "threshold": o.threshold,
-                "demos": tally.demos,
-                "behaviors": behaviors,
-                "findings": findings,
-                "skipped": skipped,
-                "objects": {"demo": sources[0], "problem": sources[1], "inferred": sources[2]},
-            });
-            let _ = writeln!(io.out, "{}", serde_json::to_string_pretty(&doc).unwrap_or_default());
+            let _ = writeln!(io.out, "{}", serde_json::to_string_pretty(&report.to_json(&ix)).unwrap_or_default());
         }
         Format::Human => {
             let from: Vec<String> = [("from the demos", sources[0]), ("from the problem", sources[1]), ("inferred from arguments", sources[2])]
@@ -144,26 +127,43 @@ pub fn run(o: &VerifyOptions, io: &mut Io) -> u8 {
             let _ = writeln!(
                 io.out,
                 "Verified {} demo{} against {} (objects: {}; threshold {})",
-                tally.demos,
-                if tally.demos == 1 { "" } else { "s" },
+                demos,
+                if demos == 1 { "" } else { "s" },
                 o.domain.display(),
                 if from.is_empty() { "none".into() } else { from.join(", ") },
                 o.threshold
             );
             let width = behaviors.iter().map(|b| b.name.len()).max().unwrap_or(8).max(8);
-            let _ = writeln!(io.out, "{:<width$}  {:>11}  {:>9}  {:>10}", "behavior", "occurrences", "erroneous", "error rate");
+            let _ = writeln!(io.out, "{:<width$}  {:>11}  {:>9}  {:>10}  {:>6}", "behavior", "occurrences", "erroneous", "error rate", "blame");
             for b in &behaviors {
-                let mark = if b.regenerate { "  regenerate" } else { "" };
-                let _ = writeln!(io.out, "{:<width$}  {:>11}  {:>9}  {:>10.3}{mark}", b.name, b.occurrences, b.erroneous, b.error_rate);
+                let mut mark = String::new();
+                if b.regenerate {
+                    mark.push_str("  regenerate");
+                }
+                if b.culprit {
+                    mark.push_str("  likely cause");
+                }
+                let _ = writeln!(io.out, "{:<width$}  {:>11}  {:>9}  {:>10.3}  {:>6.2}{mark}", b.name, b.occurrences, b.erroneous, b.error_rate, b.blame);
             }
             if !findings.is_empty() {
                 let _ = writeln!(io.out, "\n{} finding{}:", findings.len(), if findings.len() == 1 { "" } else { "s" });
                 for f in findings.iter().take(o.max_findings) {
                     let _ = writeln!(io.out, "  {} segment {} (frame {}): {}", f.demo, f.segment, f.frame, f.message);
+                    // The top suspect, when it is not the segment itself.
+                    if let Some(c) = f.culprits.first().filter(|c| c.segment != f.segment) {
+                        let _ = writeln!(io.out, "    likely cause: segment {} ({}): {}", c.segment, c.behavior, c.why);
+                    }
                 }
                 if findings.len() > o.max_findings {
                     let _ = writeln!(io.out, "  ... and {} more (`--format json` lists all, `--max-findings` shows more)", findings.len() - o.max_findings);
                 }
+            }
+            for d in report.blame().demos.iter().filter(|d| d.outlier) {
+                let _ = writeln!(
+                    io.out,
+                    "\nDemo {} looks corrupted (outlier score {:.2}): {} of its {} occurrences fail where no other demo's do; its findings are not blamed on behaviors.",
+                    d.demo, d.score, d.unexplained, d.occurrences
+                );
             }
             if !skipped.is_empty() {
                 let _ = writeln!(io.out, "\nSkipped {} malformed demo{} (reported above)", skipped.len(), if skipped.len() == 1 { "" } else { "s" });
@@ -174,7 +174,22 @@ pub fn run(o: &VerifyOptions, io: &mut Io) -> u8 {
                     context(&loaded.files, &ix, b, f, io);
                 }
             }
-            if regen.is_empty() {
+            if demos == 0 && !skipped.is_empty() {
+                let _ = writeln!(
+                    io.out,
+                    "\nNo demo could be verified: all {} were malformed (reported above), so nothing is known about the behaviors.",
+                    skipped.len()
+                );
+            } else if regen.is_empty() && !skipped.is_empty() {
+                let _ = writeln!(
+                    io.out,
+                    "\nNo behavior needs regenerating by the {} demo{} verified; {} malformed demo{} could not be (reported above).",
+                    demos,
+                    if demos == 1 { "" } else { "s" },
+                    skipped.len(),
+                    if skipped.len() == 1 { "" } else { "s" }
+                );
+            } else if regen.is_empty() {
                 let _ = writeln!(io.out, "\nNo behavior needs regenerating.");
             } else {
                 let _ = writeln!(
@@ -188,7 +203,9 @@ pub fn run(o: &VerifyOptions, io: &mut Io) -> u8 {
             }
         }
     }
-    if regenerate {
+    // Skipped demos are input errors even with `--keep-going`: the rates
+    // cover only what could be read.
+    if regenerate || !skipped.is_empty() {
         EXIT_ERRORS
     } else {
         EXIT_OK

@@ -51,10 +51,10 @@ impl Write for Stream {
 /// ends when the binary's `main` returns).
 pub fn run(io: &mut Io, deadline: Instant, body: impl FnOnce(&mut Io) -> u8 + Send + 'static, overrun: impl FnOnce(&mut Io, bool) -> u8) -> u8 {
     let (tx, rx) = channel();
-    let err_is_terminal = io.err_is_terminal;
+    let (err_is_terminal, color) = (io.err_is_terminal, io.color());
     let worker = std::thread::Builder::new().name("bladec-plan".into()).stack_size(STACK).spawn(move || {
         let (mut out, mut err) = (Stream { to: tx.clone(), err: false }, Stream { to: tx.clone(), err: true });
-        let code = body(&mut Io { out: &mut out, err: &mut err, err_is_terminal });
+        let code = body(&mut Io { out: &mut out, err: &mut err, err_is_terminal, color });
         let _ = tx.send(Chunk::Done(code));
     });
     if let Err(e) = worker {
