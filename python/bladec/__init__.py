@@ -7,7 +7,7 @@ Mirrors the Rust library rather than the CLI:
   ``objects``) as Python objects; a load with errors raises ``CheckError``,
   whose ``.diagnostics`` are ``Diagnostic`` objects (code, severity, message,
   file, line, column, help, labels).
-- ``plan(domain, problem, search="ff", time_limit=10)`` returns the plan as a
+- ``plan(domain, problem, search="lama", time_limit=10)`` returns the plan as a
   list of step texts; ``validate(domain, problem, steps).valid`` checks any plan.
 - ``verify(domain, demos)`` is Algorithm 1: the dict of
   ``bladec verify --format json``; ``annotate(domain, demos)`` is Algorithm 2:

@@ -119,7 +119,7 @@ def plan(
     domain: Domain,
     problem: Problem,
     *,
-    search: str = "ff",
+    search: str = "portfolio",
     heuristic: str = "ff",
     time_limit: Optional[float] = None,
     memory_limit_mb: Optional[int] = None,

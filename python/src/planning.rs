@@ -21,12 +21,9 @@ fn same_domain(domain: &Domain, problem: &Problem) -> PyResult<()> {
 }
 
 fn algorithm(search: &str) -> PyResult<Algorithm> {
-    Ok(match search {
-        "ff" => Algorithm::Ff,
-        "ehc" => Algorithm::Ehc,
-        "gbfs" => Algorithm::Gbfs,
-        "astar" => Algorithm::Astar,
-        other => return Err(PyValueError::new_err(format!("unknown search {other:?}: expected \"ff\", \"ehc\", \"gbfs\" or \"astar\""))),
+    Algorithm::from_name(search).ok_or_else(|| {
+        let names: Vec<String> = Algorithm::ALL.iter().map(|a| format!("{:?}", a.name())).collect();
+        PyValueError::new_err(format!("unknown search {search:?}: expected one of {}", names.join(", ")))
     })
 }
 
@@ -52,8 +49,10 @@ fn seconds(what: &str, s: Option<f64>) -> PyResult<Option<Duration>> {
 /// Plans `problem` and returns the plan as a list of step texts, such as
 /// `["(move-slider-left slider table)"]` (the lines `bladec plan` prints).
 ///
-/// `search` is "ff" (enforced hill-climbing, then greedy best-first search),
-/// "ehc", "gbfs" or "astar"; `heuristic` is "ff", "add", "max", "blind" or
+/// `search` is any name `bladec plan --search` takes: "portfolio" (the
+/// default, as on the command line: lama and bfws interleaved), "ff"
+/// (enforced hill-climbing, then greedy best-first search), "ehc", "gbfs",
+/// "astar", "lama", "iw1", "iw2" or "bfws"; `heuristic` is "ff", "add", "max", "blind" or
 /// "lmcut" (optimal with A*). By default only level-1 preconditions are
 /// planned over (level 2 is checked in the now at run time);
 /// `all_levels=True` plans over every level. Greedy plans go through action
@@ -62,7 +61,7 @@ fn seconds(what: &str, s: Option<f64>) -> PyResult<Option<Duration>> {
 /// searches. Without a plan it raises `PlanError`, whose `.status` is
 /// "unsolvable", "time_limit", "memory_limit", "failed" or "error".
 #[pyfunction]
-#[pyo3(signature = (domain, problem, *, search = "ff", heuristic = "ff", time_limit = None, memory_limit_mb = None, all_levels = false, keep_redundant = false))]
+#[pyo3(signature = (domain, problem, *, search = "portfolio", heuristic = "ff", time_limit = None, memory_limit_mb = None, all_levels = false, keep_redundant = false))]
 #[allow(clippy::too_many_arguments)]
 fn plan(
     py: Python<'_>,
@@ -83,6 +82,7 @@ fn plan(
         ground: GroundOptions { all_levels, ..GroundOptions::default() },
         limits: Limits { time: seconds("time_limit", time_limit)?, memory: memory_limit_mb.map(|m| (m as usize) << 20) },
         eliminate_redundant: !keep_redundant,
+        ..Config::default()
     };
     let data = &problem.data;
     let outcome = py.detach(|| bladec_planner::plan(&data.domain, &data.problem, &config));
@@ -99,7 +99,7 @@ fn plan(
             return Ok(steps.into_iter().map(|op| op_text(&data.domain, &data.problem, &outcome.task, op)).collect());
         }
         Status::Unsolvable => ("unsolvable", "the problem is unsolvable: no plan exists".to_string()),
-        Status::Failed => ("failed", "enforced hill-climbing gave up (it is incomplete; `search=\"ff\"` falls back to best-first search)".to_string()),
+        Status::Failed => ("failed", format!("{search} is incomplete and gave up; the default `search=\"portfolio\"` or `search=\"ff\"` are complete")),
         Status::Limit(hit @ LimitHit { kind: LimitKind::Time, .. }) => {
             ("time_limit", format!("no plan found within the time limit of {} s ({hit})", time_limit.unwrap_or_default()))
         }

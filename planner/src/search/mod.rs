@@ -40,6 +40,24 @@ pub enum Algorithm {
 }
 
 impl Algorithm {
+    /// Every algorithm, in the order `--search` lists them.
+    pub const ALL: [Algorithm; 9] = [
+        Algorithm::Portfolio,
+        Algorithm::Ff,
+        Algorithm::Ehc,
+        Algorithm::Gbfs,
+        Algorithm::Astar,
+        Algorithm::Lama,
+        Algorithm::Iw1,
+        Algorithm::Iw2,
+        Algorithm::Bfws,
+    ];
+
+    /// The algorithm `name` names (see [`Algorithm::name`]).
+    pub fn from_name(name: &str) -> Option<Algorithm> {
+        Algorithm::ALL.into_iter().find(|a| a.name() == name)
+    }
+
     /// The name `--search` takes.
     pub fn name(self) -> &'static str {
         match self {
