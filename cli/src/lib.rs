@@ -79,9 +79,9 @@ pub enum HeuristicArg {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Parse, resolve and type-check a domain and its problems.
+    /// Parse, resolve and type-check a domain and its problems, or validate an artifacts.toml.
     Check {
-        /// The domain file (.bpddl or .pddl).
+        /// The domain file (.bpddl or .pddl), or an artifact manifest (.toml).
         domain: PathBuf,
         /// Problem files, each checked against the domain.
         problems: Vec<PathBuf>,
@@ -99,6 +99,9 @@ enum Command {
         deny_warnings: bool,
         #[arg(long, value_enum, default_value = "auto")]
         color: ColorChoice,
+        /// For a manifest: the domain to check it against (default: its `domain` key).
+        #[arg(long = "domain", value_name = "DOMAIN")]
+        manifest_domain: Option<PathBuf>,
     },
     /// Pretty-print files in the canonical layout (comments are kept).
     Fmt {
@@ -274,6 +277,11 @@ enum Command {
         #[arg(long)]
         stdio: bool,
     },
+    /// Learn from demonstrations: state classifiers from annotate's labels (needs `--features torch`).
+    #[command(subcommand)]
+    Train(commands::train::TrainCommand),
+    /// Score an artifacts.toml's classifiers against demos' ground truth (needs `--features torch`).
+    Score(commands::score::ScoreArgs),
     /// Run one task episode in the physics simulator (a line per behavior, the trace written).
     Run(commands::sim::RunArgs),
     /// The physics simulator: evaluation over initial states x seeds, demos.
@@ -306,9 +314,16 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>, io: &mut
         }
     };
     match cli.command {
-        Command::Check { domain, problems, format, emit, out, deny_warnings, color } => {
+        Command::Check { domain, problems, format, emit: None, manifest_domain, .. }
+            if domain.extension().is_some_and(|x| x == "toml") && problems.is_empty() =>
+        {
+            commands::artifacts::check(&domain, manifest_domain.as_deref(), format, io)
+        }
+        Command::Check { domain, problems, format, emit, out, deny_warnings, color, manifest_domain: _ } => {
             commands::check::run(&commands::check::Options { domain, problems, format, emit, out, deny_warnings, color }, io)
         }
+        Command::Train(cmd) => commands::train::run(&cmd, io),
+        Command::Score(args) => commands::score::run(&args, io),
         Command::Fmt { files, write, check, width } => commands::fmt::run(&files, write, check, width, io),
         Command::Plan { domain, problem, search, heuristic, heuristic_costs, time_limit, memory_limit, out, format, all_levels, explain, keep_redundant } => {
             let algorithm = match search {

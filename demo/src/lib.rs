@@ -15,7 +15,8 @@
 //! `ground` (grounding to negation normal form, three-valued evaluation),
 //! `episode` (the partial map atom -> value, unrolled segment by segment),
 //! `verify`, `findings` (verification summarised per behavior, for the
-//! editor), `annotate`, `segment` (stream -> primitives), `resegment`
+//! editor), `annotate`, `observations` (the point clouds, proprioception and
+//! per-frame ground truth beside a demo, as Parquet), `segment` (stream -> primitives), `resegment`
 //! (segment boundaries moved onto the body's primitives) and `agreement`
 //! (a segmentation scored against the primitives that really happened);
 //! `db` (verification as salsa queries over the compiler's database, for
@@ -28,6 +29,7 @@ pub mod episode;
 pub mod findings;
 pub mod format;
 pub mod ground;
+pub mod observations;
 pub mod proprio;
 pub mod resegment;
 mod scan;

@@ -3,8 +3,8 @@
 //! their expected outputs (`expected.json`):
 //! `cargo run -p bladec-runtime --features torch --example make_models`.
 //!
-//! - `atom_classifier.pt`: input `[1, 2]` = (value, observable) of an
-//!   atom's feature; output `[1, 1]` = `value * observable + 0.5 * (1 -
+//! - `atom_classifier.pt`: input `[B, 2]` = (value, observable) of each
+//!   atom's feature; output `[B, 1]` = `value * observable + 0.5 * (1 -
 //!   observable)`, the probability that the atom holds (0.5: unknown).
 //! - `done_policy.pt`: input `[1, 1]` = the frame index; output `[1, 1]` =
 //!   `sigmoid(0 * frame + 8)`, a policy that finishes its behavior in one
@@ -21,7 +21,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let observable = xs[0].select(1, 1);
         let known: Tensor = &value * &observable;
         let unknown: Tensor = (observable.ones_like() - &observable) * 0.5;
-        vec![(known + unknown).reshape([1, 1])]
+        vec![(known + unknown).reshape([-1, 1])]
     })?;
     classifier.save(dir.join("atom_classifier.pt"))?;
     let frame = Tensor::from_slice(&[3.0f32]).reshape([1, 1]);
@@ -41,6 +41,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     for input in [[1.0f32, 1.0], [0.0, 1.0], [0.5, 0.0], [1.0, 0.0]] {
         cases.push(serde_json::json!({"model": "atom_classifier.pt", "input": input, "shape": [1, 2], "output": run("atom_classifier.pt", &input, &[1, 2])?}));
     }
+    // A batch of three atoms in one forward pass.
+    let batch = [1.0f32, 1.0, 0.0, 1.0, 0.5, 0.0];
+    cases.push(serde_json::json!({"model": "atom_classifier.pt", "input": batch, "shape": [3, 2], "output": run("atom_classifier.pt", &batch, &[3, 2])?}));
     for input in [[0.0f32], [17.0]] {
         cases.push(serde_json::json!({"model": "done_policy.pt", "input": input, "shape": [1, 1], "output": run("done_policy.pt", &input, &[1, 1])?}));
     }

@@ -22,12 +22,14 @@ pub trait ModelLoader {
 }
 
 /// Loads `path` and checks, with one forward pass on zeros, that the model
-/// maps `input_size` values to `output_size` (the manifest's shapes).
+/// maps `input_size` values to `output_size` (the manifest's shapes); a
+/// classifier (`batched`) must also map a batch of two inputs to two outputs.
 fn load_checked(
     loader: &mut dyn ModelLoader,
     path: &Path,
     input_size: usize,
     output_size: usize,
+    batched: bool,
     what: &str,
     manifest: &Manifest,
 ) -> Result<Box<dyn Model>, RuntimeError> {
@@ -43,16 +45,33 @@ fn load_checked(
             y.len()
         )));
     }
+    if batched {
+        let y = m.forward(&vec![0.0; 2 * input_size], &[2, input_size]).map_err(|e| {
+            RuntimeError::new(format!("{}: {what}: {} does not accept a batch [2, {input_size}]: {e}", manifest.path.display(), path.display()))
+        })?;
+        if y.len() != 2 * output_size {
+            return Err(RuntimeError::new(format!(
+                "{}: {what}: {} maps a batch of 2 inputs to {} values; a classifier maps [B, {input_size}] to B probabilities",
+                manifest.path.display(),
+                path.display(),
+                y.len()
+            )));
+        }
+    }
     Ok(m)
 }
 
-/// The concatenated, flattened input fields for these arguments; `None`
-/// when the observation lacks one of them (the atom is then unknown).
-fn gather(obs: &Observation, templates: &[String], args: &[String], manifest: &Manifest) -> Result<Option<Vec<f32>>, RuntimeError> {
-    let mut out = Vec::new();
+/// The concatenated, flattened input fields for these arguments, appended
+/// to `out`; `false` (and `out` unchanged) when the observation lacks one
+/// of them (the atom is then unknown).
+fn gather(obs: &Observation, templates: &[String], args: &[String], manifest: &Manifest, out: &mut Vec<f32>) -> Result<bool, RuntimeError> {
+    let mark = out.len();
     for t in templates {
         let name = instantiate(t, args);
-        let Some(tensor) = obs.features.get(&name) else { return Ok(None) };
+        let Some(tensor) = obs.features.get(&name) else {
+            out.truncate(mark);
+            return Ok(false);
+        };
         let expected = manifest.fields.get(t).copied().unwrap_or(tensor.data.len());
         if tensor.data.len() != expected {
             return Err(RuntimeError::new(format!(
@@ -63,24 +82,40 @@ fn gather(obs: &Observation, templates: &[String], args: &[String], manifest: &M
         }
         out.extend_from_slice(&tensor.data);
     }
-    Ok(Some(out))
+    Ok(true)
 }
 
-/// Classifier-based perception. Predicates bound to `sensor` pass the
-/// observation's own atom readings through; `geometry` ones are left to
-/// the executor's `GeometryOracle`.
+/// One classifier and the ground atoms it decides.
+struct Group {
+    classifier: Classifier,
+    model: usize,
+    /// Each atom with its argument names.
+    atoms: Vec<(AtomKey, Vec<String>)>,
+}
+
+/// Classifier-based perception: per predicate, the atoms whose inputs the
+/// observation has go through their classifier in one batch. Predicates
+/// bound to `sensor`, and fluent predicates the manifest does not bind,
+/// pass the observation's own atom readings through; `geometry` ones are
+/// left to the executor's `GeometryOracle`.
 pub struct ManifestPerception {
     manifest: Manifest,
-    /// (atom, argument names, classifier, model index) per ground atom.
-    atoms: Vec<(AtomKey, Vec<String>, Classifier, usize)>,
+    groups: Vec<Group>,
     models: Vec<Box<dyn Model>>,
-    sensors: Vec<bladec_compiler::ir::PredId>,
+    sensors: Vec<bool>,
 }
 
 impl std::fmt::Debug for ManifestPerception {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("ManifestPerception").field("atoms", &self.atoms.len()).finish()
+        f.debug_struct("ManifestPerception").field("atoms", &self.groups.iter().map(|g| g.atoms.len()).sum::<usize>()).finish()
     }
+}
+
+/// Whether object `o` is of one of `kinds` (satisfies every static unary
+/// predicate of one of them in the problem); no kinds: any object.
+fn in_scope(vocab: &Vocabulary, o: bladec_compiler::ir::ObjectId, kinds: &[Vec<String>]) -> bool {
+    let has = |t: &String| vocab.predicate(t).is_some_and(|p| vocab.problem.init.iter().any(|a| a.predicate == p && a.args.as_slice() == [o]));
+    kinds.is_empty() || kinds.iter().any(|k| k.iter().all(has))
 }
 
 impl ManifestPerception {
@@ -88,42 +123,77 @@ impl ManifestPerception {
         let fluent = fluent_predicates(vocab);
         let mut models = Vec::new();
         let mut index: BTreeMap<std::path::PathBuf, usize> = BTreeMap::new();
-        let mut atoms = Vec::new();
-        let mut sensors = Vec::new();
+        let mut groups = Vec::new();
+        let mut sensors = fluent.clone();
         for (name, binding) in &manifest.predicates {
             let Some(p) = vocab.predicate(name) else { continue };
             match binding {
                 Binding::Model(c) if fluent[p.index()] => {
+                    sensors[p.index()] = false;
                     let i = match index.get(&c.model) {
                         Some(&i) => i,
                         None => {
-                            models.push(load_checked(loader, &c.model, c.input_size, 1, &format!("predicate `{name}`"), &manifest)?);
+                            models.push(load_checked(loader, &c.model, c.input_size, 1, true, &format!("predicate `{name}`"), &manifest)?);
                             index.insert(c.model.clone(), models.len() - 1);
                             models.len() - 1
                         }
                     };
-                    for atom in vocab.atoms_of(p) {
-                        let args = atom.args.iter().map(|&o| vocab.object_name(o)).collect();
-                        atoms.push((atom, args, c.clone(), i));
-                    }
+                    let atoms = vocab
+                        .atoms_of(p)
+                        .into_iter()
+                        .filter(|atom| c.scope.is_empty() || atom.args.iter().zip(&c.scope).all(|(&o, kinds)| in_scope(vocab, o, kinds)))
+                        .filter(|atom| !c.distinct || atom.args.iter().enumerate().all(|(i, o)| !atom.args[..i].contains(o)))
+                        .map(|atom| {
+                            let args = atom.args.iter().map(|&o| vocab.object_name(o)).collect();
+                            (atom, args)
+                        })
+                        .collect();
+                    groups.push(Group { classifier: c.clone(), model: i, atoms });
                 }
-                Binding::Sensor => sensors.push(p),
+                Binding::Geometry => sensors[p.index()] = false,
                 _ => {}
             }
         }
-        Ok(ManifestPerception { manifest, atoms, models, sensors })
+        Ok(ManifestPerception { manifest, groups, models, sensors })
     }
 }
 
 impl Perception for ManifestPerception {
-    fn perceive(&mut self, observation: &Observation, _vocab: &Vocabulary) -> Result<Vec<AtomReading>, RuntimeError> {
-        let mut out: Vec<AtomReading> = observation.atoms.iter().filter(|r| self.sensors.contains(&r.atom.predicate)).cloned().collect();
-        for (atom, args, c, i) in &self.atoms {
-            let Some(input) = gather(observation, &c.inputs, args, &self.manifest)? else { continue };
-            let y = self.models[*i].forward(&input, &[1, c.input_size])?;
-            let Some(&p) = y.first() else { return Err(RuntimeError::new(format!("classifier {} returned no value", c.model.display()))) };
-            let value = p >= c.threshold;
-            out.push(AtomReading { atom: atom.clone(), value, confidence: if value { p } else { 1.0 - p } });
+    fn perceive(&mut self, observation: &Observation, vocab: &Vocabulary) -> Result<Vec<AtomReading>, RuntimeError> {
+        let mut out: Vec<AtomReading> = observation.atoms.iter().filter(|r| self.sensors[r.atom.predicate.index()]).cloned().collect();
+        let mut input = Vec::new();
+        for g in &self.groups {
+            let c = &g.classifier;
+            input.clear();
+            let mut asked = Vec::new();
+            for (atom, args) in &g.atoms {
+                if gather(observation, &c.inputs, args, &self.manifest, &mut input)? {
+                    asked.push(atom);
+                }
+            }
+            if asked.is_empty() {
+                continue;
+            }
+            let y = self.models[g.model].forward(&input, &[asked.len(), c.input_size])?;
+            if y.len() != asked.len() {
+                return Err(RuntimeError::new(format!(
+                    "classifier {} returned {} values for a batch of {} atoms; it must return one probability per input",
+                    c.model.display(),
+                    y.len(),
+                    asked.len()
+                )));
+            }
+            for (atom, &p) in asked.into_iter().zip(&y) {
+                if !p.is_finite() {
+                    return Err(RuntimeError::new(format!(
+                        "classifier {} returned {p} for {}; a probability must be a number in [0, 1]",
+                        c.model.display(),
+                        vocab.atom_text(atom)
+                    )));
+                }
+                let value = p >= c.threshold;
+                out.push(AtomReading { atom: atom.clone(), value, confidence: if value { p } else { 1.0 - p } });
+            }
         }
         Ok(out)
     }
@@ -145,7 +215,7 @@ impl ManifestPolicies {
     pub fn new(manifest: Manifest, loader: &mut dyn ModelLoader) -> Result<Self, RuntimeError> {
         let mut models = BTreeMap::new();
         for (name, a) in &manifest.behaviors {
-            let m = load_checked(loader, &a.model, a.input_size, a.command_size + 1, &format!("behavior `{name}`"), &manifest)?;
+            let m = load_checked(loader, &a.model, a.input_size, a.command_size + 1, false, &format!("behavior `{name}`"), &manifest)?;
             models.insert(name.clone(), std::rc::Rc::new(std::cell::RefCell::new(m)));
         }
         Ok(ManifestPolicies { manifest, models })
@@ -162,9 +232,10 @@ struct ArtifactPolicy {
 
 impl Policy for ArtifactPolicy {
     fn act(&mut self, observation: &Observation) -> Result<PolicyStep, RuntimeError> {
-        let Some(input) = gather(observation, &self.spec.inputs, &self.args, &self.manifest)? else {
+        let mut input = Vec::new();
+        if !gather(observation, &self.spec.inputs, &self.args, &self.manifest, &mut input)? {
             return Err(RuntimeError::new(format!("the observation lacks an input of the policy {}", self.spec.model.display())));
-        };
+        }
         let y = self.model.borrow_mut().forward(&input, &[1, self.spec.input_size])?;
         if y.len() != self.spec.command_size + 1 {
             return Err(RuntimeError::new(format!(

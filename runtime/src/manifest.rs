@@ -34,7 +34,23 @@
 //! ```
 //!
 //! A predicate no behavior changes (static) needs no entry: the problem
-//! states it. Every other predicate of the domain must have one.
+//! states it. A fluent predicate without an entry is read from the
+//! observation's own atom readings, as `source = "sensor"` is (in the
+//! simulator: ground truth), so a manifest may bind only the predicates
+//! it has classifiers for.
+//!
+//! Optional keys: `domain = "domain.bpddl"` at the top (the domain the
+//! artifacts were made for, relative to the manifest; tools that take only
+//! a manifest read it), and per classifier `scope = [[["is-block"]],
+//! [["is-drawer"], ["is-slider"]]]`: for each argument, the kinds of
+//! objects it may be, each a list of static unary predicates the object
+//! must all satisfy in the problem (`[]` for an argument: any object), so
+//! the classifier answers only for the kinds of objects it was trained on
+//! (other atoms of the predicate are unknown); `distinct = true`: only
+//! atoms whose arguments are different objects.
+//!
+//! Every classifier takes a batch: input `[B, input_size]` to `B`
+//! probabilities, one forward pass per predicate per perception.
 
 use crate::planning::fluent_predicates;
 use crate::vocab::Vocabulary;
@@ -95,6 +111,8 @@ struct PredicateRaw {
     output_shape: Option<Spanned<Vec<usize>>>,
     dtype: Option<Spanned<String>>,
     threshold: Option<Spanned<f64>>,
+    scope: Option<Spanned<Vec<Vec<Vec<String>>>>>,
+    distinct: Option<Spanned<bool>>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -116,6 +134,7 @@ struct BehaviorRaw {
 #[serde(deny_unknown_fields)]
 struct ManifestRaw {
     version: Spanned<u32>,
+    domain: Option<Spanned<String>>,
     #[serde(default)]
     fields: BTreeMap<Spanned<String>, FieldSpecRaw>,
     #[serde(default)]
@@ -132,6 +151,12 @@ pub struct Classifier {
     pub inputs: Vec<String>,
     pub input_size: usize,
     pub threshold: f32,
+    /// Per argument, the kinds of objects it answers for: alternatives,
+    /// each of static unary predicates (lowercase) all to be satisfied.
+    /// Empty (or an argument without kinds): any well-typed object.
+    pub scope: Vec<Vec<Vec<String>>>,
+    /// Only atoms whose arguments are pairwise different objects.
+    pub distinct: bool,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -155,6 +180,8 @@ pub struct PolicyArtifact {
 #[derive(Clone, Debug, PartialEq)]
 pub struct Manifest {
     pub path: PathBuf,
+    /// The domain file the manifest names (`domain = ...`), resolved.
+    pub domain: Option<PathBuf>,
     /// Field-name template -> number of values.
     pub fields: BTreeMap<String, usize>,
     /// Lowercase predicate name -> binding.
@@ -192,16 +219,62 @@ impl Ctx<'_> {
     }
 
     fn model_file(&self, m: &Spanned<String>) -> Result<PathBuf, ManifestError> {
+        self.file(m, "model")
+    }
+
+    /// `m` relative to the manifest's directory, which must be a file.
+    fn file(&self, m: &Spanned<String>, what: &str) -> Result<PathBuf, ManifestError> {
         let base = self.path.parent().unwrap_or(Path::new("."));
         let p = base.join(m.get_ref());
         if !p.is_file() {
             return Err(self.err(
                 m.span(),
-                format!("model file `{}` does not exist", p.display()),
+                format!("{what} file `{}` does not exist", p.display()),
                 Some("paths are relative to the manifest's directory".into()),
             ));
         }
         Ok(p)
+    }
+
+    /// A classifier's `scope`: one list per argument of static unary predicates.
+    fn scope(
+        &self,
+        scope: &Option<Spanned<Vec<Vec<Vec<String>>>>>,
+        name: &str,
+        arity: usize,
+        vocab: &Vocabulary,
+    ) -> Result<Vec<Vec<Vec<String>>>, ManifestError> {
+        let Some(scope) = scope else { return Ok(Vec::new()) };
+        if scope.get_ref().len() != arity {
+            return Err(self.err(
+                scope.span(),
+                format!("scope has {} argument list(s) but `{name}` takes {arity} argument(s)", scope.get_ref().len()),
+                Some("give one list of kinds per argument (each a list of static unary predicates), `[]` for any object".into()),
+            ));
+        }
+        let fluent = fluent_predicates(vocab);
+        let mut out = Vec::new();
+        for arg in scope.get_ref() {
+            let mut kinds = Vec::new();
+            for kind in arg {
+                let mut list = Vec::new();
+                for tag in kind {
+                    let tag = tag.to_ascii_lowercase();
+                    let ok = vocab.predicate(&tag).is_some_and(|p| !fluent[p.index()] && vocab.domain.predicates[p.index()].params.len() == 1);
+                    if !ok {
+                        return Err(self.err(
+                            scope.span(),
+                            format!("scope names `{tag}`, which is not a static unary predicate of the domain"),
+                            Some("a scope restricts arguments by predicates no behavior changes, such as `is-block`".into()),
+                        ));
+                    }
+                    list.push(tag);
+                }
+                kinds.push(list);
+            }
+            out.push(kinds);
+        }
+        Ok(out)
     }
 
     /// The inputs' total size, checked against `input_shape`.
@@ -268,7 +341,29 @@ pub fn instantiate(template: &str, args: &[String]) -> String {
     s
 }
 
+/// Only the `domain` key, read before the domain is known.
+#[derive(Debug, Deserialize)]
+struct DomainKeyRaw {
+    domain: Option<Spanned<String>>,
+}
+
 impl Manifest {
+    /// The domain file a manifest names (`domain = ...`), without
+    /// validating the rest: tools given only a manifest load that domain
+    /// first. `Ok(None)` when the manifest names none.
+    pub fn declared_domain(path: &Path) -> Result<Option<PathBuf>, ManifestError> {
+        let text = std::fs::read_to_string(path).map_err(|e| ManifestError {
+            file: path.to_path_buf(),
+            line: 1,
+            column: 1,
+            message: format!("cannot read the manifest: {e}"),
+            help: None,
+        })?;
+        let cx = Ctx { path, text: &text };
+        let raw: DomainKeyRaw = toml::from_str(&text).map_err(|e| cx.err(e.span().unwrap_or(0..0), e.message().to_string(), None))?;
+        raw.domain.as_ref().map(|d| cx.file(d, "domain")).transpose()
+    }
+
     pub fn load(path: &Path, vocab: &Vocabulary) -> Result<Manifest, ManifestError> {
         let text = std::fs::read_to_string(path).map_err(|e| ManifestError {
             file: path.to_path_buf(),
@@ -304,9 +399,7 @@ impl Manifest {
             fields.insert(name.get_ref().clone(), spec.shape.iter().product());
         }
         let mut predicates = BTreeMap::new();
-        let mut first_entry_span = None;
         for p in &raw.predicate {
-            first_entry_span.get_or_insert(p.name.span());
             let name = p.name.get_ref().to_ascii_lowercase();
             let Some(pid) = vocab.predicate(&name) else {
                 return Err(cx.err(p.name.span(), format!("the domain has no predicate `{name}`"), None));
@@ -358,21 +451,15 @@ impl Manifest {
                         Some(t) => *t.get_ref() as f32,
                         None => 0.5,
                     };
-                    Binding::Model(Classifier { model, inputs, input_size, threshold })
+                    let scope = cx.scope(&p.scope, &name, arity, vocab)?;
+                    let distinct = p.distinct.as_ref().is_some_and(|d| *d.get_ref());
+                    Binding::Model(Classifier { model, inputs, input_size, threshold, scope, distinct })
                 }
             };
-            predicates.insert(name, binding);
-        }
-        let fluent = fluent_predicates(vocab);
-        for (i, p) in vocab.domain.predicates.iter().enumerate() {
-            let name = vocab.domain.name_of(p.name).to_ascii_lowercase();
-            if fluent[i] && !predicates.contains_key(&name) {
-                return Err(cx.err(
-                    first_entry_span.clone().unwrap_or(0..0),
-                    format!("predicate `{name}` has no source"),
-                    Some(format!("add a [[predicate]] with name = \"{name}\" and source = \"model\", \"geometry\" or \"sensor\"")),
-                ));
+            if (p.scope.is_some() || p.distinct.is_some()) && !matches!(binding, Binding::Model(_)) {
+                return Err(cx.err(p.name.span(), format!("`scope` and `distinct` are only for source = \"model\" (predicate `{name}`)"), None));
             }
+            predicates.insert(name, binding);
         }
         let mut behaviors = BTreeMap::new();
         for b in &raw.behavior {
@@ -402,6 +489,7 @@ impl Manifest {
             let done_threshold = b.done_threshold.as_ref().map_or(0.5, |t| *t.get_ref() as f32);
             behaviors.insert(name, PolicyArtifact { model, inputs, input_size, command_size: b.command_size, done_threshold });
         }
-        Ok(Manifest { path: path.to_path_buf(), fields, predicates, behaviors })
+        let domain = raw.domain.as_ref().map(|d| cx.file(d, "domain")).transpose()?;
+        Ok(Manifest { path: path.to_path_buf(), domain, fields, predicates, behaviors })
     }
 }

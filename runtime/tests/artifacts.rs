@@ -28,10 +28,12 @@ struct Reference;
 struct RefModel(String);
 
 impl Model for RefModel {
-    fn forward(&mut self, x: &[f32], _shape: &[usize]) -> Result<Vec<f32>, RuntimeError> {
+    /// A batch `[B, n]` in, one output per row.
+    fn forward(&mut self, x: &[f32], shape: &[usize]) -> Result<Vec<f32>, RuntimeError> {
+        let width = shape.get(1).copied().unwrap_or(x.len()).max(1);
         Ok(match self.0.as_str() {
-            "atom_classifier.pt" => vec![x[0] * x[1] + 0.5 * (1.0 - x[1])],
-            "done_policy.pt" => vec![1.0 / (1.0 + (-8.0f32).exp())],
+            "atom_classifier.pt" => x.chunks(width).map(|r| r[0] * r[1] + 0.5 * (1.0 - r[1])).collect(),
+            "done_policy.pt" => x.chunks(width).map(|_| 1.0 / (1.0 + (-8.0f32).exp())).collect(),
             other => return Err(RuntimeError::new(format!("no reference for {other}"))),
         })
     }
@@ -91,7 +93,8 @@ fn torchscript_artifacts_drive_make_tea_end_to_end() {
         assert!(got.iter().zip(&want).all(|(a, b)| (a - b).abs() < 1e-6), "{c}: {got:?}");
         // And they agree with the reference implementation used without the feature.
         let reference = Reference.load(Path::new(c["model"].as_str().unwrap_or(""))).expect("ref").forward(&input, &shape).expect("ref");
-        assert!((reference[0] - got[0]).abs() < 1e-6);
+        assert_eq!(reference.len(), got.len());
+        assert!(reference.iter().zip(&got).all(|(a, b)| (a - b).abs() < 1e-6));
     }
     let r = drive("task6", None, &mut TorchLoader);
     assert_eq!(r.stop, Stop::Goal, "{:#?}", r.trace);
@@ -146,9 +149,18 @@ fn bad_manifests_name_the_line() {
     let syntax = error_for("threshold = 0.5", "threshold = 0.5.5");
     assert!(syntax.starts_with(&format!("{f}:27:")), "{syntax}");
     assert_eq!(error_for("version = 1", "version = 2"), format!("{f}:8:11: unsupported manifest version 2\n  help: this runtime reads `version = 1`"));
-    // A fluent predicate without a source.
-    let e = error_for("[[predicate]]\nname = \"holding\"\nsource = \"model\"\nmodel = \"models/atom_classifier.pt\"\ninputs = [\"truth holding {0}\"]\ninput_shape = [2]\noutput_shape = [1]\n", "");
-    assert_eq!(e, format!("{f}:20:8: predicate `holding` has no source\n  help: add a [[predicate]] with name = \"holding\" and source = \"model\", \"geometry\" or \"sensor\""));
+    assert_eq!(
+        error_for("threshold = 0.5", "threshold = 0.5\nscope = [[[\"is-visible\"]], []]"),
+        format!("{f}:28:9: scope names `is-visible`, which is not a static unary predicate of the domain\n  help: a scope restricts arguments by predicates no behavior changes, such as `is-block`")
+    );
+    assert_eq!(
+        error_for("threshold = 0.5", "threshold = 0.5\nscope = [[]]"),
+        format!("{f}:28:9: scope has 1 argument list(s) but `is-placed-on` takes 2 argument(s)\n  help: give one list of kinds per argument (each a list of static unary predicates), `[]` for any object")
+    );
+    assert_eq!(
+        error_for("version = 1", "version = 1\ndomain = \"nowhere.bpddl\""),
+        format!("{f}:9:10: domain file `tests/data/make-tea/nowhere.bpddl` does not exist\n  help: paths are relative to the manifest's directory")
+    );
     assert_eq!(
         error_for("output_shape = [1]\ncommand_size = 0", "output_shape = [2]\ncommand_size = 0"),
         format!("{f}:82:16: output_shape [2] has 2 values; a policy outputs command_size (0) values and a done probability\n  help: use output_shape = [1]")
@@ -183,4 +195,92 @@ fn models_whose_shapes_disagree_with_the_manifest_are_refused_at_load() {
     );
     let e = ManifestPolicies::new(m, &mut Wide).expect_err("refused");
     assert!(e.message.contains("outputs 2 values, the manifest declares 1"), "{}", e.message);
+}
+
+#[test]
+fn fluent_predicates_the_manifest_leaves_out_are_read_from_the_sensors() {
+    // `holding` without an entry: its readings come from the observation itself.
+    let vocab = world("task6");
+    let text = std::fs::read_to_string(manifest_path()).expect("manifest");
+    let entry = "[[predicate]]\nname = \"holding\"\nsource = \"model\"\nmodel = \"models/atom_classifier.pt\"\ninputs = [\"truth holding {0}\"]\ninput_shape = [2]\noutput_shape = [1]\n";
+    assert!(text.contains(entry));
+    let m = Manifest::parse(&manifest_path(), &text.replacen(entry, "", 1), &vocab).expect("a partial manifest is valid");
+    assert!(!m.predicates.contains_key("holding"));
+    let mut env = SymbolicEnv::new(
+        &vocab,
+        vocab.problem.init.iter().map(|a| bladec_planner::task::AtomKey { predicate: a.predicate, args: a.args.clone().into_boxed_slice() }).collect(),
+        Faults::NONE,
+        0,
+    )
+    .expect("world")
+    .with_features();
+    let mut p = ManifestPerception::new(m, &vocab, &mut Reference).expect("loads");
+    use bladec_runtime::{Environment, Perception};
+    let obs = env.observe(&vocab).expect("observes");
+    let readings = p.perceive(&obs, &vocab).expect("perceives");
+    let holding = vocab.predicate("holding").expect("holding");
+    let passed: Vec<_> = readings.iter().filter(|r| r.atom.predicate == holding).collect();
+    let reported: Vec<_> = obs.atoms.iter().filter(|r| r.atom.predicate == holding).collect();
+    assert!(!reported.is_empty());
+    assert_eq!(passed, reported, "the sensor's own readings, unchanged");
+}
+
+/// A classifier that answers `NaN`, or one value whatever the batch.
+struct Broken(&'static str);
+struct BrokenModel(&'static str);
+
+impl Model for BrokenModel {
+    fn forward(&mut self, _x: &[f32], shape: &[usize]) -> Result<Vec<f32>, RuntimeError> {
+        Ok(match self.0 {
+            "nan" if shape[0] == 1 && _x.iter().all(|&v| v == 0.0) => vec![0.5],
+            "nan" => vec![f32::NAN; shape[0]],
+            _ => vec![0.5],
+        })
+    }
+}
+
+impl ModelLoader for Broken {
+    fn load(&mut self, _path: &Path) -> Result<Box<dyn Model>, RuntimeError> {
+        Ok(Box::new(BrokenModel(self.0)))
+    }
+}
+
+#[test]
+fn classifiers_that_do_not_batch_or_answer_nan_are_errors() {
+    let vocab = world("task6");
+    let m = Manifest::load(&manifest_path(), &vocab).expect("valid");
+    let e = ManifestPerception::new(m.clone(), &vocab, &mut Broken("unbatched")).expect_err("refused at load");
+    assert_eq!(
+        e.message,
+        "tests/data/make-tea/artifacts.toml: predicate `holding`: tests/data/make-tea/models/atom_classifier.pt maps a batch of 2 inputs to 1 values; a classifier maps [B, 2] to B probabilities"
+    );
+    let mut p = ManifestPerception::new(m, &vocab, &mut Broken("nan")).expect("loads: zeros give a number");
+    let mut env = SymbolicEnv::new(
+        &vocab,
+        vocab.problem.init.iter().map(|a| bladec_planner::task::AtomKey { predicate: a.predicate, args: a.args.clone().into_boxed_slice() }).collect(),
+        Faults::NONE,
+        0,
+    )
+    .expect("world")
+    .with_features();
+    use bladec_runtime::{Environment, Perception};
+    let obs = env.observe(&vocab).expect("observes");
+    let e = p.perceive(&obs, &vocab).expect_err("NaN is refused");
+    assert!(e.message.starts_with("classifier tests/data/make-tea/models/atom_classifier.pt returned NaN for (holding "), "{}", e.message);
+    assert!(e.message.ends_with("; a probability must be a number in [0, 1]"), "{}", e.message);
+}
+
+#[test]
+fn a_manifest_names_its_domain() {
+    let dir = std::env::temp_dir().join(format!("bladec-manifest-domain-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("dir");
+    std::fs::write(dir.join("domain.bpddl"), "(define (domain d))").expect("domain");
+    std::fs::write(dir.join("a.toml"), "version = 1\ndomain = \"domain.bpddl\"\n[fields]\n").expect("manifest");
+    assert_eq!(Manifest::declared_domain(&dir.join("a.toml")).expect("reads"), Some(dir.join("domain.bpddl")));
+    std::fs::write(dir.join("b.toml"), "version = 1\n").expect("manifest");
+    assert_eq!(Manifest::declared_domain(&dir.join("b.toml")).expect("reads"), None);
+    std::fs::write(dir.join("c.toml"), "version = 1\ndomain = 3\n").expect("manifest");
+    let e = Manifest::declared_domain(&dir.join("c.toml")).expect_err("not a string");
+    assert_eq!((e.line, e.column), (2, 10), "{e}");
+    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -2,7 +2,9 @@
 //! `cargo run --release -p bladec-sim --example speed`.
 //! Rows: raw physics steps (rapier only), control steps (physics +
 //! ground-truth perception + observation features, what an episode pays
-//! per frame), and whole task-2 episodes through the executor.
+//! per frame), depth-camera renders (every pixel's ray and the objects'
+//! point clouds, what learned perception pays per perception), and whole
+//! task-2 episodes through the executor.
 
 use bladec_runtime::{Action, Environment};
 use bladec_sim::env::SimEnv;
@@ -37,6 +39,14 @@ fn main() -> Result<(), String> {
     }
     let s = t.elapsed().as_secs_f64();
     println!("{:<44} {:>12} {:>14.0}", "control steps (2 physics + truth + features)", n, n as f64 / s);
+
+    let mut clouds = bladec_sim::env::CloudSensor::new(&scene, &vocab, &env.grounding, 1).ok_or("the CALVIN scene has a depth camera")?;
+    let n = 300u64;
+    let t = Instant::now();
+    for _ in 0..n {
+        std::hint::black_box(clouds.clouds(&env.world));
+    }
+    println!("{:<44} {:>12} {:>14.0}", "depth renders (6912 rays, 8 object clouds)", n, n as f64 / t.elapsed().as_secs_f64());
 
     let episodes = 10;
     let t = Instant::now();

@@ -23,19 +23,22 @@
 //! held). Each segment's `primitives` are the run of that stream its
 //! body consumed, exact; its `start`/`end` are the rough window.
 
+use crate::camera::DepthRig;
 use crate::controllers::{PrimitiveLog, ScriptedPolicies};
-use crate::env::SimEnv;
+use crate::env::{CloudSensor, SimEnv};
 use crate::sampler::{init_atoms, realise};
 use crate::scene::SceneSpec;
 use crate::truth::Grounding;
 use crate::world::World;
+use bladec_demo::observations::{CloudFrame, FrameRow, TruthRow};
 use bladec_planner::ground::{ground, GroundOptions};
 use bladec_planner::task::OpId;
 use bladec_runtime::behavior::{all_hold, dnf_holds, AtomSet, GroundBehavior};
 use bladec_runtime::planning::problem_with_init;
 use bladec_runtime::rng::SplitMix64;
-use bladec_runtime::{Environment, Policies, Vocabulary};
+use bladec_runtime::{Action, Environment, Policies, Vocabulary};
 use serde::Serialize;
+use std::collections::BTreeSet;
 
 /// Demos are written in the compiler's demo-trace types, so what the
 /// simulator writes is by construction what `bladec verify` reads.
@@ -102,6 +105,13 @@ pub struct Demo {
     pub proprio: Vec<Proprio>,
     /// One JSON object per frame.
     pub features: Vec<serde_json::Value>,
+    /// Proprioception and the command of every frame.
+    pub frames: Vec<FrameRow>,
+    /// The objects' point clouds at the perceived frames (none when
+    /// perception is off or the scene has no depth camera).
+    pub clouds: Vec<CloudFrame>,
+    /// Every fluent atom's true value at the perceived frames.
+    pub truth: Vec<TruthRow>,
 }
 
 #[derive(Clone, Debug)]
@@ -111,12 +121,74 @@ pub struct DemoOptions {
     /// Largest shift of an annotated boundary, frames.
     pub boundary_noise: u64,
     pub max_behavior_steps: u64,
+    /// Perceive (point clouds and ground truth) every this many frames,
+    /// and at every annotated segment boundary; 0: no perception.
+    pub perceive_every: u32,
 }
 
 impl Default for DemoOptions {
     fn default() -> Self {
-        DemoOptions { min_behaviors: 3, max_behaviors: 6, boundary_noise: 6, max_behavior_steps: 900 }
+        DemoOptions { min_behaviors: 3, max_behaviors: 6, boundary_noise: 6, max_behavior_steps: 900, perceive_every: 0 }
     }
+}
+
+/// What one perception records: the clouds and every fluent atom's truth.
+struct Perceiver<'a> {
+    sensor: CloudSensor,
+    at: &'a BTreeSet<u32>,
+    clouds: Vec<CloudFrame>,
+    truth: Vec<TruthRow>,
+}
+
+impl Perceiver<'_> {
+    fn frame(&mut self, env: &SimEnv, vocab: &Vocabulary, frame: u64) {
+        let frame = frame as u32;
+        if !self.at.contains(&frame) {
+            return;
+        }
+        self.clouds.push(CloudFrame { frame, clouds: self.sensor.clouds(&env.world) });
+        let t = env.truth(vocab);
+        for (atom, value) in &t.values {
+            if env.grounding.rules[atom.predicate.index()] == crate::scene::Rule::Tag {
+                continue;
+            }
+            let observable = env.grounding.visibility[atom.predicate.index()] || atom.args.iter().all(|o| t.visible[o.index()]);
+            self.truth.push(TruthRow { frame, atom: vocab.atom_text(atom), value: *value, observable });
+        }
+    }
+
+    fn truncate(&mut self, keep: usize) {
+        self.clouds.retain(|c| (c.frame as usize) < keep);
+        self.truth.retain(|c| (c.frame as usize) < keep);
+    }
+}
+
+/// The frames to perceive: every `every`-th and each segment's annotated start and end.
+fn perceived_frames(trace: &DemoTrace, every: u32) -> BTreeSet<u32> {
+    let mut at: BTreeSet<u32> = (0..trace.frames).step_by(every.max(1) as usize).collect();
+    for s in &trace.segments {
+        at.insert(s.start);
+        at.insert(s.end);
+    }
+    at
+}
+
+/// Generates demo `index` as [`generate_plain`] does and, when
+/// `opts.perceive_every > 0` and the scene has a depth camera, perceives it:
+/// the demo is simulated a second time, identically, rendering the clouds
+/// at the frames its first run says (every `perceive_every`-th and each
+/// annotated segment boundary, which are only known once the demo ends).
+pub fn generate(scene: &SceneSpec, vocabs: &[Vocabulary], seed: u64, index: u64, opts: &DemoOptions) -> Result<Demo, String> {
+    let first = generate_plain(scene, vocabs, seed, index, opts, None)?;
+    if opts.perceive_every == 0 || DepthRig::new(scene).is_none() {
+        return Ok(first);
+    }
+    let at = perceived_frames(&first.trace, opts.perceive_every);
+    let second = generate_plain(scene, vocabs, seed, index, opts, Some(&at))?;
+    if second.trace != first.trace {
+        return Err(format!("demo {index} did not replay identically when perceived (the simulation is not deterministic)"));
+    }
+    Ok(second)
 }
 
 fn candidates(vocab: &Vocabulary, predicted: &AtomSet, truth: &AtomSet) -> Result<Vec<GroundBehavior>, String> {
@@ -219,14 +291,26 @@ fn language(behavior: &str, args: &[String]) -> String {
 }
 
 /// Generates demo `index` from the problems' initial states (`vocabs`, over
-/// the same domain), reproducibly from `seed`.
-pub fn generate(scene: &SceneSpec, vocabs: &[Vocabulary], seed: u64, index: u64, opts: &DemoOptions) -> Result<Demo, String> {
+/// the same domain), reproducibly from `seed`, perceiving at the frames
+/// `perceive` lists.
+fn generate_plain(
+    scene: &SceneSpec,
+    vocabs: &[Vocabulary],
+    seed: u64,
+    index: u64,
+    opts: &DemoOptions,
+    perceive: Option<&BTreeSet<u32>>,
+) -> Result<Demo, String> {
     let mut rng = SplitMix64::new(seed ^ index.wrapping_mul(0x2545_F491_4F6C_DD1D));
     let vocab = vocabs.get(rng.below(vocabs.len().max(1))).ok_or("no problems to start from")?;
     let grounding = Grounding::new(scene, vocab)?;
     let mut world = World::new(scene.clone());
     realise(&mut world, vocab, &grounding, &init_atoms(vocab), rng.next_u64())?;
     let mut env = SimEnv::new(world, grounding.clone());
+    let mut perceiver = match perceive {
+        Some(at) => CloudSensor::new(scene, vocab, &grounding, seed ^ index).map(|sensor| Perceiver { sensor, at, clouds: Vec::new(), truth: Vec::new() }),
+        None => None,
+    };
     let mut policies = ScriptedPolicies::new(scene.clone(), grounding.body_of.clone(), grounding.rules.clone());
     let truth0 = env.truth(vocab).atoms;
     let mut predicted = truth0.clone();
@@ -235,6 +319,10 @@ pub fn generate(scene: &SceneSpec, vocabs: &[Vocabulary], seed: u64, index: u64,
     let (row, grip) = proprio_row(&env, &names, 0);
     let (mut proprio, mut grips) = (vec![row], vec![grip]);
     let mut feats = vec![features(&obs)];
+    let mut rows = vec![frame_row(&obs, 0)];
+    if let Some(p) = perceiver.as_mut() {
+        p.frame(&env, vocab, 0);
+    }
     // Every behavior's controller log, frames absolute.
     let mut log: Vec<LogEntry> = Vec::new();
     let mut segments: Vec<DemoSegment> = Vec::new();
@@ -257,11 +345,18 @@ pub fn generate(scene: &SceneSpec, vocabs: &[Vocabulary], seed: u64, index: u64,
         let mut done = false;
         for _ in 0..opts.max_behavior_steps {
             let step = policy.act(&obs).map_err(|e| e.message)?;
+            if let (Some(last), Action::Command(c)) = (rows.last_mut(), &step.action) {
+                last.command = (c.len() == 5).then(|| [c[0], c[1], c[2], c[3], c[4]]);
+            }
             obs = env.step(&step.action, vocab).map_err(|e| e.message)?;
             let (row, grip) = proprio_row(&env, &names, obs.frame);
             proprio.push(row);
             grips.push(grip);
             feats.push(features(&obs));
+            rows.push(frame_row(&obs, obs.frame));
+            if let Some(p) = perceiver.as_mut() {
+                p.frame(&env, vocab, obs.frame);
+            }
             if step.done {
                 done = true;
                 break;
@@ -274,6 +369,10 @@ pub fn generate(scene: &SceneSpec, vocabs: &[Vocabulary], seed: u64, index: u64,
             proprio.truncate(start as usize + 1);
             grips.truncate(start as usize + 1);
             feats.truncate(start as usize + 1);
+            rows.truncate(start as usize + 1);
+            if let Some(p) = perceiver.as_mut() {
+                p.truncate(start as usize + 1);
+            }
             break;
         }
         b.apply(&mut predicted);
@@ -305,6 +404,10 @@ pub fn generate(scene: &SceneSpec, vocabs: &[Vocabulary], seed: u64, index: u64,
                 proprio.truncate(keep);
                 grips.truncate(keep);
                 feats.truncate(keep);
+                rows.truncate(keep);
+                if let Some(p) = perceiver.as_mut() {
+                    p.truncate(keep);
+                }
                 log.retain(|p| (p.end as usize) < keep);
             }
         }
@@ -329,7 +432,26 @@ pub fn generate(scene: &SceneSpec, vocabs: &[Vocabulary], seed: u64, index: u64,
         segments,
         primitives: stream,
     };
-    Ok(Demo { trace, proprio, features: feats })
+    if let Some(last) = rows.last_mut() {
+        last.command = None;
+    }
+    let (clouds, truth) = perceiver.map(|p| (p.clouds, p.truth)).unwrap_or_default();
+    let perceived: BTreeSet<u32> = clouds.iter().map(|c| c.frame).collect();
+    for f in &mut rows {
+        f.perceived = perceived.contains(&f.frame);
+    }
+    Ok(Demo { trace, proprio, features: feats, frames: rows, clouds, truth })
+}
+
+/// Proprioception of one frame (its command is filled in when issued).
+fn frame_row(obs: &bladec_runtime::Observation, frame: u64) -> FrameRow {
+    let mut gripper = [0.0; 6];
+    if let Some(g) = obs.features.get("gripper") {
+        for (dst, src) in gripper.iter_mut().zip(&g.data) {
+            *dst = *src;
+        }
+    }
+    FrameRow { frame: frame as u32, gripper, command: None, perceived: false }
 }
 
 /// A body primitive as the controller ran it: its commands were issued at

@@ -3,12 +3,17 @@
 //! would see (gripper proprioception, object poses, joint and switch
 //! states) and the ground-truth atom readings the scene's rules compute.
 
+use crate::camera::{object_clouds, segmentation, DepthRig};
+use crate::scene::SceneSpec;
 use crate::truth::{aabb_array, truth, Grounding, Truth};
 use crate::world::World;
+use bladec_demo::observations::{cloud_feature, ObjectCloud, CLOUD_FIELD, FEATURE_CHANNELS, START_CLOUD_FIELD};
 use bladec_runtime::rng::SplitMix64;
 use bladec_runtime::{Action, AtomReading, Environment, Observation, Perception, RuntimeError, Tensor, Vocabulary};
 use serde::Serialize;
+use std::cell::Cell;
 use std::collections::BTreeMap;
+use std::rc::Rc;
 
 /// One recorded frame: the gripper `[x, y, z, yaw, width]` and each
 /// body's `[x, y, z, yaw]`, in scene body order.
@@ -32,6 +37,63 @@ pub struct SimEnv {
     /// Scripted perturbations to apply before the next step.
     pub pending: std::rc::Rc<std::cell::RefCell<Vec<crate::scene::PerturbAction>>>,
     pending_rng: SplitMix64,
+    /// The depth camera, for learned perception: its clouds are added to
+    /// the observations the executor perceives.
+    pub clouds: Option<CloudSensor>,
+}
+
+/// The scene's depth cameras as a sensor: each object's segmented cloud
+/// (`cloud/OBJECT`, `[points, FEATURE_CHANNELS]`) and its cloud at the
+/// episode's first observation (`cloud-start/OBJECT`). Ray casting costs
+/// far more than a control step, so clouds are made only for the
+/// observations perception reads: every `observe`, and the `step` after
+/// `due` is set (the step a behavior's policy reports done, or its last).
+#[derive(Clone, Debug)]
+pub struct CloudSensor {
+    rig: DepthRig,
+    objects: Vec<(String, Vec<usize>)>,
+    points: usize,
+    rng: SplitMix64,
+    start: Option<Vec<ObjectCloud>>,
+    pub due: Rc<Cell<bool>>,
+}
+
+impl CloudSensor {
+    /// `None` when the scene has no depth camera.
+    pub fn new(scene: &SceneSpec, vocab: &Vocabulary, grounding: &Grounding, seed: u64) -> Option<CloudSensor> {
+        Some(CloudSensor {
+            rig: DepthRig::new(scene)?,
+            objects: segmentation(scene, vocab, grounding),
+            points: scene.cloud_points,
+            rng: SplitMix64::new(seed ^ 0x636C_6F75_6473),
+            start: None,
+            due: Rc::new(Cell::new(false)),
+        })
+    }
+
+    pub fn points(&self) -> usize {
+        self.points
+    }
+
+    /// Every object's cloud now, in problem object order.
+    pub fn clouds(&mut self, world: &World) -> Vec<ObjectCloud> {
+        let pixels = self.rig.render(world, &mut self.rng);
+        object_clouds(&pixels, &self.objects, self.points, &mut self.rng)
+    }
+
+    /// Adds the current and the first clouds to `obs`.
+    fn add(&mut self, world: &World, obs: &mut Observation) -> Result<(), RuntimeError> {
+        let now = self.clouds(world);
+        let start = self.start.get_or_insert_with(|| now.clone()).clone();
+        let n = self.points;
+        for (prefix, clouds) in [(CLOUD_FIELD, now), (START_CLOUD_FIELD, start)] {
+            for c in clouds {
+                let data = cloud_feature(&c, n).map_err(RuntimeError::new)?;
+                obs.features.insert(format!("{prefix}{}", c.object), Tensor::new(vec![n, FEATURE_CHANNELS], data)?);
+            }
+        }
+        Ok(())
+    }
 }
 
 impl std::fmt::Debug for SimEnv {
@@ -51,6 +113,7 @@ impl SimEnv {
             log: Vec::new(),
             pending: Default::default(),
             pending_rng: SplitMix64::new(0x7065_6e64),
+            clouds: None,
         }
     }
 
@@ -105,7 +168,11 @@ impl Environment for SimEnv {
         if self.recording.as_ref().is_some_and(|r| r.is_empty()) {
             self.record();
         }
-        Ok(self.observation(vocab))
+        let mut obs = self.observation(vocab);
+        if let Some(c) = self.clouds.as_mut() {
+            c.add(&self.world, &mut obs)?;
+        }
+        Ok(obs)
     }
 
     fn step(&mut self, action: &Action, vocab: &Vocabulary) -> Result<Observation, RuntimeError> {
@@ -139,7 +206,11 @@ impl Environment for SimEnv {
         }
         self.frame += 1;
         self.record();
-        Ok(self.observation(vocab))
+        let mut obs = self.observation(vocab);
+        if let Some(c) = self.clouds.as_mut().filter(|c| c.due.replace(false)) {
+            c.add(&self.world, &mut obs)?;
+        }
+        Ok(obs)
     }
 }
 

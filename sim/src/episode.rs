@@ -2,16 +2,17 @@
 //! the evaluation over initial states x seeds (`bladec sim eval`).
 
 use crate::controllers::ScriptedPolicies;
-use crate::env::{RecordedFrame, SimEnv, TruthPerception};
+use crate::env::{CloudSensor, RecordedFrame, SimEnv, TruthPerception};
 use crate::sampler::{init_atoms, realise};
 use crate::scene::{PerturbAction, SceneSpec};
 use crate::truth::Grounding;
 use crate::world::{v, World};
 use bladec_runtime::behavior::AtomSet;
 use bladec_runtime::rng::SplitMix64;
-use bladec_runtime::{BehaviorCall, Budgets, Executor, ExecutorConfig, Parts, Policies, Policy, RunReport, RuntimeError, Vocabulary};
+use bladec_runtime::{BehaviorCall, Budgets, Executor, ExecutorConfig, Parts, Perception, Policies, Policy, RunReport, RuntimeError, Vocabulary};
 use serde::Serialize;
 use std::cell::RefCell;
+use std::collections::BTreeSet;
 use std::rc::Rc;
 use std::time::{Duration, Instant};
 
@@ -90,9 +91,31 @@ impl Policy for Triggered {
     }
 }
 
+/// Wraps a behavior's policy: the step it reports done, or its last within
+/// the step budget, asks the depth camera for the next observation (the
+/// one the executor perceives after the behavior).
+struct Perceived {
+    inner: Box<dyn Policy>,
+    due: Rc<std::cell::Cell<bool>>,
+    left: u64,
+}
+
+impl Policy for Perceived {
+    fn act(&mut self, obs: &bladec_runtime::Observation) -> Result<bladec_runtime::PolicyStep, RuntimeError> {
+        let step = self.inner.act(obs)?;
+        self.left = self.left.saturating_sub(1);
+        if step.done || self.left == 0 {
+            self.due.set(true);
+        }
+        Ok(step)
+    }
+}
+
 /// Announces each behavior as its policy starts (progress lines).
 struct Announce<'a, 'h> {
     inner: &'a mut ScriptedPolicies,
+    /// Learned policies for the behaviors named beside them (the others stay scripted).
+    learned: Option<(&'a mut dyn Policies, &'a BTreeSet<String>)>,
     hook: &'a mut (dyn FnMut(&str) + 'h),
     /// Set for the environment to disturb the scene at its next step.
     disturb: std::rc::Rc<std::cell::Cell<bool>>,
@@ -103,6 +126,18 @@ struct Announce<'a, 'h> {
     scripted: bool,
     triggers: Vec<Trigger>,
     pending: Rc<RefCell<Vec<PerturbAction>>>,
+    /// The depth camera's request flag and the per-behavior step budget,
+    /// when perception needs clouds.
+    clouds: Option<(Rc<std::cell::Cell<bool>>, u64)>,
+}
+
+impl Announce<'_, '_> {
+    fn perceived(&self, inner: Box<dyn Policy>) -> Box<dyn Policy> {
+        match &self.clouds {
+            Some((due, budget)) => Box::new(Perceived { inner, due: due.clone(), left: *budget }),
+            None => inner,
+        }
+    }
 }
 
 impl Policies for Announce<'_, '_> {
@@ -112,7 +147,10 @@ impl Policies for Announce<'_, '_> {
             self.disturb.set(true);
         }
         self.started += 1;
-        let inner = self.inner.start(call, vocab)?;
+        let inner = match self.learned.as_mut() {
+            Some((p, bound)) if bound.contains(&vocab.action_name(call.action)) => p.start(call, vocab)?,
+            _ => self.inner.start(call, vocab)?,
+        };
         let name = vocab.action_name(call.action);
         let mut actions = Vec::new();
         for t in self.triggers.iter_mut().filter(|t| !t.fired && t.after == name) {
@@ -122,9 +160,9 @@ impl Policies for Announce<'_, '_> {
             }
         }
         if actions.is_empty() {
-            return Ok(inner);
+            return Ok(self.perceived(inner));
         }
-        Ok(Box::new(Triggered { inner, actions, pending: self.pending.clone() }))
+        Ok(self.perceived(Box::new(Triggered { inner, actions, pending: self.pending.clone() })))
     }
 }
 
@@ -154,6 +192,35 @@ pub fn run_task_episode(
     config: &ExecutorConfig,
     progress: &mut dyn FnMut(&str),
 ) -> Result<SimEpisode, String> {
+    run_task_episode_with(scene, vocab, task, ep, config, progress, Learned::default())
+}
+
+/// Learned parts of an episode's stack (`--artifacts`); what is not given
+/// stays ground truth (perception) or scripted (policies).
+#[derive(Default)]
+pub struct Learned<'a> {
+    /// Replaces the ground-truth perception; the depth camera is then on.
+    pub perception: Option<&'a mut dyn Perception>,
+    /// Policies for the behaviors of the set, by name.
+    pub policies: Option<(&'a mut dyn Policies, &'a BTreeSet<String>)>,
+}
+
+/// [`run_task_episode`] with learned parts: a perception in place of the
+/// ground truth (classifiers bound by a manifest), for which the scene's
+/// depth camera adds its segmented clouds to every observation the
+/// executor perceives (atoms it passes through from the observation stay
+/// ground truth; `ep.noise` applies to the ground-truth perception only),
+/// and learned policies for some behaviors.
+pub fn run_task_episode_with(
+    scene: &SceneSpec,
+    vocab: &Vocabulary,
+    task: &TaskSetup,
+    ep: &EpisodeSpec,
+    config: &ExecutorConfig,
+    progress: &mut dyn FnMut(&str),
+    learned: Learned<'_>,
+) -> Result<SimEpisode, String> {
+    let Learned { perception: learned, policies: learned_policies } = learned;
     let grounding = Grounding::new(scene, vocab)?;
     let mut world = World::new(scene.clone());
     let init = task.truth.clone().unwrap_or_else(|| init_atoms(vocab));
@@ -171,7 +238,20 @@ pub fn run_task_episode(
     if ep.record {
         env.recording = Some(Vec::new());
     }
-    let mut perception = TruthPerception::new(&grounding, ep.noise, ep.seed ^ ep.state.wrapping_mul(0x9E37_79B9_7F4A_7C15));
+    let mut truth_perception = TruthPerception::new(&grounding, ep.noise, ep.seed ^ ep.state.wrapping_mul(0x9E37_79B9_7F4A_7C15));
+    let clouds = if learned.is_some() {
+        let sensor = CloudSensor::new(scene, vocab, &grounding, ep.seed ^ ep.state.wrapping_mul(0x2545_F491_4F6C_DD1D))
+            .ok_or_else(|| format!("scene `{}` has no depth camera, so learned perception has no point clouds (add `depth` to its camera)", scene.name))?;
+        let due = sensor.due.clone();
+        env.clouds = Some(sensor);
+        Some((due, config.budgets.max_behavior_steps))
+    } else {
+        None
+    };
+    let perception: &mut dyn Perception = match learned {
+        Some(p) => p,
+        None => &mut truth_perception,
+    };
     let mut policies = ScriptedPolicies::new(scene.clone(), grounding.body_of.clone(), grounding.rules.clone());
     let disturb = std::rc::Rc::new(std::cell::Cell::new(false));
     env.disturb = Some((disturb.clone(), SplitMix64::new(ep.seed ^ ep.state.wrapping_mul(0x51_7CC1_B727_220A))));
@@ -184,6 +264,10 @@ pub fn run_task_episode(
     let pending = env.pending.clone();
     let mut announce = Announce {
         inner: &mut policies,
+        learned: match learned_policies {
+            Some((p, bound)) => Some((p as &mut dyn Policies, bound)),
+            None => None,
+        },
         hook: progress,
         disturb,
         rng: SplitMix64::new(ep.seed.wrapping_add(ep.state << 20) ^ 0x7065_7274),
@@ -192,14 +276,12 @@ pub fn run_task_episode(
         scripted: !scene.perturbations.is_empty(),
         triggers,
         pending,
+        clouds,
     };
     let mut exec = Executor::new(vocab, config.clone());
     let t0 = Instant::now();
     let report = exec
-        .run(
-            Parts { environment: &mut env, perception: &mut perception, policies: &mut announce, geometry: None },
-            &format!("{}-state{}-seed{}", scene.name, ep.state, ep.seed),
-        )
+        .run(Parts { environment: &mut env, perception, policies: &mut announce, geometry: None }, &format!("{}-state{}-seed{}", scene.name, ep.state, ep.seed))
         .map_err(|e| e.message)?;
     let physics_time = t0.elapsed();
     let mut report = report;

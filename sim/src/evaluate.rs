@@ -4,21 +4,39 @@
 //! rate against perception noise as an SVG plot. No IO: callers print and
 //! write what these return.
 
-use crate::episode::{explain_failure, run_task_episode, EpisodeSpec, SimEpisode, TaskResult, TaskSetup};
+use crate::episode::{explain_failure, run_task_episode_with, EpisodeSpec, Learned, SimEpisode, TaskResult, TaskSetup};
 use crate::scene::SceneSpec;
 use bladec_runtime::behavior::AtomSet;
 use bladec_runtime::{ExecutorConfig, Vocabulary};
 use std::fmt::Write;
 use std::time::Duration;
 
-/// One task to evaluate.
+/// One symbolic initial state of a task (the paper's task variations:
+/// another block colour, the slider the other way, blocks elsewhere).
+#[derive(Debug)]
+pub struct Variant {
+    /// `""` for the task's own problem, else the file's suffix (`blue` for `task4-blue.bpddl`).
+    pub label: String,
+    pub vocab: Vocabulary,
+    /// The true initial state when it is not the problem's `:init`.
+    pub truth: Option<AtomSet>,
+}
+
+/// One task to evaluate: its variants share the objects (same names, same
+/// order), so one learned perception serves them all.
 #[derive(Debug)]
 pub struct TaskSpec {
     pub name: String,
     pub category: String,
-    pub vocab: Vocabulary,
-    /// The true initial state when it is not the problem's `:init`.
-    pub truth: Option<AtomSet>,
+    /// At least one; initial state `s` is sampled from variant `s % len`.
+    pub variants: Vec<Variant>,
+}
+
+impl TaskSpec {
+    /// The variant initial state `state` is drawn from.
+    pub fn variant(&self, state: u64) -> &Variant {
+        &self.variants[(state % self.variants.len().max(1) as u64) as usize]
+    }
 }
 
 #[derive(Clone, Debug)]
@@ -41,7 +59,19 @@ pub struct TaskEval {
 }
 
 /// Runs `task` over `states x seeds` episodes; `each` sees every episode.
-pub fn evaluate_task(scene: &SceneSpec, task: &TaskSpec, opts: &EvalOptions, mut each: impl FnMut(&EpisodeSpec, &SimEpisode)) -> Result<TaskEval, String> {
+pub fn evaluate_task(scene: &SceneSpec, task: &TaskSpec, opts: &EvalOptions, each: impl FnMut(&EpisodeSpec, &SimEpisode)) -> Result<TaskEval, String> {
+    evaluate_task_with(scene, task, opts, &mut Learned::default(), each)
+}
+
+/// [`evaluate_task`] with learned parts (see
+/// [`crate::episode::run_task_episode_with`]), the same for every episode.
+pub fn evaluate_task_with(
+    scene: &SceneSpec,
+    task: &TaskSpec,
+    opts: &EvalOptions,
+    learned: &mut Learned<'_>,
+    mut each: impl FnMut(&EpisodeSpec, &SimEpisode),
+) -> Result<TaskEval, String> {
     let (mut successes, mut replans, mut steps, mut episodes) = (0usize, 0u64, 0u64, 0usize);
     let (mut physics_steps, mut physics_time) = (0u64, Duration::ZERO);
     let mut per_seed = Vec::new();
@@ -50,8 +80,18 @@ pub fn evaluate_task(scene: &SceneSpec, task: &TaskSpec, opts: &EvalOptions, mut
         let mut ok = 0usize;
         for state in 0..opts.states {
             let ep = EpisodeSpec { state, seed, noise: opts.noise, perturb: opts.perturb, record: false };
-            let setup = TaskSetup { name: task.name.clone(), truth: task.truth.clone() };
-            let e = run_task_episode(scene, &task.vocab, &setup, &ep, &opts.executor, &mut |_| {})
+            let variant = task.variant(state);
+            let setup = TaskSetup { name: task.name.clone(), truth: variant.truth.clone() };
+            // Reborrowed per episode (coerced to the episode's shorter lifetime).
+            let perception: Option<&mut dyn bladec_runtime::Perception> = match learned.perception.as_mut() {
+                Some(p) => Some(&mut **p),
+                None => None,
+            };
+            let policies: Option<(&mut dyn bladec_runtime::Policies, &std::collections::BTreeSet<String>)> = match learned.policies.as_mut() {
+                Some((p, bound)) => Some((&mut **p, *bound)),
+                None => None,
+            };
+            let e = run_task_episode_with(scene, &variant.vocab, &setup, &ep, &opts.executor, &mut |_| {}, Learned { perception, policies })
                 .map_err(|m| format!("{} (state {state}, seed {seed}): {m}", task.name))?;
             episodes += 1;
             ok += e.success as usize;

@@ -6,15 +6,18 @@
 //!
 //! - [`scene`]: scene files (bodies, shapes, joints, camera, predicate rules).
 //! - [`world`]: the rapier3d world and the kinematic gripper.
+//! - [`camera`]: depth cameras and segmented object point clouds.
 //! - [`kinematics`]: joint poses, oriented boxes, revolute sweeps.
 //! - [`truth`]: ground-truth atoms from the physics state.
 //! - [`controllers`]: scripted contact primitives composed by `:body`.
-//! - [`env`]: the runtime's `Environment` and a noisy ground-truth `Perception`.
+//! - [`env`]: the runtime's `Environment` (with the clouds as a sensor) and a
+//!   noisy ground-truth `Perception`.
 //! - [`perturb`]: a person's disturbances between behaviors (`--perturb`).
 //! - [`sampler`]: initial states realised from a problem's `:init`.
 //! - [`episode`]: episodes through the executor; [`evaluate`]: tasks over
 //!   states x seeds, Table 1 and the noise plot; [`record`]: replay pages.
 
+pub mod camera;
 pub mod controllers;
 pub mod demos;
 pub mod env;

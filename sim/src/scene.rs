@@ -37,12 +37,53 @@ pub struct SceneSpec {
     /// Scripted perturbations (`--perturb`), per task.
     #[serde(default, rename = "perturbation")]
     pub perturbations: Vec<PerturbationSpec>,
+    /// Points per object cloud (sampled from the object's depth pixels).
+    #[serde(default = "cloud_points")]
+    pub cloud_points: usize,
 }
 
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Camera {
     pub position: V3,
+    /// Also a depth camera (`sim/src/camera.rs`): what the observations'
+    /// point clouds are made from.
+    #[serde(default)]
+    pub depth: Option<toml::Spanned<DepthCamera>>,
+}
+
+/// A pinhole depth camera at its `Camera`'s position.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DepthCamera {
+    /// The point the optical axis passes through.
+    pub look_at: V3,
+    /// Which way is up in the image (default +z).
+    #[serde(default = "up")]
+    pub up: V3,
+    /// Image width and height, pixels.
+    pub resolution: [u32; 2],
+    /// Focal lengths, pixels.
+    pub fx: f32,
+    pub fy: f32,
+    /// Principal point, pixels (default: the image centre).
+    #[serde(default)]
+    pub cx: Option<f32>,
+    #[serde(default)]
+    pub cy: Option<f32>,
+    /// Standard deviation of Gaussian depth noise, metres (default 0).
+    #[serde(default)]
+    pub noise: f32,
+    /// Farthest depth measured, metres.
+    #[serde(default = "depth_range")]
+    pub range: f32,
+}
+
+fn depth_range() -> f32 {
+    4.0
+}
+fn cloud_points() -> usize {
+    32
 }
 
 /// A disturbance a person causes once the named behavior has finished
@@ -387,6 +428,24 @@ impl SceneSpec {
 
     fn check(&self, text: &str, file: &Path) -> Result<(), SceneError> {
         let err = |name: &str, message: String, help: &str| SceneError { file: file.to_path_buf(), line: locate(text, name), message, help: Some(help.into()) };
+        for c in std::iter::once(&self.camera).chain(&self.cameras) {
+            let Some(d) = &c.depth else { continue };
+            if let Some(message) = d.get_ref().problem(c.position) {
+                return Err(SceneError {
+                    file: file.to_path_buf(),
+                    line: Some(line_col(text, d.span().start)),
+                    message: format!("depth camera: {message}"),
+                    help: Some("see docs/sim.md (Depth camera) for the fields".into()),
+                });
+            }
+        }
+        if !(1..=4096).contains(&self.cloud_points) {
+            return Err(err(
+                "cloud_points",
+                format!("cloud_points = {} is not between 1 and 4096", self.cloud_points),
+                "the number of points sampled per object cloud",
+            ));
+        }
         let mut seen = BTreeMap::new();
         for (i, b) in self.bodies.iter().enumerate() {
             if seen.insert(b.name.as_str(), i).is_some() {
@@ -530,6 +589,35 @@ impl SceneSpec {
 
     pub fn body_index(&self, name: &str) -> Option<usize> {
         self.bodies.iter().position(|b| b.name == name)
+    }
+}
+
+impl DepthCamera {
+    /// What is wrong with this camera at `position`, if anything.
+    fn problem(&self, position: V3) -> Option<String> {
+        let [w, h] = self.resolution;
+        if !(1..=4096).contains(&w) || !(1..=4096).contains(&h) {
+            return Some(format!("resolution {w} x {h} is outside 1..=4096 pixels per side"));
+        }
+        if !(self.fx.is_finite() && self.fx > 0.0 && self.fy.is_finite() && self.fy > 0.0) {
+            return Some(format!("focal lengths fx = {}, fy = {} must be positive pixels", self.fx, self.fy));
+        }
+        if !(self.noise.is_finite() && self.noise >= 0.0) || !(self.range.is_finite() && self.range > 0.0) {
+            return Some(format!("noise = {} must be >= 0 and range = {} > 0 (metres)", self.noise, self.range));
+        }
+        let forward = [0, 1, 2].map(|k| self.look_at[k] - position[k]);
+        if norm(forward) < 1e-6 {
+            return Some("look_at is the camera's own position".into());
+        }
+        let cross = [
+            forward[1] * self.up[2] - forward[2] * self.up[1],
+            forward[2] * self.up[0] - forward[0] * self.up[2],
+            forward[0] * self.up[1] - forward[1] * self.up[0],
+        ];
+        if norm(cross) < 1e-6 * norm(forward) {
+            return Some("`up` is parallel to the viewing direction".into());
+        }
+        None
     }
 }
 

@@ -2,7 +2,7 @@
 //! perception, scripted primitives, the runtime's executor.
 
 use bladec_runtime::Vocabulary;
-use bladec_sim::episode::{explain_failure, sim_executor_config};
+use bladec_sim::episode::{explain_failure, run_task_episode, sim_executor_config, TaskSetup};
 use bladec_sim::{run_episode, EpisodeSpec, SceneSpec};
 use std::path::Path;
 
@@ -11,17 +11,32 @@ fn root() -> &'static Path {
 }
 
 fn load(task: u32) -> (SceneSpec, Vocabulary) {
+    let (scene, vocab, _) = load_with_truth(task);
+    (scene, vocab)
+}
+
+/// The task's problem (the robot's belief) and, for tasks 4 and 5, the
+/// true initial state (`truth/taskN.bpddl`) as a vocabulary of its own.
+fn load_with_truth(task: u32) -> (SceneSpec, Vocabulary, Option<Vocabulary>) {
     let dir = root().join("domains/calvin");
     let scene = SceneSpec::load(&dir.join("scene.toml")).expect("scene loads");
     let d = std::fs::read_to_string(dir.join("domain.bpddl")).expect("domain");
     let p = std::fs::read_to_string(dir.join(format!("problems/task{task}.bpddl"))).expect("problem");
-    (scene, bladec_runtime::vocab::load(&d, &p).expect("checks"))
+    let truth = std::fs::read_to_string(dir.join(format!("truth/task{task}.bpddl"))).ok().map(|t| bladec_runtime::vocab::load(&d, &t).expect("truth checks"));
+    (scene, bladec_runtime::vocab::load(&d, &p).expect("checks"), truth)
+}
+
+/// The vocabulary whose `:init` is the true initial state.
+fn true_state(task: u32) -> Vocabulary {
+    let (_, belief, truth) = load_with_truth(task);
+    truth.unwrap_or(belief)
 }
 
 fn episode(task: u32, state: u64) -> bladec_sim::SimEpisode {
-    let (scene, vocab) = load(task);
-    let e =
-        run_episode(&scene, &vocab, &EpisodeSpec { state, seed: 0, noise: 0.0, perturb: 0.0, record: false }, &sim_executor_config()).expect("episode runs");
+    let (scene, vocab, truth) = load_with_truth(task);
+    let setup = TaskSetup { name: format!("task{task}"), truth: truth.map(|t| bladec_runtime::eval::truth_from(&vocab, &t).expect("same objects")) };
+    let spec = EpisodeSpec { state, seed: 0, noise: 0.0, perturb: 0.0, record: false };
+    let e = run_task_episode(&scene, &vocab, &setup, &spec, &sim_executor_config(), &mut |_| {}).expect("episode runs");
     if !e.success {
         eprintln!("{}", serde_json::to_string_pretty(&e.report.trace).unwrap_or_default());
     }
@@ -52,7 +67,8 @@ task_test!(task6_block_in_the_path_of_the_door, 6, 3);
 fn demos_follow_the_domain_and_the_gripper_automaton() {
     use bladec_runtime::behavior::{all_hold, AtomSet, GroundBehavior};
     let (scene, _) = load(1);
-    let vocabs: Vec<Vocabulary> = (1..=6).map(|t| load(t).1).collect();
+    // Demos start from the true initial states.
+    let vocabs: Vec<Vocabulary> = (1..=6).map(true_state).collect();
     let opts = bladec_sim::demos::DemoOptions::default();
     let mut behaviors = 0;
     for i in 0..3 {
@@ -118,7 +134,8 @@ fn sampled_states_realise_the_problems_hidden_and_blocking_facts() {
         (6, "(is-blocking pink-block slider)", true),
         (1, "(is-blocking pink-block slider)", false),
     ] {
-        let (scene, vocab) = load(task);
+        let (scene, _) = load(task);
+        let vocab = true_state(task);
         let g = Grounding::new(&scene, &vocab).expect("grounds");
         for state in 0..5 {
             let mut w = World::new(scene.clone());

@@ -58,7 +58,7 @@ fn emitted_ir_is_complete_and_deserializes() {
     let doc: serde_json::Value = serde_json::from_str(&run.stdout).expect("json");
     let domain: bladec_compiler::ir::Domain = serde_json::from_value(doc["domain"].clone()).expect("IR deserializes");
     assert_eq!(domain.name_of(domain.name), "calvin");
-    assert_eq!(domain.actions.len(), 21);
+    assert_eq!(domain.actions.len(), 23);
     let open = domain.action_by_name("move-slider-left").expect("behavior exists");
     let open = &domain.actions[open.index()];
     assert!(open.precondition(2).is_some(), "level-2 precondition is kept separately");

@@ -71,11 +71,11 @@ fn shipped() -> Vec<(String, Vec<String>)> {
 fn shipped_demos_cover_every_behavior_and_verify() {
     let (code, v) = json(&["verify", DOMAIN, DEMOS, "--format", "json"]);
     assert_eq!(code, 0);
-    assert_eq!(v["demos"], 24);
+    assert_eq!(v["demos"], 26);
     assert_eq!(v["threshold"], 0.2);
     assert_eq!(v["findings"], Value::Array(vec![]));
     let s = stats(&v);
-    assert_eq!(s.len(), 21);
+    assert_eq!(s.len(), 23);
     for (name, occ, err, regen) in &s {
         assert!(*occ > 0, "{name} is never demonstrated");
         assert_eq!((*err, *regen), (0, false), "{name}");

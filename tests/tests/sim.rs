@@ -23,7 +23,13 @@ fn run_prints_a_line_per_behavior_and_writes_the_trace() {
     ]);
     assert_eq!(run.code, 0, "{}\n{}", run.stdout, run.stderr);
     let lines: Vec<&str> = run.stdout.lines().filter(|l| l.starts_with('[')).collect();
-    assert_eq!(lines, ["[1] (open-drawer drawer)", "[2] (lift-block-drawer red-block drawer)", "[3] (place-on-table red-block table)"], "{}", run.stdout);
+    // The robot does not know where the red block is (truth/task4.bpddl): it searches the drawer.
+    assert_eq!(
+        lines,
+        ["[1] (find-block-in-drawer red-block drawer)", "[2] (lift-block-drawer red-block drawer)", "[3] (place-on-table red-block table)"],
+        "{}",
+        run.stdout
+    );
     let t: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&trace).unwrap_or_default()).expect("trace is JSON");
     assert_eq!(t["outcome"]["stop"], "goal");
     assert_eq!(t["segments"].as_array().map(Vec::len), Some(3));

@@ -109,7 +109,19 @@ impl Bad {
     }
 }
 
-/// Expands directories into their `.json` and `.jsonl` files (sorted);
+/// Whether `file` (`ID.features.jsonl`, `ID.x.json`) belongs to the demo
+/// `ID.json` beside it rather than being a demo itself: what `bladec sim
+/// demos` writes next to each trace. Only directory walks skip these.
+fn is_sidecar(file: &Path) -> bool {
+    let Some(name) = file.file_name().and_then(|n| n.to_str()) else { return false };
+    match name.split_once('.') {
+        Some((stem, rest)) if rest.contains('.') => file.with_file_name(format!("{stem}.json")).is_file(),
+        _ => false,
+    }
+}
+
+/// Expands directories into their `.json` and `.jsonl` files (sorted),
+/// leaving out the files that accompany a demo (see [`is_sidecar`]);
 /// files are taken as given.
 pub fn collect(paths: &[PathBuf], io: &mut Io) -> Result<Vec<PathBuf>, u8> {
     let mut out = Vec::new();
@@ -121,7 +133,7 @@ pub fn collect(paths: &[PathBuf], io: &mut Io) -> Result<Vec<PathBuf>, u8> {
             })?;
             let mut found: Vec<PathBuf> = entries
                 .filter_map(|e| e.ok().map(|e| e.path()))
-                .filter(|f| f.is_file() && f.extension().is_some_and(|x| x == "json" || x == "jsonl"))
+                .filter(|f| f.is_file() && f.extension().is_some_and(|x| x == "json" || x == "jsonl") && !is_sidecar(f))
                 .collect();
             found.sort();
             if found.is_empty() {

@@ -1,6 +1,7 @@
 //! One module per subcommand.
 
 pub mod annotate;
+pub mod artifacts;
 pub mod check;
 pub mod demos;
 pub mod eval;
@@ -11,8 +12,10 @@ pub mod label_parquet;
 pub mod load;
 pub mod plan;
 pub mod progress;
+pub mod score;
 pub mod segment;
 pub mod sim;
+pub mod train;
 pub mod validate;
 pub mod verify;
 

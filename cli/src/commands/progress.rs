@@ -40,3 +40,53 @@ impl Bar {
         }
     }
 }
+
+#[cfg(feature = "torch")]
+/// A bar per stage of learning (one per predicate trained, then the
+/// scoring), when standard error is a terminal; a line per finished stage
+/// otherwise, so logs show how far a long run got.
+pub struct Stages<'a> {
+    err: &'a mut dyn std::io::Write,
+    bar: Option<ProgressBar>,
+    terminal: bool,
+    what: String,
+    started: std::time::Instant,
+}
+
+#[cfg(feature = "torch")]
+impl<'a> Stages<'a> {
+    /// Lines go to `err` (standard error); a bar is drawn when it is a terminal.
+    pub fn new(err: &'a mut dyn std::io::Write, terminal: bool) -> Self {
+        Stages { err, bar: None, terminal, what: String::new(), started: std::time::Instant::now() }
+    }
+}
+
+#[cfg(feature = "torch")]
+impl bladec_learn::progress::Progress for Stages<'_> {
+    fn begin(&mut self, what: &str, total: u64) {
+        self.what = what.to_string();
+        self.started = std::time::Instant::now();
+        if self.terminal {
+            let bar = ProgressBar::new(total);
+            if let Ok(style) = ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} {eta}") {
+                bar.set_style(style.progress_chars("=> "));
+            }
+            bar.set_message(what.to_string());
+            self.bar = Some(bar);
+        }
+    }
+
+    fn advance(&mut self, units: u64) {
+        if let Some(b) = &self.bar {
+            b.inc(units);
+        }
+    }
+
+    fn end(&mut self, summary: &str) {
+        if let Some(b) = self.bar.take() {
+            b.finish_and_clear();
+        }
+        let sep = if summary.is_empty() { "" } else { ", " };
+        let _ = writeln!(self.err, "{}: done in {:.1} s{sep}{summary}", self.what, self.started.elapsed().as_secs_f64());
+    }
+}

@@ -9,8 +9,8 @@ use super::load::domain_and_problem;
 use super::{EXIT_ERRORS, EXIT_OK, EXIT_USAGE};
 use crate::{Format, Io};
 use bladec_runtime::Vocabulary;
-use bladec_sim::episode::{category_of, explain_failure, run_task_episode, sim_executor_config, TaskSetup};
-use bladec_sim::evaluate::{evaluate_task, noise_plot, table, EvalOptions, TaskEval, TaskSpec};
+use bladec_sim::episode::{category_of, explain_failure, run_task_episode_with, sim_executor_config, Learned, TaskSetup};
+use bladec_sim::evaluate::{evaluate_task_with, noise_plot, table, EvalOptions, TaskEval, TaskSpec, Variant};
 use bladec_sim::{EpisodeSpec, SceneSpec};
 use clap::{Args, Subcommand};
 use std::path::{Path, PathBuf};
@@ -51,6 +51,11 @@ pub struct RunArgs {
     /// Also write a frame-by-frame replay page (HTML) here.
     #[arg(long)]
     pub record: Option<PathBuf>,
+    /// Learned artifacts (an artifacts.toml): its classifiers perceive from
+    /// the depth camera's clouds, its policies drive their behaviors; what
+    /// it does not bind stays ground truth or scripted.
+    #[arg(long)]
+    pub artifacts: Option<PathBuf>,
 }
 
 #[derive(Subcommand)]
@@ -70,10 +75,15 @@ pub struct DemosArgs {
     pub n: u64,
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Output directory: DEMO.json (demo trace), DEMO.proprio.csv and
-    /// DEMO.features.jsonl per demo.
+    /// Output directory: per demo DEMO.json (demo trace), DEMO.proprio.csv,
+    /// DEMO.features.jsonl and, from a scene with a depth camera,
+    /// DEMO.frames.parquet, DEMO.clouds.parquet and DEMO.truth.parquet.
     #[arg(short, long, default_value = "demos")]
     pub out: PathBuf,
+    /// Record point clouds and ground truth every this many frames (and at
+    /// every annotated segment boundary); 0: none.
+    #[arg(long, default_value_t = 5)]
+    pub perceive_every: u32,
     #[arg(long, default_value_t = 3)]
     pub min_behaviors: usize,
     #[arg(long, default_value_t = 6)]
@@ -110,6 +120,9 @@ pub struct SimEvalArgs {
     pub noise_levels: Vec<f64>,
     #[arg(long, value_enum, default_value = "human")]
     pub format: Format,
+    /// Learned artifacts (an artifacts.toml), as for `bladec run`.
+    #[arg(long)]
+    pub artifacts: Option<PathBuf>,
 }
 
 /// `bladec eval --env sim ...` is `bladec sim eval ...`: the symbolic
@@ -167,24 +180,20 @@ fn shipped_scenes() -> Vec<String> {
     names
 }
 
-fn task(scene: &Scene, n: u32, io: &mut Io) -> Result<TaskSpec, u8> {
-    let problem = scene.dir.join("problems").join(format!("task{n}.bpddl"));
-    if !problem.exists() {
-        let _ = writeln!(io.err, "error: task {n} of scene `{}`: {} does not exist", scene.spec.name, problem.display());
-        return Err(EXIT_USAGE);
-    }
+/// One problem of a task and, from `truth/STEM.bpddl` when there is one,
+/// the true initial state (a task whose robot does not know it: partial
+/// observability) and the truth problem's own vocabulary (where demos start).
+fn variant(scene: &Scene, stem: &str, io: &mut Io) -> Result<(Variant, Option<Vocabulary>), u8> {
+    let problem = scene.dir.join("problems").join(format!("{stem}.bpddl"));
     let domain = scene.dir.join("domain.bpddl");
     let loaded = domain_and_problem(&domain, &problem, io)?;
-    let category = std::fs::read_to_string(&problem).map(|t| category_of(&t)).unwrap_or_default();
     let vocab = Vocabulary::new(loaded.domain, loaded.problem);
-    // A task whose robot does not know the true initial state (partial
-    // observability) has it in `truth/taskN.bpddl`; that is what the scene realises.
-    let truth_file = scene.dir.join("truth").join(format!("task{n}.bpddl"));
-    let truth = if truth_file.exists() {
+    let truth_file = scene.dir.join("truth").join(format!("{stem}.bpddl"));
+    let (truth, truth_vocab) = if truth_file.exists() {
         let t = domain_and_problem(&domain, &truth_file, io)?;
         let tv = Vocabulary::new(t.domain, t.problem);
         match bladec_runtime::eval::truth_from(&vocab, &tv) {
-            Ok(atoms) => Some(atoms),
+            Ok(atoms) => (Some(atoms), Some(tv)),
             Err(e) => {
                 let _ = writeln!(io.err, "error: {}: {e}", truth_file.display());
                 let _ = writeln!(io.err, "help: the true initial state must declare the same objects as {}", problem.display());
@@ -192,15 +201,64 @@ fn task(scene: &Scene, n: u32, io: &mut Io) -> Result<TaskSpec, u8> {
             }
         }
     } else {
-        None
+        (None, None)
     };
-    Ok(TaskSpec { name: format!("task{n}"), category, vocab, truth })
+    let label = stem.split_once('-').map(|(_, l)| l.to_string()).unwrap_or_default();
+    Ok((Variant { label, vocab, truth }, truth_vocab))
+}
+
+/// Task `n`: `problems/taskN.bpddl` and its variations `problems/taskN-*.bpddl`
+/// (sorted), each with the truth beside it; also the vocabularies demos start from.
+fn task_with_starts(scene: &Scene, n: u32, io: &mut Io) -> Result<(TaskSpec, Vec<Vocabulary>), u8> {
+    let main = format!("task{n}");
+    let problem = scene.dir.join("problems").join(format!("{main}.bpddl"));
+    if !problem.exists() {
+        let _ = writeln!(io.err, "error: task {n} of scene `{}`: {} does not exist", scene.spec.name, problem.display());
+        return Err(EXIT_USAGE);
+    }
+    let category = std::fs::read_to_string(&problem).map(|t| category_of(&t)).unwrap_or_default();
+    let mut stems = vec![main.clone()];
+    let mut more: Vec<String> = std::fs::read_dir(scene.dir.join("problems"))
+        .into_iter()
+        .flatten()
+        .filter_map(|e| e.ok()?.file_name().into_string().ok())
+        .filter_map(|f| f.strip_suffix(".bpddl").filter(|s| s.strip_prefix(&main).is_some_and(|r| r.starts_with('-'))).map(str::to_string))
+        .collect();
+    more.sort();
+    stems.extend(more);
+    let (mut variants, mut starts) = (Vec::new(), Vec::new());
+    for stem in &stems {
+        let (v, truth_vocab) = variant(scene, stem, io)?;
+        let names = |v: &Vocabulary| (0..v.num_objects() as u32).map(|o| v.object_name(bladec_compiler::ir::ObjectId(o))).collect::<Vec<_>>();
+        if let Some(first) = variants.first() {
+            let first: &Variant = first;
+            if names(&first.vocab) != names(&v.vocab) {
+                let _ = writeln!(io.err, "error: problems/{stem}.bpddl declares other objects than problems/{main}.bpddl");
+                let _ = writeln!(io.err, "help: the variations of a task declare the same objects in the same order");
+                return Err(EXIT_USAGE);
+            }
+        }
+        starts.push(match truth_vocab {
+            Some(tv) => tv,
+            None => {
+                let again = variant(scene, stem, io)?.0;
+                again.vocab
+            }
+        });
+        variants.push(v);
+    }
+    Ok((TaskSpec { name: main, category, variants }, starts))
+}
+
+fn task(scene: &Scene, n: u32, io: &mut Io) -> Result<TaskSpec, u8> {
+    task_with_starts(scene, n, io).map(|t| t.0)
 }
 
 fn all_tasks(scene: &Scene) -> Vec<u32> {
     let mut out: Vec<u32> = std::fs::read_dir(scene.dir.join("problems"))
         .map(|rd| {
             rd.filter_map(|e| e.ok())
+                // `task4.bpddl`; variations (`task4-blue.bpddl`) belong to their task.
                 .filter_map(|e| e.file_name().to_str().and_then(|n| n.strip_prefix("task")?.strip_suffix(".bpddl")?.parse().ok()))
                 .collect()
         })
@@ -238,13 +296,29 @@ fn run_inner(args: &RunArgs, io: &mut Io) -> Result<u8, u8> {
     let ep = EpisodeSpec { state: args.state, seed: args.seed, noise: args.noise, perturb: args.perturb, record: args.record.is_some() };
     let _ = writeln!(io.out, "{} {} ({}), state {}, seed {}", scene.spec.name, t.name, t.category, args.state, args.seed);
     let mut k = 0;
+    let v = t.variant(args.state);
+    if !v.label.is_empty() {
+        let _ = writeln!(io.out, "variation: {} (problems/{}-{}.bpddl)", v.label, t.name, v.label);
+    }
+    let setup = TaskSetup { name: t.name.clone(), truth: v.truth.clone() };
+    let mut stack = match &args.artifacts {
+        Some(path) => Some(super::artifacts::load(path, &v.vocab, io)?),
+        None => None,
+    };
     let out = &mut *io.out;
-    let setup = TaskSetup { name: t.name.clone(), truth: t.truth.clone() };
-    let e = run_task_episode(&scene.spec, &t.vocab, &setup, &ep, &sim_executor_config(), &mut |b| {
-        k += 1;
-        let _ = writeln!(out, "[{k}] {b}");
-        let _ = out.flush();
-    });
+    let e = run_task_episode_with(
+        &scene.spec,
+        &v.vocab,
+        &setup,
+        &ep,
+        &sim_executor_config(),
+        &mut |b| {
+            k += 1;
+            let _ = writeln!(out, "[{k}] {b}");
+            let _ = out.flush();
+        },
+        learned(&mut stack),
+    );
     let e = match e {
         Ok(e) => e,
         Err(m) => {
@@ -284,10 +358,25 @@ pub fn sim(cmd: &SimCommand, io: &mut Io) -> u8 {
     }
 }
 
-fn evaluate_all(scene: &Scene, tasks: &[TaskSpec], opts: &EvalOptions, io: &mut Io) -> Result<Vec<TaskEval>, u8> {
+/// The learned parts of an episode from what `--artifacts` loaded.
+fn learned(stack: &mut Option<super::artifacts::Learned>) -> Learned<'_> {
+    match stack {
+        Some(s) => Learned {
+            perception: Some(&mut *s.perception),
+            policies: s.policies.as_mut().map(|(p, bound)| (&mut **p as &mut dyn bladec_runtime::Policies, &*bound)),
+        },
+        None => Learned::default(),
+    }
+}
+
+fn evaluate_all(scene: &Scene, tasks: &[TaskSpec], opts: &EvalOptions, artifacts: Option<&Path>, io: &mut Io) -> Result<Vec<TaskEval>, u8> {
     let mut out = Vec::new();
     for t in tasks {
-        match evaluate_task(&scene.spec, t, opts, |_, _| {}) {
+        let mut stack = match artifacts {
+            Some(path) => Some(super::artifacts::load(path, &t.variants[0].vocab, io)?),
+            None => None,
+        };
+        match evaluate_task_with(&scene.spec, t, opts, &mut learned(&mut stack), |_, _| {}) {
             Ok(e) => out.push(e),
             Err(m) => {
                 let _ = writeln!(io.err, "error: {m}");
@@ -308,7 +397,7 @@ fn eval(args: &SimEvalArgs, io: &mut Io) -> Result<u8, u8> {
     let tasks = numbers.iter().map(|&n| task(&scene, n, io)).collect::<Result<Vec<_>, _>>()?;
     check_noise(args.perturb, io)?;
     let opts = EvalOptions { states: args.states, seeds: args.seeds, noise: args.noise, perturb: args.perturb, executor: sim_executor_config() };
-    let evals = evaluate_all(&scene, &tasks, &opts, io)?;
+    let evals = evaluate_all(&scene, &tasks, &opts, args.artifacts.as_deref(), io)?;
     let steps: u64 = evals.iter().map(|e| e.physics_steps).sum();
     let secs: f64 = evals.iter().map(|e| e.physics_time.as_secs_f64()).sum();
     match args.format {
@@ -319,8 +408,15 @@ fn eval(args: &SimEvalArgs, io: &mut Io) -> Result<u8, u8> {
         Format::Human => {
             let _ = writeln!(
                 io.out,
-                "scene {}: {} initial states x {} seeds per task, perception noise {}, perturbation rate {}",
-                scene.spec.name, args.states, args.seeds, args.noise, args.perturb
+                "scene {}: {} initial states x {} seeds per task, perception {}, perturbation rate {}",
+                scene.spec.name,
+                args.states,
+                args.seeds,
+                match &args.artifacts {
+                    Some(a) => format!("learned ({})", a.display()),
+                    None => format!("ground truth with noise {}", args.noise),
+                },
+                args.perturb
             );
             let _ = write!(io.out, "{}", table(&evals));
             for e in &evals {
@@ -338,7 +434,7 @@ fn eval(args: &SimEvalArgs, io: &mut Io) -> Result<u8, u8> {
     if let Some(path) = &args.plot {
         let mut series: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
         for &p in &args.noise_levels {
-            let evals = evaluate_all(&scene, &tasks, &EvalOptions { noise: p, ..opts.clone() }, io)?;
+            let evals = evaluate_all(&scene, &tasks, &EvalOptions { noise: p, ..opts.clone() }, args.artifacts.as_deref(), io)?;
             for e in &evals {
                 let name = format!("{} ({})", e.result.task, e.result.category);
                 match series.iter_mut().find(|s| s.0 == name) {
@@ -362,7 +458,11 @@ fn demos(args: &DemosArgs, io: &mut Io) -> Result<u8, u8> {
         return Err(EXIT_USAGE);
     }
     let scene = scene(&args.scene, io)?;
-    let vocabs = all_tasks(&scene).into_iter().map(|n| task(&scene, n, io).map(|t| t.vocab)).collect::<Result<Vec<_>, _>>()?;
+    // Demos start from every variation's true initial state.
+    let mut vocabs = Vec::new();
+    for n in all_tasks(&scene) {
+        vocabs.extend(task_with_starts(&scene, n, io)?.1);
+    }
     if vocabs.is_empty() {
         let _ = writeln!(io.err, "error: scene `{}` has no problems/task*.bpddl to start demos from", scene.spec.name);
         return Err(EXIT_USAGE);
@@ -375,34 +475,67 @@ fn demos(args: &DemosArgs, io: &mut Io) -> Result<u8, u8> {
         min_behaviors: args.min_behaviors,
         max_behaviors: args.max_behaviors,
         boundary_noise: args.boundary_noise,
+        perceive_every: args.perceive_every,
         ..Default::default()
     };
     let (mut segments, mut frames) = (0usize, 0u64);
     let t0 = std::time::Instant::now();
-    for i in 0..args.n {
-        let d = match bladec_sim::demos::generate(&scene.spec, &vocabs, args.seed, i, &opts) {
-            Ok(d) => d,
-            Err(m) => {
-                let _ = writeln!(io.err, "error: demo {i}: {m}");
-                return Err(EXIT_USAGE);
-            }
-        };
-        let stem = args.out.join(&d.trace.id);
-        let csv = d.proprio_csv();
-        let mut jsonl = String::new();
-        for f in &d.features {
-            jsonl.push_str(&f.to_string());
-            jsonl.push('\n');
-        }
-        write(&stem.with_extension("json"), &(serde_json::to_string_pretty(&d.trace).unwrap_or_default() + "\n"), io)?;
-        write(&stem.with_extension("proprio.csv"), &csv, io)?;
-        write(&stem.with_extension("features.jsonl"), &jsonl, io)?;
-        segments += d.trace.segments.len();
-        frames += u64::from(d.trace.frames);
-        if (i + 1) % 100 == 0 {
-            let _ = writeln!(io.err, "{} / {} demos", i + 1, args.n);
+    // Demos are independent: generated in parallel chunks, written in order.
+    let chunk = (rayon::current_num_threads() * 2) as u64;
+    let mut next = 0u64;
+    while next < args.n {
+        let ids: Vec<u64> = (next..(next + chunk).min(args.n)).collect();
+        next += ids.len() as u64;
+        use rayon::prelude::*;
+        let made: Vec<Result<bladec_sim::demos::Demo, String>> =
+            ids.par_iter().map(|&i| bladec_sim::demos::generate(&scene.spec, &vocabs, args.seed, i, &opts)).collect();
+        for (&i, d) in ids.iter().zip(made) {
+            write_demo(&args.out, i, args.n, d, &mut segments, &mut frames, io)?;
         }
     }
     let _ = writeln!(io.out, "{} demos, {segments} segments, {frames} frames in {} ({:.1} s)", args.n, args.out.display(), t0.elapsed().as_secs_f64());
     Ok(EXIT_OK)
+}
+
+/// Writes demo `i`'s files (or reports why it could not be made).
+fn write_demo(out: &Path, i: u64, n: u64, d: Result<bladec_sim::demos::Demo, String>, segments: &mut usize, frames: &mut u64, io: &mut Io) -> Result<(), u8> {
+    let d = match d {
+        Ok(d) => d,
+        Err(m) => {
+            let _ = writeln!(io.err, "error: demo {i}: {m}");
+            return Err(EXIT_USAGE);
+        }
+    };
+    let stem = out.join(&d.trace.id);
+    let csv = d.proprio_csv();
+    let mut jsonl = String::new();
+    for f in &d.features {
+        jsonl.push_str(&f.to_string());
+        jsonl.push('\n');
+    }
+    write(&stem.with_extension("json"), &(serde_json::to_string_pretty(&d.trace).unwrap_or_default() + "\n"), io)?;
+    write(&stem.with_extension("proprio.csv"), &csv, io)?;
+    write(&stem.with_extension("features.jsonl"), &jsonl, io)?;
+    if !d.clouds.is_empty() {
+        use bladec_demo::observations::{encode_clouds, encode_frames, encode_truth};
+        for (suffix, bytes) in
+            [("frames.parquet", encode_frames(&d.frames)), ("clouds.parquet", encode_clouds(&d.clouds)), ("truth.parquet", encode_truth(&d.truth))]
+        {
+            let path = stem.with_extension(suffix);
+            let bytes = bytes.map_err(|e| {
+                let _ = writeln!(io.err, "error: demo {i}: cannot encode {}: {e}", path.display());
+                EXIT_USAGE
+            })?;
+            crate::atomic::write(&path, &bytes).map_err(|e| {
+                let _ = writeln!(io.err, "error: cannot write {}: {e}", path.display());
+                EXIT_USAGE
+            })?;
+        }
+    }
+    *segments += d.trace.segments.len();
+    *frames += u64::from(d.trace.frames);
+    if (i + 1) % 100 == 0 {
+        let _ = writeln!(io.err, "{} / {n} demos", i + 1);
+    }
+    Ok(())
 }
