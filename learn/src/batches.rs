@@ -1,7 +1,7 @@
 //! Seeded minibatches: which examples an epoch sees and in which order,
 //! from the runtime's SplitMix64, so a seed fixes the whole schedule.
 
-use bladec_runtime::rng::SplitMix64;
+use bladec_planner::rng::SplitMix64;
 
 /// `take` indices of `0..n` for one epoch (all of them, shuffled, when
 /// `take >= n`; otherwise a uniform sample without replacement), cut into

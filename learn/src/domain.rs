@@ -21,13 +21,13 @@ pub fn name(domain_src: &str) -> Result<String, LearnError> {
 /// need no objects).
 pub fn vocabulary(domain_src: &str) -> Result<Vocabulary, LearnError> {
     let stub = format!("(define (problem domain-only) (:domain {}) (:goal (and)))", name(domain_src)?);
-    bladec_runtime::vocab::load(domain_src, &stub).map_err(LearnError::new)
+    Ok(Vocabulary::load(domain_src, &stub)?)
 }
 
 /// Every predicate: lowercase name -> (arity, fluent).
 pub fn signature(domain_src: &str) -> Result<Signature, LearnError> {
     let vocab = vocabulary(domain_src)?;
-    let fluent = bladec_runtime::planning::fluent_predicates(&vocab);
+    let fluent = bladec_planner::ground::changed_predicates(&vocab.domain);
     Ok((0..vocab.domain.predicates.len())
         .map(|i| (vocab.predicate_name(bladec_compiler::ir::PredId(i as u32)), (vocab.domain.predicates[i].params.len(), fluent[i])))
         .collect())

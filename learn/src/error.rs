@@ -46,7 +46,7 @@ impl std::error::Error for LearnError {}
 
 impl From<bladec_runtime::RuntimeError> for LearnError {
     fn from(e: bladec_runtime::RuntimeError) -> Self {
-        LearnError::new(e.message)
+        LearnError::new(e.message())
     }
 }
 

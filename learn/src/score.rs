@@ -122,7 +122,7 @@ pub fn score(
     for demo in demos {
         let text = problem_text(&name, demo);
         if !cache.contains_key(&text) {
-            let vocab = bladec_runtime::vocab::load(domain_src, &text)
+            let vocab = bladec_runtime::Vocabulary::load(domain_src, &text)
                 .map_err(|e| LearnError::at(&demo.trace, None, format!("its objects do not fit the domain: {e}")))?;
             let manifest = Manifest::parse(manifest_path, manifest_text, &vocab)?;
             let bound: BTreeMap<String, usize> = manifest
@@ -146,7 +146,7 @@ pub fn score(
         for fi in 0..demo.frames.len() {
             let obs = observation(demo, fi)?;
             let t0 = Instant::now();
-            let readings = perception.perceive(&obs, vocab)?;
+            let readings = perception.perceive(&obs, vocab).map_err(bladec_runtime::RuntimeError::Perception)?;
             tally.perceive_time += t0.elapsed();
             tally.perceptions += 1;
             for r in readings {

@@ -10,7 +10,7 @@ use bladec_demo::observations::{encode_clouds, encode_truth, CloudFrame, ObjectC
 use bladec_learn::classifier::train::{train_classifiers, Inputs, TrainOptions};
 use bladec_learn::device::DeviceChoice;
 use bladec_learn::progress::Silent;
-use bladec_runtime::rng::SplitMix64;
+use bladec_planner::rng::SplitMix64;
 use std::path::{Path, PathBuf};
 
 const DOMAIN: &str = "(define (domain boxes)

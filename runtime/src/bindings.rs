@@ -3,10 +3,10 @@
 //! format is behind [`ModelLoader`] (TorchScript with the `torch` feature,
 //! see `torch`), so the binding logic is the same for every backend.
 
-use crate::interfaces::{Action, AtomReading, BehaviorCall, Observation, Perception, Policies, Policy, PolicyStep, RuntimeError};
 use crate::manifest::{instantiate, Binding, Classifier, Manifest, PolicyArtifact};
 use crate::planning::fluent_predicates;
-use crate::vocab::Vocabulary;
+use crate::Vocabulary;
+use crate::{Action, AtomReading, BehaviorCall, ComponentError, Observation, Perception, Policies, Policy, PolicyStep, RuntimeError};
 use bladec_planner::task::AtomKey;
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -34,11 +34,11 @@ fn load_checked(
     manifest: &Manifest,
 ) -> Result<Box<dyn Model>, RuntimeError> {
     let mut m = loader.load(path)?;
-    let y = m
-        .forward(&vec![0.0; input_size], &[1, input_size])
-        .map_err(|e| RuntimeError::new(format!("{}: {what}: {} does not accept input_shape [{input_size}]: {e}", manifest.path.display(), path.display())))?;
+    let y = m.forward(&vec![0.0; input_size], &[1, input_size]).map_err(|e| {
+        RuntimeError::Artifact(format!("{}: {what}: {} does not accept input_shape [{input_size}]: {e}", manifest.path.display(), path.display()))
+    })?;
     if y.len() != output_size {
-        return Err(RuntimeError::new(format!(
+        return Err(RuntimeError::Artifact(format!(
             "{}: {what}: {} outputs {} values, the manifest declares {output_size}",
             manifest.path.display(),
             path.display(),
@@ -47,10 +47,10 @@ fn load_checked(
     }
     if batched {
         let y = m.forward(&vec![0.0; 2 * input_size], &[2, input_size]).map_err(|e| {
-            RuntimeError::new(format!("{}: {what}: {} does not accept a batch [2, {input_size}]: {e}", manifest.path.display(), path.display()))
+            RuntimeError::Artifact(format!("{}: {what}: {} does not accept a batch [2, {input_size}]: {e}", manifest.path.display(), path.display()))
         })?;
         if y.len() != 2 * output_size {
-            return Err(RuntimeError::new(format!(
+            return Err(RuntimeError::Artifact(format!(
                 "{}: {what}: {} maps a batch of 2 inputs to {} values; a classifier maps [B, {input_size}] to B probabilities",
                 manifest.path.display(),
                 path.display(),
@@ -74,7 +74,7 @@ fn gather(obs: &Observation, templates: &[String], args: &[String], manifest: &M
         };
         let expected = manifest.fields.get(t).copied().unwrap_or(tensor.data.len());
         if tensor.data.len() != expected {
-            return Err(RuntimeError::new(format!(
+            return Err(RuntimeError::Artifact(format!(
                 "observation field `{name}` has {} values; {} declares {expected} for `{t}`",
                 tensor.data.len(),
                 manifest.path.display()
@@ -159,7 +159,7 @@ impl ManifestPerception {
 }
 
 impl Perception for ManifestPerception {
-    fn perceive(&mut self, observation: &Observation, vocab: &Vocabulary) -> Result<Vec<AtomReading>, RuntimeError> {
+    fn perceive(&mut self, observation: &Observation, vocab: &Vocabulary) -> Result<Vec<AtomReading>, ComponentError> {
         let mut out: Vec<AtomReading> = observation.atoms.iter().filter(|r| self.sensors[r.atom.predicate.index()]).cloned().collect();
         let mut input = Vec::new();
         for g in &self.groups {
@@ -176,20 +176,22 @@ impl Perception for ManifestPerception {
             }
             let y = self.models[g.model].forward(&input, &[asked.len(), c.input_size])?;
             if y.len() != asked.len() {
-                return Err(RuntimeError::new(format!(
+                return Err(RuntimeError::Artifact(format!(
                     "classifier {} returned {} values for a batch of {} atoms; it must return one probability per input",
                     c.model.display(),
                     y.len(),
                     asked.len()
-                )));
+                ))
+                .into());
             }
             for (atom, &p) in asked.into_iter().zip(&y) {
                 if !p.is_finite() {
-                    return Err(RuntimeError::new(format!(
+                    return Err(RuntimeError::Artifact(format!(
                         "classifier {} returned {p} for {}; a probability must be a number in [0, 1]",
                         c.model.display(),
                         vocab.atom_text(atom)
-                    )));
+                    ))
+                    .into());
                 }
                 let value = p >= c.threshold;
                 out.push(AtomReading { atom: atom.clone(), value, confidence: if value { p } else { 1.0 - p } });
@@ -231,19 +233,20 @@ struct ArtifactPolicy {
 }
 
 impl Policy for ArtifactPolicy {
-    fn act(&mut self, observation: &Observation) -> Result<PolicyStep, RuntimeError> {
+    fn act(&mut self, observation: &Observation) -> Result<PolicyStep, ComponentError> {
         let mut input = Vec::new();
         if !gather(observation, &self.spec.inputs, &self.args, &self.manifest, &mut input)? {
-            return Err(RuntimeError::new(format!("the observation lacks an input of the policy {}", self.spec.model.display())));
+            return Err(RuntimeError::Artifact(format!("the observation lacks an input of the policy {}", self.spec.model.display())).into());
         }
         let y = self.model.borrow_mut().forward(&input, &[1, self.spec.input_size])?;
         if y.len() != self.spec.command_size + 1 {
-            return Err(RuntimeError::new(format!(
+            return Err(RuntimeError::Artifact(format!(
                 "policy {} returned {} values, expected {}",
                 self.spec.model.display(),
                 y.len(),
                 self.spec.command_size + 1
-            )));
+            ))
+            .into());
         }
         let done = y[self.spec.command_size] >= self.spec.done_threshold;
         // A policy without command values acts at the symbolic level.
@@ -253,10 +256,10 @@ impl Policy for ArtifactPolicy {
 }
 
 impl Policies for ManifestPolicies {
-    fn start(&mut self, call: &BehaviorCall, vocab: &Vocabulary) -> Result<Box<dyn Policy>, RuntimeError> {
+    fn start(&mut self, call: &BehaviorCall, vocab: &Vocabulary) -> Result<Box<dyn Policy>, ComponentError> {
         let name = vocab.action_name(call.action);
         let (Some(spec), Some(model)) = (self.manifest.behaviors.get(&name), self.models.get(&name)) else {
-            return Err(RuntimeError::new(format!("behavior `{name}` has no policy artifact in {}", self.manifest.path.display())));
+            return Err(RuntimeError::Artifact(format!("behavior `{name}` has no policy artifact in {}", self.manifest.path.display())).into());
         };
         Ok(Box::new(ArtifactPolicy {
             call: call.clone(),

@@ -27,7 +27,7 @@ use crate::truth::Grounding;
 use crate::world::{v, World};
 use bladec_compiler::ir::ObjectId;
 use bladec_demo::observations::{ObjectCloud, CLOUD_CHANNELS};
-use bladec_runtime::rng::SplitMix64;
+use bladec_planner::rng::SplitMix64;
 use bladec_runtime::Vocabulary;
 use rapier3d::prelude::*;
 use std::collections::HashMap;

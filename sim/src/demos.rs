@@ -32,10 +32,9 @@ use crate::truth::Grounding;
 use crate::world::World;
 use bladec_demo::observations::{CloudFrame, FrameRow, TruthRow};
 use bladec_planner::ground::{ground, GroundOptions};
+use bladec_planner::rng::SplitMix64;
 use bladec_planner::task::OpId;
 use bladec_runtime::behavior::{all_hold, dnf_holds, AtomSet, GroundBehavior};
-use bladec_runtime::planning::problem_with_init;
-use bladec_runtime::rng::SplitMix64;
 use bladec_runtime::{Action, Environment, Policies, Vocabulary};
 use serde::Serialize;
 use std::collections::BTreeSet;
@@ -192,7 +191,7 @@ pub fn generate(scene: &SceneSpec, vocabs: &[Vocabulary], seed: u64, index: u64,
 }
 
 fn candidates(vocab: &Vocabulary, predicted: &AtomSet, truth: &AtomSet) -> Result<Vec<GroundBehavior>, String> {
-    let problem = problem_with_init(vocab, predicted);
+    let problem = vocab.problem_with_init(predicted);
     let g = ground(&vocab.domain, &problem, &GroundOptions::default()).map_err(|e| e.message)?;
     Ok((0..g.task.ops.len() as u32)
         .filter_map(|i| GroundBehavior::from_task(&g.task, OpId(i)))
@@ -314,7 +313,7 @@ fn generate_plain(
     let mut policies = ScriptedPolicies::new(scene.clone(), grounding.body_of.clone(), grounding.rules.clone());
     let truth0 = env.truth(vocab).atoms;
     let mut predicted = truth0.clone();
-    let mut obs = env.observe(vocab).map_err(|e| e.message)?;
+    let mut obs = env.observe(vocab).map_err(|e| e.to_string())?;
     let names = Names::new(scene, vocab, &grounding);
     let (row, grip) = proprio_row(&env, &names, 0);
     let (mut proprio, mut grips) = (vec![row], vec![grip]);
@@ -340,15 +339,15 @@ fn generate_plain(
         }
         let b = cands.swap_remove(rng.below(cands.len()));
         *policies.log.borrow_mut() = PrimitiveLog::default();
-        let mut policy = policies.start(&b.call, vocab).map_err(|e| e.message)?;
+        let mut policy = policies.start(&b.call, vocab).map_err(|e| e.to_string())?;
         let start = obs.frame;
         let mut done = false;
         for _ in 0..opts.max_behavior_steps {
-            let step = policy.act(&obs).map_err(|e| e.message)?;
+            let step = policy.act(&obs).map_err(|e| e.to_string())?;
             if let (Some(last), Action::Command(c)) = (rows.last_mut(), &step.action) {
                 last.command = (c.len() == 5).then(|| [c[0], c[1], c[2], c[3], c[4]]);
             }
-            obs = env.step(&step.action, vocab).map_err(|e| e.message)?;
+            obs = env.step(&step.action, vocab).map_err(|e| e.to_string())?;
             let (row, grip) = proprio_row(&env, &names, obs.frame);
             proprio.push(row);
             grips.push(grip);
@@ -378,8 +377,7 @@ fn generate_plain(
         b.apply(&mut predicted);
         let args: Vec<String> = b.call.args.iter().map(|&o| vocab.object_name(o)).collect();
         let name = vocab.action_name(b.call.action);
-        let body: Vec<Primitive> =
-            policies.log.borrow().entries.iter().map(|(n, a, s, e)| Primitive { name: n.clone(), args: a.clone(), start: *s as u32, end: *e as u32 }).collect();
+        let body: Vec<Primitive> = policies.log.borrow().clone();
         log.extend(body.iter().cloned());
         last = Some(b.call.text(vocab));
         segments.push(DemoSegment {
@@ -389,6 +387,7 @@ fn generate_plain(
             start: start as u32,
             end: obs.frame as u32,
             primitives: Some(body),
+            ..DemoSegment::default()
         });
     }
     // Each segment takes the run of the true stream its body consumed; a

@@ -8,12 +8,10 @@ use crate::scene::SceneSpec;
 use crate::truth::{aabb_array, truth, Grounding, Truth};
 use crate::world::World;
 use bladec_demo::observations::{cloud_feature, ObjectCloud, CLOUD_FIELD, FEATURE_CHANNELS, START_CLOUD_FIELD};
-use bladec_runtime::rng::SplitMix64;
-use bladec_runtime::{Action, AtomReading, Environment, Observation, Perception, RuntimeError, Tensor, Vocabulary};
+use bladec_planner::rng::SplitMix64;
+use bladec_runtime::{Action, AtomReading, ComponentError, Environment, Observation, Perception, Tensor, Vocabulary};
 use serde::Serialize;
-use std::cell::Cell;
 use std::collections::BTreeMap;
-use std::rc::Rc;
 
 /// One recorded frame: the gripper `[x, y, z, yaw, width]` and each
 /// body's `[x, y, z, yaw]`, in scene body order.
@@ -30,12 +28,14 @@ pub struct SimEnv {
     pub frame: u64,
     /// Frame-by-frame log, when recording.
     pub recording: Option<Vec<RecordedFrame>>,
-    /// When the flag is set, the next step first disturbs the scene.
-    pub disturb: Option<(std::rc::Rc<std::cell::Cell<bool>>, SplitMix64)>,
+    /// The generator of random disturbances, when a person may disturb.
+    pub disturb: Option<SplitMix64>,
+    /// Set to have the next step first disturb the scene.
+    pub disturb_next: bool,
     /// What was done to the scene, by frame.
     pub log: Vec<String>,
     /// Scripted perturbations to apply before the next step.
-    pub pending: std::rc::Rc<std::cell::RefCell<Vec<crate::scene::PerturbAction>>>,
+    pub pending: Vec<crate::scene::PerturbAction>,
     pending_rng: SplitMix64,
     /// The depth camera, for learned perception: its clouds are added to
     /// the observations the executor perceives.
@@ -47,7 +47,8 @@ pub struct SimEnv {
 /// episode's first observation (`cloud-start/OBJECT`). Ray casting costs
 /// far more than a control step, so clouds are made only for the
 /// observations perception reads: every `observe`, and the `step` after
-/// `due` is set (the step a behavior's policy reports done, or its last).
+/// `due` is set (the episode loop sets it when the action it passes on is
+/// a behavior's last).
 #[derive(Clone, Debug)]
 pub struct CloudSensor {
     rig: DepthRig,
@@ -55,7 +56,8 @@ pub struct CloudSensor {
     points: usize,
     rng: SplitMix64,
     start: Option<Vec<ObjectCloud>>,
-    pub due: Rc<Cell<bool>>,
+    /// Render clouds for the next step's observation.
+    pub due: bool,
 }
 
 impl CloudSensor {
@@ -67,7 +69,7 @@ impl CloudSensor {
             points: scene.cloud_points,
             rng: SplitMix64::new(seed ^ 0x636C_6F75_6473),
             start: None,
-            due: Rc::new(Cell::new(false)),
+            due: false,
         })
     }
 
@@ -82,13 +84,13 @@ impl CloudSensor {
     }
 
     /// Adds the current and the first clouds to `obs`.
-    fn add(&mut self, world: &World, obs: &mut Observation) -> Result<(), RuntimeError> {
+    fn add(&mut self, world: &World, obs: &mut Observation) -> Result<(), ComponentError> {
         let now = self.clouds(world);
         let start = self.start.get_or_insert_with(|| now.clone()).clone();
         let n = self.points;
         for (prefix, clouds) in [(CLOUD_FIELD, now), (START_CLOUD_FIELD, start)] {
             for c in clouds {
-                let data = cloud_feature(&c, n).map_err(RuntimeError::new)?;
+                let data = cloud_feature(&c, n)?;
                 obs.features.insert(format!("{prefix}{}", c.object), Tensor::new(vec![n, FEATURE_CHANNELS], data)?);
             }
         }
@@ -110,6 +112,7 @@ impl SimEnv {
             frame: 0,
             recording: None,
             disturb: None,
+            disturb_next: false,
             log: Vec::new(),
             pending: Default::default(),
             pending_rng: SplitMix64::new(0x7065_6e64),
@@ -164,7 +167,7 @@ impl SimEnv {
 }
 
 impl Environment for SimEnv {
-    fn observe(&mut self, vocab: &Vocabulary) -> Result<Observation, RuntimeError> {
+    fn observe(&mut self, vocab: &Vocabulary) -> Result<Observation, ComponentError> {
         if self.recording.as_ref().is_some_and(|r| r.is_empty()) {
             self.record();
         }
@@ -175,30 +178,25 @@ impl Environment for SimEnv {
         Ok(obs)
     }
 
-    fn step(&mut self, action: &Action, vocab: &Vocabulary) -> Result<Observation, RuntimeError> {
-        let due: Vec<_> = self.pending.borrow_mut().drain(..).collect();
-        for a in due {
+    fn step(&mut self, action: &Action, vocab: &Vocabulary) -> Result<Observation, ComponentError> {
+        for a in std::mem::take(&mut self.pending) {
             let what = crate::perturb::apply(&mut self.world, &a, &mut self.pending_rng);
             self.log.push(match what {
                 Some(w) => format!("frame {}: a person {w}", self.frame),
                 None => format!("frame {}: a person could not carry out {a:?}", self.frame),
             });
         }
-        if let Some((flag, rng)) = self.disturb.as_mut() {
-            if flag.replace(false) {
-                let mut rng = rng.clone();
-                if let Some(what) = crate::perturb::disturb(&mut self.world, &mut rng) {
+        if std::mem::take(&mut self.disturb_next) {
+            if let Some(rng) = self.disturb.as_mut() {
+                if let Some(what) = crate::perturb::disturb(&mut self.world, rng) {
                     self.log.push(format!("frame {}: a person {what}", self.frame));
-                }
-                if let Some((_, r)) = self.disturb.as_mut() {
-                    *r = rng;
                 }
             }
         }
         match action {
             Action::Command(c) => self.world.command(c),
             Action::Behavior(b) => {
-                return Err(RuntimeError::new(format!(
+                return Err(ComponentError::from(format!(
                     "the simulator acts through low-level commands [dx, dy, dz, dyaw, width], not symbolic behaviors such as {}",
                     b.text(vocab)
                 )))
@@ -207,8 +205,10 @@ impl Environment for SimEnv {
         self.frame += 1;
         self.record();
         let mut obs = self.observation(vocab);
-        if let Some(c) = self.clouds.as_mut().filter(|c| c.due.replace(false)) {
-            c.add(&self.world, &mut obs)?;
+        if let Some(c) = self.clouds.as_mut() {
+            if std::mem::take(&mut c.due) {
+                c.add(&self.world, &mut obs)?;
+            }
         }
         Ok(obs)
     }
@@ -233,7 +233,7 @@ impl TruthPerception {
 }
 
 impl Perception for TruthPerception {
-    fn perceive(&mut self, observation: &Observation, _vocab: &Vocabulary) -> Result<Vec<AtomReading>, RuntimeError> {
+    fn perceive(&mut self, observation: &Observation, _vocab: &Vocabulary) -> Result<Vec<AtomReading>, ComponentError> {
         let mut out = observation.atoms.clone();
         if self.noise > 0.0 {
             for r in &mut out {

@@ -7,13 +7,15 @@ use crate::sampler::{init_atoms, realise};
 use crate::scene::{PerturbAction, SceneSpec};
 use crate::truth::Grounding;
 use crate::world::{v, World};
-use bladec_runtime::behavior::AtomSet;
-use bladec_runtime::rng::SplitMix64;
-use bladec_runtime::{BehaviorCall, Budgets, Executor, ExecutorConfig, Parts, Perception, Policies, Policy, RunReport, RuntimeError, Vocabulary};
+use bladec_planner::rng::SplitMix64;
+use bladec_runtime::AtomSet;
+use bladec_runtime::{
+    BehaviorCall, Budgets, ComponentError, Decision, Environment, Executor, ExecutorConfig, Observer, Parts, Perception, Policies, Policy, RunReport,
+    Vocabulary,
+};
 use serde::Serialize;
-use std::cell::RefCell;
 use std::collections::BTreeSet;
-use std::rc::Rc;
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 /// What varies between episodes.
@@ -72,127 +74,58 @@ struct Trigger {
     fired: bool,
 }
 
-/// Wraps a behavior's policy: when it finishes, the perturbations its
-/// behavior triggers are queued for the environment's next step, so the
-/// executor's next perception already sees them.
-struct Triggered {
-    inner: Box<dyn Policy>,
-    actions: Vec<PerturbAction>,
-    pending: Rc<RefCell<Vec<PerturbAction>>>,
-}
+/// Calls the progress hook with `(behavior args)` as each behavior starts.
+struct Progress<'a, 'h>(&'a mut (dyn FnMut(&str) + 'h));
 
-impl Policy for Triggered {
-    fn act(&mut self, obs: &bladec_runtime::Observation) -> Result<bladec_runtime::PolicyStep, RuntimeError> {
-        let step = self.inner.act(obs)?;
-        if step.done {
-            self.pending.borrow_mut().append(&mut self.actions);
-        }
-        Ok(step)
+impl Observer for Progress<'_, '_> {
+    fn behavior_started(&mut self, call: &BehaviorCall, _frame: u32, vocab: &Vocabulary) {
+        (self.0)(&call.text(vocab));
     }
 }
 
-/// Wraps a behavior's policy: the step it reports done, or its last within
-/// the step budget, asks the depth camera for the next observation (the
-/// one the executor perceives after the behavior).
-struct Perceived {
-    inner: Box<dyn Policy>,
-    due: Rc<std::cell::Cell<bool>>,
-    left: u64,
-}
-
-impl Policy for Perceived {
-    fn act(&mut self, obs: &bladec_runtime::Observation) -> Result<bladec_runtime::PolicyStep, RuntimeError> {
-        let step = self.inner.act(obs)?;
-        self.left = self.left.saturating_sub(1);
-        if step.done || self.left == 0 {
-            self.due.set(true);
-        }
-        Ok(step)
-    }
-}
-
-/// Announces each behavior as its policy starts (progress lines).
-struct Announce<'a, 'h> {
-    inner: &'a mut ScriptedPolicies,
-    /// Learned policies for the behaviors named beside them (the others stay scripted).
-    learned: Option<(&'a mut dyn Policies, &'a BTreeSet<String>)>,
-    hook: &'a mut (dyn FnMut(&str) + 'h),
-    /// Set for the environment to disturb the scene at its next step.
-    disturb: std::rc::Rc<std::cell::Cell<bool>>,
+/// A person's disturbances as the episode runs: a random one as a behavior
+/// starts (after the first), with probability `perturb`; the scene's
+/// scripted ones once their behavior has finished, so the executor's next
+/// perception already sees them.
+struct Person {
     rng: SplitMix64,
     perturb: f64,
-    started: usize,
     /// Scripted perturbations replace the random ones when the scene has any.
     scripted: bool,
     triggers: Vec<Trigger>,
-    pending: Rc<RefCell<Vec<PerturbAction>>>,
-    /// The depth camera's request flag and the per-behavior step budget,
-    /// when perception needs clouds.
-    clouds: Option<(Rc<std::cell::Cell<bool>>, u64)>,
+    /// Armed by the running behavior, applied as it finishes.
+    armed: Vec<PerturbAction>,
 }
 
-impl Announce<'_, '_> {
-    fn perceived(&self, inner: Box<dyn Policy>) -> Box<dyn Policy> {
-        match &self.clouds {
-            Some((due, budget)) => Box::new(Perceived { inner, due: due.clone(), left: *budget }),
-            None => inner,
+impl Person {
+    fn behavior_started(&mut self, name: &str, index: usize, env: &mut SimEnv) {
+        if !self.scripted && index > 0 && self.rng.chance(self.perturb) {
+            env.disturb_next = true;
         }
-    }
-}
-
-impl Policies for Announce<'_, '_> {
-    fn start(&mut self, call: &BehaviorCall, vocab: &Vocabulary) -> Result<Box<dyn Policy>, RuntimeError> {
-        (self.hook)(&call.text(vocab));
-        if !self.scripted && self.started > 0 && self.rng.chance(self.perturb) {
-            self.disturb.set(true);
-        }
-        self.started += 1;
-        let inner = match self.learned.as_mut() {
-            Some((p, bound)) if bound.contains(&vocab.action_name(call.action)) => p.start(call, vocab)?,
-            _ => self.inner.start(call, vocab)?,
-        };
-        let name = vocab.action_name(call.action);
-        let mut actions = Vec::new();
+        self.armed.clear();
         for t in self.triggers.iter_mut().filter(|t| !t.fired && t.after == name) {
             t.fired = true;
             if self.rng.chance(self.perturb) {
-                actions.push(t.action.clone());
+                self.armed.push(t.action.clone());
             }
         }
-        if actions.is_empty() {
-            return Ok(self.perceived(inner));
-        }
-        Ok(self.perceived(Box::new(Triggered { inner, actions, pending: self.pending.clone() })))
     }
 }
 
-pub fn run_episode(scene: &SceneSpec, vocab: &Vocabulary, ep: &EpisodeSpec, config: &ExecutorConfig) -> Result<SimEpisode, String> {
-    run_episode_with(scene, vocab, ep, config, &mut |_| {})
+/// The behaviors' policies: learned ones for the behaviors a manifest
+/// binds, the scripted controllers for the rest.
+struct Routed<'a> {
+    scripted: ScriptedPolicies,
+    learned: Option<(&'a mut dyn Policies, &'a BTreeSet<String>)>,
 }
 
-/// [`run_episode`], calling `progress` with `(behavior args)` as each behavior starts.
-pub fn run_episode_with(
-    scene: &SceneSpec,
-    vocab: &Vocabulary,
-    ep: &EpisodeSpec,
-    config: &ExecutorConfig,
-    progress: &mut dyn FnMut(&str),
-) -> Result<SimEpisode, String> {
-    run_task_episode(scene, vocab, &TaskSetup::default(), ep, config, progress)
-}
-
-/// One episode of a task: its true initial state realised (the problem's
-/// `:init` unless the task gives another), the scene's perturbations for
-/// the task armed when `ep.perturb > 0`.
-pub fn run_task_episode(
-    scene: &SceneSpec,
-    vocab: &Vocabulary,
-    task: &TaskSetup,
-    ep: &EpisodeSpec,
-    config: &ExecutorConfig,
-    progress: &mut dyn FnMut(&str),
-) -> Result<SimEpisode, String> {
-    run_task_episode_with(scene, vocab, task, ep, config, progress, Learned::default())
+impl Policies for Routed<'_> {
+    fn start(&mut self, call: &BehaviorCall, vocab: &Vocabulary) -> Result<Box<dyn Policy>, ComponentError> {
+        match self.learned.as_mut() {
+            Some((p, bound)) if bound.contains(&vocab.action_name(call.action)) => p.start(call, vocab),
+            _ => self.scripted.start(call, vocab),
+        }
+    }
 }
 
 /// Learned parts of an episode's stack (`--artifacts`); what is not given
@@ -205,6 +138,35 @@ pub struct Learned<'a> {
     pub policies: Option<(&'a mut dyn Policies, &'a BTreeSet<String>)>,
 }
 
+pub fn run_episode(scene: &SceneSpec, vocab: &Arc<Vocabulary>, ep: &EpisodeSpec, config: &ExecutorConfig) -> Result<SimEpisode, String> {
+    run_episode_with(scene, vocab, ep, config, &mut |_| {})
+}
+
+/// [`run_episode`], calling `progress` with `(behavior args)` as each behavior starts.
+pub fn run_episode_with(
+    scene: &SceneSpec,
+    vocab: &Arc<Vocabulary>,
+    ep: &EpisodeSpec,
+    config: &ExecutorConfig,
+    progress: &mut dyn FnMut(&str),
+) -> Result<SimEpisode, String> {
+    run_task_episode(scene, vocab, &TaskSetup::default(), ep, config, progress)
+}
+
+/// One episode of a task: its true initial state realised (the problem's
+/// `:init` unless the task gives another), the scene's perturbations for
+/// the task armed when `ep.perturb > 0`.
+pub fn run_task_episode(
+    scene: &SceneSpec,
+    vocab: &Arc<Vocabulary>,
+    task: &TaskSetup,
+    ep: &EpisodeSpec,
+    config: &ExecutorConfig,
+    progress: &mut dyn FnMut(&str),
+) -> Result<SimEpisode, String> {
+    episode(scene, vocab, task, ep, config, progress, Learned::default(), false)
+}
+
 /// [`run_task_episode`] with learned parts: a perception in place of the
 /// ground truth (classifiers bound by a manifest), for which the scene's
 /// depth camera adds its segmented clouds to every observation the
@@ -213,14 +175,47 @@ pub struct Learned<'a> {
 /// and learned policies for some behaviors.
 pub fn run_task_episode_with(
     scene: &SceneSpec,
-    vocab: &Vocabulary,
+    vocab: &Arc<Vocabulary>,
     task: &TaskSetup,
     ep: &EpisodeSpec,
     config: &ExecutorConfig,
     progress: &mut dyn FnMut(&str),
     learned: Learned<'_>,
 ) -> Result<SimEpisode, String> {
-    let Learned { perception: learned, policies: learned_policies } = learned;
+    let clouds = learned.perception.is_some();
+    episode(scene, vocab, task, ep, config, progress, learned, clouds)
+}
+
+/// [`run_task_episode`] with the robot's perception given by the caller (a
+/// learned classifier, a Python object) instead of the scene's noisy ground
+/// truth; the observations it reads still carry the true atoms and the
+/// features, and `ep.noise` then has no effect.
+pub fn run_task_episode_perceiving(
+    scene: &SceneSpec,
+    vocab: &Arc<Vocabulary>,
+    task: &TaskSetup,
+    ep: &EpisodeSpec,
+    config: &ExecutorConfig,
+    progress: &mut dyn FnMut(&str),
+    perception: Option<&mut dyn Perception>,
+) -> Result<SimEpisode, String> {
+    episode(scene, vocab, task, ep, config, progress, Learned { perception, policies: None }, false)
+}
+
+/// The episode loop; `clouds`: the depth camera adds its clouds to the
+/// observations the executor perceives.
+#[allow(clippy::too_many_arguments)]
+fn episode(
+    scene: &SceneSpec,
+    vocab: &Arc<Vocabulary>,
+    task: &TaskSetup,
+    ep: &EpisodeSpec,
+    config: &ExecutorConfig,
+    progress: &mut dyn FnMut(&str),
+    learned: Learned<'_>,
+    clouds: bool,
+) -> Result<SimEpisode, String> {
+    let Learned { perception, policies: learned_policies } = learned;
     let grounding = Grounding::new(scene, vocab)?;
     let mut world = World::new(scene.clone());
     let init = task.truth.clone().unwrap_or_else(|| init_atoms(vocab));
@@ -239,55 +234,69 @@ pub fn run_task_episode_with(
         env.recording = Some(Vec::new());
     }
     let mut truth_perception = TruthPerception::new(&grounding, ep.noise, ep.seed ^ ep.state.wrapping_mul(0x9E37_79B9_7F4A_7C15));
-    let clouds = if learned.is_some() {
+    if clouds {
         let sensor = CloudSensor::new(scene, vocab, &grounding, ep.seed ^ ep.state.wrapping_mul(0x2545_F491_4F6C_DD1D))
             .ok_or_else(|| format!("scene `{}` has no depth camera, so learned perception has no point clouds (add `depth` to its camera)", scene.name))?;
-        let due = sensor.due.clone();
         env.clouds = Some(sensor);
-        Some((due, config.budgets.max_behavior_steps))
-    } else {
-        None
-    };
-    let perception: &mut dyn Perception = match learned {
+    }
+    let perception: &mut dyn Perception = match perception {
         Some(p) => p,
         None => &mut truth_perception,
     };
-    let mut policies = ScriptedPolicies::new(scene.clone(), grounding.body_of.clone(), grounding.rules.clone());
-    let disturb = std::rc::Rc::new(std::cell::Cell::new(false));
-    env.disturb = Some((disturb.clone(), SplitMix64::new(ep.seed ^ ep.state.wrapping_mul(0x51_7CC1_B727_220A))));
+    let mut policies = Routed { scripted: ScriptedPolicies::new(scene.clone(), grounding.body_of.clone(), grounding.rules.clone()), learned: learned_policies };
+    env.disturb = Some(SplitMix64::new(ep.seed ^ ep.state.wrapping_mul(0x51_7CC1_B727_220A)));
     let triggers = scene
         .perturbations
         .iter()
         .filter(|p| p.tasks.contains(&task.name))
         .map(|p| Trigger { after: p.after.clone(), action: p.action.clone(), fired: false })
         .collect();
-    let pending = env.pending.clone();
-    let mut announce = Announce {
-        inner: &mut policies,
-        learned: match learned_policies {
-            Some((p, bound)) => Some((p as &mut dyn Policies, bound)),
-            None => None,
-        },
-        hook: progress,
-        disturb,
+    let mut person = Person {
         rng: SplitMix64::new(ep.seed.wrapping_add(ep.state << 20) ^ 0x7065_7274),
         perturb: ep.perturb,
-        started: 0,
         scripted: !scene.perturbations.is_empty(),
         triggers,
-        pending,
-        clouds,
+        armed: Vec::new(),
     };
-    let mut exec = Executor::new(vocab, config.clone());
+    let exec = Executor::new(vocab.clone(), config.clone());
     let t0 = Instant::now();
-    let report = exec
-        .run(Parts { environment: &mut env, perception, policies: &mut announce, geometry: None }, &format!("{}-state{}-seed{}", scene.name, ep.state, ep.seed))
-        .map_err(|e| e.message)?;
+    let parts = Parts::new(perception, &mut policies).with_observer(Progress(progress));
+    let mut episode = exec.start(parts, &format!("{}-state{}-seed{}", scene.name, ep.state, ep.seed));
+    let mut obs = env.observe(vocab).map_err(|e| e.to_string())?;
+    let mut started = 0;
+    // Actions of the running behavior and of the episode, to know which
+    // observation the executor perceives next (clouds are made for those only).
+    let (mut taken, mut acted) = (0u64, 0u64);
+    let budgets = &config.budgets;
+    loop {
+        match episode.step(obs).map_err(|e| e.to_string())? {
+            Decision::Act(action) => {
+                if episode.behaviors_started() > started {
+                    let name = episode.current_behavior().map(|c| vocab.action_name(c.action)).unwrap_or_default();
+                    person.behavior_started(&name, started, &mut env);
+                    started = episode.behaviors_started();
+                    taken = 0;
+                }
+                taken += 1;
+                acted += 1;
+                if episode.behavior_done() {
+                    env.pending.append(&mut person.armed);
+                }
+                if let Some(c) = env.clouds.as_mut() {
+                    c.due = episode.behavior_done() || taken >= budgets.max_behavior_steps || acted >= budgets.max_steps;
+                }
+                obs = env.step(&action, vocab).map_err(|e| e.to_string())?;
+            }
+            Decision::Observe => obs = env.observe(vocab).map_err(|e| e.to_string())?,
+            Decision::Stop(_) => break,
+        }
+    }
+    let report = episode.finish().map_err(|e| e.to_string())?;
     let physics_time = t0.elapsed();
     let mut report = report;
     report.trace.faults = std::mem::take(&mut env.log);
     let truth = env.truth(vocab);
-    let success = bladec_runtime::formula::eval(&vocab.problem.goal, &vocab.problem.goal_vars, vocab, &truth.atoms).unwrap_or(false);
+    let success = vocab.goal_holds(&truth.atoms);
     let w = &env.world;
     let final_poses = (0..w.bodies.len())
         .map(|i| {
@@ -333,9 +342,15 @@ pub fn category_of(problem_text: &str) -> String {
 pub fn explain_failure(e: &SimEpisode) -> String {
     let t = &e.report.trace;
     let last = t
+        .demo
         .segments
         .last()
-        .map(|s| format!("last behavior ({} {}){}", s.behavior, s.args.join(" "), if s.finished { "" } else { " did not finish" }))
+        .map(|s| format!("last behavior ({} {}){}", s.behavior, s.args.join(" "), if s.finished != Some(false) { "" } else { " did not finish" }))
         .unwrap_or_else(|| "no behavior ran".into());
+    // The executor stopped believing the goal held (it perceived it so) while
+    // the scene's ground truth says otherwise: perception was wrong.
+    if e.report.trace.outcome.stop == "goal" {
+        return format!("the executor stopped at the goal as it perceived it, but the goal does not hold in the scene (perception was wrong); {last}");
+    }
     format!("{}: {}; {}", t.outcome.stop, t.outcome.detail, last)
 }

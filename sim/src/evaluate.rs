@@ -6,7 +6,7 @@
 
 use crate::episode::{explain_failure, run_task_episode_with, EpisodeSpec, Learned, SimEpisode, TaskResult, TaskSetup};
 use crate::scene::SceneSpec;
-use bladec_runtime::behavior::AtomSet;
+use bladec_runtime::AtomSet;
 use bladec_runtime::{ExecutorConfig, Vocabulary};
 use std::fmt::Write;
 use std::time::Duration;
@@ -17,7 +17,7 @@ use std::time::Duration;
 pub struct Variant {
     /// `""` for the task's own problem, else the file's suffix (`blue` for `task4-blue.bpddl`).
     pub label: String,
-    pub vocab: Vocabulary,
+    pub vocab: std::sync::Arc<Vocabulary>,
     /// The true initial state when it is not the problem's `:init`.
     pub truth: Option<AtomSet>,
 }

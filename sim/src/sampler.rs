@@ -7,13 +7,14 @@
 //! checked against ground truth, so a state the scene cannot realise is an
 //! error rather than a silently different task.
 
-use crate::kinematics::{boxes, in_sweep, overlap};
+use crate::kinematics::{boxes, in_sweep};
 use crate::scene::{BodyKind, JointKind, Rule};
 use crate::truth::{blocking, over, truth, Grounding, BLOCK_MARGIN};
 use crate::world::{v, World};
+use bladec_planner::rng::SplitMix64;
 use bladec_planner::task::AtomKey;
-use bladec_runtime::behavior::AtomSet;
-use bladec_runtime::rng::SplitMix64;
+use bladec_runtime::geometry::overlap;
+use bladec_runtime::AtomSet;
 use bladec_runtime::Vocabulary;
 use rapier3d::prelude::*;
 
@@ -27,7 +28,7 @@ fn uniform(rng: &mut SplitMix64, lo: f32, hi: f32) -> f32 {
 
 /// The problem's initial atoms.
 pub fn init_atoms(vocab: &Vocabulary) -> AtomSet {
-    vocab.problem.init.iter().map(|a| AtomKey { predicate: a.predicate, args: a.args.clone().into_boxed_slice() }).collect()
+    vocab.problem.init.iter().map(AtomKey::from).collect()
 }
 
 /// Realises `init` in `world` with poses drawn from `seed`.

@@ -10,9 +10,9 @@ fn root() -> &'static Path {
     Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/.."))
 }
 
-fn load(task: u32) -> (SceneSpec, Vocabulary) {
+fn load(task: u32) -> (SceneSpec, std::sync::Arc<Vocabulary>) {
     let (scene, vocab, _) = load_with_truth(task);
-    (scene, vocab)
+    (scene, std::sync::Arc::new(vocab))
 }
 
 /// The task's problem (the robot's belief) and, for tasks 4 and 5, the
@@ -22,8 +22,8 @@ fn load_with_truth(task: u32) -> (SceneSpec, Vocabulary, Option<Vocabulary>) {
     let scene = SceneSpec::load(&dir.join("scene.toml")).expect("scene loads");
     let d = std::fs::read_to_string(dir.join("domain.bpddl")).expect("domain");
     let p = std::fs::read_to_string(dir.join(format!("problems/task{task}.bpddl"))).expect("problem");
-    let truth = std::fs::read_to_string(dir.join(format!("truth/task{task}.bpddl"))).ok().map(|t| bladec_runtime::vocab::load(&d, &t).expect("truth checks"));
-    (scene, bladec_runtime::vocab::load(&d, &p).expect("checks"), truth)
+    let truth = std::fs::read_to_string(dir.join(format!("truth/task{task}.bpddl"))).ok().map(|t| Vocabulary::load(&d, &t).expect("truth checks"));
+    (scene, Vocabulary::load(&d, &p).expect("checks"), truth)
 }
 
 /// The vocabulary whose `:init` is the true initial state.
@@ -34,9 +34,9 @@ fn true_state(task: u32) -> Vocabulary {
 
 fn episode(task: u32, state: u64) -> bladec_sim::SimEpisode {
     let (scene, vocab, truth) = load_with_truth(task);
-    let setup = TaskSetup { name: format!("task{task}"), truth: truth.map(|t| bladec_runtime::eval::truth_from(&vocab, &t).expect("same objects")) };
+    let setup = TaskSetup { name: format!("task{task}"), truth: truth.map(|t| vocab.atoms_of_problem(&t).expect("same objects")) };
     let spec = EpisodeSpec { state, seed: 0, noise: 0.0, perturb: 0.0, record: false };
-    let e = run_task_episode(&scene, &vocab, &setup, &spec, &sim_executor_config(), &mut |_| {}).expect("episode runs");
+    let e = run_task_episode(&scene, &std::sync::Arc::new(vocab), &setup, &spec, &sim_executor_config(), &mut |_| {}).expect("episode runs");
     if !e.success {
         eprintln!("{}", serde_json::to_string_pretty(&e.report.trace).unwrap_or_default());
     }
@@ -50,7 +50,7 @@ macro_rules! task_test {
             for state in 0..2 {
                 let e = episode($task, state);
                 assert!(e.success, "task {} state {state}: {}", $task, explain_failure(&e));
-                assert!(e.report.trace.segments.len() >= $min_behaviors, "{:?}", e.report.trace.segments);
+                assert!(e.report.trace.demo.segments.len() >= $min_behaviors, "{:?}", e.report.trace.demo.segments);
             }
         }
     };
@@ -80,7 +80,7 @@ fn demos_follow_the_domain_and_the_gripper_automaton() {
         // Replay: every segment's preconditions hold in the state predicted
         // from `init` and the earlier segments' effects (Algorithm 1).
         let mut state: AtomSet = d.trace.init.iter().map(|a| v.parse_atom(a).expect("init atom")).collect();
-        let task = bladec_planner::ground(&v.domain, &bladec_runtime::planning::problem_with_init(v, &state), &Default::default()).expect("grounds").task;
+        let task = bladec_planner::ground(&v.domain, &v.problem_with_init(&state), &Default::default()).expect("grounds").task;
         let mut gripper = "open".to_string();
         let mut prev_end = None;
         for s in &d.trace.segments {
@@ -172,7 +172,7 @@ fn a_person_closing_the_drawer_makes_the_executor_open_it_again() {
     let t = &e.report.trace;
     assert!(t.faults.iter().any(|f| f.contains("pushed drawer back")), "{:?}", t.faults);
     assert!(e.success, "{}", explain_failure(&e));
-    let names: Vec<&str> = t.segments.iter().map(|s| s.behavior.as_str()).collect();
+    let names: Vec<&str> = t.demo.segments.iter().map(|s| s.behavior.as_str()).collect();
     assert!(names.contains(&"open-drawer"), "task 3 starts open; reopening shows recovery: {names:?}");
     assert!(e.report.replans >= 1);
 }

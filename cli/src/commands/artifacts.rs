@@ -74,7 +74,7 @@ pub fn check(path: &Path, domain: Option<&Path>, format: Format, io: &mut Io) ->
         }
     };
     let count = |f: fn(&Binding) -> bool| m.predicates.values().filter(|b| f(b)).count();
-    let fluent = bladec_runtime::planning::fluent_predicates(&vocab);
+    let fluent = bladec_planner::ground::changed_predicates(&vocab.domain);
     let unbound: Vec<String> = (0..vocab.domain.predicates.len())
         .filter(|&i| fluent[i])
         .map(|i| vocab.predicate_name(bladec_compiler::ir::PredId(i as u32)))

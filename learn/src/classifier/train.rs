@@ -25,7 +25,7 @@ use crate::labels::read_labels;
 use crate::progress::Progress;
 use crate::report::{DemoCounts, LabelCounts, Network, PredicateReport, Report};
 use crate::score::score;
-use bladec_runtime::rng::SplitMix64;
+use bladec_planner::rng::SplitMix64;
 use std::path::Path;
 use std::time::Instant;
 use tch::nn::{self, OptimizerConfig};
