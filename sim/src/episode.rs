@@ -2,15 +2,19 @@
 //! the evaluation over initial states x seeds (`bladec sim eval`).
 
 use crate::controllers::ScriptedPolicies;
-use crate::env::{RecordedFrame, SimEnv, TruthPerception};
+use crate::env::{CloudSensor, RecordedFrame, SimEnv, TruthPerception};
 use crate::sampler::{init_atoms, realise};
 use crate::scene::{PerturbAction, SceneSpec};
 use crate::truth::Grounding;
 use crate::world::{v, World};
 use bladec_planner::rng::SplitMix64;
 use bladec_runtime::AtomSet;
-use bladec_runtime::{BehaviorCall, Budgets, Decision, Environment, Executor, ExecutorConfig, Observer, Parts, Perception, RunReport, Vocabulary};
+use bladec_runtime::{
+    BehaviorCall, Budgets, ComponentError, Decision, Environment, Executor, ExecutorConfig, Observer, Parts, Perception, Policies, Policy, RunReport,
+    Vocabulary,
+};
 use serde::Serialize;
+use std::collections::BTreeSet;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
@@ -108,6 +112,32 @@ impl Person {
     }
 }
 
+/// The behaviors' policies: learned ones for the behaviors a manifest
+/// binds, the scripted controllers for the rest.
+struct Routed<'a> {
+    scripted: ScriptedPolicies,
+    learned: Option<(&'a mut dyn Policies, &'a BTreeSet<String>)>,
+}
+
+impl Policies for Routed<'_> {
+    fn start(&mut self, call: &BehaviorCall, vocab: &Vocabulary) -> Result<Box<dyn Policy>, ComponentError> {
+        match self.learned.as_mut() {
+            Some((p, bound)) if bound.contains(&vocab.action_name(call.action)) => p.start(call, vocab),
+            _ => self.scripted.start(call, vocab),
+        }
+    }
+}
+
+/// Learned parts of an episode's stack (`--artifacts`); what is not given
+/// stays ground truth (perception) or scripted (policies).
+#[derive(Default)]
+pub struct Learned<'a> {
+    /// Replaces the ground-truth perception; the depth camera is then on.
+    pub perception: Option<&'a mut dyn Perception>,
+    /// Policies for the behaviors of the set, by name.
+    pub policies: Option<(&'a mut dyn Policies, &'a BTreeSet<String>)>,
+}
+
 pub fn run_episode(scene: &SceneSpec, vocab: &Arc<Vocabulary>, ep: &EpisodeSpec, config: &ExecutorConfig) -> Result<SimEpisode, String> {
     run_episode_with(scene, vocab, ep, config, &mut |_| {})
 }
@@ -134,7 +164,26 @@ pub fn run_task_episode(
     config: &ExecutorConfig,
     progress: &mut dyn FnMut(&str),
 ) -> Result<SimEpisode, String> {
-    run_task_episode_perceiving(scene, vocab, task, ep, config, progress, None)
+    episode(scene, vocab, task, ep, config, progress, Learned::default(), false)
+}
+
+/// [`run_task_episode`] with learned parts: a perception in place of the
+/// ground truth (classifiers bound by a manifest), for which the scene's
+/// depth camera adds its segmented clouds to every observation the
+/// executor perceives (atoms it passes through from the observation stay
+/// ground truth; `ep.noise` applies to the ground-truth perception only),
+/// and learned policies for some behaviors.
+pub fn run_task_episode_with(
+    scene: &SceneSpec,
+    vocab: &Arc<Vocabulary>,
+    task: &TaskSetup,
+    ep: &EpisodeSpec,
+    config: &ExecutorConfig,
+    progress: &mut dyn FnMut(&str),
+    learned: Learned<'_>,
+) -> Result<SimEpisode, String> {
+    let clouds = learned.perception.is_some();
+    episode(scene, vocab, task, ep, config, progress, learned, clouds)
 }
 
 /// [`run_task_episode`] with the robot's perception given by the caller (a
@@ -150,6 +199,23 @@ pub fn run_task_episode_perceiving(
     progress: &mut dyn FnMut(&str),
     perception: Option<&mut dyn Perception>,
 ) -> Result<SimEpisode, String> {
+    episode(scene, vocab, task, ep, config, progress, Learned { perception, policies: None }, false)
+}
+
+/// The episode loop; `clouds`: the depth camera adds its clouds to the
+/// observations the executor perceives.
+#[allow(clippy::too_many_arguments)]
+fn episode(
+    scene: &SceneSpec,
+    vocab: &Arc<Vocabulary>,
+    task: &TaskSetup,
+    ep: &EpisodeSpec,
+    config: &ExecutorConfig,
+    progress: &mut dyn FnMut(&str),
+    learned: Learned<'_>,
+    clouds: bool,
+) -> Result<SimEpisode, String> {
+    let Learned { perception, policies: learned_policies } = learned;
     let grounding = Grounding::new(scene, vocab)?;
     let mut world = World::new(scene.clone());
     let init = task.truth.clone().unwrap_or_else(|| init_atoms(vocab));
@@ -168,11 +234,16 @@ pub fn run_task_episode_perceiving(
         env.recording = Some(Vec::new());
     }
     let mut truth_perception = TruthPerception::new(&grounding, ep.noise, ep.seed ^ ep.state.wrapping_mul(0x9E37_79B9_7F4A_7C15));
+    if clouds {
+        let sensor = CloudSensor::new(scene, vocab, &grounding, ep.seed ^ ep.state.wrapping_mul(0x2545_F491_4F6C_DD1D))
+            .ok_or_else(|| format!("scene `{}` has no depth camera, so learned perception has no point clouds (add `depth` to its camera)", scene.name))?;
+        env.clouds = Some(sensor);
+    }
     let perception: &mut dyn Perception = match perception {
         Some(p) => p,
         None => &mut truth_perception,
     };
-    let mut policies = ScriptedPolicies::new(scene.clone(), grounding.body_of.clone(), grounding.rules.clone());
+    let mut policies = Routed { scripted: ScriptedPolicies::new(scene.clone(), grounding.body_of.clone(), grounding.rules.clone()), learned: learned_policies };
     env.disturb = Some(SplitMix64::new(ep.seed ^ ep.state.wrapping_mul(0x51_7CC1_B727_220A)));
     let triggers = scene
         .perturbations
@@ -193,6 +264,10 @@ pub fn run_task_episode_perceiving(
     let mut episode = exec.start(parts, &format!("{}-state{}-seed{}", scene.name, ep.state, ep.seed));
     let mut obs = env.observe(vocab).map_err(|e| e.to_string())?;
     let mut started = 0;
+    // Actions of the running behavior and of the episode, to know which
+    // observation the executor perceives next (clouds are made for those only).
+    let (mut taken, mut acted) = (0u64, 0u64);
+    let budgets = &config.budgets;
     loop {
         match episode.step(obs).map_err(|e| e.to_string())? {
             Decision::Act(action) => {
@@ -200,9 +275,15 @@ pub fn run_task_episode_perceiving(
                     let name = episode.current_behavior().map(|c| vocab.action_name(c.action)).unwrap_or_default();
                     person.behavior_started(&name, started, &mut env);
                     started = episode.behaviors_started();
+                    taken = 0;
                 }
+                taken += 1;
+                acted += 1;
                 if episode.behavior_done() {
                     env.pending.append(&mut person.armed);
+                }
+                if let Some(c) = env.clouds.as_mut() {
+                    c.due = episode.behavior_done() || taken >= budgets.max_behavior_steps || acted >= budgets.max_steps;
                 }
                 obs = env.step(&action, vocab).map_err(|e| e.to_string())?;
             }
