@@ -15,7 +15,7 @@ memory on a domain's problem, its larger problems (version order) count as
 unsolved without being run (peers.sh -s all, and the same rule here).
 
 usage: python3 bench/planner_bench.py BENCH_DIR [-t SEC] [-p PEERS] [-d DOMAINS]
-           [--bladec NAME=ARGS ...] [--reuse DIR] [--reuse-bladec] [--out DIR]
+           [--bladec NAME=ARGS ...] [--reuse DIR] [--reuse-bladec] [--no-build] [--out DIR]
 """
 import argparse
 import collections
@@ -192,10 +192,12 @@ def main():
     ap.add_argument("--reuse", help="a peers.sh output folder to read instead of running the peers")
     ap.add_argument("--reuse-bladec", action="store_true", help="summarize bladec's rows from the last run in --out instead of running it")
     ap.add_argument("--out", default=os.path.join(ROOT, "bench-results", "planner"))
+    ap.add_argument("--no-build", action="store_true", help="use target/release/bladec as it is (no cargo build first)")
     a = ap.parse_args()
     domains = set(filter(None, a.d.split(",")))
     configs = [c.split("=", 1) for c in a.bladec] or [["bladec", ""]]
-    subprocess.run(["cargo", "build", "--release", "-q", "-p", "bladec"], cwd=ROOT, check=True)
+    if not a.no_build:
+        subprocess.run(["cargo", "build", "--release", "-q", "-p", "bladec"], cwd=ROOT, check=True)
     os.makedirs(a.out, exist_ok=True)
     rows_file = os.path.join(a.out, "bladec.tsv")
     if a.reuse_bladec:
