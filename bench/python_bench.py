@@ -61,6 +61,21 @@ class Empty:
         return {}
 
 
+class Counted:
+    """How many atoms the every-atom observation has."""
+
+    def __init__(self):
+        self.n = 0
+
+    def perceive(self, obs):
+        self.n = len(obs.atoms)
+        return {}
+
+    def count(self, executor):
+        executor._time_perception(self, 1, every_atom=True)
+        return range(self.n)
+
+
 class Pairs:
     """Perception that answers with (atom, value, confidence) tuples it builds."""
 
@@ -73,15 +88,18 @@ def executor_overhead(episodes, calls):
     p = bladec.Problem.load(ROOT / "domains" / "calvin" / "problems" / "task6.bpddl", d)
     rust = bladec.Executor(d, p)
     n_atoms = len(rust.symbolic_environment().observe().atoms)
+    n_every = len(Counted().count(rust))
     # Per perception, exactly: the path an episode takes for one perception
     # (observation wrapped, GIL taken, answer read back), n calls in a row,
     # against the runtime's own pass-through on the same observation.
-    timings = {name: [] for name in ("rust", "empty", "atoms", "pairs")}
+    timings = {name: [] for name in ("rust", "empty", "atoms", "pairs", "rust_every", "atoms_every")}
     for _ in range(5):  # interleaved rounds: the machine's load varies
         timings["rust"].append(rust._time_perception(None, calls))
         timings["empty"].append(rust._time_perception(Empty(), calls))
         timings["atoms"].append(rust._time_perception(Passthrough(), calls))
         timings["pairs"].append(rust._time_perception(Pairs(), calls))
+        timings["rust_every"].append(rust._time_perception(None, calls, every_atom=True))
+        timings["atoms_every"].append(rust._time_perception(Passthrough(), calls, every_atom=True))
     print(f"### one perception through Python (CALVIN task 6, {n_atoms} atoms observed; {calls} calls x 5 interleaved rounds, median)\n")
     print("| perception | µs per call | overhead vs Rust µs |")
     print("|---|---:|---:|")
@@ -94,6 +112,10 @@ def executor_overhead(episodes, calls):
     ]:
         m = statistics.median(timings[key]) * 1e6
         print(f"| {name} | {m:.1f} | {m - base:.1f} |")
+    every = statistics.median(timings["rust_every"]) * 1e6
+    m = statistics.median(timings["atoms_every"]) * 1e6
+    print(f"| runtime's pass-through (Rust), every ground atom ({n_every}) | {every:.1f} | - |")
+    print(f"| Python, returns `obs.atoms` (every ground atom, {n_every}, out and back) | {m:.1f} | {m - every:.1f} |")
     print()
 
     calls_made = Passthrough()

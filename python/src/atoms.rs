@@ -5,14 +5,16 @@
 //! time it is seen, with its text kept as a Python `str`. Handing a text
 //! out is then a reference count, and reading back one of the very strings
 //! handed out is a pointer lookup; other spellings go through a Python dict
-//! (the string's cached hash) and, the first time only, the parser.
+//! (the string's cached hash) and, the first time only, the parser. The
+//! Rust-side maps hash with `rustc-hash` (keys are small integers and ids:
+//! no untrusted input to defend against).
 
 use bladec_runtime::{Atom, AtomReading, Vocabulary};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::sync::MutexExt;
 use pyo3::types::{PyDict, PyString};
-use std::collections::HashMap;
+use rustc_hash::FxHashMap;
 use std::sync::{Arc, Mutex, MutexGuard};
 
 /// The atoms of one vocabulary seen so far, by id.
@@ -26,19 +28,20 @@ pub struct AtomNames {
 /// objects), and the mutex only makes that checkable.
 #[derive(Debug)]
 pub struct Table {
-    ids: HashMap<Atom, u32>,
+    ids: FxHashMap<Atom, u32>,
     keys: Vec<Atom>,
     texts: Vec<Py<PyString>>,
     /// The address of each text in `texts`: those strings live as long as
     /// the table, so an address cannot be reused by another object.
-    by_address: HashMap<usize, u32>,
+    by_address: FxHashMap<usize, u32>,
     /// Any spelling read back so far (`str` -> id).
     by_text: Py<PyDict>,
 }
 
 impl AtomNames {
     pub fn new(py: Python<'_>, vocab: Arc<Vocabulary>) -> Arc<Self> {
-        let table = Table { ids: HashMap::new(), keys: Vec::new(), texts: Vec::new(), by_address: HashMap::new(), by_text: PyDict::new(py).unbind() };
+        let table =
+            Table { ids: FxHashMap::default(), keys: Vec::new(), texts: Vec::new(), by_address: FxHashMap::default(), by_text: PyDict::new(py).unbind() };
         Arc::new(AtomNames { vocab, table: Mutex::new(table) })
     }
 

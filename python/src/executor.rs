@@ -351,15 +351,24 @@ impl Executor {
     /// takes (the observation wrapped, the GIL taken, the answer read back
     /// into readings), by `perception` or, when it is `None`, by the
     /// runtime's pass-through; the GIL is released between calls, as in
-    /// an episode.
-    #[pyo3(signature = (perception = None, n = 1000))]
-    fn _time_perception(&self, py: Python<'_>, perception: Option<Bound<'_, PyAny>>, n: u32) -> PyResult<f64> {
+    /// an episode. With `every_atom` the observation reads every
+    /// well-typed ground atom of every predicate (true where the world's
+    /// truth has it), the most a perception could be handed.
+    #[pyo3(signature = (perception = None, n = 1000, every_atom = false))]
+    fn _time_perception(&self, py: Python<'_>, perception: Option<Bound<'_, PyAny>>, n: u32, every_atom: bool) -> PyResult<f64> {
         if let Some(p) = &perception {
             require(p, "perception", &["perceive"])?;
         }
         let vocab = self.exec.vocabulary();
         let obs = self.world.world(vocab, 0).and_then(|mut w| w.observe(vocab).map_err(bladec_runtime::RuntimeError::Environment));
-        let obs = obs.map_err(|e| PyValueError::new_err(e.to_string()))?;
+        let mut obs = obs.map_err(|e| PyValueError::new_err(e.to_string()))?;
+        if every_atom {
+            let truth = self.world.truth.clone().unwrap_or_else(|| vocab.initial_atoms());
+            obs.atoms = (0..vocab.domain.predicates.len() as u32)
+                .flat_map(|p| vocab.atoms_of(bladec_compiler::ir::PredId(p)))
+                .map(|atom| AtomReading { value: truth.contains(&atom), atom, confidence: 1.0 })
+                .collect();
+        }
         let slot = ErrorSlot::default();
         let perception = perception.map(Bound::unbind);
         let names = &self.names;

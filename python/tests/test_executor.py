@@ -241,8 +241,12 @@ def test_perception_timing_hook_takes_the_episode_path(calvin, task6):
 
     ex = bladec.Executor(calvin, task6)
     assert ex._time_perception(Counting(), 3) >= 0 and ex._time_perception(None, 3) >= 0
-    # One warm-up call, then the timed ones, each with the whole observation.
-    assert len(seen) == 4 and len(set(seen)) == 1 and seen[0] > 100
+    # One warm-up call, then the timed ones, each with the world's observation.
+    assert seen == [len(ex.symbolic_environment().observe().atoms)] * 4
+    seen.clear()
+    ex._time_perception(Counting(), 1, every_atom=True)
+    # Every well-typed ground atom of every predicate: more than the world reports.
+    assert len(seen) == 2 and seen[0] > len(ex.symbolic_environment().observe().atoms)
 
     class Wrong:
         def perceive(self, obs):
