@@ -20,13 +20,14 @@ fn same_domain(domain: &Domain, problem: &Problem) -> PyResult<()> {
     }
 }
 
+/// The searches `search=` names, by the planner's own names (`--search`).
+const SEARCHES: [Algorithm; 9] =
+    [Algorithm::Ff, Algorithm::Ehc, Algorithm::Gbfs, Algorithm::Astar, Algorithm::Lama, Algorithm::Iw1, Algorithm::Iw2, Algorithm::Bfws, Algorithm::Portfolio];
+
 fn algorithm(search: &str) -> PyResult<Algorithm> {
-    Ok(match search {
-        "ff" => Algorithm::Ff,
-        "ehc" => Algorithm::Ehc,
-        "gbfs" => Algorithm::Gbfs,
-        "astar" => Algorithm::Astar,
-        other => return Err(PyValueError::new_err(format!("unknown search {other:?}: expected \"ff\", \"ehc\", \"gbfs\" or \"astar\""))),
+    SEARCHES.into_iter().find(|a| a.name() == search).ok_or_else(|| {
+        let names: Vec<String> = SEARCHES.iter().map(|a| format!("{:?}", a.name())).collect();
+        PyValueError::new_err(format!("unknown search {search:?}: expected one of {}", names.join(", ")))
     })
 }
 
@@ -83,6 +84,7 @@ fn plan(
         ground: GroundOptions { all_levels, ..GroundOptions::default() },
         limits: Limits { time: seconds("time_limit", time_limit)?, memory: memory_limit_mb.map(|m| (m as usize) << 20) },
         eliminate_redundant: !keep_redundant,
+        ..Config::default()
     };
     let data = &problem.data;
     let outcome = py.detach(|| bladec_planner::plan(&data.domain, &data.problem, &config));

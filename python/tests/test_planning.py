@@ -16,7 +16,10 @@ def test_plan_task6_and_validate(calvin, task6, cli):
     assert v.to_dict()["valid"] is True
 
 
-@pytest.mark.parametrize("search,heuristic", [("ff", "ff"), ("gbfs", "add"), ("astar", "max"), ("astar", "blind")])
+@pytest.mark.parametrize(
+    "search,heuristic",
+    [("ff", "ff"), ("gbfs", "add"), ("astar", "max"), ("astar", "blind"), ("lama", "ff"), ("bfws", "ff"), ("portfolio", "ff")],
+)
 def test_every_search_gives_valid_plans(calvin, search, heuristic):
     for n in range(1, 7):
         p = bladec.Problem.load(CALVIN / "problems" / f"task{n}.bpddl", calvin)
