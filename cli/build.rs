@@ -1,7 +1,10 @@
 //! Build script: embeds the shipped scenes (`domains/*/` folders with a
 //! `scene.toml`: the scene, its `domain.bpddl`, `problems/*.bpddl` and
 //! `truth/*.bpddl`) into the binary, so `--scene calvin` works wherever
-//! `bladec` runs, not only from the repository root.
+//! `bladec` runs, not only from the repository root. With the `torch`
+//! feature, the binary (and the tests) also get libtorch's lib dir as RUNPATH
+//! (torch-sys exports it as DEP_TCH_LIBTORCH_LIB), so they run without
+//! LD_LIBRARY_PATH.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -18,6 +21,10 @@ fn bpddl_files(dir: &Path) -> Vec<PathBuf> {
 }
 
 fn main() {
+    println!("cargo:rerun-if-changed=build.rs");
+    if let Ok(dir) = std::env::var("DEP_TCH_LIBTORCH_LIB") {
+        println!("cargo:rustc-link-arg=-Wl,-rpath,{dir}");
+    }
     let manifest = PathBuf::from(std::env::var_os("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR"));
     let domains = manifest.join("../domains");
     println!("cargo:rerun-if-changed={}", domains.display());

@@ -20,13 +20,9 @@ fn same_domain(domain: &Domain, problem: &Problem) -> PyResult<()> {
     }
 }
 
-/// The searches `search=` names, by the planner's own names (`--search`).
-const SEARCHES: [Algorithm; 9] =
-    [Algorithm::Ff, Algorithm::Ehc, Algorithm::Gbfs, Algorithm::Astar, Algorithm::Lama, Algorithm::Iw1, Algorithm::Iw2, Algorithm::Bfws, Algorithm::Portfolio];
-
 fn algorithm(search: &str) -> PyResult<Algorithm> {
-    SEARCHES.into_iter().find(|a| a.name() == search).ok_or_else(|| {
-        let names: Vec<String> = SEARCHES.iter().map(|a| format!("{:?}", a.name())).collect();
+    Algorithm::from_name(search).ok_or_else(|| {
+        let names: Vec<String> = Algorithm::ALL.iter().map(|a| format!("{:?}", a.name())).collect();
         PyValueError::new_err(format!("unknown search {search:?}: expected one of {}", names.join(", ")))
     })
 }
@@ -53,8 +49,10 @@ fn seconds(what: &str, s: Option<f64>) -> PyResult<Option<Duration>> {
 /// Plans `problem` and returns the plan as a list of step texts, such as
 /// `["(move-slider-left slider table)"]` (the lines `bladec plan` prints).
 ///
-/// `search` is "ff" (enforced hill-climbing, then greedy best-first search),
-/// "ehc", "gbfs" or "astar"; `heuristic` is "ff", "add", "max", "blind" or
+/// `search` is any name `bladec plan --search` takes: "portfolio" (the
+/// default, as on the command line: lama and bfws interleaved), "ff"
+/// (enforced hill-climbing, then greedy best-first search), "ehc", "gbfs",
+/// "astar", "lama", "iw1", "iw2" or "bfws"; `heuristic` is "ff", "add", "max", "blind" or
 /// "lmcut" (optimal with A*). By default only level-1 preconditions are
 /// planned over (level 2 is checked in the now at run time);
 /// `all_levels=True` plans over every level. Greedy plans go through action
@@ -63,7 +61,7 @@ fn seconds(what: &str, s: Option<f64>) -> PyResult<Option<Duration>> {
 /// searches. Without a plan it raises `PlanError`, whose `.status` is
 /// "unsolvable", "time_limit", "memory_limit", "failed" or "error".
 #[pyfunction]
-#[pyo3(signature = (domain, problem, *, search = "ff", heuristic = "ff", time_limit = None, memory_limit_mb = None, all_levels = false, keep_redundant = false))]
+#[pyo3(signature = (domain, problem, *, search = "portfolio", heuristic = "ff", time_limit = None, memory_limit_mb = None, all_levels = false, keep_redundant = false))]
 #[allow(clippy::too_many_arguments)]
 fn plan(
     py: Python<'_>,
@@ -101,7 +99,7 @@ fn plan(
             return Ok(steps.into_iter().map(|op| op_text(&data.domain, &data.problem, &outcome.task, op)).collect());
         }
         Status::Unsolvable => ("unsolvable", "the problem is unsolvable: no plan exists".to_string()),
-        Status::Failed => ("failed", "enforced hill-climbing gave up (it is incomplete; `search=\"ff\"` falls back to best-first search)".to_string()),
+        Status::Failed => ("failed", format!("{search} is incomplete and gave up; the default `search=\"portfolio\"` or `search=\"ff\"` are complete")),
         Status::Limit(hit @ LimitHit { kind: LimitKind::Time, .. }) => {
             ("time_limit", format!("no plan found within the time limit of {} s ({hit})", time_limit.unwrap_or_default()))
         }

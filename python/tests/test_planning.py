@@ -18,7 +18,7 @@ def test_plan_task6_and_validate(calvin, task6, cli):
 
 @pytest.mark.parametrize(
     "search,heuristic",
-    [("ff", "ff"), ("gbfs", "add"), ("astar", "max"), ("astar", "blind"), ("lama", "ff"), ("bfws", "ff"), ("portfolio", "ff")],
+    [("portfolio", "ff"), ("ff", "ff"), ("gbfs", "add"), ("astar", "max"), ("astar", "blind"), ("lama", "ff"), ("bfws", "ff")],
 )
 def test_every_search_gives_valid_plans(calvin, search, heuristic):
     for n in range(1, 7):

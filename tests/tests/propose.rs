@@ -18,6 +18,12 @@ fn stripped_demos(dir: &Path) -> PathBuf {
     std::fs::create_dir_all(&out).expect("scratch");
     let src = repo_root().join("domains/calvin/demos");
     for e in std::fs::read_dir(&src).expect("shipped demos").flatten() {
+        // The paper's listing has the original 21 CALVIN behaviors; the
+        // `*-find-*` demos exercise the two search behaviors this repository
+        // added for tasks 4 and 5 (the block's location hidden).
+        if e.file_name().to_string_lossy().contains("-find-") {
+            continue;
+        }
         let mut v: Value = serde_json::from_str(&std::fs::read_to_string(e.path()).expect("readable")).expect("JSON");
         for s in v["segments"].as_array_mut().expect("segments") {
             let s = s.as_object_mut().expect("segment");

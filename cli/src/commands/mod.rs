@@ -1,6 +1,7 @@
 //! One module per subcommand.
 
 pub mod annotate;
+pub mod artifacts;
 pub mod check;
 pub mod demos;
 pub mod eval;
@@ -13,8 +14,10 @@ pub mod load;
 pub mod plan;
 pub mod progress;
 pub mod propose;
+pub mod score;
 pub mod segment;
 pub mod sim;
+pub mod train;
 pub mod validate;
 pub mod verify;
 pub mod watchdog;

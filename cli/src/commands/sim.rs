@@ -12,11 +12,11 @@ use crate::args::{self, OutDir, OutFile};
 use crate::scenes::SceneRoot;
 use crate::{Format, Io};
 use bladec_runtime::Vocabulary;
-use bladec_sim::episode::{category_of, explain_failure, run_task_episode, sim_executor_config, TaskSetup};
-use bladec_sim::evaluate::{evaluate_task, noise_plot, table, EvalOptions, TaskEval, TaskSpec};
+use bladec_sim::episode::{category_of, explain_failure, run_task_episode_with, sim_executor_config, Learned, TaskSetup};
+use bladec_sim::evaluate::{evaluate_task_with, noise_plot, table, EvalOptions, TaskEval, TaskSpec, Variant};
 use bladec_sim::{EpisodeSpec, SceneSpec};
 use clap::{Args, Subcommand};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 #[derive(Args)]
 pub struct SceneArg {
@@ -55,6 +55,11 @@ pub struct RunArgs {
     /// Also write a frame-by-frame replay page (HTML) here.
     #[arg(long, value_name = "FILE", value_parser = args::out_file)]
     pub record: Option<OutFile>,
+    /// Learned artifacts (an artifacts.toml): its classifiers perceive from
+    /// the depth camera's clouds, its policies drive their behaviors; what
+    /// it does not bind stays ground truth or scripted.
+    #[arg(long, value_name = "FILE")]
+    pub artifacts: Option<PathBuf>,
 }
 
 #[derive(Subcommand)]
@@ -74,11 +79,17 @@ pub struct DemosArgs {
     pub n: u64,
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Output folder (created if missing): DEMO.json (demo trace),
-    /// DEMO.proprio.csv and DEMO.features.jsonl per demo. `-o` is kept
-    /// for folders here (the documented `sim demos -o DIR`).
+    /// Output folder (created if missing): per demo DEMO.json (demo trace),
+    /// DEMO.proprio.csv, DEMO.features.jsonl and, from a scene with a depth
+    /// camera, DEMO.frames.parquet, DEMO.clouds.parquet and
+    /// DEMO.truth.parquet. `-o` is kept for folders here (the documented
+    /// `sim demos -o DIR`).
     #[arg(short = 'o', long, value_name = "DIR", value_parser = args::out_dir)]
     pub out_dir: OutDir,
+    /// Record point clouds and ground truth every this many frames (and at
+    /// every annotated segment boundary); 0: none.
+    #[arg(long, default_value_t = 5, allow_negative_numbers = true, value_parser = clap::value_parser!(u32).range(0..=1_000_000))]
+    pub perceive_every: u32,
     #[arg(long, default_value_t = 3, allow_negative_numbers = true, value_parser = clap::value_parser!(u32).range(1..=1000))]
     pub min_behaviors: u32,
     #[arg(long, default_value_t = 6, allow_negative_numbers = true, value_parser = clap::value_parser!(u32).range(1..=1000))]
@@ -115,6 +126,9 @@ pub struct SimEvalOptions {
     pub plot: Option<OutFile>,
     #[arg(long, value_delimiter = ',', default_value = "0,0.01,0.02,0.05,0.1", allow_negative_numbers = true, value_parser = args::probability)]
     pub noise_levels: Vec<f64>,
+    /// Learned artifacts (an artifacts.toml), as for `bladec run`.
+    #[arg(long, value_name = "FILE")]
+    pub artifacts: Option<PathBuf>,
 }
 
 #[derive(Args)]
@@ -160,29 +174,24 @@ fn scene_file(scene: &Scene, rel: &str, io: &mut Io) -> Result<(String, String),
     }
 }
 
-fn task(scene: &Scene, n: u32, io: &mut Io) -> Result<TaskSpec, u8> {
-    let problem_rel = format!("problems/task{n}.bpddl");
-    if !matches!(scene.root.file(&problem_rel), Ok(Some(_))) {
-        let known = scene.root.tasks().iter().map(u32::to_string).collect::<Vec<_>>().join(", ");
-        let _ = writeln!(io.err, "error: task {n} of scene `{}`: {} does not exist (its tasks: {known})", scene.spec.name, scene.root.describe(&problem_rel));
-        return Err(EXIT_USAGE);
-    }
+/// One problem of a task and, from `truth/STEM.bpddl` when there is one,
+/// the true initial state (a task whose robot does not know it: partial
+/// observability); also the vocabulary demos start from (the truth
+/// problem's own, else the problem's).
+fn variant(scene: &Scene, stem: &str, io: &mut Io) -> Result<(Variant, Vocabulary), u8> {
     let domain = scene_file(scene, "domain.bpddl", io)?;
-    let problem = scene_file(scene, &problem_rel, io)?;
-    let category = category_of(&problem.1);
+    let problem = scene_file(scene, &format!("problems/{stem}.bpddl"), io)?;
     let problem_name = problem.0.clone();
-    let loaded = texts_and_check(domain.clone(), problem, io)?;
+    let loaded = texts_and_check(domain.clone(), problem.clone(), io)?;
     let vocab = Vocabulary::new(loaded.domain, loaded.problem);
-    // A task whose robot does not know the true initial state (partial
-    // observability) has it in `truth/taskN.bpddl`; that is what the scene realises.
-    let truth_rel = format!("truth/task{n}.bpddl");
-    let truth = match scene.root.file(&truth_rel) {
+    let truth_rel = format!("truth/{stem}.bpddl");
+    let (truth, start) = match scene.root.file(&truth_rel) {
         Ok(Some(f)) => {
             let truth_name = f.name.clone();
             let t = texts_and_check(domain, (f.name, f.text), io)?;
             let tv = Vocabulary::new(t.domain, t.problem);
             match vocab.atoms_of_problem(&tv) {
-                Ok(atoms) => Some(atoms),
+                Ok(atoms) => (Some(atoms), tv),
                 Err(e) => {
                     let _ = writeln!(io.err, "error: {truth_name}: {e}");
                     let _ = writeln!(io.err, "help: the true initial state must declare the same objects as {problem_name}");
@@ -190,13 +199,54 @@ fn task(scene: &Scene, n: u32, io: &mut Io) -> Result<TaskSpec, u8> {
                 }
             }
         }
-        Ok(None) => None,
+        Ok(None) => {
+            let again = texts_and_check(domain, problem, io)?;
+            (None, Vocabulary::new(again.domain, again.problem))
+        }
         Err(e) => {
             let _ = writeln!(io.err, "error: {e}");
             return Err(EXIT_USAGE);
         }
     };
-    Ok(TaskSpec { name: format!("task{n}"), category, vocab: vocab.into(), truth })
+    let label = stem.split_once('-').map(|(_, l)| l.to_string()).unwrap_or_default();
+    Ok((Variant { label, vocab: vocab.into(), truth }, start))
+}
+
+/// Task `n`: `problems/taskN.bpddl` and its variations `problems/taskN-*.bpddl`
+/// (sorted), each with the truth beside it; also the vocabularies demos start from.
+fn task_with_starts(scene: &Scene, n: u32, io: &mut Io) -> Result<(TaskSpec, Vec<Vocabulary>), u8> {
+    let main = format!("task{n}");
+    let problem_rel = format!("problems/{main}.bpddl");
+    let category = match scene.root.file(&problem_rel) {
+        Ok(Some(f)) => category_of(&f.text),
+        _ => {
+            let known = scene.root.tasks().iter().map(u32::to_string).collect::<Vec<_>>().join(", ");
+            let _ =
+                writeln!(io.err, "error: task {n} of scene `{}`: {} does not exist (its tasks: {known})", scene.spec.name, scene.root.describe(&problem_rel));
+            return Err(EXIT_USAGE);
+        }
+    };
+    let mut stems = vec![main.clone()];
+    stems.extend(scene.root.variations(n));
+    let (mut variants, mut starts) = (Vec::<Variant>::new(), Vec::new());
+    let names = |v: &Vocabulary| (0..v.num_objects() as u32).map(|o| v.object_name(bladec_compiler::ir::ObjectId(o)).to_string()).collect::<Vec<_>>();
+    for stem in &stems {
+        let (v, start) = variant(scene, stem, io)?;
+        if let Some(first) = variants.first() {
+            if names(&first.vocab) != names(&v.vocab) {
+                let _ = writeln!(io.err, "error: problems/{stem}.bpddl declares other objects than problems/{main}.bpddl");
+                let _ = writeln!(io.err, "help: the variations of a task declare the same objects in the same order");
+                return Err(EXIT_USAGE);
+            }
+        }
+        starts.push(start);
+        variants.push(v);
+    }
+    Ok((TaskSpec { name: main, category, variants }, starts))
+}
+
+fn task(scene: &Scene, n: u32, io: &mut Io) -> Result<TaskSpec, u8> {
+    task_with_starts(scene, n, io).map(|t| t.0)
 }
 
 fn write(path: &Path, text: &str, io: &mut Io) -> Result<(), u8> {
@@ -218,13 +268,29 @@ fn run_inner(args: &RunArgs, io: &mut Io) -> Result<u8, u8> {
     let ep = EpisodeSpec { state: args.state, seed: args.seed, noise: args.noise, perturb: args.perturb, record: args.record.is_some() };
     let _ = writeln!(io.out, "{} {} ({}), state {}, seed {}", scene.spec.name, t.name, t.category, args.state, args.seed);
     let mut k = 0;
+    let v = t.variant(args.state);
+    if !v.label.is_empty() {
+        let _ = writeln!(io.out, "variation: {} (problems/{}-{}.bpddl)", v.label, t.name, v.label);
+    }
+    let setup = TaskSetup { name: t.name.clone(), truth: v.truth.clone() };
+    let mut stack = match &args.artifacts {
+        Some(path) => Some(super::artifacts::load(path, &v.vocab, io)?),
+        None => None,
+    };
     let out = &mut *io.out;
-    let setup = TaskSetup { name: t.name.clone(), truth: t.truth.clone() };
-    let e = run_task_episode(&scene.spec, &t.vocab, &setup, &ep, &sim_executor_config(), &mut |b| {
-        k += 1;
-        let _ = writeln!(out, "[{k}] {b}");
-        let _ = out.flush();
-    });
+    let e = run_task_episode_with(
+        &scene.spec,
+        &v.vocab,
+        &setup,
+        &ep,
+        &sim_executor_config(),
+        &mut |b| {
+            k += 1;
+            let _ = writeln!(out, "[{k}] {b}");
+            let _ = out.flush();
+        },
+        learned(&mut stack),
+    );
     let e = match e {
         Ok(e) => e,
         Err(m) => {
@@ -267,10 +333,25 @@ pub fn sim(cmd: &SimCommand, io: &mut Io) -> u8 {
     }
 }
 
-fn evaluate_all(scene: &Scene, tasks: &[TaskSpec], opts: &EvalOptions, io: &mut Io) -> Result<Vec<TaskEval>, u8> {
+/// The learned parts of an episode from what `--artifacts` loaded.
+fn learned(stack: &mut Option<super::artifacts::Learned>) -> Learned<'_> {
+    match stack {
+        Some(s) => Learned {
+            perception: Some(&mut *s.perception),
+            policies: s.policies.as_mut().map(|(p, bound)| (&mut **p as &mut dyn bladec_runtime::Policies, &*bound)),
+        },
+        None => Learned::default(),
+    }
+}
+
+fn evaluate_all(scene: &Scene, tasks: &[TaskSpec], opts: &EvalOptions, artifacts: Option<&Path>, io: &mut Io) -> Result<Vec<TaskEval>, u8> {
     let mut out = Vec::new();
     for t in tasks {
-        match evaluate_task(&scene.spec, t, opts, |_, _| {}) {
+        let mut stack = match artifacts {
+            Some(path) => Some(super::artifacts::load(path, &t.variants[0].vocab, io)?),
+            None => None,
+        };
+        match evaluate_task_with(&scene.spec, t, opts, &mut learned(&mut stack), |_, _| {}) {
             Ok(e) => out.push(e),
             Err(m) => {
                 let _ = writeln!(io.err, "error: {m}");
@@ -293,7 +374,7 @@ fn eval_inner(args: &SimEvalOptions, outcome: &OutcomeArgs, io: &mut Io) -> Resu
     let numbers = if args.tasks.is_empty() { scene.root.tasks() } else { args.tasks.clone() };
     let tasks = numbers.iter().map(|&n| task(&scene, n, io)).collect::<Result<Vec<_>, _>>()?;
     let opts = EvalOptions { states: args.states, seeds: args.seeds, noise: args.noise, perturb: args.perturb, executor: sim_executor_config() };
-    let evals = evaluate_all(&scene, &tasks, &opts, io)?;
+    let evals = evaluate_all(&scene, &tasks, &opts, args.artifacts.as_deref(), io)?;
     let steps: u64 = evals.iter().map(|e| e.physics_steps).sum();
     let secs: f64 = evals.iter().map(|e| e.physics_time.as_secs_f64()).sum();
     let format = outcome.report.format;
@@ -305,8 +386,15 @@ fn eval_inner(args: &SimEvalOptions, outcome: &OutcomeArgs, io: &mut Io) -> Resu
         Format::Human => {
             let _ = writeln!(
                 io.out,
-                "scene {}: {} initial states x {} seeds per task, perception noise {}, perturbation rate {}",
-                scene.spec.name, args.states, args.seeds, args.noise, args.perturb
+                "scene {}: {} initial states x {} seeds per task, perception {}, perturbation rate {}",
+                scene.spec.name,
+                args.states,
+                args.seeds,
+                match &args.artifacts {
+                    Some(a) => format!("learned ({})", a.display()),
+                    None => format!("ground truth with noise {}", args.noise),
+                },
+                args.perturb
             );
             let _ = write!(io.out, "{}", table(&evals));
             for e in &evals {
@@ -324,7 +412,7 @@ fn eval_inner(args: &SimEvalOptions, outcome: &OutcomeArgs, io: &mut Io) -> Resu
     if let Some(path) = args.plot.as_ref().map(OutFile::path) {
         let mut series: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
         for &p in &args.noise_levels {
-            let evals = evaluate_all(&scene, &tasks, &EvalOptions { noise: p, ..opts.clone() }, io)?;
+            let evals = evaluate_all(&scene, &tasks, &EvalOptions { noise: p, ..opts.clone() }, args.artifacts.as_deref(), io)?;
             for e in &evals {
                 let name = format!("{} ({})", e.result.task, e.result.category);
                 match series.iter_mut().find(|s| s.0 == name) {
@@ -348,7 +436,11 @@ fn demos(args: &DemosArgs, io: &mut Io) -> Result<u8, u8> {
         return Err(EXIT_USAGE);
     }
     let scene = scene(&args.scene, io)?;
-    let vocabs = scene.root.tasks().into_iter().map(|n| task(&scene, n, io).map(|t| (*t.vocab).clone())).collect::<Result<Vec<_>, _>>()?;
+    // Demos start from every variation's true initial state.
+    let mut vocabs = Vec::new();
+    for n in scene.root.tasks() {
+        vocabs.extend(task_with_starts(&scene, n, io)?.1);
+    }
     if vocabs.is_empty() {
         let _ = writeln!(io.err, "error: scene `{}` has no problems/task*.bpddl to start demos from", scene.spec.name);
         return Err(EXIT_USAGE);
@@ -362,34 +454,67 @@ fn demos(args: &DemosArgs, io: &mut Io) -> Result<u8, u8> {
         min_behaviors: args.min_behaviors as usize,
         max_behaviors: args.max_behaviors as usize,
         boundary_noise: u64::from(args.boundary_noise),
+        perceive_every: args.perceive_every,
         ..Default::default()
     };
     let (mut segments, mut frames) = (0usize, 0u64);
     let t0 = std::time::Instant::now();
-    for i in 0..args.n {
-        let d = match bladec_sim::demos::generate(&scene.spec, &vocabs, args.seed, i, &opts) {
-            Ok(d) => d,
-            Err(m) => {
-                let _ = writeln!(io.err, "error: demo {i}: {m}");
-                return Err(EXIT_USAGE);
-            }
-        };
-        let stem = out_dir.join(&d.trace.id);
-        let csv = d.proprio_csv();
-        let mut jsonl = String::new();
-        for f in &d.features {
-            jsonl.push_str(&f.to_string());
-            jsonl.push('\n');
-        }
-        write(&stem.with_extension("json"), &(serde_json::to_string_pretty(&d.trace).unwrap_or_default() + "\n"), io)?;
-        write(&stem.with_extension("proprio.csv"), &csv, io)?;
-        write(&stem.with_extension("features.jsonl"), &jsonl, io)?;
-        segments += d.trace.segments.len();
-        frames += u64::from(d.trace.frames);
-        if (i + 1) % 100 == 0 {
-            let _ = writeln!(io.err, "{} / {} demos", i + 1, args.n);
+    // Demos are independent: generated in parallel chunks, written in order.
+    let chunk = (rayon::current_num_threads() * 2) as u64;
+    let mut next = 0u64;
+    while next < args.n {
+        let ids: Vec<u64> = (next..(next + chunk).min(args.n)).collect();
+        next += ids.len() as u64;
+        use rayon::prelude::*;
+        let made: Vec<Result<bladec_sim::demos::Demo, String>> =
+            ids.par_iter().map(|&i| bladec_sim::demos::generate(&scene.spec, &vocabs, args.seed, i, &opts)).collect();
+        for (&i, d) in ids.iter().zip(made) {
+            write_demo(out_dir, i, args.n, d, &mut segments, &mut frames, io)?;
         }
     }
     let _ = writeln!(io.out, "{} demos, {segments} segments, {frames} frames in {} ({:.1} s)", args.n, out_dir.display(), t0.elapsed().as_secs_f64());
     Ok(EXIT_OK)
+}
+
+/// Writes demo `i`'s files (or reports why it could not be made).
+fn write_demo(out: &Path, i: u64, n: u64, d: Result<bladec_sim::demos::Demo, String>, segments: &mut usize, frames: &mut u64, io: &mut Io) -> Result<(), u8> {
+    let d = match d {
+        Ok(d) => d,
+        Err(m) => {
+            let _ = writeln!(io.err, "error: demo {i}: {m}");
+            return Err(EXIT_USAGE);
+        }
+    };
+    let stem = out.join(&d.trace.id);
+    let csv = d.proprio_csv();
+    let mut jsonl = String::new();
+    for f in &d.features {
+        jsonl.push_str(&f.to_string());
+        jsonl.push('\n');
+    }
+    write(&stem.with_extension("json"), &(serde_json::to_string_pretty(&d.trace).unwrap_or_default() + "\n"), io)?;
+    write(&stem.with_extension("proprio.csv"), &csv, io)?;
+    write(&stem.with_extension("features.jsonl"), &jsonl, io)?;
+    if !d.clouds.is_empty() {
+        use bladec_demo::observations::{encode_clouds, encode_frames, encode_truth};
+        for (suffix, bytes) in
+            [("frames.parquet", encode_frames(&d.frames)), ("clouds.parquet", encode_clouds(&d.clouds)), ("truth.parquet", encode_truth(&d.truth))]
+        {
+            let path = stem.with_extension(suffix);
+            let bytes = bytes.map_err(|e| {
+                let _ = writeln!(io.err, "error: demo {i}: cannot encode {}: {e}", path.display());
+                EXIT_USAGE
+            })?;
+            crate::atomic::write(&path, &bytes).map_err(|e| {
+                let _ = writeln!(io.err, "error: cannot write {}: {e}", path.display());
+                EXIT_USAGE
+            })?;
+        }
+    }
+    *segments += d.trace.segments.len();
+    *frames += u64::from(d.trace.frames);
+    if (i + 1).is_multiple_of(100) {
+        let _ = writeln!(io.err, "{} / {n} demos", i + 1);
+    }
+    Ok(())
 }
