@@ -46,6 +46,21 @@ class Scene:
             raise FileNotFoundError(f"task {task} of scene {self.path}: {path} does not exist")
         return Problem.load(path, self.domain)
 
+    def starts(self) -> List[Problem]:
+        """The true initial states demos start from, as ``bladec sim demos``
+        takes them: for every task, its problem and its variations
+        (``problems/taskN-*.bpddl``, sorted), each as ``truth/STEM.bpddl``
+        where there is one, else as the problem itself."""
+        out = []
+        for n in self.tasks():
+            stems = [f"task{n}"] + sorted(
+                p.name[: -len(".bpddl")] for p in (self.dir / "problems").glob(f"task{n}-*.bpddl") if len(p.name) > len(f"task{n}-.bpddl")
+            )
+            for stem in stems:
+                truth = self.dir / "truth" / f"{stem}.bpddl"
+                out.append(Problem.load(truth if truth.is_file() else self.dir / "problems" / f"{stem}.bpddl", self.domain))
+        return out
+
     def truth(self, task: int) -> Optional[Problem]:
         """The task's true initial state when it differs from the problem's."""
         path = self.dir / "truth" / f"task{task}.bpddl"
@@ -90,31 +105,45 @@ def demos(
     min_behaviors: int = 3,
     max_behaviors: int = 6,
     boundary_noise: int = 6,
+    perceive_every: int = 5,
 ) -> Iterator[Dict[str, Any]]:
     """Generates ``n`` play-like demos (those of ``bladec sim demos --n N --seed S``).
 
     Yields one dict per demo: ``id``, ``trace`` (the demo trace), and the
     texts of its files, ``trace_json``, ``proprio_csv`` and ``features_jsonl``,
-    and ``features`` (one dict per frame). With ``out``, each is also written there as the
-    CLI writes it (``ID.json``, ``ID.proprio.csv``, ``ID.features.jsonl``).
+    ``features`` (one dict per frame) and ``perceived`` (the bytes of
+    ``frames.parquet``, ``clouds.parquet`` and ``truth.parquet``: the depth
+    camera's clouds and the true atoms every ``perceive_every`` frames, where
+    the scene has a camera). With ``out``, each is also written there as the
+    CLI writes it (``ID.json``, ``ID.proprio.csv``, ``ID.features.jsonl``,
+    ``ID.SUFFIX``).
     """
     s = scene if isinstance(scene, Scene) else Scene(scene)
-    problems = [s.problem(t) for t in s.tasks()]
+    problems = s.starts()
     if not problems:
         raise ValueError(f"scene {s.path} has no problems/task*.bpddl to start demos from")
     for i in range(n):
-        d = _native.sim_demo(s.path, problems, seed=seed, index=i, min_behaviors=min_behaviors, max_behaviors=max_behaviors, boundary_noise=boundary_noise)
+        d = _native.sim_demo(
+            s.path,
+            problems,
+            seed=seed,
+            index=i,
+            min_behaviors=min_behaviors,
+            max_behaviors=max_behaviors,
+            boundary_noise=boundary_noise,
+            perceive_every=perceive_every,
+        )
         if out is not None:
             write_demo(d, out)
         yield d
 
 
-def _write_atomic(path: Path, text: str) -> None:
+def _write_atomic(path: Path, data: Union[str, bytes]) -> None:
     """Writes through a temporary file and a rename: a reader never sees half a file."""
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as f:
-            f.write(text)
+        with os.fdopen(fd, "wb") as f:
+            f.write(data.encode("utf-8") if isinstance(data, str) else data)
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
@@ -130,4 +159,6 @@ def write_demo(demo: Dict[str, Any], out: Union[str, "os.PathLike[str]"]) -> Pat
     _write_atomic(stem.with_suffix(".json"), demo["trace_json"])
     _write_atomic(stem.with_suffix(".proprio.csv"), demo["proprio_csv"])
     _write_atomic(stem.with_suffix(".features.jsonl"), demo["features_jsonl"])
+    for suffix, data in demo.get("perceived", {}).items():
+        _write_atomic(stem.with_suffix("." + suffix), data)
     return stem.with_suffix(".json")

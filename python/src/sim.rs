@@ -76,7 +76,7 @@ fn sim_episode(
 /// sim demos` writes), "proprio_csv", "features_jsonl" (the texts of its
 /// other two files) and "features" (one dict per frame)}`.
 #[pyfunction]
-#[pyo3(signature = (scene_path, problems, *, seed = 0, index = 0, min_behaviors = 3, max_behaviors = 6, boundary_noise = 6))]
+#[pyo3(signature = (scene_path, problems, *, seed = 0, index = 0, min_behaviors = 3, max_behaviors = 6, boundary_noise = 6, perceive_every = 5))]
 #[allow(clippy::too_many_arguments)]
 fn sim_demo(
     py: Python<'_>,
@@ -87,6 +87,7 @@ fn sim_demo(
     min_behaviors: usize,
     max_behaviors: usize,
     boundary_noise: u64,
+    perceive_every: u32,
 ) -> PyResult<Py<PyAny>> {
     if min_behaviors == 0 || min_behaviors > max_behaviors {
         return Err(PyValueError::new_err(format!("need 1 <= min_behaviors <= max_behaviors, got {min_behaviors} and {max_behaviors}")));
@@ -96,7 +97,7 @@ fn sim_demo(
     }
     let spec = scene(&scene_path)?;
     let vocabs: Vec<Vocabulary> = problems.iter().map(|p| Vocabulary::new(p.data.domain.clone(), p.data.problem.clone())).collect();
-    let opts = bladec_sim::demos::DemoOptions { min_behaviors, max_behaviors, boundary_noise, ..Default::default() };
+    let opts = bladec_sim::demos::DemoOptions { min_behaviors, max_behaviors, boundary_noise, perceive_every, ..Default::default() };
     let demo =
         py.detach(|| bladec_sim::demos::generate(&spec, &vocabs, seed, index, &opts)).map_err(|m| PyValueError::new_err(format!("demo {index}: {m}")))?;
     let out = PyDict::new(py);
@@ -111,6 +112,19 @@ fn sim_demo(
     }
     out.set_item("features_jsonl", jsonl)?;
     out.set_item("features", to_py(py, &serde_json::Value::Array(demo.features))?)?;
+    // What the scene's depth camera perceived, as `bladec sim demos` writes
+    // it (none without perception or a camera).
+    let perceived = PyDict::new(py);
+    if !demo.clouds.is_empty() {
+        use bladec_demo::observations::{encode_clouds, encode_frames, encode_truth};
+        for (suffix, bytes) in
+            [("frames.parquet", encode_frames(&demo.frames)), ("clouds.parquet", encode_clouds(&demo.clouds)), ("truth.parquet", encode_truth(&demo.truth))]
+        {
+            let bytes = bytes.map_err(|e| PyValueError::new_err(format!("demo {index}: cannot encode its {suffix}: {e}")))?;
+            perceived.set_item(suffix, pyo3::types::PyBytes::new(py, &bytes))?;
+        }
+    }
+    out.set_item("perceived", perceived)?;
     Ok(out.into_any().unbind())
 }
 

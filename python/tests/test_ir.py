@@ -1,5 +1,7 @@
 """Domains and problems as Python objects; diagnostics on a failed load."""
 
+import re
+
 import pytest
 
 import bladec
@@ -8,7 +10,9 @@ from conftest import CALVIN, ROOT
 
 def test_calvin_ir(calvin):
     assert calvin.name == "calvin"
-    assert len(calvin.behaviors) == 21
+    # Every behavior the file declares (the paper's 21 and those added since).
+    declared = re.findall(r"^\s*\(:(?:behavior|action|mechanism)\s", (CALVIN / "domain.bpddl").read_text(), re.M)
+    assert len(calvin.behaviors) == len(declared) >= 21
     lift = calvin.behavior("lift-block-table")
     assert [p.name for p in lift.parameters] == ["?block", "?table"]
     assert lift.body == ["(grasp ?block ?table)", "(move ?block)"]
