@@ -129,7 +129,7 @@ fn demos_to_labels_to_classifiers_to_a_learned_episode() {
     assert_eq!(score["overall"]["tp"], report["overall"]["tp"]);
     // An episode with the learned perception runs to its end.
     let trace = dir.join("trace.json");
-    let r = bladec(&["run", "--scene", "calvin", "--task", "1", "--artifacts", &manifest, "--trace", &p(&trace)]);
+    let r = bladec(&["run", "--scene", "calvin", "--task", "1", "--artifacts", &manifest, "-o", &p(&trace)]);
     assert!(r.code <= 1, "{r:?}");
     assert!(trace.is_file(), "{r:?}");
     // A manifest whose model is gone is refused with its line.

@@ -8,7 +8,8 @@
 
 #[cfg_attr(not(feature = "torch"), allow(unused_imports))]
 use super::{EXIT_ERRORS, EXIT_USAGE};
-use crate::{Format, Io};
+use crate::args::ReportArgs;
+use crate::Io;
 use clap::Args;
 use std::path::PathBuf;
 
@@ -23,8 +24,8 @@ pub struct ScoreArgs {
     /// The domain (default: the manifest's `domain`).
     #[arg(long)]
     pub domain: Option<PathBuf>,
-    #[arg(long, value_enum, default_value = "human")]
-    pub format: Format,
+    #[command(flatten)]
+    pub report: ReportArgs,
 }
 
 #[cfg(not(feature = "torch"))]
@@ -81,11 +82,11 @@ pub fn run(a: &ScoreArgs, io: &mut Io) -> u8 {
         }
     };
     let table = tally.table();
-    match a.format {
-        Format::Json => {
+    match a.report.format {
+        crate::Format::Json => {
             let _ = writeln!(io.out, "{}", serde_json::to_string(&table).unwrap_or_default());
         }
-        Format::Human => {
+        crate::Format::Human => {
             let frames: usize = data.demos.iter().map(|d| d.frames.len()).sum();
             let _ = writeln!(io.out, "{} demos, {frames} perceived frames, ground truth where observable", data.demos.len());
             let _ = writeln!(io.out, "{:<22} {:>8} {:>8} {:>8} {:>8} {:>7} {:>7} {:>7}", "predicate", "tp", "fp", "fn", "tn", "prec", "recall", "F1");

@@ -9,7 +9,8 @@
 
 #[cfg_attr(not(feature = "torch"), allow(unused_imports))]
 use super::{EXIT_ERRORS, EXIT_OK, EXIT_USAGE};
-use crate::{Format, Io};
+use crate::args::{self, OutDir, ReportArgs};
+use crate::Io;
 use clap::{Args, Subcommand, ValueEnum};
 use std::path::PathBuf;
 
@@ -36,16 +37,16 @@ pub struct ClassifierArgs {
     /// The demos with observations (`bladec sim demos -o DIR`).
     #[arg(long)]
     pub demos: PathBuf,
-    /// Output folder: artifacts.toml, report.json, models/, domain.bpddl.
-    #[arg(short, long)]
-    pub out: PathBuf,
+    /// Output folder (created if missing): artifacts.toml, report.json, models/, domain.bpddl.
+    #[arg(short = 'o', long = "out-dir", value_name = "DIR", value_parser = args::out_dir)]
+    pub out: OutDir,
     /// Seeds the held-out split, the initial weights and the batch order.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
     #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u32).range(1..=10_000))]
     pub epochs: u32,
     /// Share of demos held out for the report's scores.
-    #[arg(long, default_value_t = 0.2)]
+    #[arg(long, default_value_t = 0.2, allow_negative_numbers = true, value_parser = args::probability)]
     pub held_out: f64,
     /// Examples drawn per epoch and predicate (at most).
     #[arg(long, default_value_t = 4096, value_parser = clap::value_parser!(u32).range(1..))]
@@ -53,8 +54,8 @@ pub struct ClassifierArgs {
     #[arg(long, value_enum, default_value = "auto")]
     pub device: DeviceArg,
     /// `json` prints the report on standard output.
-    #[arg(long, value_enum, default_value = "human")]
-    pub format: Format,
+    #[command(flatten)]
+    pub report: ReportArgs,
 }
 
 pub fn run(cmd: &TrainCommand, io: &mut Io) -> u8 {
@@ -74,12 +75,12 @@ fn classifiers(_a: &ClassifierArgs, io: &mut Io) -> u8 {
 fn classifiers(a: &ClassifierArgs, io: &mut Io) -> u8 {
     use bladec_learn::classifier::train::{train_classifiers, Inputs, TrainOptions};
     use bladec_learn::device::DeviceChoice;
-    if !(0.0..1.0).contains(&a.held_out) {
-        let _ = writeln!(io.err, "error: --held-out must be in [0, 1), got {}", a.held_out);
+    if a.held_out >= 1.0 {
+        let _ = writeln!(io.err, "error: --held-out must be below 1 (some demos are trained on), got {}", a.held_out);
         return EXIT_USAGE;
     }
-    if let Err(e) = std::fs::create_dir_all(&a.out) {
-        let _ = writeln!(io.err, "error: cannot create {}: {e}", a.out.display());
+    if let Err(e) = std::fs::create_dir_all(a.out.path()) {
+        let _ = writeln!(io.err, "error: cannot create {}: {e}", a.out.path().display());
         return EXIT_USAGE;
     }
     let opts = TrainOptions {
@@ -90,7 +91,7 @@ fn classifiers(a: &ClassifierArgs, io: &mut Io) -> u8 {
         device: if a.device == DeviceArg::Cpu { DeviceChoice::Cpu } else { DeviceChoice::Auto },
         ..TrainOptions::default()
     };
-    let inputs = Inputs { domain: &a.domain, labels: &a.labels, demos: &a.demos, out: &a.out };
+    let inputs = Inputs { domain: &a.domain, labels: &a.labels, demos: &a.demos, out: a.out.path() };
     let terminal = io.err_is_terminal;
     let trained = {
         let mut progress = super::progress::Stages::new(&mut *io.err, terminal);
@@ -105,17 +106,17 @@ fn classifiers(a: &ClassifierArgs, io: &mut Io) -> u8 {
     };
     let report = serde_json::to_string_pretty(&trained.report).unwrap_or_default() + "\n";
     for (name, text) in [("report.json", report.as_str()), ("artifacts.toml", trained.manifest.as_str())] {
-        let path = a.out.join(name);
+        let path = a.out.path().join(name);
         if let Err(e) = crate::atomic::write(&path, text.as_bytes()) {
             let _ = writeln!(io.err, "error: cannot write {}: {e}", path.display());
             return EXIT_USAGE;
         }
     }
-    match a.format {
-        Format::Json => {
+    match a.report.format {
+        crate::Format::Json => {
             let _ = write!(io.out, "{report}");
         }
-        Format::Human => print_report(&trained.report, &a.out, io),
+        crate::Format::Human => print_report(&trained.report, a.out.path(), io),
     }
     EXIT_OK
 }
