@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
-# Planner benchmark against Fast Downward and pyperplan (see bench/planner_bench.py).
-#   bench/planner.sh [BENCH_DIR] [-t SEC] [-p PEERS] [--reuse PEERS_OUTPUT_DIR]
+# Planner benchmark: bladec against Fast Downward (lama-first, eager greedy
+# FF), LAPKT BFWS and pyperplan in one run, every plan checked by the shared
+# validator (see bench/planner_bench.py for the options).
+#   bench/planner.sh [BENCH_DIR] [-t SEC] [-p PEERS] [-d DOMAINS] [--bladec NAME=ARGS]... [--reuse DIR] [--reuse-bladec]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BENCH=${1:-../shared/benchmarks/ipc}

@@ -7,14 +7,18 @@ Mirrors the Rust library rather than the CLI:
   ``objects``) as Python objects; a load with errors raises ``CheckError``,
   whose ``.diagnostics`` are ``Diagnostic`` objects (code, severity, message,
   file, line, column, help, labels).
-- ``plan(domain, problem, search="ff", time_limit=10)`` returns the plan as a
+- ``plan(domain, problem, search="lama", time_limit=10)`` returns the plan as a
   list of step texts; ``validate(domain, problem, steps).valid`` checks any plan.
 - ``verify(domain, demos)`` is Algorithm 1: the dict of
   ``bladec verify --format json``; ``annotate(domain, demos)`` is Algorithm 2:
   a ``pyarrow.Table`` (demo, atom, value, start, end); ``segment(stream)``
   cuts a proprioception stream into contact primitives.
 - ``Executor(domain, problem, perception=..., policies=..., environment=...,
-  geometry=...)`` runs the bi-level executor with parts written in Python.
+  geometry=..., observer=...)`` runs the bi-level executor with parts written
+  in Python: ``run()`` a whole episode, or ``start()`` an ``Episode`` that a
+  robot loop steps with ``step(observation)`` -> ``Decision`` (act, observe,
+  stop) and ends with ``finish()``; ``symbolic_environment()`` is the
+  built-in symbolic world to step against.
 - ``bladec.sim`` runs simulator episodes and generates demos; ``bladec.ray``
   annotates and verifies sharded corpora on a Ray cluster; ``bladec.torch``
   turns labels and per-frame observations into a PyTorch dataset.
@@ -31,8 +35,10 @@ from ._native import (
     Behavior,
     CheckError,
     DemoError,
+    Decision,
     Diagnostic,
     Domain,
+    Episode,
     Executor,
     ExecutorError,
     Label,
@@ -43,6 +49,7 @@ from ._native import (
     Predicate,
     Problem,
     RunReport,
+    SymbolicEnvironment,
     Tensor,
     Type,
     Validation,
@@ -60,8 +67,10 @@ __all__ = [
     "Behavior",
     "CheckError",
     "DemoError",
+    "Decision",
     "Diagnostic",
     "Domain",
+    "Episode",
     "Executor",
     "ExecutorError",
     "Label",
@@ -72,6 +81,7 @@ __all__ = [
     "Predicate",
     "Problem",
     "RunReport",
+    "SymbolicEnvironment",
     "Tensor",
     "Type",
     "Validation",
