@@ -3,13 +3,16 @@
 //! format is behind [`ModelLoader`] (TorchScript with the `torch` feature,
 //! see `torch`), so the binding logic is the same for every backend.
 
+use crate::diffusion::{DiffusionRunner, DiffusionSpec};
 use crate::manifest::{instantiate, Binding, Classifier, Manifest, PolicyArtifact};
 use crate::planning::fluent_predicates;
 use crate::Vocabulary;
 use crate::{Action, AtomReading, BehaviorCall, ComponentError, Observation, Perception, Policies, Policy, PolicyStep, RuntimeError};
 use bladec_planner::task::AtomKey;
-use std::collections::BTreeMap;
+use std::cell::RefCell;
+use std::collections::{BTreeMap, VecDeque};
 use std::path::Path;
+use std::rc::Rc;
 
 /// A loaded model: a flat `f32` input of `shape` to a flat output.
 pub trait Model {
@@ -129,15 +132,49 @@ impl Perception for ManifestPerception {
     }
 }
 
-/// Policies from the manifest's behavior artifacts.
+/// How many recent observations policies keep for the next behavior's
+/// history (the longest history a policy of the manifest sees, less the
+/// current observation, and at least one).
+fn history_kept(manifest: &Manifest) -> usize {
+    manifest.behaviors.values().filter_map(|b| b.diffusion.as_ref()).map(|d| d.history.saturating_sub(1)).max().unwrap_or(0).max(1)
+}
+
+/// The observations policies were given most recently, newest last: where
+/// a diffusion policy that starts takes its history from (the paper trains
+/// its policies on history drawn from before the skill starts).
+#[derive(Debug, Default)]
+struct Recent {
+    keep: usize,
+    observations: VecDeque<Observation>,
+}
+
+impl Recent {
+    fn record(&mut self, obs: &Observation) {
+        // Features only: the atom readings are perception's, not a policy's.
+        self.observations.push_back(Observation { frame: obs.frame, features: obs.features.clone(), atoms: Vec::new() });
+        while self.observations.len() > self.keep {
+            self.observations.pop_front();
+        }
+    }
+}
+
+/// Policies from the manifest's behavior artifacts. A behavior the manifest
+/// does not bind goes to the fallback policies when there are any (the
+/// simulator's scripted controllers), so learned and scripted behaviors mix
+/// in one episode; every policy's observations feed the history the next
+/// diffusion policy starts from.
 pub struct ManifestPolicies {
     manifest: Manifest,
-    models: BTreeMap<String, std::rc::Rc<std::cell::RefCell<Box<dyn Model>>>>,
+    models: BTreeMap<String, Rc<RefCell<Box<dyn Model>>>>,
+    fallback: Option<Box<dyn Policies>>,
+    seed: u64,
+    started: u64,
+    recent: Rc<RefCell<Recent>>,
 }
 
 impl std::fmt::Debug for ManifestPolicies {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("ManifestPolicies").field("behaviors", &self.models.keys().collect::<Vec<_>>()).finish()
+        f.debug_struct("ManifestPolicies").field("behaviors", &self.models.keys().collect::<Vec<_>>()).field("fallback", &self.fallback.is_some()).finish()
     }
 }
 
@@ -145,10 +182,29 @@ impl ManifestPolicies {
     pub fn new(manifest: Manifest, loader: &mut dyn ModelLoader) -> Result<Self, RuntimeError> {
         let mut models = BTreeMap::new();
         for (name, a) in &manifest.behaviors {
-            let m = load_checked(loader, &a.model, a.input_size, a.command_size + 1, &format!("behavior `{name}`"), &manifest)?;
-            models.insert(name.clone(), std::rc::Rc::new(std::cell::RefCell::new(m)));
+            let m = load_checked(loader, &a.model, a.input_size, a.output_size(), &format!("behavior `{name}`"), &manifest)?;
+            models.insert(name.clone(), Rc::new(RefCell::new(m)));
         }
-        Ok(ManifestPolicies { manifest, models })
+        let recent = Rc::new(RefCell::new(Recent { keep: history_kept(&manifest), observations: VecDeque::new() }));
+        Ok(ManifestPolicies { manifest, models, fallback: None, seed: 0, started: 0, recent })
+    }
+
+    /// Seeds the noise diffusion policies sample from (each behavior call
+    /// gets its own stream, derived from this seed and the call's number).
+    pub fn with_seed(mut self, seed: u64) -> Self {
+        self.seed = seed;
+        self
+    }
+
+    /// Behaviors the manifest does not bind start from `fallback`.
+    pub fn with_fallback(mut self, fallback: Box<dyn Policies>) -> Self {
+        self.fallback = Some(fallback);
+        self
+    }
+
+    /// Whether the manifest binds a policy to this behavior (lowercase name).
+    pub fn binds(&self, behavior: &str) -> bool {
+        self.models.contains_key(behavior)
     }
 }
 
@@ -157,28 +213,86 @@ struct ArtifactPolicy {
     args: Vec<String>,
     spec: PolicyArtifact,
     manifest: Manifest,
-    model: std::rc::Rc<std::cell::RefCell<Box<dyn Model>>>,
+    model: Rc<RefCell<Box<dyn Model>>>,
+    recent: Rc<RefCell<Recent>>,
+    /// A diffusion policy's sampler, made at its first step (from the
+    /// history before it); `seed` seeds its noise.
+    runner: Option<DiffusionRunner>,
+    seed: u64,
+}
+
+impl ArtifactPolicy {
+    fn inputs(&self, obs: &Observation) -> Result<Vec<f32>, RuntimeError> {
+        gather(obs, &self.spec.inputs, &self.args, &self.manifest)?.ok_or_else(|| {
+            let missing: Vec<String> = self.spec.inputs.iter().map(|t| instantiate(t, &self.args)).filter(|n| !obs.features.contains_key(n)).collect();
+            RuntimeError::Artifact(format!("the observation lacks {} (inputs of the policy {})", missing.join(", "), self.spec.model.display()))
+        })
+    }
+
+    fn act_diffusion(&mut self, spec: DiffusionSpec, obs: &Observation) -> Result<PolicyStep, RuntimeError> {
+        let input = self.inputs(obs)?;
+        if self.runner.is_none() {
+            let before = {
+                let recent = self.recent.borrow();
+                let skip = recent.observations.len().saturating_sub(spec.history.saturating_sub(1));
+                let mut before = Vec::new();
+                for o in recent.observations.iter().skip(skip) {
+                    if let Some(v) = gather(o, &self.spec.inputs, &self.args, &self.manifest)? {
+                        before.push(v);
+                    }
+                }
+                before
+            };
+            self.runner = Some(DiffusionRunner::new(spec, self.seed, before));
+        }
+        let model = self.model.clone();
+        let size = self.spec.input_size;
+        let mut denoise = |x: &[f32]| model.borrow_mut().forward(x, &[1, size]);
+        let runner = self.runner.as_mut().ok_or_else(|| RuntimeError::State("no diffusion sampler".into()))?;
+        let step = runner.step(input, &mut denoise)?;
+        Ok(PolicyStep { action: Action::Command(step.command), done: step.done >= self.spec.done_threshold })
+    }
 }
 
 impl Policy for ArtifactPolicy {
     fn act(&mut self, observation: &Observation) -> Result<PolicyStep, ComponentError> {
-        let Some(input) = gather(observation, &self.spec.inputs, &self.args, &self.manifest)? else {
-            return Err(RuntimeError::Artifact(format!("the observation lacks an input of the policy {}", self.spec.model.display())).into());
+        let step = match self.spec.diffusion.clone() {
+            Some(spec) => self.act_diffusion(spec, observation)?,
+            None => {
+                let input = self.inputs(observation)?;
+                let y = self.model.borrow_mut().forward(&input, &[1, self.spec.input_size])?;
+                if y.len() != self.spec.command_size + 1 {
+                    return Err(RuntimeError::Artifact(format!(
+                        "policy {} returned {} values, expected {}",
+                        self.spec.model.display(),
+                        y.len(),
+                        self.spec.command_size + 1
+                    ))
+                    .into());
+                }
+                let done = y[self.spec.command_size] >= self.spec.done_threshold;
+                // A policy without command values acts at the symbolic level.
+                let action =
+                    if self.spec.command_size == 0 { Action::Behavior(self.call.clone()) } else { Action::Command(y[..self.spec.command_size].to_vec()) };
+                PolicyStep { action, done }
+            }
         };
-        let y = self.model.borrow_mut().forward(&input, &[1, self.spec.input_size])?;
-        if y.len() != self.spec.command_size + 1 {
-            return Err(RuntimeError::Artifact(format!(
-                "policy {} returned {} values, expected {}",
-                self.spec.model.display(),
-                y.len(),
-                self.spec.command_size + 1
-            ))
-            .into());
-        }
-        let done = y[self.spec.command_size] >= self.spec.done_threshold;
-        // A policy without command values acts at the symbolic level.
-        let action = if self.spec.command_size == 0 { Action::Behavior(self.call.clone()) } else { Action::Command(y[..self.spec.command_size].to_vec()) };
-        Ok(PolicyStep { action, done })
+        self.recent.borrow_mut().record(observation);
+        Ok(step)
+    }
+}
+
+/// A fallback policy whose observations are recorded for the history.
+struct Recorded {
+    inner: Box<dyn Policy>,
+    recent: Rc<RefCell<Recent>>,
+}
+
+impl Policy for Recorded {
+    fn act(&mut self, observation: &Observation) -> Result<PolicyStep, ComponentError> {
+        let step = self.inner.act(observation)?;
+        self.recent.borrow_mut().record(observation);
+        Ok(step)
     }
 }
 
@@ -186,14 +300,22 @@ impl Policies for ManifestPolicies {
     fn start(&mut self, call: &BehaviorCall, vocab: &Vocabulary) -> Result<Box<dyn Policy>, ComponentError> {
         let name = vocab.action_name(call.action);
         let (Some(spec), Some(model)) = (self.manifest.behaviors.get(&name), self.models.get(&name)) else {
+            if let Some(fallback) = self.fallback.as_mut() {
+                return Ok(Box::new(Recorded { inner: fallback.start(call, vocab)?, recent: self.recent.clone() }));
+            }
             return Err(RuntimeError::Artifact(format!("behavior `{name}` has no policy artifact in {}", self.manifest.path.display())).into());
         };
+        self.started += 1;
+        let seed = self.seed ^ self.started.wrapping_mul(0x9E37_79B9_7F4A_7C15);
         Ok(Box::new(ArtifactPolicy {
             call: call.clone(),
             args: call.args.iter().map(|&o| vocab.object_name(o)).collect(),
             spec: spec.clone(),
             manifest: self.manifest.clone(),
             model: model.clone(),
+            recent: self.recent.clone(),
+            runner: None,
+            seed,
         }))
     }
 }

@@ -17,13 +17,15 @@
 //! Modules for what sits beside the loop: [`behavior`] (ground behaviors
 //! as atom literals, to predict effects), [`manifest`] and [`bindings`]
 //! (`artifacts.toml`: predicates and behaviors bound to learned models;
-//! TorchScript with the `torch` feature in `torch`), [`geometry`] (posed
+//! TorchScript with the `torch` feature in `torch`), [`diffusion`] (the
+//! sampling loop of diffusion policies: noise schedule, DDIM, action chunks), [`geometry`] (posed
 //! shapes, sweeps and blocking, the one geometry of bladec). Test doubles
 //! (the symbolic environment with seeded faults) are in `testing`, behind
 //! the `testing` feature.
 
 pub mod behavior;
 pub mod bindings;
+pub mod diffusion;
 mod error;
 mod executor;
 mod formula;

@@ -31,11 +31,30 @@
 //! output_shape = [1]               # command values, then the done probability
 //! command_size = 0                 # 0: a symbolic policy (acts as the behavior)
 //! done_threshold = 0.5
+//!
+//! [[behavior]]                     # a diffusion policy (see `diffusion.rs`)
+//! name = "close-drawer"
+//! model = "policies/close-drawer.pt"   # the denoiser
+//! kind = "diffusion"               # default "direct"
+//! inputs = ["state {0}"]           # one observation
+//! history = 2                      # observations the denoiser sees
+//! chunk = 16                       # actions per sampled chunk
+//! execute = 8                      # actions run before sampling again
+//! train_steps = 100                # the schedule's timesteps
+//! sampling_steps = 10              # DDIM steps per chunk
+//! schedule = "cosine"
+//! command_size = 5
+//! action_scale = [0.012, 0.012, 0.012, 0.06, 0.04]   # command = offset + scale * a
+//! action_offset = [0.0, 0.0, 0.0, 0.0, 0.04]
+//! input_shape = [85]               # history x 2 + chunk x command_size + 1 (timestep)
+//! output_shape = [16, 6]           # per step: noise of each action value, done probability
+//! done_threshold = 0.5
 //! ```
 //!
 //! A predicate no behavior changes (static) needs no entry: the problem
 //! states it. Every other predicate of the domain must have one.
 
+use crate::diffusion::{DiffusionSpec, ScheduleKind};
 use crate::planning::fluent_predicates;
 use crate::vocab::Vocabulary;
 use serde::Deserialize;
@@ -102,6 +121,8 @@ struct PredicateRaw {
 struct BehaviorRaw {
     name: Spanned<String>,
     model: Spanned<String>,
+    /// `"direct"` (default) or `"diffusion"`.
+    kind: Option<Spanned<String>>,
     #[serde(default)]
     inputs: Vec<Spanned<String>>,
     input_shape: Spanned<Vec<usize>>,
@@ -110,6 +131,33 @@ struct BehaviorRaw {
     #[serde(default)]
     command_size: usize,
     done_threshold: Option<Spanned<f64>>,
+    // The keys of a `kind = "diffusion"` policy (see `diffusion.rs`).
+    history: Option<Spanned<usize>>,
+    chunk: Option<Spanned<usize>>,
+    execute: Option<Spanned<usize>>,
+    train_steps: Option<Spanned<usize>>,
+    sampling_steps: Option<Spanned<usize>>,
+    schedule: Option<Spanned<String>>,
+    action_scale: Option<Spanned<Vec<f64>>>,
+    action_offset: Option<Spanned<Vec<f64>>>,
+}
+
+impl BehaviorRaw {
+    /// The first diffusion key given, for an error on a direct policy.
+    fn first_span(&self) -> Option<(&'static str, Range<usize>)> {
+        let ints = [
+            ("history", &self.history),
+            ("chunk", &self.chunk),
+            ("execute", &self.execute),
+            ("train_steps", &self.train_steps),
+            ("sampling_steps", &self.sampling_steps),
+        ];
+        ints.into_iter()
+            .find_map(|(k, v)| v.as_ref().map(|v| (k, v.span())))
+            .or_else(|| self.schedule.as_ref().map(|v| ("schedule", v.span())))
+            .or_else(|| self.action_scale.as_ref().map(|v| ("action_scale", v.span())))
+            .or_else(|| self.action_offset.as_ref().map(|v| ("action_offset", v.span())))
+    }
 }
 
 #[derive(Debug, Deserialize)]
@@ -145,10 +193,28 @@ pub enum Binding {
 #[derive(Clone, Debug, PartialEq)]
 pub struct PolicyArtifact {
     pub model: PathBuf,
+    /// The fields of one observation (a diffusion policy sees `history` of them).
     pub inputs: Vec<String>,
+    /// The model's input size: one observation for a direct policy; the
+    /// history, the noisy chunk and the timestep for a diffusion policy.
     pub input_size: usize,
     pub command_size: usize,
     pub done_threshold: f32,
+    /// Set for `kind = "diffusion"`: the model is a denoiser the runtime
+    /// samples action chunks with.
+    pub diffusion: Option<DiffusionSpec>,
+}
+
+impl PolicyArtifact {
+    /// Values of one observation (the concatenated input fields).
+    pub fn observation_size(&self, fields: &BTreeMap<String, usize>) -> usize {
+        self.inputs.iter().map(|i| fields.get(i).copied().unwrap_or(0)).sum()
+    }
+
+    /// The model's output size.
+    pub fn output_size(&self) -> usize {
+        self.diffusion.as_ref().map_or(self.command_size + 1, |d| d.output_size())
+    }
 }
 
 /// A validated manifest.
@@ -212,6 +278,20 @@ impl Ctx<'_> {
         shape: &Spanned<Vec<usize>>,
         arity: usize,
     ) -> Result<(Vec<String>, usize), ManifestError> {
+        let (names, total) = self.input_fields(inputs, fields, arity)?;
+        let declared: usize = shape.get_ref().iter().product();
+        if declared != total {
+            return Err(self.err(
+                shape.span(),
+                format!("input_shape {:?} has {declared} values but the inputs provide {total}", shape.get_ref()),
+                Some("input_shape must equal the concatenated input fields".into()),
+            ));
+        }
+        Ok((names, total))
+    }
+
+    /// The input fields, each declared and with arguments in range, and their total size.
+    fn input_fields(&self, inputs: &[Spanned<String>], fields: &BTreeMap<String, usize>, arity: usize) -> Result<(Vec<String>, usize), ManifestError> {
         let mut total = 0;
         for i in inputs {
             let Some(&n) = fields.get(i.get_ref()) else {
@@ -229,17 +309,106 @@ impl Ctx<'_> {
             }
             total += n;
         }
-        let declared: usize = shape.get_ref().iter().product();
-        if declared != total {
-            return Err(self.err(
-                shape.span(),
-                format!("input_shape {:?} has {declared} values but the inputs provide {total}", shape.get_ref()),
-                Some("input_shape must equal the concatenated input fields".into()),
-            ));
-        }
         Ok((inputs.iter().map(|s| s.get_ref().clone()).collect(), total))
     }
+
+    /// A diffusion policy's keys, checked against each other, its inputs and its shapes.
+    fn diffusion(&self, b: &BehaviorRaw, obs_size: usize, name: &str) -> Result<DiffusionSpec, ManifestError> {
+        let d = b;
+        let whole = b.name.span();
+        let required = |v: &Option<Spanned<usize>>, key: &str| -> Result<(usize, Range<usize>), ManifestError> {
+            let Some(v) = v else {
+                return Err(self.err(whole.clone(), format!("diffusion policy `{name}` needs `{key}`"), Some(DIFFUSION_KEYS.into())));
+            };
+            if *v.get_ref() == 0 {
+                return Err(self.err(v.span(), format!("`{key}` must be at least 1"), None));
+            }
+            Ok((*v.get_ref(), v.span()))
+        };
+        let (history, _) = required(&d.history, "history")?;
+        let (chunk, _) = required(&d.chunk, "chunk")?;
+        let (train_steps, _) = required(&d.train_steps, "train_steps")?;
+        let execute = match &d.execute {
+            Some(e) if *e.get_ref() == 0 || *e.get_ref() > chunk => {
+                return Err(self.err(e.span(), format!("`execute` is {} but must be between 1 and chunk ({chunk})", e.get_ref()), None))
+            }
+            Some(e) => *e.get_ref(),
+            None => chunk.div_ceil(2),
+        };
+        let sampling_steps = match &d.sampling_steps {
+            Some(k) if *k.get_ref() == 0 || *k.get_ref() > train_steps => {
+                return Err(self.err(
+                    k.span(),
+                    format!("`sampling_steps` is {} but must be between 1 and train_steps ({train_steps})", k.get_ref()),
+                    Some("DDIM samples in a subset of the training timesteps".into()),
+                ))
+            }
+            Some(k) => *k.get_ref(),
+            None => train_steps.min(10),
+        };
+        let schedule = match &d.schedule {
+            Some(s) => ScheduleKind::parse(s.get_ref())
+                .ok_or_else(|| self.err(s.span(), format!("unknown noise schedule `{}`", s.get_ref()), Some("the runtime knows `cosine`".into())))?,
+            None => ScheduleKind::Cosine,
+        };
+        if b.command_size == 0 {
+            return Err(self.err(whole, format!("diffusion policy `{name}` needs `command_size` (the values of one action)"), None));
+        }
+        let vector = |v: &Option<Spanned<Vec<f64>>>, key: &str, positive: bool| -> Result<Vec<f32>, ManifestError> {
+            let Some(v) = v else {
+                return Err(self.err(b.name.span(), format!("diffusion policy `{name}` needs `{key}`"), Some(DIFFUSION_KEYS.into())));
+            };
+            if v.get_ref().len() != b.command_size {
+                return Err(self.err(v.span(), format!("`{key}` has {} values but command_size is {}", v.get_ref().len(), b.command_size), None));
+            }
+            if let Some(x) = v.get_ref().iter().find(|x| !x.is_finite() || (positive && **x <= 0.0)) {
+                let want = if positive { "positive" } else { "finite" };
+                return Err(self.err(v.span(), format!("`{key}` holds {x}; every value must be {want}"), None));
+            }
+            Ok(v.get_ref().iter().map(|&x| x as f32).collect())
+        };
+        let spec = DiffusionSpec {
+            history,
+            chunk,
+            execute,
+            train_steps,
+            sampling_steps,
+            schedule,
+            action_scale: vector(&d.action_scale, "action_scale", true)?,
+            action_offset: vector(&d.action_offset, "action_offset", false)?,
+        };
+        let want_in = spec.input_size(obs_size);
+        let declared: usize = b.input_shape.get_ref().iter().product();
+        if declared != want_in {
+            return Err(self.err(
+                b.input_shape.span(),
+                format!(
+                    "input_shape {:?} has {declared} values; a diffusion denoiser takes history ({history}) x the inputs ({obs_size}) + chunk ({chunk}) x command_size ({}) + 1 timestep = {want_in}",
+                    b.input_shape.get_ref(),
+                    b.command_size
+                ),
+                Some(format!("use input_shape = [{want_in}]")),
+            ));
+        }
+        let out: usize = b.output_shape.get_ref().iter().product();
+        if out != spec.output_size() {
+            return Err(self.err(
+                b.output_shape.span(),
+                format!(
+                    "output_shape {:?} has {out} values; a diffusion denoiser outputs, per chunk step, command_size ({}) noise values and a done probability",
+                    b.output_shape.get_ref(),
+                    b.command_size
+                ),
+                Some(format!("use output_shape = [{chunk}, {}]", b.command_size + 1)),
+            ));
+        }
+        Ok(spec)
+    }
 }
+
+/// What a diffusion policy's entry holds, for error hints.
+const DIFFUSION_KEYS: &str = "a diffusion policy declares history, chunk, train_steps, command_size, action_scale and action_offset \
+(execute, sampling_steps and schedule have defaults)";
 
 /// The `{k}` placeholders of a field template.
 fn placeholders(template: &str) -> Vec<usize> {
@@ -386,6 +555,28 @@ impl Manifest {
             let model = cx.model_file(&b.model)?;
             cx.dtype(&b.dtype)?;
             let arity = vocab.domain.actions[aid.index()].arity as usize;
+            let done_threshold = b.done_threshold.as_ref().map_or(0.5, |t| *t.get_ref() as f32);
+            let diffusion = match b.kind.as_ref().map(|k| (k.get_ref().as_str(), k.span())) {
+                Some(("diffusion", _)) => true,
+                None | Some(("direct", _)) => false,
+                Some((other, span)) => {
+                    return Err(cx.err(
+                        span,
+                        format!("unknown policy kind `{other}`"),
+                        Some("a policy is `direct` (observation in, action out) or `diffusion`".into()),
+                    ))
+                }
+            };
+            if diffusion {
+                let (inputs, obs_size) = cx.input_fields(&b.inputs, &fields, arity)?;
+                let spec = cx.diffusion(b, obs_size, &name)?;
+                let input_size = spec.input_size(obs_size);
+                behaviors.insert(name, PolicyArtifact { model, inputs, input_size, command_size: b.command_size, done_threshold, diffusion: Some(spec) });
+                continue;
+            }
+            if let Some((key, span)) = b.first_span() {
+                return Err(cx.err(span, format!("`{key}` is only for kind = \"diffusion\" (behavior `{name}`)"), None));
+            }
             let (inputs, input_size) = cx.inputs(&b.inputs, &fields, &b.input_shape, arity)?;
             let out: usize = b.output_shape.get_ref().iter().product();
             if out != b.command_size + 1 {
@@ -399,8 +590,7 @@ impl Manifest {
                     Some(format!("use output_shape = [{}]", b.command_size + 1)),
                 ));
             }
-            let done_threshold = b.done_threshold.as_ref().map_or(0.5, |t| *t.get_ref() as f32);
-            behaviors.insert(name, PolicyArtifact { model, inputs, input_size, command_size: b.command_size, done_threshold });
+            behaviors.insert(name, PolicyArtifact { model, inputs, input_size, command_size: b.command_size, done_threshold, diffusion: None });
         }
         Ok(Manifest { path: path.to_path_buf(), fields, predicates, behaviors })
     }
