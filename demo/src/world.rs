@@ -118,7 +118,10 @@ impl<'d> DomainIndex<'d> {
         self.domain.name_of(self.domain.predicates[p.index()].name).to_ascii_lowercase()
     }
 
-    fn unknown_action(&self, field: String, name: &str) -> DemoError {
+    /// The error for a behavior name the domain lacks (E0305, with "did
+    /// you mean"): the same wherever a demo names one (verify, annotate,
+    /// re-segmentation).
+    pub fn unknown_action(&self, field: String, name: &str) -> DemoError {
         if name.is_empty() {
             return DemoError::new(field, "the segment names no behavior (it has only its annotation)")
                 .expected("the name of a behavior of the domain")
