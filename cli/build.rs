@@ -1,7 +1,10 @@
 //! Build script: embeds the shipped scenes (`domains/*/` folders with a
 //! `scene.toml`: the scene, its `domain.bpddl`, `problems/*.bpddl` and
 //! `truth/*.bpddl`) into the binary, so `--scene calvin` works wherever
-//! `bladec` runs, not only from the repository root.
+//! `bladec` runs, not only from the repository root. With the `torch`
+//! feature, the binary (and the tests) also get libtorch's lib dir as
+//! RUNPATH (torch-sys exports it as DEP_TCH_LIBTORCH_LIB), so they run
+//! without LD_LIBRARY_PATH.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -49,4 +52,7 @@ fn main() {
     code.push_str("];\n");
     let out = PathBuf::from(std::env::var_os("OUT_DIR").expect("cargo sets OUT_DIR")).join("shipped_scenes.rs");
     std::fs::write(out, code).expect("OUT_DIR is writable");
+    if let Ok(dir) = std::env::var("DEP_TCH_LIBTORCH_LIB") {
+        println!("cargo:rustc-link-arg=-Wl,-rpath,{dir}");
+    }
 }

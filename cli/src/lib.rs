@@ -375,6 +375,9 @@ enum Command {
     /// The physics simulator: evaluation over initial states x seeds, demos.
     #[command(subcommand)]
     Sim(commands::sim::SimCommand),
+    /// Learn from demonstrations (needs a build with `--features torch`).
+    #[command(subcommand)]
+    Train(commands::train::TrainCommand),
     /// Explain a diagnostic code, or list all codes.
     Explain {
         /// A code such as E0101.
@@ -522,6 +525,7 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>, io: &mut
         Command::Eval(args) => commands::eval::run(&args, io),
         Command::Run(args) => commands::sim::run(&args, io),
         Command::Sim(cmd) => commands::sim::sim(&cmd, io),
+        Command::Train(cmd) => commands::train::run(&cmd, io),
         Command::Explain { code, list: _ } => commands::explain::run(code.as_deref(), io),
         Command::Verify { domain, demos, problem, threshold, report, keep_going, no_primitives, max_findings, no_progress } => {
             let progress = !no_progress && io.err_is_terminal;

@@ -201,7 +201,9 @@ fn features(obs: &bladec_runtime::Observation) -> serde_json::Value {
     let mut m = serde_json::Map::new();
     m.insert("t".into(), obs.frame.into());
     for (k, t) in &obs.features {
-        if k.starts_with("aabb/") || k.starts_with("start/") {
+        // Boxes follow from poses; `start/` (the poses at frame 0) stays:
+        // effects such as `rotated-left` are relative to it, so policies see it.
+        if k.starts_with("aabb/") {
             continue;
         }
         m.insert(k.clone(), serde_json::Value::from(t.data.iter().map(|x| (*x as f64 * 1e4).round() / 1e4).collect::<Vec<f64>>()));

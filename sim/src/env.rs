@@ -94,6 +94,12 @@ impl SimEnv {
             if let Some(q) = w.joint(i) {
                 features.insert(format!("joint/{}", b.name), Tensor::vector(vec![q]));
             }
+            // An object whose moving part is another body (a slider and its
+            // door) reports that joint under its own name too, so a learned
+            // policy finds its arguments' state by their names.
+            if let Some(q) = b.articulation.as_ref().and_then(|a| w.spec.body_index(a)).and_then(|part| w.joint(part)) {
+                features.insert(format!("joint/{}", b.name), Tensor::vector(vec![q]));
+            }
             if let Some(s) = w.switches[i] {
                 features.insert(format!("switch/{}", b.name), Tensor::vector(vec![if s { 1.0 } else { 0.0 }]));
             }

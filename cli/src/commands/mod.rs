@@ -15,6 +15,7 @@ pub mod progress;
 pub mod propose;
 pub mod segment;
 pub mod sim;
+pub mod train;
 pub mod validate;
 pub mod verify;
 
