@@ -7,7 +7,7 @@
 use bladec_compiler::stdlib::{STDLIB_FILE, STDLIB_PATH, STDLIB_TEXT};
 use bladec_grammar::{FileId, LineIndex};
 use std::io::Read;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// The largest source file read, 512 MiB: spans are 32-bit byte offsets,
 /// and a domain or problem this large is a mistake rather than a task.
@@ -23,86 +23,7 @@ pub struct Files {
     files: Vec<SourceFile>,
 }
 
-/// Why a file could not be read (reported with exit code 2).
-#[derive(Debug)]
-pub enum ReadFailure {
-    Io(std::io::Error),
-    /// Not a regular file: what it is instead.
-    NotRegular(&'static str),
-    TooLarge(u64),
-    /// Invalid UTF-8 at this 1-based line and column (characters).
-    NotUtf8 {
-        line: usize,
-        column: usize,
-    },
-}
-
-/// A file that could not be read: an IO error, reported with exit code 2.
-#[derive(Debug)]
-pub struct ReadError {
-    pub path: PathBuf,
-    pub failure: ReadFailure,
-}
-
-impl std::fmt::Display for ReadError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let p = self.path.display();
-        match &self.failure {
-            ReadFailure::Io(e) => {
-                let why = match e.kind() {
-                    std::io::ErrorKind::NotFound => "no such file".to_string(),
-                    std::io::ErrorKind::PermissionDenied => "permission denied".to_string(),
-                    std::io::ErrorKind::IsADirectory => "it is a directory".to_string(),
-                    _ => e.to_string(),
-                };
-                write!(f, "cannot read `{p}`: {why}")
-            }
-            ReadFailure::NotRegular(what) => write!(f, "cannot read `{p}`: it is {what}, not a regular file (bladec reads only regular files)"),
-            ReadFailure::TooLarge(cap) => write!(f, "cannot read `{p}`: it is larger than {} MiB, the most bladec reads from one file", cap >> 20),
-            ReadFailure::NotUtf8 { line, column } => write!(f, "cannot read `{p}`: not UTF-8 text: invalid byte at {p}:{line}:{column}"),
-        }
-    }
-}
-
-/// What a path that is not a regular file is, for the message.
-fn kind_of(meta: &std::fs::Metadata) -> Option<&'static str> {
-    let t = meta.file_type();
-    if t.is_file() {
-        return None;
-    }
-    if t.is_dir() {
-        return Some("a directory");
-    }
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::FileTypeExt;
-        if t.is_fifo() {
-            return Some("a named pipe (FIFO)");
-        }
-        if t.is_char_device() || t.is_block_device() {
-            return Some("a device");
-        }
-        if t.is_socket() {
-            return Some("a socket");
-        }
-    }
-    Some("not a plain file")
-}
-
-/// Opens `path` for reading if it is a regular file (links followed).
-pub fn open_regular(path: &Path) -> Result<std::fs::File, ReadFailure> {
-    let meta = std::fs::metadata(path).map_err(ReadFailure::Io)?;
-    if let Some(what) = kind_of(&meta) {
-        return Err(ReadFailure::NotRegular(what));
-    }
-    let file = std::fs::File::open(path).map_err(ReadFailure::Io)?;
-    // The path may have been swapped between the two calls: check what was opened.
-    let meta = file.metadata().map_err(ReadFailure::Io)?;
-    if let Some(what) = kind_of(&meta) {
-        return Err(ReadFailure::NotRegular(what));
-    }
-    Ok(file)
-}
+pub use bladec_demo::corpus::{open_regular, ReadError, ReadFailure};
 
 /// Reads at most `cap` bytes of a regular file; more is an error.
 pub fn read_bytes(path: &Path, cap: u64) -> Result<Vec<u8>, ReadError> {

@@ -34,8 +34,11 @@ pub struct DemoScore {
     pub outlier: bool,
 }
 
-/// What is kept of a demo with findings.
-struct Entry {
+/// What is kept of a demo with findings: the evidence the analysis needs
+/// across demos (serialised in `bladec verify --format json` as
+/// `blame_evidence`, so reports of disjoint shards merge exactly).
+#[derive(Clone, Debug, PartialEq, Serialize, serde::Deserialize)]
+pub struct Entry {
     id: String,
     occurrences: u32,
     /// Per erroneous segment: its suspects' behaviors and summed shares.
@@ -45,7 +48,7 @@ struct Entry {
 }
 
 /// The aggregation; [`Blame::add`] every verified demo, then [`Blame::finish`].
-#[derive(Default)]
+#[derive(Clone, Debug, Default)]
 pub struct Blame {
     occurrences: Vec<u64>,
     /// Only demos with findings are kept, so memory follows the findings.
@@ -86,6 +89,17 @@ fn bump<K: PartialEq + Copy, V: std::ops::AddAssign + Copy>(list: &mut Vec<(K, V
 impl Blame {
     pub fn new(behaviors: usize) -> Self {
         Blame { occurrences: vec![0; behaviors], entries: Vec::new() }
+    }
+
+    /// The analysis of demos that others verified: occurrences per
+    /// behavior over all of them, and the evidence of those with findings.
+    pub fn from_evidence(occurrences: Vec<u64>, entries: Vec<Entry>) -> Self {
+        Blame { occurrences, entries }
+    }
+
+    /// The evidence kept so far (demos with findings, in order).
+    pub fn evidence(&self) -> &[Entry] {
+        &self.entries
     }
 
     pub fn add(&mut self, report: &DemoReport) {

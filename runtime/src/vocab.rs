@@ -4,7 +4,7 @@
 
 use crate::behavior::AtomSet;
 use crate::error::RuntimeError;
-use bladec_compiler::ir::{Domain, GroundAtom, ObjectId, PredId, Problem, TypeId};
+use bladec_compiler::ir::{Domain, ObjectId, PredId, Problem, TypeId};
 use bladec_compiler::types::TypeTable;
 use bladec_grammar::ast::PredicateKind;
 use bladec_planner::task::AtomKey;
@@ -97,7 +97,7 @@ impl Vocabulary {
         if args.len() != arity {
             return Err(format!("`{pname}` takes {arity} argument(s), `{t}` gives {}", args.len()));
         }
-        Ok(AtomKey { predicate, args: args.into_boxed_slice() })
+        Ok(AtomKey::new(predicate, args))
     }
 
     /// The objects of a union of types.
@@ -122,7 +122,7 @@ impl Vocabulary {
                 })
                 .collect();
         }
-        out.into_iter().map(|args| AtomKey { predicate: p, args: args.into_boxed_slice() }).collect()
+        out.into_iter().map(|args| AtomKey::new(p, args)).collect()
     }
 
     /// The unary visibility predicates (`(:visibility-predicates (is-visible ?x))`).
@@ -151,7 +151,7 @@ impl Vocabulary {
 
     /// The problem's `:init` as atoms (the robot's initial belief).
     pub fn initial_atoms(&self) -> AtomSet {
-        self.problem.init.iter().map(|a| AtomKey { predicate: a.predicate, args: a.args.clone().into_boxed_slice() }).collect()
+        self.problem.init.iter().map(AtomKey::from).collect()
     }
 
     /// The `:init` of another problem over the same domain and objects
@@ -168,7 +168,7 @@ impl Vocabulary {
     /// The problem with `atoms` as its initial state.
     pub fn problem_with_init(&self, atoms: &AtomSet) -> Problem {
         let mut p = self.problem.clone();
-        p.init = atoms.iter().map(|a| GroundAtom { predicate: a.predicate, args: a.args.to_vec(), span: Default::default() }).collect();
+        p.init = atoms.iter().map(AtomKey::to_ground_atom).collect();
         p
     }
 

@@ -9,7 +9,7 @@ use crate::truth::Grounding;
 use crate::world::{v, World};
 use bladec_planner::rng::SplitMix64;
 use bladec_runtime::AtomSet;
-use bladec_runtime::{BehaviorCall, Budgets, Decision, Environment, Executor, ExecutorConfig, Observer, Parts, RunReport, Vocabulary};
+use bladec_runtime::{BehaviorCall, Budgets, Decision, Environment, Executor, ExecutorConfig, Observer, Parts, Perception, RunReport, Vocabulary};
 use serde::Serialize;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -134,6 +134,22 @@ pub fn run_task_episode(
     config: &ExecutorConfig,
     progress: &mut dyn FnMut(&str),
 ) -> Result<SimEpisode, String> {
+    run_task_episode_perceiving(scene, vocab, task, ep, config, progress, None)
+}
+
+/// [`run_task_episode`] with the robot's perception given by the caller (a
+/// learned classifier, a Python object) instead of the scene's noisy ground
+/// truth; the observations it reads still carry the true atoms and the
+/// features, and `ep.noise` then has no effect.
+pub fn run_task_episode_perceiving(
+    scene: &SceneSpec,
+    vocab: &Arc<Vocabulary>,
+    task: &TaskSetup,
+    ep: &EpisodeSpec,
+    config: &ExecutorConfig,
+    progress: &mut dyn FnMut(&str),
+    perception: Option<&mut dyn Perception>,
+) -> Result<SimEpisode, String> {
     let grounding = Grounding::new(scene, vocab)?;
     let mut world = World::new(scene.clone());
     let init = task.truth.clone().unwrap_or_else(|| init_atoms(vocab));
@@ -151,7 +167,11 @@ pub fn run_task_episode(
     if ep.record {
         env.recording = Some(Vec::new());
     }
-    let mut perception = TruthPerception::new(&grounding, ep.noise, ep.seed ^ ep.state.wrapping_mul(0x9E37_79B9_7F4A_7C15));
+    let mut truth_perception = TruthPerception::new(&grounding, ep.noise, ep.seed ^ ep.state.wrapping_mul(0x9E37_79B9_7F4A_7C15));
+    let perception: &mut dyn Perception = match perception {
+        Some(p) => p,
+        None => &mut truth_perception,
+    };
     let mut policies = ScriptedPolicies::new(scene.clone(), grounding.body_of.clone(), grounding.rules.clone());
     env.disturb = Some(SplitMix64::new(ep.seed ^ ep.state.wrapping_mul(0x51_7CC1_B727_220A)));
     let triggers = scene
@@ -169,7 +189,7 @@ pub fn run_task_episode(
     };
     let exec = Executor::new(vocab.clone(), config.clone());
     let t0 = Instant::now();
-    let parts = Parts::new(&mut perception, &mut policies).with_observer(Progress(progress));
+    let parts = Parts::new(perception, &mut policies).with_observer(Progress(progress));
     let mut episode = exec.start(parts, &format!("{}-state{}-seed{}", scene.name, ep.state, ep.seed));
     let mut obs = env.observe(vocab).map_err(|e| e.to_string())?;
     let mut started = 0;

@@ -18,6 +18,7 @@ pub mod sim;
 pub mod train;
 pub mod validate;
 pub mod verify;
+pub mod watchdog;
 
 use crate::Io;
 
