@@ -91,7 +91,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!("{:<44} {:>10} {:>12.3}", "policy step that samples a chunk (median)", 1, p(&sample, 0.5));
     println!("{:<44} {:>10} {:>12.3}", "policy step that samples a chunk (p99)", 1, p(&sample, 0.99));
     println!("{:<44} {:>10} {:>12.4}", "policy step from the chunk (median)", 1, p(&replay, 0.5));
-    println!("{:<44} {:>10} {:>12.3}", "policy step, mean over a chunk", 1, (p(&sample, 0.5) + p(&replay, 0.5) * (spec.execute - 1) as f64) / spec.execute as f64);
+    println!(
+        "{:<44} {:>10} {:>12.3}",
+        "policy step, mean over a chunk",
+        1,
+        (p(&sample, 0.5) + p(&replay, 0.5) * (spec.execute - 1) as f64) / spec.execute as f64
+    );
     Ok(())
 }
 

@@ -76,8 +76,10 @@ impl FrameTable {
         let mut values = Vec::new();
         let mut frames = 0;
         for (i, line) in text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty()) {
-            let row: BTreeMap<String, Value> = serde_json::from_str(line)
-                .map_err(|e| PolicyError::at(path, Some(i + 1), format!("not a features record: {e}")).hint("one JSON object per frame, `{\"gripper\": [..], \"pose/x\": [..]}`"))?;
+            let row: BTreeMap<String, Value> = serde_json::from_str(line).map_err(|e| {
+                PolicyError::at(path, Some(i + 1), format!("not a features record: {e}"))
+                    .hint("one JSON object per frame, `{\"gripper\": [..], \"pose/x\": [..]}`")
+            })?;
             let row: Vec<(String, Vec<f32>)> = row
                 .into_iter()
                 .filter_map(|(k, v)| match v {
@@ -179,7 +181,8 @@ impl Demo {
         let trace = parse_demo(&text).map_err(|e| PolicyError::at(path, e.line.map(|l| l as usize), e.to_string()))?;
         let fpath = sidecar(path, "features.jsonl");
         let ftext = std::fs::read_to_string(&fpath).map_err(|e| {
-            PolicyError::at(&fpath, None, format!("cannot read the demo's features: {e}")).hint("`bladec sim demos` writes ID.features.jsonl beside each ID.json")
+            PolicyError::at(&fpath, None, format!("cannot read the demo's features: {e}"))
+                .hint("`bladec sim demos` writes ID.features.jsonl beside each ID.json")
         })?;
         let table = FrameTable::parse_jsonl(&ftext, &fpath)?;
         if table.frames != trace.frames as usize {
@@ -193,10 +196,8 @@ impl Demo {
 /// The demo traces of a folder (`*.json` beside their features), sorted.
 pub fn demo_files(dir: &Path) -> Result<Vec<PathBuf>, PolicyError> {
     let entries = std::fs::read_dir(dir).map_err(|e| PolicyError::at(dir, None, format!("cannot read the demo folder: {e}")))?;
-    let mut out: Vec<PathBuf> = entries
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|x| x == "json") && bladec_demo::is_demo_file_name(p))
-        .collect();
+    let mut out: Vec<PathBuf> =
+        entries.filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.extension().is_some_and(|x| x == "json") && bladec_demo::is_demo_file_name(p)).collect();
     out.sort();
     if out.is_empty() {
         return Err(PolicyError::at(dir, None, "no demo traces (ID.json) in this folder").hint("make some with `bladec sim demos --n 100 -o DIR`"));
@@ -233,11 +234,8 @@ fn anchors(run: &[PrimitiveCall]) -> Option<(u32, u32)> {
 pub fn policy_segments(ix: &DomainIndex, demo: &DemoTrace) -> Result<(Vec<PolicySegment>, Vec<Skipped>), PolicyError> {
     let r = resegment(ix, demo, &[]).map_err(|e| PolicyError::new(format!("demo {}: {e}", demo.id)))?;
     let unmatched: BTreeSet<u32> = r.unmatched.iter().map(|u| u.segment).collect();
-    let mut skipped: Vec<Skipped> = r
-        .unmatched
-        .iter()
-        .map(|u| Skipped { demo: demo.id.clone(), segment: u.segment, behavior: u.behavior.clone(), reason: u.reason.clone() })
-        .collect();
+    let mut skipped: Vec<Skipped> =
+        r.unmatched.iter().map(|u| Skipped { demo: demo.id.clone(), segment: u.segment, behavior: u.behavior.clone(), reason: u.reason.clone() }).collect();
     let last_frame = demo.frames.saturating_sub(1);
     // Per segment: its anchor frames, when re-segmentation placed it.
     let anchor: Vec<Option<(u32, u32)>> = r
@@ -264,7 +262,12 @@ pub fn policy_segments(ix: &DomainIndex, demo: &DemoTrace) -> Result<(Vec<Policy
             skipped.push(Skipped { demo: demo.id.clone(), segment: i as u32, behavior: rough.behavior.clone(), reason: "it spans no command".into() });
             continue;
         }
-        out.push(PolicySegment { behavior: rough.behavior.to_ascii_lowercase(), args: rough.args.iter().map(|a| a.to_ascii_lowercase()).collect(), start, end });
+        out.push(PolicySegment {
+            behavior: rough.behavior.to_ascii_lowercase(),
+            args: rough.args.iter().map(|a| a.to_ascii_lowercase()).collect(),
+            start,
+            end,
+        });
     }
     Ok((out, skipped))
 }
@@ -450,8 +453,9 @@ mod tests {
     #[test]
     fn templates_name_arguments_by_position_and_globals_come_first() {
         let p = Path::new("x");
-        let t = FrameTable::parse_jsonl("{\"gripper\":[0,0,0,0,0,0],\"pose/b\":[1,1,1,1],\"pose/d\":[2,2,2,2],\"joint/d\":[0.1],\"pose/other\":[9,9,9,9]}\n", p)
-            .expect("parses");
+        let t =
+            FrameTable::parse_jsonl("{\"gripper\":[0,0,0,0,0,0],\"pose/b\":[1,1,1,1],\"pose/d\":[2,2,2,2],\"joint/d\":[0.1],\"pose/other\":[9,9,9,9]}\n", p)
+                .expect("parses");
         let got = field_order(&templates(&t, &["b".into(), "d".into()]));
         let names: Vec<&str> = got.iter().map(|(n, _)| n.as_str()).collect();
         assert_eq!(names, ["gripper", "pose/{0}", "joint/{1}", "pose/{1}"]);

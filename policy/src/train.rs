@@ -263,7 +263,7 @@ impl Trainer<'_> {
         let t0 = Instant::now();
         let seed = cfg.seed ^ name_hash(&data.behavior);
         let mut rng = SplitMix64::new(seed);
-        let mut noise_gen = Gaussian::new(seed ^ 0x6e6f_6973_65);
+        let mut noise_gen = Gaussian::new(seed ^ 0x006e_6f69_7365);
         let shapes = Shapes { history: cfg.window.history as i64, obs: data.obs_size as i64, chunk: cfg.window.chunk as i64, action: COMMAND_SIZE as i64 };
         let (w, b) = normalization(data, &train);
         let (scale, offset, mean) = action_range(data, &train, cfg.window.held);
@@ -316,7 +316,13 @@ impl Trainer<'_> {
         let held = if test.is_empty() { None } else { Some(self.evaluate(data, &test, &ema_net, &spec, &mean, &mut rng)?) };
         let last = losses.last().copied().unwrap_or(0.0);
         let summary = match &held {
-            Some(h) => format!("{}: loss {last:.4}, held-out action MSE {:.4} (constant action {:.4}), done {:.1}%", data.behavior, h.mse, h.constant_mse, 100.0 * h.done_accuracy),
+            Some(h) => format!(
+                "{}: loss {last:.4}, held-out action MSE {:.4} (constant action {:.4}), done {:.1}%",
+                data.behavior,
+                h.mse,
+                h.constant_mse,
+                100.0 * h.done_accuracy
+            ),
             None => format!("{}: loss {last:.4}, no held-out demo", data.behavior),
         };
         events.note(summary);
@@ -342,7 +348,15 @@ impl Trainer<'_> {
 
     /// The first `execute` actions the runtime's sampler draws at held-out
     /// frames (with the real history before them) against the demos'.
-    fn evaluate(&self, data: &BehaviorData, test: &[usize], net: &Denoiser, spec: &DiffusionSpec, mean: &[f32], rng: &mut SplitMix64) -> Result<ActionError, PolicyError> {
+    fn evaluate(
+        &self,
+        data: &BehaviorData,
+        test: &[usize],
+        net: &Denoiser,
+        spec: &DiffusionSpec,
+        mean: &[f32],
+        rng: &mut SplitMix64,
+    ) -> Result<ActionError, PolicyError> {
         let cfg = self.cfg;
         let sampler = Sampler::new(data, test.to_vec(), cfg.window, cfg.chaining);
         let all = sampler.frames();
@@ -456,7 +470,14 @@ struct Job<'d> {
 /// Trains a policy for every behavior of `demos` with segments (or those
 /// `cfg.behaviors` names) and writes `out/policies/*.pt`, `out/artifacts.toml`
 /// and `out/report.json`.
-pub fn train_policies(ix: &DomainIndex, domain: &str, demos: &[Demo], out: &Path, cfg: &TrainConfig, progress: &mut dyn Progress) -> Result<Report, PolicyError> {
+pub fn train_policies(
+    ix: &DomainIndex,
+    domain: &str,
+    demos: &[Demo],
+    out: &Path,
+    cfg: &TrainConfig,
+    progress: &mut dyn Progress,
+) -> Result<Report, PolicyError> {
     let t0 = Instant::now();
     if cfg.epochs == 0 || cfg.batch == 0 {
         return Err(PolicyError::new("epochs and batch size must be at least 1"));
@@ -473,7 +494,9 @@ pub fn train_policies(ix: &DomainIndex, domain: &str, demos: &[Demo], out: &Path
         data.retain(|d| cfg.behaviors.contains(&d.behavior));
     }
     if data.is_empty() {
-        return Err(PolicyError::new("the demos have no segment a policy could be trained on").hint("re-segmentation by :body needs the demos' primitive streams"));
+        return Err(
+            PolicyError::new("the demos have no segment a policy could be trained on").hint("re-segmentation by :body needs the demos' primitive streams")
+        );
     }
     let ids: Vec<&str> = demos.iter().map(|d| d.id.as_str()).collect();
     let held: BTreeSet<&str> = ids.iter().zip(held_out(&ids, cfg.seed, cfg.held_out)).filter(|(_, h)| *h).map(|(id, _)| *id).collect();
@@ -492,7 +515,8 @@ pub fn train_policies(ix: &DomainIndex, domain: &str, demos: &[Demo], out: &Path
         }
         jobs.push(Job { data: d, train, test });
     }
-    let total: u64 = jobs.iter().map(|j| steps_per_epoch(&Sampler::new(j.data, j.train.clone(), cfg.window, cfg.chaining), cfg.batch) * cfg.epochs as u64).sum();
+    let total: u64 =
+        jobs.iter().map(|j| steps_per_epoch(&Sampler::new(j.data, j.train.clone(), cfg.window, cfg.chaining), cfg.batch) * cfg.epochs as u64).sum();
     let workers = match cfg.jobs {
         0 if device == Device::Cpu => std::thread::available_parallelism().map_or(1, |n| n.get()),
         0 => 1,

@@ -4,7 +4,9 @@
 //! Training needs the `torch` feature; a build without it says how to get
 //! one that trains.
 
-use super::{EXIT_ERRORS, EXIT_OK, EXIT_USAGE};
+use super::EXIT_ERRORS;
+#[cfg(feature = "torch")]
+use super::{EXIT_OK, EXIT_USAGE};
 use crate::args::{self, OutDir};
 use crate::Io;
 use clap::{Args, Subcommand};
