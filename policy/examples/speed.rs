@@ -9,7 +9,7 @@
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     use bladec_policy::network::{Denoiser, NetConfig, Shapes};
     use bladec_runtime::bindings::ModelLoader;
-    use bladec_runtime::diffusion::{DiffusionRunner, DiffusionSpec, ScheduleKind};
+    use bladec_runtime::diffusion::{DiffusionRunner, DiffusionSpec, Prediction, ScheduleKind};
     use std::time::Instant;
     use tch::nn::{self, OptimizerConfig};
     use tch::{Device, Kind, Tensor};
@@ -66,6 +66,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         train_steps: 100,
         sampling_steps: 10,
         schedule: ScheduleKind::Cosine,
+        prediction: Prediction::Sample,
         action_scale: vec![0.012, 0.012, 0.012, 0.06, 0.04],
         action_offset: vec![0.0, 0.0, 0.0, 0.0, 0.04],
     };

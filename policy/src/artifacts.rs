@@ -30,8 +30,12 @@ fn floats(v: &[f32]) -> String {
     format!("[{}]", items.join(", "))
 }
 
-/// The manifest text binding `entries`.
-pub fn manifest_text(header: &str, entries: &[PolicyEntry]) -> String {
+/// The manifest text binding `entries`; the predicates `sensed` (every
+/// predicate the domain's behaviors change: the manifest must give each a
+/// source) are read from the observation's own atoms (`source =
+/// "sensor"`: the simulator's ground truth), so the policies run with
+/// ground-truth perception until a classifier manifest binds models.
+pub fn manifest_text(header: &str, sensed: &[String], entries: &[PolicyEntry]) -> String {
     let mut fields: BTreeMap<&str, usize> = BTreeMap::new();
     for e in entries {
         for (f, n) in &e.inputs {
@@ -46,13 +50,16 @@ pub fn manifest_text(header: &str, entries: &[PolicyEntry]) -> String {
     for (f, n) in &fields {
         let _ = writeln!(s, "{} = {{ shape = [{n}] }}", quoted(f));
     }
+    for p in sensed {
+        let _ = write!(s, "\n[[predicate]]\nname = {}\nsource = \"sensor\"\n", quoted(p));
+    }
     for e in entries {
         let d = &e.spec;
         let obs: usize = e.inputs.iter().map(|(_, n)| n).sum();
         let inputs: Vec<String> = e.inputs.iter().map(|(f, _)| quoted(f)).collect();
         let _ = write!(
             s,
-            "\n[[behavior]]\nname = {}\nmodel = {}\nkind = \"diffusion\"\ninputs = [{}]\nhistory = {}\nchunk = {}\nexecute = {}\ntrain_steps = {}\nsampling_steps = {}\nschedule = {}\ncommand_size = {}\naction_scale = {}\naction_offset = {}\ninput_shape = [{}]\noutput_shape = [{}, {}]\ndone_threshold = {:?}\n",
+            "\n[[behavior]]\nname = {}\nmodel = {}\nkind = \"diffusion\"\ninputs = [{}]\nhistory = {}\nchunk = {}\nexecute = {}\ntrain_steps = {}\nsampling_steps = {}\nschedule = {}\nprediction = {}\ncommand_size = {}\naction_scale = {}\naction_offset = {}\ninput_shape = [{}]\noutput_shape = [{}, {}]\ndone_threshold = {:?}\n",
             quoted(&e.behavior),
             quoted(&e.model),
             inputs.join(", "),
@@ -62,6 +69,7 @@ pub fn manifest_text(header: &str, entries: &[PolicyEntry]) -> String {
             d.train_steps,
             d.sampling_steps,
             quoted(d.schedule.name()),
+            quoted(d.prediction.name()),
             d.command_size(),
             floats(&d.action_scale),
             floats(&d.action_offset),

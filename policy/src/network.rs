@@ -1,7 +1,8 @@
 //! The denoiser of a diffusion policy (feature `torch`): a residual MLP over
 //! the noisy action chunk whose blocks are modulated (FiLM, as Chi et al.'s
 //! U-Net is) by the condition, an embedding of the normalized observation
-//! history and of the timestep, predicting the chunk's noise; beside it a
+//! history and of the timestep, predicting the clean chunk (or its noise,
+//! as `TrainConfig::prediction` says); beside it a
 //! done head over the observations alone, one logit per chunk step.
 //!
 //! An MLP rather than the 1-D temporal U-Net of Chi et al.: the inputs are a

@@ -41,6 +41,9 @@ pub struct BehaviorReport {
     pub steps: u64,
     /// Mean training loss of each epoch (noise MSE plus done BCE).
     pub loss: Vec<f64>,
+    /// The same measure on (up to `eval_frames` of) the training frames:
+    /// how well the policy fits what it was trained on.
+    pub fit: ActionError,
     /// `None` when no demo of this behavior was held out.
     pub held_out: Option<ActionError>,
     pub seconds: f64,
@@ -60,6 +63,8 @@ pub struct Report {
     pub window: WindowSpec,
     pub train_steps: usize,
     pub sampling_steps: usize,
+    /// `sample` or `epsilon`.
+    pub prediction: String,
     pub execute: usize,
     pub commands: CommandSource,
     pub behaviors: Vec<BehaviorReport>,

@@ -27,7 +27,7 @@ use crate::split::held_out;
 use crate::windows::{Batch, Chaining, Sampler, WindowSpec};
 use bladec_demo::DomainIndex;
 use bladec_planner::rng::SplitMix64;
-use bladec_runtime::diffusion::{alpha_bars, DiffusionRunner, DiffusionSpec, Gaussian, ScheduleKind};
+use bladec_runtime::diffusion::{alpha_bars, DiffusionRunner, DiffusionSpec, Gaussian, Prediction, ScheduleKind};
 use std::collections::BTreeSet;
 use std::path::Path;
 use std::time::Instant;
@@ -55,6 +55,8 @@ pub struct TrainConfig {
     pub chaining: Chaining,
     pub train_steps: usize,
     pub sampling_steps: usize,
+    /// What the denoiser learns to output: the clean chunk (default) or the noise.
+    pub prediction: Prediction,
     /// Actions of a chunk run before sampling again.
     pub execute: usize,
     pub net: NetConfig,
@@ -85,6 +87,7 @@ impl Default for TrainConfig {
             chaining: Chaining::ALL,
             train_steps: 100,
             sampling_steps: 10,
+            prediction: Prediction::Sample,
             execute: 8,
             net: NetConfig::default(),
             device: DeviceChoice::Auto,
@@ -249,6 +252,7 @@ impl Trainer<'_> {
             train_steps: self.cfg.train_steps,
             sampling_steps: self.cfg.sampling_steps.clamp(1, self.cfg.train_steps),
             schedule: ScheduleKind::Cosine,
+            prediction: self.cfg.prediction,
             action_scale: scale,
             action_offset: offset,
         }
@@ -302,8 +306,12 @@ impl Trainer<'_> {
                 noise_gen.fill(&mut noise);
                 let eps_true = self.tensor(&noise, &[n, shapes.actions()]);
                 let xt = &x0 * self.tensor(&signal, &[n, 1]) + &eps_true * self.tensor(&rest, &[n, 1]);
-                let (eps, logits) = net.parts(&obs, &xt, &self.tensor(&tf, &[n]));
-                let loss = eps.mse_loss(&eps_true, tch::Reduction::Mean)
+                let (pred, logits) = net.parts(&obs, &xt, &self.tensor(&tf, &[n]));
+                let target = match cfg.prediction {
+                    Prediction::Epsilon => &eps_true,
+                    Prediction::Sample => &x0,
+                };
+                let loss = pred.mse_loss(target, tch::Reduction::Mean)
                     + logits.binary_cross_entropy_with_logits::<Tensor>(&done, None, None, tch::Reduction::Mean) * cfg.done_weight;
                 opt.backward_step_clip_norm(&loss, 1.0);
                 step += 1;
@@ -313,17 +321,22 @@ impl Trainer<'_> {
             }
             losses.push(sum / per_epoch as f64);
         }
+        let fit = self.evaluate(data, &train, &ema_net, &spec, &mean, &mut rng)?;
         let held = if test.is_empty() { None } else { Some(self.evaluate(data, &test, &ema_net, &spec, &mean, &mut rng)?) };
         let last = losses.last().copied().unwrap_or(0.0);
         let summary = match &held {
             Some(h) => format!(
-                "{}: loss {last:.4}, held-out action MSE {:.4} (constant action {:.4}), done {:.1}%",
+                "{}: loss {last:.4}, action MSE {:.4} on training demos, {:.4} held out (constant action {:.4}), done {:.1}%",
                 data.behavior,
+                fit.mse,
                 h.mse,
                 h.constant_mse,
                 100.0 * h.done_accuracy
             ),
-            None => format!("{}: loss {last:.4}, no held-out demo", data.behavior),
+            None => format!(
+                "{}: loss {last:.4}, action MSE {:.4} on training demos (constant action {:.4}), no held-out demo",
+                data.behavior, fit.mse, fit.constant_mse
+            ),
         };
         events.note(summary);
         let model = format!("policies/{}.pt", data.behavior);
@@ -339,6 +352,7 @@ impl Trainer<'_> {
             frames: Counts { train: frames(&train), held_out: frames(&test) },
             steps: total,
             loss: losses,
+            fit,
             held_out: held,
             seconds: t0.elapsed().as_secs_f64(),
             model: model.clone(),
@@ -600,6 +614,7 @@ pub fn train_policies(
         window: cfg.window,
         train_steps: cfg.train_steps,
         sampling_steps: cfg.sampling_steps,
+        prediction: cfg.prediction.name().to_string(),
         execute: cfg.execute,
         commands: demos.first().map_or(crate::data::CommandSource::Logged, |d| d.command_source),
         behaviors: reports,
@@ -612,6 +627,9 @@ pub fn train_policies(
     );
     let json = serde_json::to_string_pretty(&report).map_err(|e| PolicyError::new(e.to_string()))?;
     write_atomic(&out.join("report.json"), format!("{json}\n").as_bytes())?;
-    write_atomic(&out.join("artifacts.toml"), manifest_text(&header, &entries).as_bytes())?;
+    let changed = bladec_planner::ground::changed_predicates(ix.domain);
+    let sensed: Vec<String> =
+        ix.domain.predicates.iter().zip(&changed).filter(|(_, c)| **c).map(|(p, _)| ix.domain.name_of(p.name).to_ascii_lowercase()).collect();
+    write_atomic(&out.join("artifacts.toml"), manifest_text(&header, &sensed, &entries).as_bytes())?;
     Ok(report)
 }

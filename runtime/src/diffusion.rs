@@ -7,7 +7,7 @@
 //! The denoiser is an ordinary model (`bindings::Model`): one flat input,
 //! `[observation history | noisy action chunk | timestep]`, one flat output,
 //! `[chunk, command_size + 1]`: per chunk step the predicted noise of each
-//! action value and the probability that the behavior is done at that step
+//! action value (or the clean value, `prediction = "sample"`) and the probability that the behavior is done at that step
 //! (a function of the observations only). Actions live in `[-1, 1]` inside
 //! the model; `action_scale` and `action_offset` map them to commands. The
 //! noise schedule is named in the manifest and computed here, so a denoiser
@@ -43,6 +43,34 @@ impl ScheduleKind {
     }
 }
 
+/// What the denoiser's action outputs are.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Prediction {
+    /// The noise in the noisy chunk (Ho et al.'s epsilon prediction).
+    Epsilon,
+    /// The clean chunk itself (sample prediction): on low-dimensional
+    /// actions it is right in the mean from the noisiest timesteps on, so a
+    /// small denoiser samples good chunks after far fewer training steps.
+    Sample,
+}
+
+impl Prediction {
+    pub fn parse(name: &str) -> Option<Prediction> {
+        match name {
+            "epsilon" => Some(Prediction::Epsilon),
+            "sample" => Some(Prediction::Sample),
+            _ => None,
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Prediction::Epsilon => "epsilon",
+            Prediction::Sample => "sample",
+        }
+    }
+}
+
 /// The cumulative signal fractions `alpha_bar[t]` of a schedule with
 /// `steps` training timesteps (`t = 0` is the least noisy).
 pub fn alpha_bars(kind: ScheduleKind, steps: usize) -> Vec<f64> {
@@ -61,12 +89,13 @@ pub fn alpha_bars(kind: ScheduleKind, steps: usize) -> Vec<f64> {
     }
 }
 
-/// The timesteps DDIM visits when sampling in `k` of `n` training steps,
-/// from the noisiest down to 0, evenly spaced.
+/// The timesteps DDIM visits when sampling in `k` of `n` training steps:
+/// evenly spaced from the noisiest, `n - 1` (where the pure noise the
+/// sampler starts from belongs), down (the last update goes to the clean
+/// chunk).
 pub fn sampling_timesteps(n: usize, k: usize) -> Vec<usize> {
-    let k = k.clamp(1, n.max(1));
-    let step = n / k;
-    (0..k).rev().map(|i| i * step).collect()
+    let (n, k) = (n.max(1), k.clamp(1, n.max(1)));
+    (0..k).map(|i| n - 1 - i * n / k).collect()
 }
 
 /// Everything about a diffusion policy that is not its weights.
@@ -81,6 +110,8 @@ pub struct DiffusionSpec {
     pub train_steps: usize,
     pub sampling_steps: usize,
     pub schedule: ScheduleKind,
+    /// What the denoiser predicts (the manifest's `prediction`, default epsilon).
+    pub prediction: Prediction,
     /// Command = `action_offset + action_scale * a` for `a` in `[-1, 1]`.
     pub action_scale: Vec<f32>,
     pub action_offset: Vec<f32>,
@@ -135,14 +166,22 @@ impl Gaussian {
 }
 
 /// One DDIM update (deterministic, eta = 0) of `x` at signal fraction `ab`
-/// to `ab_prev`, given the predicted noise; the predicted clean chunk is
-/// clipped to `[-1, 1]`, the range actions are trained in.
-pub fn ddim_step(x: &mut [f32], eps: &[f32], ab: f64, ab_prev: f64) {
-    let (sa, sn) = (ab.sqrt(), (1.0 - ab).sqrt());
+/// to `ab_prev`, given the denoiser's output (the noise or the clean chunk,
+/// as `prediction` says); the clean chunk is clipped to `[-1, 1]`, the
+/// range actions are trained in, and the noise is the one that clean chunk
+/// implies.
+pub fn ddim_step(x: &mut [f32], out: &[f32], ab: f64, ab_prev: f64, prediction: Prediction) {
+    let (sa, sn) = (ab.sqrt(), (1.0 - ab).sqrt().max(1e-12));
     let (pa, pn) = (ab_prev.sqrt(), (1.0 - ab_prev).sqrt());
-    for (xi, &e) in x.iter_mut().zip(eps) {
-        let x0 = ((*xi as f64 - sn * e as f64) / sa).clamp(-1.0, 1.0);
-        *xi = (pa * x0 + pn * e as f64) as f32;
+    for (xi, &o) in x.iter_mut().zip(out) {
+        let xt = *xi as f64;
+        let x0 = match prediction {
+            Prediction::Epsilon => (xt - sn * o as f64) / sa,
+            Prediction::Sample => o as f64,
+        }
+        .clamp(-1.0, 1.0);
+        let eps = (xt - sa * x0) / sn;
+        *xi = (pa * x0 + pn * eps) as f32;
     }
 }
 
@@ -250,7 +289,7 @@ impl DiffusionRunner {
             }
             let ab = self.alpha_bar[t];
             let ab_prev = self.timesteps.get(i + 1).map_or(1.0, |&p| self.alpha_bar[p]);
-            ddim_step(&mut x, &eps, ab, ab_prev);
+            ddim_step(&mut x, &eps, ab, ab_prev, s.prediction);
         }
         for k in 0..s.execute.min(s.chunk) {
             let command = (0..a).map(|j| s.action_offset[j] + s.action_scale[j] * x[k * a + j].clamp(-1.0, 1.0)).collect();
@@ -275,8 +314,8 @@ mod tests {
 
     #[test]
     fn ddim_visits_evenly_spaced_timesteps_down_to_zero() {
-        assert_eq!(sampling_timesteps(100, 10), vec![90, 80, 70, 60, 50, 40, 30, 20, 10, 0]);
-        assert_eq!(sampling_timesteps(100, 1), vec![0]);
+        assert_eq!(sampling_timesteps(100, 10), vec![99, 89, 79, 69, 59, 49, 39, 29, 19, 9]);
+        assert_eq!(sampling_timesteps(100, 1), vec![99]);
         assert_eq!(sampling_timesteps(10, 50), (0..10).rev().collect::<Vec<_>>());
     }
 
@@ -299,6 +338,7 @@ mod tests {
             train_steps: 50,
             sampling_steps: 5,
             schedule: ScheduleKind::Cosine,
+            prediction: Prediction::Epsilon,
             action_scale: vec![2.0, 0.5],
             action_offset: vec![1.0, 0.0],
         }
@@ -344,6 +384,18 @@ mod tests {
         assert_eq!(calls.get(), 5, "one chunk sampled in five DDIM steps, run for `execute` = 2 steps");
         r.step(vec![0.0, 1.0], &mut counted).expect("steps");
         assert_eq!(calls.get(), 10, "the third step samples again");
+    }
+
+    #[test]
+    fn a_sample_predicting_denoiser_that_knows_the_chunk_gives_it() {
+        let chunk = vec![0.5, -0.5, 0.25, 1.0, -1.0, 0.0, 0.0, 0.0];
+        let c = chunk.clone();
+        let mut denoise = move |_: &[f32]| Ok((0..4).flat_map(|k| [c[2 * k], c[2 * k + 1], 0.0]).collect::<Vec<f32>>());
+        let mut r = DiffusionRunner::new(DiffusionSpec { prediction: Prediction::Sample, ..spec() }, 2, vec![]);
+        let a = r.step(vec![0.0, 1.0], &mut denoise).expect("steps");
+        assert!((a.command[0] - 2.0).abs() < 1e-4 && (a.command[1] + 0.25).abs() < 1e-4, "{a:?}");
+        assert_eq!(Prediction::parse("sample"), Some(Prediction::Sample));
+        assert_eq!(Prediction::parse(Prediction::Epsilon.name()), Some(Prediction::Epsilon));
     }
 
     #[test]

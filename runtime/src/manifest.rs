@@ -43,6 +43,7 @@
 //! train_steps = 100                # the schedule's timesteps
 //! sampling_steps = 10              # DDIM steps per chunk
 //! schedule = "cosine"
+//! prediction = "sample"            # the clean chunk; default "epsilon" (the noise)
 //! command_size = 5
 //! action_scale = [0.012, 0.012, 0.012, 0.06, 0.04]   # command = offset + scale * a
 //! action_offset = [0.0, 0.0, 0.0, 0.0, 0.04]
@@ -54,7 +55,7 @@
 //! A predicate no behavior changes (static) needs no entry: the problem
 //! states it. Every other predicate of the domain must have one.
 
-use crate::diffusion::{DiffusionSpec, ScheduleKind};
+use crate::diffusion::{DiffusionSpec, Prediction, ScheduleKind};
 use crate::planning::fluent_predicates;
 use crate::vocab::Vocabulary;
 use serde::Deserialize;
@@ -138,6 +139,7 @@ struct BehaviorRaw {
     train_steps: Option<Spanned<usize>>,
     sampling_steps: Option<Spanned<usize>>,
     schedule: Option<Spanned<String>>,
+    prediction: Option<Spanned<String>>,
     action_scale: Option<Spanned<Vec<f64>>>,
     action_offset: Option<Spanned<Vec<f64>>>,
 }
@@ -155,6 +157,7 @@ impl BehaviorRaw {
         ints.into_iter()
             .find_map(|(k, v)| v.as_ref().map(|v| (k, v.span())))
             .or_else(|| self.schedule.as_ref().map(|v| ("schedule", v.span())))
+            .or_else(|| self.prediction.as_ref().map(|v| ("prediction", v.span())))
             .or_else(|| self.action_scale.as_ref().map(|v| ("action_scale", v.span())))
             .or_else(|| self.action_offset.as_ref().map(|v| ("action_offset", v.span())))
     }
@@ -349,6 +352,16 @@ impl Ctx<'_> {
                 .ok_or_else(|| self.err(s.span(), format!("unknown noise schedule `{}`", s.get_ref()), Some("the runtime knows `cosine`".into())))?,
             None => ScheduleKind::Cosine,
         };
+        let prediction = match &d.prediction {
+            Some(p) => Prediction::parse(p.get_ref()).ok_or_else(|| {
+                self.err(
+                    p.span(),
+                    format!("unknown denoiser prediction `{}`", p.get_ref()),
+                    Some("`epsilon` (the noise, the default) or `sample` (the clean chunk)".into()),
+                )
+            })?,
+            None => Prediction::Epsilon,
+        };
         if b.command_size == 0 {
             return Err(self.err(whole, format!("diffusion policy `{name}` needs `command_size` (the values of one action)"), None));
         }
@@ -372,6 +385,7 @@ impl Ctx<'_> {
             train_steps,
             sampling_steps,
             schedule,
+            prediction,
             action_scale: vector(&d.action_scale, "action_scale", true)?,
             action_offset: vector(&d.action_offset, "action_offset", false)?,
         };
@@ -406,7 +420,7 @@ impl Ctx<'_> {
 
 /// What a diffusion policy's entry holds, for error hints.
 const DIFFUSION_KEYS: &str = "a diffusion policy declares history, chunk, train_steps, command_size, action_scale and action_offset \
-(execute, sampling_steps and schedule have defaults)";
+(execute, sampling_steps, schedule and prediction have defaults)";
 
 /// The `{k}` placeholders of a field template.
 fn placeholders(template: &str) -> Vec<usize> {

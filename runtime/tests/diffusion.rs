@@ -286,6 +286,10 @@ fn bad_diffusion_entries_name_the_line() {
         error_for("schedule = \"cosine\"", "schedule = \"linear\""),
         "artifacts.toml:25:12: unknown noise schedule `linear`\n  help: the runtime knows `cosine`"
     );
+    assert_eq!(
+        error_for("schedule = \"cosine\"", "schedule = \"cosine\"\nprediction = \"x0\""),
+        "artifacts.toml:26:14: unknown denoiser prediction `x0`\n  help: `epsilon` (the noise, the default) or `sample` (the clean chunk)"
+    );
     assert_eq!(error_for("action_scale = [0.05]", "action_scale = [0.05, 1.0]"), "artifacts.toml:27:16: `action_scale` has 2 values but command_size is 1");
     assert_eq!(error_for("action_scale = [0.05]", "action_scale = [0.0]"), "artifacts.toml:27:16: `action_scale` holds 0; every value must be positive");
     assert_eq!(

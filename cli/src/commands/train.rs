@@ -56,6 +56,9 @@ pub struct PolicyArgs {
     /// DDIM steps per sampled chunk (at most --train-steps).
     #[arg(long, default_value_t = 10, allow_negative_numbers = true, value_parser = clap::value_parser!(u64).range(1..=10_000))]
     pub sampling_steps: u64,
+    /// What the denoiser outputs: the clean action chunk (`sample`) or its noise (`epsilon`, Chi et al.'s choice).
+    #[arg(long, default_value = "sample", value_parser = ["sample", "epsilon"])]
+    pub prediction: String,
     /// Ablation: repeat a segment's first observation as its history instead of drawing it from before the segment.
     #[arg(long)]
     pub no_history_from_before: bool,
@@ -150,6 +153,7 @@ fn policies(a: &PolicyArgs, io: &mut Io) -> u8 {
         chaining: Chaining { history_from_before: !a.no_history_from_before, start_bias: !a.no_start_bias, end_padding: !a.no_end_padding },
         train_steps: a.train_steps as usize,
         sampling_steps: a.sampling_steps as usize,
+        prediction: bladec_runtime::diffusion::Prediction::parse(&a.prediction).unwrap_or(bladec_runtime::diffusion::Prediction::Sample),
         execute: a.execute as usize,
         device: if a.cpu { DeviceChoice::Cpu } else { DeviceChoice::Auto },
         behaviors: a.behaviors.iter().map(|b| b.to_ascii_lowercase()).collect(),
