@@ -9,7 +9,7 @@ use crate::truth::Grounding;
 use crate::world::{v, World};
 use bladec_planner::rng::SplitMix64;
 use bladec_runtime::AtomSet;
-use bladec_runtime::{BehaviorCall, Budgets, Decision, Environment, Executor, ExecutorConfig, Observer, Parts, Perception, RunReport, Vocabulary};
+use bladec_runtime::{BehaviorCall, Budgets, Decision, Environment, Executor, ExecutorConfig, Observer, Parts, Perception, Policies, RunReport, Vocabulary};
 use serde::Serialize;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -150,6 +150,27 @@ pub fn run_task_episode_perceiving(
     progress: &mut dyn FnMut(&str),
     perception: Option<&mut dyn Perception>,
 ) -> Result<SimEpisode, String> {
+    run_task_episode_wrapped(scene, vocab, task, ep, config, progress, perception, None)
+}
+
+/// Makes an episode's policies from its scripted controllers: learned
+/// policies for the behaviors they bind, falling back to the scripted ones
+/// (`bladec_runtime::bindings::ManifestPolicies::with_fallback`).
+pub type WrapPolicies<'a> = &'a mut dyn FnMut(Box<dyn Policies>) -> Result<Box<dyn Policies>, String>;
+
+/// [`run_task_episode_perceiving`] whose policies `wrap` makes from the
+/// scripted controllers (none: the scripted controllers alone).
+#[allow(clippy::too_many_arguments)]
+pub fn run_task_episode_wrapped(
+    scene: &SceneSpec,
+    vocab: &Arc<Vocabulary>,
+    task: &TaskSetup,
+    ep: &EpisodeSpec,
+    config: &ExecutorConfig,
+    progress: &mut dyn FnMut(&str),
+    perception: Option<&mut dyn Perception>,
+    wrap: Option<WrapPolicies<'_>>,
+) -> Result<SimEpisode, String> {
     let grounding = Grounding::new(scene, vocab)?;
     let mut world = World::new(scene.clone());
     let init = task.truth.clone().unwrap_or_else(|| init_atoms(vocab));
@@ -172,7 +193,11 @@ pub fn run_task_episode_perceiving(
         Some(p) => p,
         None => &mut truth_perception,
     };
-    let mut policies = ScriptedPolicies::new(scene.clone(), grounding.body_of.clone(), grounding.rules.clone());
+    let scripted: Box<dyn Policies> = Box::new(ScriptedPolicies::new(scene.clone(), grounding.body_of.clone(), grounding.rules.clone()));
+    let mut policies = match wrap {
+        Some(w) => w(scripted)?,
+        None => scripted,
+    };
     env.disturb = Some(SplitMix64::new(ep.seed ^ ep.state.wrapping_mul(0x51_7CC1_B727_220A)));
     let triggers = scene
         .perturbations
@@ -189,7 +214,7 @@ pub fn run_task_episode_perceiving(
     };
     let exec = Executor::new(vocab.clone(), config.clone());
     let t0 = Instant::now();
-    let parts = Parts::new(perception, &mut policies).with_observer(Progress(progress));
+    let parts = Parts::new(perception, &mut *policies).with_observer(Progress(progress));
     let mut episode = exec.start(parts, &format!("{}-state{}-seed{}", scene.name, ep.state, ep.seed));
     let mut obs = env.observe(vocab).map_err(|e| e.to_string())?;
     let mut started = 0;
