@@ -4,7 +4,8 @@
 //! policies an `artifacts.toml` binds (behaviors it does not bind stay
 //! scripted; perception is the scene's ground truth in both). Prints one
 //! row per task (success of each, learned / scripted) and one per learned
-//! behavior (calls, and how many reported done before their step budget):
+//! behavior (calls, and how many reported done before their step budget),
+//! then the first failed learned episode of each task, explained:
 //!
 //! `cargo run --release -p bladec-policy --features torch --example tasks -- domains/calvin OUT/artifacts.toml [--tasks 1,2,3,6] [--states 20] [--seeds 3]`
 
@@ -22,7 +23,7 @@ fn run() -> Result<(), String> {
     use bladec_runtime::manifest::Manifest;
     use bladec_runtime::torch::TorchLoader;
     use bladec_runtime::{Policies, Vocabulary};
-    use bladec_sim::episode::{run_task_episode_wrapped, sim_executor_config, TaskSetup};
+    use bladec_sim::episode::{explain_failure, run_task_episode_wrapped, sim_executor_config, TaskSetup};
     use bladec_sim::{EpisodeSpec, SceneSpec};
     use std::collections::BTreeMap;
     use std::path::PathBuf;
@@ -47,6 +48,8 @@ fn run() -> Result<(), String> {
     println!("{:<8} {:>10} {:>12} {:>10} {:>10} {:>14}", "task", "episodes", "scripted %", "learned %", "ratio", "learned steps");
     // Per learned behavior: calls, finished (done before the budget).
     let mut calls: BTreeMap<String, (usize, usize)> = BTreeMap::new();
+    // The first failed learned episode of each task, explained.
+    let mut failures = Vec::new();
     let t0 = std::time::Instant::now();
     for n in tasks {
         let problem = read(dir.join(format!("problems/task{n}.bpddl")))?;
@@ -75,6 +78,9 @@ fn run() -> Result<(), String> {
                         c.1 += usize::from(seg.finished != Some(false));
                     }
                 }
+                if !l.success && failures.len() < 20 && !failures.iter().any(|(t, _): &(u32, String)| *t == n) {
+                    failures.push((n, format!("task{n} state {state} seed {seed}: {}", explain_failure(&l))));
+                }
                 episodes += 1;
                 scripted_ok += usize::from(s.success);
                 learned_ok += usize::from(l.success);
@@ -97,6 +103,9 @@ fn run() -> Result<(), String> {
     println!("{:<24} {:>8} {:>16}", "learned behavior", "calls", "reported done %");
     for (b, (n, done)) in &calls {
         println!("{:<24} {:>8} {:>16.1}", b, n, 100.0 * *done as f64 / (*n).max(1) as f64);
+    }
+    for (_, f) in &failures {
+        println!("{f}");
     }
     println!("({:.0} s)", t0.elapsed().as_secs_f64());
     Ok(())
