@@ -127,9 +127,9 @@ impl ModelArgs {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Parse, resolve and type-check a domain and its problems.
+    /// Parse, resolve and type-check a domain and its problems, or validate an artifacts.toml.
     Check {
-        /// The domain file (.bpddl or .pddl).
+        /// The domain file (.bpddl or .pddl), or an artifact manifest (.toml).
         domain: PathBuf,
         /// Problem files, each checked against the domain.
         problems: Vec<PathBuf>,
@@ -144,6 +144,9 @@ enum Command {
         /// Treat warnings as errors (exit code 1).
         #[arg(long)]
         deny_warnings: bool,
+        /// For a manifest: the domain to check it against (default: its `domain` key).
+        #[arg(long = "domain", value_name = "DOMAIN")]
+        manifest_domain: Option<PathBuf>,
     },
     /// Pretty-print files in the canonical layout (comments are kept).
     Fmt {
@@ -370,14 +373,16 @@ enum Command {
         #[arg(long)]
         stdio: bool,
     },
+    /// Learn from demonstrations: state classifiers from annotate's labels, behavior policies from the segments (needs `--features torch`).
+    #[command(subcommand)]
+    Train(commands::train::TrainCommand),
+    /// Score an artifacts.toml's classifiers against demos' ground truth (needs `--features torch`).
+    Score(commands::score::ScoreArgs),
     /// Run one task episode in the physics simulator (a line per behavior; the trace with --out).
     Run(commands::sim::RunArgs),
     /// The physics simulator: evaluation over initial states x seeds, demos.
     #[command(subcommand)]
     Sim(commands::sim::SimCommand),
-    /// Learn from demonstrations (needs a build with `--features torch`).
-    #[command(subcommand)]
-    Train(commands::train::TrainCommand),
     /// Explain a diagnostic code, or list all codes.
     Explain {
         /// A code such as E0101.
@@ -479,9 +484,16 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>, io: &mut
     };
     io.color = cli.color.enabled(io.err_is_terminal);
     match cli.command {
-        Command::Check { domain, problems, report, emit, out, deny_warnings } => {
+        Command::Check { domain, problems, report, emit: None, manifest_domain, .. }
+            if domain.extension().is_some_and(|x| x == "toml") && problems.is_empty() =>
+        {
+            commands::artifacts::check(&domain, manifest_domain.as_deref(), report.format, io)
+        }
+        Command::Check { domain, problems, report, emit, out, deny_warnings, manifest_domain: _ } => {
             commands::check::run(&commands::check::Options { domain, problems, format: report.format, emit, out, deny_warnings }, io)
         }
+        Command::Train(cmd) => commands::train::run(&cmd, io),
+        Command::Score(args) => commands::score::run(&args, io),
         Command::Fmt { files, write, check, width } => commands::fmt::run(&files, write, check, width as usize, io),
         Command::Plan { domain, problem, search, heuristic, heuristic_costs, time_limit, memory_limit, out, report, all_levels, explain, keep_redundant } => {
             let algorithm = match search {
@@ -525,7 +537,6 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>, io: &mut
         Command::Eval(args) => commands::eval::run(&args, io),
         Command::Run(args) => commands::sim::run(&args, io),
         Command::Sim(cmd) => commands::sim::sim(&cmd, io),
-        Command::Train(cmd) => commands::train::run(&cmd, io),
         Command::Explain { code, list: _ } => commands::explain::run(code.as_deref(), io),
         Command::Verify { domain, demos, problem, threshold, report, keep_going, no_primitives, max_findings, no_progress } => {
             let progress = !no_progress && io.err_is_terminal;

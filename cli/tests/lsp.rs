@@ -36,8 +36,12 @@ fn summary_cli(d: &Value) -> (String, String, u64, u64) {
     )
 }
 
+/// The problem files of a scene folder: `problems/` and, where a task's
+/// true initial state differs from the robot's belief, `truth/` (problems
+/// over the same domain, which the server indexes too).
 fn problems(dir: &Path) -> Vec<std::path::PathBuf> {
     let mut v: Vec<_> = std::fs::read_dir(dir.join("problems")).expect("problems folder").flatten().map(|e| e.path()).collect();
+    v.extend(std::fs::read_dir(dir.join("truth")).into_iter().flatten().flatten().map(|e| e.path()));
     v.sort();
     v
 }

@@ -83,7 +83,9 @@ fn workspace_symbols_cover_open_and_on_disk_files() {
     // Fuzzy, and across the problem files: each task declares its objects.
     let found = names(&c.ok("workspace/symbol", json!({"query": "pnkblk"})));
     let tasks: Vec<&(String, u64, String, String)> = found.iter().filter(|f| f.0 == "pink-block").collect();
-    assert_eq!(tasks.len(), 6, "one object per task file: {found:?}");
+    // The task files: `problems/` and, for the tasks that hide a block, `truth/`.
+    let task_files = ["problems", "truth"].iter().flat_map(|d| std::fs::read_dir(dir.join(d)).into_iter().flatten().flatten()).count();
+    assert_eq!(tasks.len(), task_files, "one object per task file: {found:?}");
     assert!(tasks.iter().all(|t| t.1 == 19 && t.2.starts_with("task") && t.3.starts_with("calvin-task-")), "{tasks:?}");
     // Prefix matches come first.
     let found = names(&c.ok("workspace/symbol", json!({"query": "is-open"})));

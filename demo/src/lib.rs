@@ -17,7 +17,8 @@
 //! `episode` (the partial map atom -> value, unrolled segment by segment),
 //! `verify`, `report` (a corpus's verification and its JSON document, shared
 //! by `bladec verify` and the Python package), `findings` (verification summarised per behavior, for the
-//! editor), `annotate`, `segment` (stream -> primitives), `resegment`
+//! editor), `annotate`, `observations` (the point clouds, proprioception and
+//! per-frame ground truth beside a demo, as Parquet), `segment` (stream -> primitives), `resegment`
 //! (segment boundaries moved onto the body's primitives) and `agreement`
 //! (a segmentation scored against the primitives that really happened);
 //! `db` (verification as salsa queries over the compiler's database, for
@@ -33,6 +34,7 @@ pub mod episode;
 pub mod findings;
 pub mod format;
 pub mod ground;
+pub mod observations;
 pub mod proprio;
 pub mod report;
 pub mod resegment;

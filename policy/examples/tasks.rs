@@ -22,8 +22,8 @@ fn run() -> Result<(), String> {
     use bladec_runtime::bindings::ManifestPolicies;
     use bladec_runtime::manifest::Manifest;
     use bladec_runtime::torch::TorchLoader;
-    use bladec_runtime::{Policies, Vocabulary};
-    use bladec_sim::episode::{explain_failure, run_task_episode_wrapped, sim_executor_config, TaskSetup};
+    use bladec_runtime::Vocabulary;
+    use bladec_sim::episode::{explain_failure, run_task_episode, run_task_episode_with, sim_executor_config, Learned, TaskSetup};
     use bladec_sim::{EpisodeSpec, SceneSpec};
     use std::collections::BTreeMap;
     use std::path::PathBuf;
@@ -61,16 +61,17 @@ fn run() -> Result<(), String> {
         };
         let setup = TaskSetup { name: format!("task{n}"), truth };
         let manifest = Manifest::load(&artifacts, &vocab).map_err(|e| e.to_string())?;
+        let bound: std::collections::BTreeSet<String> = manifest.behaviors.keys().cloned().collect();
         let (mut scripted_ok, mut learned_ok, mut learned_steps, mut episodes) = (0usize, 0usize, 0u64, 0usize);
         for seed in 0..seeds {
             for state in 0..states {
                 let ep = EpisodeSpec { state, seed, noise: 0.0, perturb: 0.0, record: false };
-                let s = run_task_episode_wrapped(&scene, &vocab, &setup, &ep, &config, &mut |_| {}, None, None)?;
-                let mut wrap = |fallback: Box<dyn Policies>| -> Result<Box<dyn Policies>, String> {
-                    let p = ManifestPolicies::new(manifest.clone(), &mut TorchLoader).map_err(|e| e.to_string())?;
-                    Ok(Box::new(p.with_seed(seed.wrapping_mul(1000) + state).with_fallback(fallback)))
-                };
-                let l = run_task_episode_wrapped(&scene, &vocab, &setup, &ep, &config, &mut |_| {}, None, Some(&mut wrap))?;
+                let s = run_task_episode(&scene, &vocab, &setup, &ep, &config, &mut |_| {})?;
+                // Fresh policies per episode: no history or noise stream carried over.
+                let mut policies =
+                    ManifestPolicies::new(manifest.clone(), &mut TorchLoader).map_err(|e| e.to_string())?.with_seed(seed.wrapping_mul(1000) + state);
+                let learned = Learned { perception: None, policies: Some((&mut policies, &bound)) };
+                let l = run_task_episode_with(&scene, &vocab, &setup, &ep, &config, &mut |_| {}, learned)?;
                 for seg in &l.report.trace.demo.segments {
                     if manifest.behaviors.contains_key(&seg.behavior) {
                         let c = calls.entry(seg.behavior.clone()).or_default();

@@ -1,244 +1,158 @@
-//! `bladec train policies DOMAIN --demos DIR -o OUTDIR`: a diffusion policy
-//! per behavior from the demos' segments (`bladec-policy`), written as
-//! TorchScript with the `artifacts.toml` that binds them and a report.
-//! Training needs the `torch` feature; a build without it says how to get
-//! one that trains.
+//! `bladec train classifiers DOMAIN --labels LABELS --demos DIR -o OUTDIR
+//! [--seed S] [--epochs E]`: one state classifier per predicate from
+//! Algorithm 2's labels and the demos' point clouds (feature `torch`).
+//! Writes `OUTDIR/models/*.pt` and `OUTDIR/domain.bpddl` as it goes, then
+//! `OUTDIR/report.json`, then `OUTDIR/artifacts.toml` last, each atomically:
+//! a run that stops early leaves no manifest of its own.
+//!
+//! Exit codes: 0 trained; 1 bad inputs (labels, demos, domain); 2 usage or IO.
+//! `bladec train policies` is in `train_policies.rs`.
 
-use super::EXIT_ERRORS;
-#[cfg(feature = "torch")]
-use super::{EXIT_OK, EXIT_USAGE};
-use crate::args::{self, OutDir};
-use crate::Io;
-use clap::{Args, Subcommand};
+#[cfg_attr(not(feature = "torch"), allow(unused_imports))]
+use super::{EXIT_ERRORS, EXIT_OK, EXIT_USAGE};
+use crate::{Format, Io};
+use clap::{Args, Subcommand, ValueEnum};
 use std::path::PathBuf;
 
 #[derive(Subcommand)]
 pub enum TrainCommand {
+    /// One point-cloud classifier per predicate, from annotate's labels.
+    Classifiers(ClassifierArgs),
     /// A diffusion policy per behavior from the demos' segments (TorchScript + artifacts.toml + report.json).
-    Policies(PolicyArgs),
+    Policies(super::train_policies::PolicyArgs),
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum DeviceArg {
+    /// CUDA when libtorch sees a GPU, else the CPU.
+    Auto,
+    Cpu,
 }
 
 #[derive(Args)]
-pub struct PolicyArgs {
-    /// The behavior library the demos are segmented by.
+pub struct ClassifierArgs {
+    /// The behavior library the labels come from.
     pub domain: PathBuf,
-    /// A folder of demos as `bladec sim demos` writes it (ID.json with ID.features.jsonl beside).
+    /// `bladec annotate` output (.jsonl, .csv or .parquet).
+    #[arg(long)]
+    pub labels: PathBuf,
+    /// The demos with observations (`bladec sim demos -o DIR`).
     #[arg(long)]
     pub demos: PathBuf,
-    /// Output folder (created if missing): policies/BEHAVIOR.pt, artifacts.toml, report.json.
-    #[arg(short = 'o', long = "out-dir", visible_alias = "out", value_name = "DIR", value_parser = args::out_dir)]
-    pub out_dir: OutDir,
+    /// Output folder: artifacts.toml, report.json, models/, domain.bpddl.
+    #[arg(short, long)]
+    pub out: PathBuf,
+    /// Seeds the held-out split, the initial weights and the batch order.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Passes over each behavior's training frames.
-    #[arg(long, default_value_t = 60, allow_negative_numbers = true, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
-    pub epochs: u64,
-    /// Train only these behaviors (default: every behavior with segments).
-    #[arg(long, value_delimiter = ',')]
-    pub behaviors: Vec<String>,
-    #[arg(long, default_value_t = 256, allow_negative_numbers = true, value_parser = clap::value_parser!(u64).range(1..=65_536))]
-    pub batch: u64,
-    /// Share of demos held out to measure action error.
-    #[arg(long, default_value_t = 0.1, allow_negative_numbers = true, value_parser = args::probability)]
+    #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u32).range(1..=10_000))]
+    pub epochs: u32,
+    /// Share of demos held out for the report's scores.
+    #[arg(long, default_value_t = 0.2)]
     pub held_out: f64,
-    /// Observations a policy sees (the current one and those before it).
-    #[arg(long, default_value_t = 2, allow_negative_numbers = true, value_parser = clap::value_parser!(u64).range(1..=64))]
-    pub history: u64,
-    /// Actions per predicted chunk.
-    #[arg(long, default_value_t = 16, allow_negative_numbers = true, value_parser = clap::value_parser!(u64).range(1..=256))]
-    pub chunk: u64,
-    /// Actions of a chunk run before sampling the next (at most --chunk).
-    #[arg(long, default_value_t = 8, allow_negative_numbers = true, value_parser = clap::value_parser!(u64).range(1..=256))]
-    pub execute: u64,
-    /// DDPM training timesteps.
-    #[arg(long, default_value_t = 100, allow_negative_numbers = true, value_parser = clap::value_parser!(u64).range(1..=10_000))]
-    pub train_steps: u64,
-    /// DDIM steps per sampled chunk (at most --train-steps).
-    #[arg(long, default_value_t = 10, allow_negative_numbers = true, value_parser = clap::value_parser!(u64).range(1..=10_000))]
-    pub sampling_steps: u64,
-    /// What the denoiser outputs: the clean action chunk (`sample`) or its noise (`epsilon`, Chi et al.'s choice).
-    #[arg(long, default_value = "sample", value_parser = ["sample", "epsilon"])]
-    pub prediction: String,
-    /// Ablation: repeat a segment's first observation as its history instead of drawing it from before the segment.
-    #[arg(long)]
-    pub no_history_from_before: bool,
-    /// Ablation: draw training frames uniformly instead of favouring segment starts.
-    #[arg(long)]
-    pub no_start_bias: bool,
-    /// Ablation: repeat the last action past a segment's end instead of no-op padding marked done (the policy then never reports done).
-    #[arg(long)]
-    pub no_end_padding: bool,
-    /// Train on the CPU even when CUDA is available.
-    #[arg(long)]
-    pub cpu: bool,
-    /// Behaviors trained at once (default: one per core on the CPU, one on CUDA).
-    #[arg(long, allow_negative_numbers = true, value_parser = clap::value_parser!(u64).range(1..=1024))]
-    pub jobs: Option<u64>,
-    /// Width of the denoiser's hidden layers.
-    #[arg(long, default_value_t = 256, allow_negative_numbers = true, value_parser = clap::value_parser!(u64).range(8..=8192))]
-    pub hidden: u64,
-    /// Hidden layers of the denoiser.
-    #[arg(long, default_value_t = 3, allow_negative_numbers = true, value_parser = clap::value_parser!(u64).range(1..=32))]
-    pub layers: u64,
-    /// Adam's learning rate (it decays to a tenth over the run).
-    #[arg(long, default_value_t = 1e-3, allow_negative_numbers = true, value_parser = args::positive)]
-    pub learning_rate: f64,
-    /// libtorch threads per job.
-    #[arg(long, default_value_t = 1, allow_negative_numbers = true, value_parser = clap::value_parser!(u64).range(1..=1024))]
-    pub threads: u64,
+    /// Examples drawn per epoch and predicate (at most).
+    #[arg(long, default_value_t = 4096, value_parser = clap::value_parser!(u32).range(1..))]
+    pub examples_per_epoch: u32,
+    #[arg(long, value_enum, default_value = "auto")]
+    pub device: DeviceArg,
+    /// `json` prints the report on standard output.
+    #[arg(long, value_enum, default_value = "human")]
+    pub format: Format,
 }
 
 pub fn run(cmd: &TrainCommand, io: &mut Io) -> u8 {
     match cmd {
-        TrainCommand::Policies(a) => policies(a, io),
+        TrainCommand::Classifiers(a) => classifiers(a, io),
+        TrainCommand::Policies(a) => super::train_policies::policies(a, io),
     }
 }
 
 #[cfg(not(feature = "torch"))]
-fn policies(_args: &PolicyArgs, io: &mut Io) -> u8 {
-    let _ = writeln!(io.err, "error: {}", NEEDS_TORCH);
-    EXIT_ERRORS
+fn classifiers(_a: &ClassifierArgs, io: &mut Io) -> u8 {
+    let _ = writeln!(io.err, "error: `bladec train` trains with libtorch");
+    let _ = writeln!(io.err, "help: {}", bladec_learn::NEEDS_TORCH);
+    EXIT_USAGE
 }
-
-/// How a build without libtorch says where training lives.
-#[cfg(not(feature = "torch"))]
-pub const NEEDS_TORCH: &str = "this bladec was built without libtorch, so it cannot train; install it with \
-`bash ../shared/scripts/install-libtorch.sh ~/.cache/bladec-libtorch && source ~/.cache/bladec-libtorch/env.sh` \
-and build with `cargo build --release -p bladec --features torch`";
 
 #[cfg(feature = "torch")]
-fn policies(a: &PolicyArgs, io: &mut Io) -> u8 {
-    use bladec_policy::train::{train_policies, DeviceChoice, TrainConfig};
-    use bladec_policy::windows::{Chaining, WindowSpec};
-    if a.execute > a.chunk {
-        let _ = writeln!(io.err, "error: --execute ({}) must be at most --chunk ({})", a.execute, a.chunk);
+fn classifiers(a: &ClassifierArgs, io: &mut Io) -> u8 {
+    use bladec_learn::classifier::train::{train_classifiers, Inputs, TrainOptions};
+    use bladec_learn::device::DeviceChoice;
+    if !(0.0..1.0).contains(&a.held_out) {
+        let _ = writeln!(io.err, "error: --held-out must be in [0, 1), got {}", a.held_out);
         return EXIT_USAGE;
     }
-    if a.sampling_steps > a.train_steps {
-        let _ = writeln!(io.err, "error: --sampling-steps ({}) must be at most --train-steps ({})", a.sampling_steps, a.train_steps);
+    if let Err(e) = std::fs::create_dir_all(&a.out) {
+        let _ = writeln!(io.err, "error: cannot create {}: {e}", a.out.display());
         return EXIT_USAGE;
     }
-    let (files, domain, _) = match super::load::read_and_check(&a.domain, None, io) {
-        Ok(l) => l,
-        Err(code) => return code,
-    };
-    drop(files);
-    let Some(domain) = domain else {
-        let _ = writeln!(io.err, "error: {} defines no domain", a.domain.display());
-        return EXIT_USAGE;
-    };
-    let paths = match bladec_policy::data::demo_files(&a.demos) {
-        Ok(p) => p,
-        Err(e) => {
-            let _ = writeln!(io.err, "error: {e}");
-            return EXIT_USAGE;
-        }
-    };
-    let mut demos = Vec::with_capacity(paths.len());
-    for p in &paths {
-        match bladec_policy::data::Demo::read(p) {
-            Ok(d) => demos.push(d),
-            Err(e) => {
-                let _ = writeln!(io.err, "error: {e}");
-                return EXIT_ERRORS;
-            }
-        }
-    }
-    let cfg = TrainConfig {
+    let opts = TrainOptions {
         seed: a.seed,
         epochs: a.epochs as usize,
-        batch: a.batch as usize,
         held_out: a.held_out,
-        window: WindowSpec { history: a.history as usize, chunk: a.chunk as usize, ..WindowSpec::default() },
-        chaining: Chaining { history_from_before: !a.no_history_from_before, start_bias: !a.no_start_bias, end_padding: !a.no_end_padding },
-        train_steps: a.train_steps as usize,
-        sampling_steps: a.sampling_steps as usize,
-        prediction: bladec_runtime::diffusion::Prediction::parse(&a.prediction).unwrap_or(bladec_runtime::diffusion::Prediction::Sample),
-        execute: a.execute as usize,
-        device: if a.cpu { DeviceChoice::Cpu } else { DeviceChoice::Auto },
-        behaviors: a.behaviors.iter().map(|b| b.to_ascii_lowercase()).collect(),
-        jobs: a.jobs.unwrap_or(0) as usize,
-        net: bladec_policy::network::NetConfig { hidden: a.hidden as i64, layers: a.layers as usize, ..Default::default() },
-        learning_rate: a.learning_rate,
-        threads: a.threads as usize,
-        ..TrainConfig::default()
+        examples_per_epoch: a.examples_per_epoch as usize,
+        device: if a.device == DeviceArg::Cpu { DeviceChoice::Cpu } else { DeviceChoice::Auto },
+        ..TrainOptions::default()
     };
-    let ix = bladec_demo::DomainIndex::new(&domain, None);
-    let name = domain.name_of(domain.name).to_string();
-    let mut bar = Bar { enabled: io.err_is_terminal, bar: None, err: &mut *io.err };
-    let trained = train_policies(&ix, &name, &demos, a.out_dir.path(), &cfg, &mut bar);
-    bar.clear();
-    let report = match trained {
-        Ok(r) => r,
+    let inputs = Inputs { domain: &a.domain, labels: &a.labels, demos: &a.demos, out: &a.out };
+    let terminal = io.err_is_terminal;
+    let trained = {
+        let mut progress = super::progress::Stages::new(&mut *io.err, terminal);
+        train_classifiers(&inputs, &opts, &mut progress)
+    };
+    let trained = match trained {
+        Ok(t) => t,
         Err(e) => {
             let _ = writeln!(io.err, "error: {e}");
             return EXIT_ERRORS;
         }
     };
-    let _ = writeln!(
-        io.out,
-        "{} policies from {} demos ({} held out) in {:.1} s on {}: {}",
-        report.behaviors.len(),
-        demos.len(),
-        report.demos.held_out,
-        report.seconds,
-        report.device,
-        a.out_dir.path().join("artifacts.toml").display()
-    );
-    if !report.skipped.is_empty() {
-        let _ = writeln!(io.out, "{} segments left out (see report.json `skipped`)", report.skipped.len());
+    let report = serde_json::to_string_pretty(&trained.report).unwrap_or_default() + "\n";
+    for (name, text) in [("report.json", report.as_str()), ("artifacts.toml", trained.manifest.as_str())] {
+        let path = a.out.join(name);
+        if let Err(e) = crate::atomic::write(&path, text.as_bytes()) {
+            let _ = writeln!(io.err, "error: cannot write {}: {e}", path.display());
+            return EXIT_USAGE;
+        }
+    }
+    match a.format {
+        Format::Json => {
+            let _ = write!(io.out, "{report}");
+        }
+        Format::Human => print_report(&trained.report, &a.out, io),
     }
     EXIT_OK
 }
 
-/// Training progress: one bar over every behavior's steps on a terminal,
-/// and each behavior's summary line on standard error as it finishes.
 #[cfg(feature = "torch")]
-struct Bar<'a> {
-    enabled: bool,
-    bar: Option<indicatif::ProgressBar>,
-    err: &'a mut dyn std::io::Write,
-}
-
-#[cfg(feature = "torch")]
-impl Bar<'_> {
-    fn clear(&mut self) {
-        if let Some(b) = self.bar.take() {
-            b.finish_and_clear();
-        }
+fn print_report(r: &bladec_learn::report::Report, out: &std::path::Path, io: &mut Io) {
+    let _ = writeln!(
+        io.out,
+        "{} training demos, {} held out (seed {}), {} epochs on {}; held-out frames against ground truth:",
+        r.demos.train, r.demos.test, r.seed, r.epochs, r.device
+    );
+    let _ =
+        writeln!(io.out, "{:<22} {:>8} {:>8} {:>9} {:>7} {:>7} {:>7} {:>8}", "predicate", "labels+", "labels-", "trained", "prec", "recall", "F1", "seconds");
+    for p in &r.predicates {
+        let (pr, rc, f1) = p.test.map_or(("-".to_string(), "-".to_string(), "-".to_string()), |s| {
+            (format!("{:.3}", s.precision), format!("{:.3}", s.recall), format!("{:.3}", s.f1))
+        });
+        let _ = writeln!(
+            io.out,
+            "{:<22} {:>8} {:>8} {:>9} {pr:>7} {rc:>7} {f1:>7} {:>8.1}",
+            p.name,
+            p.labels.positive,
+            p.labels.negative,
+            if p.trained { "yes" } else { "no" },
+            p.seconds
+        );
     }
-}
-
-#[cfg(feature = "torch")]
-impl bladec_policy::progress::Progress for Bar<'_> {
-    fn begin(&mut self, what: &str, total: u64) {
-        if !self.enabled {
-            return;
-        }
-        let bar = indicatif::ProgressBar::new(total);
-        if let Ok(style) = indicatif::ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} steps {elapsed} (eta {eta})") {
-            bar.set_style(style.progress_chars("=> "));
-        }
-        bar.set_message(what.to_string());
-        self.bar = Some(bar);
+    for (name, s) in [("overall", &r.overall), ("unary (states)", &r.unary), ("binary (relations)", &r.binary)] {
+        let _ = writeln!(io.out, "{name:<22} {:>36} {:.3} {:.3} {:.3}", "", s.precision, s.recall, s.f1);
     }
-
-    fn advance(&mut self, units: u64) {
-        if let Some(b) = &self.bar {
-            b.inc(units);
-        }
+    for p in r.predicates.iter().filter(|p| !p.trained) {
+        let _ = writeln!(io.out, "not trained: {}: {}", p.name, p.note);
     }
-
-    fn note(&mut self, line: &str) {
-        match &self.bar {
-            Some(b) => b.suspend(|| writeln!(self.err, "{line}")).unwrap_or(()),
-            None => {
-                let _ = writeln!(self.err, "{line}");
-            }
-        }
-    }
-
-    fn end(&mut self, _summary: &str) {
-        self.clear();
-    }
+    let _ = writeln!(io.out, "{:.2} ms per perception; {:.1} s in all", r.perception_ms, r.seconds);
+    let _ = writeln!(io.out, "wrote {}/artifacts.toml, report.json and models/", out.display());
 }
