@@ -5,6 +5,8 @@ pub trait Progress {
     /// A new stage of `total` units (minibatch steps, frames).
     fn begin(&mut self, what: &str, total: u64);
     fn advance(&mut self, units: u64);
+    /// A line worth showing as it happens (one behavior's result).
+    fn note(&mut self, _line: &str) {}
     /// The stage is done; `summary` says how it went.
     fn end(&mut self, summary: &str);
 }

@@ -23,7 +23,13 @@ fn unit(seed: u64, id: &str) -> f64 {
 /// Demo indices for training and for held-out evaluation. With two or
 /// more demos both sides get at least one.
 pub fn by_demo(data: &Dataset, seed: u64, held_out: f64) -> (Vec<usize>, Vec<usize>) {
-    let mut keyed: Vec<(f64, usize)> = data.demos.iter().enumerate().map(|(i, d)| (unit(seed, &d.id), i)).collect();
+    let ids: Vec<&str> = data.demos.iter().map(|d| d.id.as_str()).collect();
+    by_id(&ids, seed, held_out)
+}
+
+/// [`by_demo`] for demos named by their ids (the behavior policies' demos).
+pub fn by_id(ids: &[&str], seed: u64, held_out: f64) -> (Vec<usize>, Vec<usize>) {
+    let mut keyed: Vec<(f64, usize)> = ids.iter().enumerate().map(|(i, id)| (unit(seed, id), i)).collect();
     let (mut test, mut train): (Vec<usize>, Vec<usize>) = (Vec::new(), Vec::new());
     for &(u, i) in &keyed {
         if u < held_out {
@@ -53,5 +59,17 @@ mod tests {
         assert!((share - 0.2).abs() < 0.03, "{share}");
         let differ = ids.iter().filter(|id| (unit(1, id) < 0.2) != (unit(2, id) < 0.2)).count();
         assert!(differ > 300, "another seed, another split: {differ}");
+    }
+
+    #[test]
+    fn both_sides_get_a_demo_and_the_split_follows_the_ids_not_their_order() {
+        assert_eq!(by_id(&["a", "b"], 1, 0.0).1.len(), 1, "one held out even at fraction 0");
+        let ids = ["d1", "d2", "d3", "d4", "d5", "d6", "d7", "d8"];
+        let held: Vec<&str> = by_id(&ids, 3, 0.3).1.into_iter().map(|i| ids[i]).collect();
+        let mut reversed = ids;
+        reversed.reverse();
+        let mut again: Vec<&str> = by_id(&reversed, 3, 0.3).1.into_iter().map(|i| reversed[i]).collect();
+        again.sort_unstable();
+        assert_eq!(held, again);
     }
 }

@@ -1,13 +1,12 @@
 //! `artifacts.toml` for trained policies: the observation fields they read
 //! and one `kind = "diffusion"` `[[behavior]]` per policy, in the format
-//! `bladec_runtime::manifest` validates (docs/runtime.md), written through
-//! a temporary file so that a crash leaves no half manifest.
+//! `bladec_runtime::manifest` validates (docs/runtime.md); `train.rs`
+//! writes it through `bladec_learn::files`, so a crash leaves no half
+//! manifest.
 
-use crate::error::PolicyError;
 use bladec_runtime::diffusion::DiffusionSpec;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
 
 /// One trained policy as the manifest binds it.
 #[derive(Clone, Debug, PartialEq)]
@@ -80,15 +79,4 @@ pub fn manifest_text(header: &str, sensed: &[String], entries: &[PolicyEntry]) -
         );
     }
     s
-}
-
-/// Writes `bytes` to `path` through a temporary file beside it.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), PolicyError> {
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    let tmp: PathBuf = path.with_file_name(format!(".{name}.tmp-{}", std::process::id()));
-    std::fs::write(&tmp, bytes).map_err(|e| PolicyError::at(path, None, format!("cannot write: {e}")))?;
-    std::fs::rename(&tmp, path).map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        PolicyError::at(path, None, format!("cannot write: {e}"))
-    })
 }

@@ -32,9 +32,9 @@
 //! boundary frame, as the executor's behaviors do. Segments that
 //! re-segmentation cannot place are left out and counted.
 
-use crate::error::PolicyError;
 use bladec_demo::resegment::resegment;
 use bladec_demo::{parse_demo, DemoTrace, DomainIndex, PrimitiveCall};
+use bladec_learn::LearnError;
 use serde::Deserialize;
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
@@ -70,15 +70,15 @@ impl FrameTable {
     /// Parses `ID.features.jsonl`: one JSON object per frame, every frame
     /// with the same array-valued features (scalars, such as the frame
     /// number `t`, are not features).
-    pub fn parse_jsonl(text: &str, path: &Path) -> Result<FrameTable, PolicyError> {
+    pub fn parse_jsonl(text: &str, path: &Path) -> Result<FrameTable, LearnError> {
         let mut columns = BTreeMap::new();
         let mut width = 0;
         let mut values = Vec::new();
         let mut frames = 0;
         for (i, line) in text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty()) {
             let row: BTreeMap<String, Value> = serde_json::from_str(line).map_err(|e| {
-                PolicyError::at(path, Some(i + 1), format!("not a features record: {e}"))
-                    .hint("one JSON object per frame, `{\"gripper\": [..], \"pose/x\": [..]}`")
+                LearnError::at(path, Some(i + 1), format!("not a features record: {e}"))
+                    .help("one JSON object per frame, `{\"gripper\": [..], \"pose/x\": [..]}`")
             })?;
             let row: Vec<(String, Vec<f32>)> = row
                 .into_iter()
@@ -98,22 +98,22 @@ impl FrameTable {
                 let first: BTreeSet<&String> = columns.keys().collect();
                 let here: BTreeSet<&String> = names.iter().copied().collect();
                 let diff: Vec<&&String> = first.symmetric_difference(&here).take(3).collect();
-                return Err(PolicyError::at(path, Some(i + 1), format!("this frame's features differ from the first frame's: {diff:?}")));
+                return Err(LearnError::at(path, Some(i + 1), format!("this frame's features differ from the first frame's: {diff:?}")));
             }
             for (k, v) in row {
                 let (_, n) = columns[&k];
                 if v.len() != n {
-                    return Err(PolicyError::at(path, Some(i + 1), format!("feature `{k}` has {} values; the first frame had {n}", v.len())));
+                    return Err(LearnError::at(path, Some(i + 1), format!("feature `{k}` has {} values; the first frame had {n}", v.len())));
                 }
                 if let Some(bad) = v.iter().find(|x| !x.is_finite()) {
-                    return Err(PolicyError::at(path, Some(i + 1), format!("feature `{k}` holds {bad}")));
+                    return Err(LearnError::at(path, Some(i + 1), format!("feature `{k}` holds {bad}")));
                 }
                 values.extend(v);
             }
             frames += 1;
         }
         if frames == 0 {
-            return Err(PolicyError::at(path, None, "no frames"));
+            return Err(LearnError::at(path, None, "no frames"));
         }
         Ok(FrameTable { columns, width, frames, values })
     }
@@ -159,15 +159,15 @@ fn wrap(a: f32) -> f32 {
 }
 
 /// The gripper's motion from each frame to the next as commands.
-fn motion_commands(table: &FrameTable, path: &Path) -> Result<Vec<[f32; COMMAND_SIZE]>, PolicyError> {
+fn motion_commands(table: &FrameTable, path: &Path) -> Result<Vec<[f32; COMMAND_SIZE]>, LearnError> {
     let mut out = Vec::with_capacity(table.frames.saturating_sub(1));
     for f in 0..table.frames.saturating_sub(1) {
         let (Some(a), Some(b)) = (table.get(f, GRIPPER), table.get(f + 1, GRIPPER)) else {
-            return Err(PolicyError::at(path, None, format!("the demo has no `{GRIPPER}` feature to take its actions from"))
-                .hint("each frame needs `gripper` = [x, y, z, yaw, width, ...]"));
+            return Err(LearnError::at(path, None, format!("the demo has no `{GRIPPER}` feature to take its actions from"))
+                .help("each frame needs `gripper` = [x, y, z, yaw, width, ...]"));
         };
         if a.len() < 5 {
-            return Err(PolicyError::at(path, Some(f + 1), format!("`{GRIPPER}` has {} values; [x, y, z, yaw, width] are needed", a.len())));
+            return Err(LearnError::at(path, Some(f + 1), format!("`{GRIPPER}` has {} values; [x, y, z, yaw, width] are needed", a.len())));
         }
         out.push([b[0] - a[0], b[1] - a[1], b[2] - a[2], wrap(b[3] - a[3]), b[4]]);
     }
@@ -176,17 +176,17 @@ fn motion_commands(table: &FrameTable, path: &Path) -> Result<Vec<[f32; COMMAND_
 
 impl Demo {
     /// Reads the trace at `path` and its features beside it.
-    pub fn read(path: &Path) -> Result<Demo, PolicyError> {
-        let text = std::fs::read_to_string(path).map_err(|e| PolicyError::at(path, None, format!("cannot read the demo: {e}")))?;
-        let trace = parse_demo(&text).map_err(|e| PolicyError::at(path, e.line.map(|l| l as usize), e.to_string()))?;
+    pub fn read(path: &Path) -> Result<Demo, LearnError> {
+        let text = std::fs::read_to_string(path).map_err(|e| LearnError::at(path, None, format!("cannot read the demo: {e}")))?;
+        let trace = parse_demo(&text).map_err(|e| LearnError::at(path, e.line.map(|l| l as usize), e.to_string()))?;
         let fpath = sidecar(path, "features.jsonl");
         let ftext = std::fs::read_to_string(&fpath).map_err(|e| {
-            PolicyError::at(&fpath, None, format!("cannot read the demo's features: {e}"))
-                .hint("`bladec sim demos` writes ID.features.jsonl beside each ID.json")
+            LearnError::at(&fpath, None, format!("cannot read the demo's features: {e}"))
+                .help("`bladec sim demos` writes ID.features.jsonl beside each ID.json")
         })?;
         let table = FrameTable::parse_jsonl(&ftext, &fpath)?;
         if table.frames != trace.frames as usize {
-            return Err(PolicyError::at(&fpath, None, format!("{} frames of features for a demo of {} frames", table.frames, trace.frames)));
+            return Err(LearnError::at(&fpath, None, format!("{} frames of features for a demo of {} frames", table.frames, trace.frames)));
         }
         let commands = motion_commands(&table, &fpath)?;
         Ok(Demo { id: trace.id.clone(), path: path.to_path_buf(), trace, table, commands, command_source: CommandSource::GripperMotion })
@@ -194,13 +194,13 @@ impl Demo {
 }
 
 /// The demo traces of a folder (`*.json` beside their features), sorted.
-pub fn demo_files(dir: &Path) -> Result<Vec<PathBuf>, PolicyError> {
-    let entries = std::fs::read_dir(dir).map_err(|e| PolicyError::at(dir, None, format!("cannot read the demo folder: {e}")))?;
+pub fn demo_files(dir: &Path) -> Result<Vec<PathBuf>, LearnError> {
+    let entries = std::fs::read_dir(dir).map_err(|e| LearnError::at(dir, None, format!("cannot read the demo folder: {e}")))?;
     let mut out: Vec<PathBuf> =
         entries.filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.extension().is_some_and(|x| x == "json") && bladec_demo::is_demo_file_name(p)).collect();
     out.sort();
     if out.is_empty() {
-        return Err(PolicyError::at(dir, None, "no demo traces (ID.json) in this folder").hint("make some with `bladec sim demos --n 100 -o DIR`"));
+        return Err(LearnError::at(dir, None, "no demo traces (ID.json) in this folder").help("make some with `bladec sim demos --n 100 -o DIR`"));
     }
     Ok(out)
 }
@@ -231,8 +231,8 @@ fn anchors(run: &[PrimitiveCall]) -> Option<(u32, u32)> {
 }
 
 /// The policy segments of a demo (see the module comment).
-pub fn policy_segments(ix: &DomainIndex, demo: &DemoTrace) -> Result<(Vec<PolicySegment>, Vec<Skipped>), PolicyError> {
-    let r = resegment(ix, demo, &[]).map_err(|e| PolicyError::new(format!("demo {}: {e}", demo.id)))?;
+pub fn policy_segments(ix: &DomainIndex, demo: &DemoTrace) -> Result<(Vec<PolicySegment>, Vec<Skipped>), LearnError> {
+    let r = resegment(ix, demo, &[]).map_err(|e| LearnError::new(format!("demo {}: {e}", demo.id)))?;
     let unmatched: BTreeSet<u32> = r.unmatched.iter().map(|u| u.segment).collect();
     let mut skipped: Vec<Skipped> =
         r.unmatched.iter().map(|u| Skipped { demo: demo.id.clone(), segment: u.segment, behavior: u.behavior.clone(), reason: u.reason.clone() }).collect();
@@ -356,11 +356,11 @@ fn field_order(fields: &BTreeMap<String, usize>) -> Vec<(String, usize)> {
 /// The behaviors' training data from `demos`: every policy segment, with
 /// the inputs every segment of its behavior has. `window` frames before a
 /// segment are kept for its history.
-pub fn behavior_data(ix: &DomainIndex, demos: &[Demo], window: u32) -> Result<(Vec<BehaviorData>, Vec<Skipped>), PolicyError> {
+pub fn behavior_data(ix: &DomainIndex, demos: &[Demo], window: u32) -> Result<(Vec<BehaviorData>, Vec<Skipped>), LearnError> {
     let mut by_behavior: BTreeMap<String, Vec<(usize, PolicySegment)>> = BTreeMap::new();
     let mut skipped = Vec::new();
     for (d, demo) in demos.iter().enumerate() {
-        let (segs, skip) = policy_segments(ix, &demo.trace).map_err(|e| PolicyError { file: Some(demo.path.clone()), ..e })?;
+        let (segs, skip) = policy_segments(ix, &demo.trace).map_err(|e| LearnError { file: Some(demo.path.clone()), ..e })?;
         skipped.extend(skip);
         for s in segs {
             by_behavior.entry(s.behavior.clone()).or_default().push((d, s));
@@ -387,13 +387,13 @@ pub fn behavior_data(ix: &DomainIndex, demos: &[Demo], window: u32) -> Result<(V
             for f in first..=s.end {
                 for (t, _) in &fields {
                     let name = bladec_runtime::manifest::instantiate(t, &s.args);
-                    let v = demo.table.get(f as usize, &name).ok_or_else(|| PolicyError::at(&demo.path, None, format!("frame {f} has no `{name}`")))?;
+                    let v = demo.table.get(f as usize, &name).ok_or_else(|| LearnError::at(&demo.path, None, format!("frame {f} has no `{name}`")))?;
                     obs.extend_from_slice(v);
                 }
             }
             let mut actions = Vec::with_capacity((s.end - s.start) as usize * COMMAND_SIZE);
             for f in s.start..s.end {
-                let c = demo.commands.get(f as usize).ok_or_else(|| PolicyError::at(&demo.path, None, format!("no command at frame {f}")))?;
+                let c = demo.commands.get(f as usize).ok_or_else(|| LearnError::at(&demo.path, None, format!("no command at frame {f}")))?;
                 actions.extend_from_slice(c);
             }
             data.push(SegmentData { demo: demo.id.clone(), first, start: s.start, end: s.end, obs, actions });

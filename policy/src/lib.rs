@@ -8,36 +8,29 @@
 //! bound in the `artifacts.toml` the runtime samples it from
 //! (`bladec_runtime::diffusion`).
 //!
-//! Floor 5, beside the simulator: it may depend on `bladec-demo` (demo
+//! Floor 5, beside the simulator: it may depend on `bladec-learn` (the
+//! learning side it shares: the error type, the held-out split by demo,
+//! device selection, atomic file writes, the progress trait), `bladec-demo` (demo
 //! traces, re-segmentation), `bladec-runtime` (the manifest's diffusion
 //! spec and noise schedule, so training and sampling share one
 //! definition), `bladec-planner` (the seeded generator) and
 //! `bladec-compiler` (the domain). Training needs libtorch (`tch`) behind
 //! the `torch` feature; without it the crate still reads demos into
 //! training data. It prints nothing: progress goes through
-//! [`progress::Progress`], results come back as values and files.
-//!
-//! This crate is the policy side of the learning crate the classifier work
-//! builds (`bladec-learn`); it moves under it as `learn::policy` once that
-//! crate is in the workspace.
+//! `bladec_learn::progress::Progress`, results come back as values and files.
 //!
 //! - [`data`]: demos (traces, per-frame features, commands) and the
 //!   policy segments of each behavior; [`windows`]: training samples with
-//!   the three chaining changes; [`split`]: the held-out demos.
+//!   the three chaining changes.
 //! - [`report`]: `report.json`; [`artifacts`]: `artifacts.toml` entries.
 //! - `network`, `train` (feature `torch`): the denoiser, DDPM training,
 //!   DDIM evaluation on held-out demos, TorchScript export.
 
 pub mod artifacts;
 pub mod data;
-pub mod error;
 #[cfg(feature = "torch")]
 pub mod network;
-pub mod progress;
 pub mod report;
-pub mod split;
 #[cfg(feature = "torch")]
 pub mod train;
 pub mod windows;
-
-pub use error::PolicyError;

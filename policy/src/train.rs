@@ -17,15 +17,16 @@
 //! the seed and its name, so a behavior trains the same whatever else is
 //! trained with it.
 
-use crate::artifacts::{manifest_text, write_atomic, PolicyEntry};
+use crate::artifacts::{manifest_text, PolicyEntry};
 use crate::data::{behavior_data, BehaviorData, Demo, SegmentData, COMMAND_SIZE};
-use crate::error::PolicyError;
 use crate::network::{Denoiser, NetConfig, Shapes};
-use crate::progress::Progress;
 use crate::report::{ActionError, BehaviorReport, Counts, Report};
-use crate::split::held_out;
 use crate::windows::{Batch, Chaining, Sampler, WindowSpec};
 use bladec_demo::DomainIndex;
+pub use bladec_learn::device::DeviceChoice;
+use bladec_learn::files::write as write_atomic;
+use bladec_learn::progress::Progress;
+use bladec_learn::LearnError;
 use bladec_planner::rng::SplitMix64;
 use bladec_runtime::diffusion::{alpha_bars, DiffusionRunner, DiffusionSpec, Gaussian, Prediction, ScheduleKind};
 use std::collections::BTreeSet;
@@ -33,14 +34,6 @@ use std::path::Path;
 use std::time::Instant;
 use tch::nn::{self, OptimizerConfig};
 use tch::{CModule, Device, Tensor};
-
-/// Where to train.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum DeviceChoice {
-    /// CUDA when libtorch sees a GPU, else the CPU.
-    Auto,
-    Cpu,
-}
 
 /// Everything a training run is told.
 #[derive(Clone, Debug, PartialEq)]
@@ -101,14 +94,6 @@ impl Default for TrainConfig {
     }
 }
 
-/// The device to train on, and its name for reports.
-pub fn select_device(choice: DeviceChoice) -> (Device, String) {
-    match choice {
-        DeviceChoice::Auto if tch::Cuda::is_available() => (Device::Cuda(0), "cuda:0".into()),
-        _ => (Device::Cpu, "cpu".into()),
-    }
-}
-
 /// Fresh weights from the seeded generator, as libtorch draws them for a
 /// linear layer (uniform within `1 / sqrt(fan_in)`); the normalization stays.
 fn initialize(vs: &nn::VarStore, seed: u64) {
@@ -133,10 +118,10 @@ fn name_hash(s: &str) -> u64 {
     s.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3))
 }
 
-fn terr(e: tch::TchError) -> PolicyError {
+fn terr(e: tch::TchError) -> LearnError {
     let text = e.to_string();
     let cut = text.find("\nException raised from").or_else(|| text.find("\nframe #")).unwrap_or(text.len());
-    PolicyError::new(format!("libtorch: {}", text[..cut].trim_end()))
+    LearnError::new(format!("libtorch: {}", text[..cut].trim_end()))
 }
 
 /// One observation's normalization: positions of `pose/` and `start/`
@@ -262,7 +247,7 @@ impl Trainer<'_> {
         Tensor::from_slice(v).reshape(dims).to_device(self.device)
     }
 
-    fn train(&self, data: &BehaviorData, train: Vec<usize>, test: Vec<usize>, events: &Events) -> Result<Outcome, PolicyError> {
+    fn train(&self, data: &BehaviorData, train: Vec<usize>, test: Vec<usize>, events: &Events) -> Result<Outcome, LearnError> {
         let cfg = self.cfg;
         let t0 = Instant::now();
         let seed = cfg.seed ^ name_hash(&data.behavior);
@@ -370,7 +355,7 @@ impl Trainer<'_> {
         spec: &DiffusionSpec,
         mean: &[f32],
         rng: &mut SplitMix64,
-    ) -> Result<ActionError, PolicyError> {
+    ) -> Result<ActionError, LearnError> {
         let cfg = self.cfg;
         let sampler = Sampler::new(data, test.to_vec(), cfg.window, cfg.chaining);
         let all = sampler.frames();
@@ -392,7 +377,7 @@ impl Trainer<'_> {
             let mut runner = DiffusionRunner::new(spec.clone(), rng.next_u64(), before.to_vec());
             let last = seg.action_at(seg.end - 1).to_vec();
             for k in 0..spec.execute as u32 {
-                let step = runner.step(now[0].clone(), &mut denoise).map_err(|e| PolicyError::new(e.to_string()))?;
+                let step = runner.step(now[0].clone(), &mut denoise).map_err(|e| LearnError::new(e.to_string()))?;
                 let (target, is_done): (Vec<f32>, bool) = if f + k < seg.end {
                     (seg.action_at(f + k).to_vec(), false)
                 } else if cfg.chaining.end_padding {
@@ -426,17 +411,16 @@ impl Trainer<'_> {
 
     /// Traces the network's exported forward and saves it, then loads the
     /// file back and checks it computes what the network does.
-    fn export(&self, net: &Denoiser, shapes: Shapes, path: &Path, rng: &mut SplitMix64) -> Result<(), PolicyError> {
+    fn export(&self, net: &Denoiser, shapes: Shapes, path: &Path, rng: &mut SplitMix64) -> Result<(), LearnError> {
         let mut values = vec![0.0f32; shapes.input() as usize];
         Gaussian::new(rng.next_u64()).fill(&mut values);
         let example = Tensor::from_slice(&values).reshape([1, shapes.input()]);
         let module = CModule::create_by_tracing("DiffusionPolicy", "forward", &[example.shallow_clone()], &mut |xs: &[Tensor]| vec![net.forward_flat(&xs[0])])
             .map_err(terr)?;
         if let Some(dir) = path.parent() {
-            std::fs::create_dir_all(dir).map_err(|e| PolicyError::at(dir, None, format!("cannot create the folder: {e}")))?;
+            std::fs::create_dir_all(dir).map_err(|e| LearnError::at(dir, None, format!("cannot create the folder: {e}")))?;
         }
-        let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-        let tmp = path.with_file_name(format!(".{name}.tmp-{}", std::process::id()));
+        let tmp = bladec_learn::files::staging(path);
         module.save(&tmp).map_err(terr)?;
         let back = CModule::load(&tmp).map_err(terr)?;
         let (a, b) = tch::no_grad(|| (net.forward_flat(&example), back.forward_ts(&[example.shallow_clone()])));
@@ -444,9 +428,9 @@ impl Trainer<'_> {
         let diff = (a - b).abs().max().double_value(&[]);
         if diff.is_nan() || diff > 1e-4 {
             let _ = std::fs::remove_file(&tmp);
-            return Err(PolicyError::at(path, None, format!("the saved TorchScript model computes something else (max difference {diff})")));
+            return Err(LearnError::at(path, None, format!("the saved TorchScript model computes something else (max difference {diff})")));
         }
-        std::fs::rename(&tmp, path).map_err(|e| PolicyError::at(path, None, format!("cannot write the model: {e}")))
+        bladec_learn::files::commit(&tmp, path)
     }
 }
 
@@ -491,30 +475,32 @@ pub fn train_policies(
     out: &Path,
     cfg: &TrainConfig,
     progress: &mut dyn Progress,
-) -> Result<Report, PolicyError> {
+) -> Result<Report, LearnError> {
     let t0 = Instant::now();
     if cfg.epochs == 0 || cfg.batch == 0 {
-        return Err(PolicyError::new("epochs and batch size must be at least 1"));
+        return Err(LearnError::new("epochs and batch size must be at least 1"));
     }
-    let (device, device_name) = select_device(cfg.device);
+    // libtorch threads: `cfg.threads` per job, set after the device (which sets all cores).
+    let (device, _) = bladec_learn::device::select(cfg.device);
+    let device_name = if device == Device::Cpu { "cpu".to_string() } else { "cuda:0".to_string() };
     tch::set_num_threads(cfg.threads.max(1) as i32);
     let (mut data, mut skipped) = behavior_data(ix, demos, cfg.window.before)?;
     if !cfg.behaviors.is_empty() {
         let unknown: Vec<&String> = cfg.behaviors.iter().filter(|b| !data.iter().any(|d| &d.behavior == *b)).collect();
         if let Some(b) = unknown.first() {
             let known: Vec<&str> = data.iter().map(|d| d.behavior.as_str()).collect();
-            return Err(PolicyError::new(format!("no demo segment of behavior `{b}`")).hint(format!("the demos have segments of: {}", known.join(", "))));
+            return Err(LearnError::new(format!("no demo segment of behavior `{b}`")).help(format!("the demos have segments of: {}", known.join(", "))));
         }
         data.retain(|d| cfg.behaviors.contains(&d.behavior));
     }
     if data.is_empty() {
         return Err(
-            PolicyError::new("the demos have no segment a policy could be trained on").hint("re-segmentation by :body needs the demos' primitive streams")
+            LearnError::new("the demos have no segment a policy could be trained on").help("re-segmentation by :body needs the demos' primitive streams")
         );
     }
     let ids: Vec<&str> = demos.iter().map(|d| d.id.as_str()).collect();
-    let held: BTreeSet<&str> = ids.iter().zip(held_out(&ids, cfg.seed, cfg.held_out)).filter(|(_, h)| *h).map(|(id, _)| *id).collect();
-    std::fs::create_dir_all(out).map_err(|e| PolicyError::at(out, None, format!("cannot create the output folder: {e}")))?;
+    let held: BTreeSet<&str> = bladec_learn::split::by_id(&ids, cfg.seed, cfg.held_out).1.into_iter().map(|i| ids[i]).collect();
+    std::fs::create_dir_all(out).map_err(|e| LearnError::at(out, None, format!("cannot create the output folder: {e}")))?;
     let mut jobs = Vec::new();
     for d in &data {
         let (test, train): (Vec<usize>, Vec<usize>) = (0..d.segments.len()).partition(|&s| held.contains(d.segments[s].demo.as_str()));
@@ -543,7 +529,7 @@ pub fn train_policies(
     let queue = std::sync::Mutex::new((0..jobs.len()).collect::<std::collections::VecDeque<usize>>());
     let failed = std::sync::atomic::AtomicBool::new(false);
     let (tx, rx) = std::sync::mpsc::channel();
-    let mut results: Vec<Option<Result<Outcome, PolicyError>>> = (0..jobs.len()).map(|_| None).collect();
+    let mut results: Vec<Option<Result<Outcome, LearnError>>> = (0..jobs.len()).map(|_| None).collect();
     std::thread::scope(|scope| {
         let handles: Vec<_> = (0..workers)
             .map(|_| {
@@ -598,7 +584,7 @@ pub fn train_policies(
             }
             None => {
                 progress.end("failed");
-                return Err(PolicyError::new("a training job stopped without a result (it panicked)"));
+                return Err(LearnError::new("a training job stopped without a result (it panicked)"));
             }
         }
     }
@@ -625,7 +611,7 @@ pub fn train_policies(
         "Diffusion policies for domain `{domain}`, trained by `bladec train policies` (seed {}, {} epochs, {} training demos).",
         cfg.seed, cfg.epochs, report.demos.train
     );
-    let json = serde_json::to_string_pretty(&report).map_err(|e| PolicyError::new(e.to_string()))?;
+    let json = serde_json::to_string_pretty(&report).map_err(|e| LearnError::new(e.to_string()))?;
     write_atomic(&out.join("report.json"), format!("{json}\n").as_bytes())?;
     let changed = bladec_planner::ground::changed_predicates(ix.domain);
     let sensed: Vec<String> =

@@ -193,7 +193,7 @@ impl Bar<'_> {
 }
 
 #[cfg(feature = "torch")]
-impl bladec_policy::progress::Progress for Bar<'_> {
+impl bladec_learn::progress::Progress for Bar<'_> {
     fn begin(&mut self, what: &str, total: u64) {
         if !self.enabled {
             return;
