@@ -82,6 +82,15 @@ impl bladec_learn::progress::Progress for Stages<'_> {
         }
     }
 
+    fn note(&mut self, line: &str) {
+        match &self.bar {
+            Some(b) => b.suspend(|| writeln!(self.err, "{line}")).unwrap_or(()),
+            None => {
+                let _ = writeln!(self.err, "{line}");
+            }
+        }
+    }
+
     fn end(&mut self, summary: &str) {
         if let Some(b) = self.bar.take() {
             b.finish_and_clear();

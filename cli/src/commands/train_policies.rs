@@ -148,9 +148,11 @@ pub fn policies(a: &PolicyArgs, io: &mut Io) -> u8 {
     };
     let ix = bladec_demo::DomainIndex::new(&domain, None);
     let name = domain.name_of(domain.name).to_string();
-    let mut bar = Bar { enabled: io.err_is_terminal, bar: None, err: &mut *io.err };
-    let trained = train_policies(&ix, &name, &demos, a.out_dir.path(), &cfg, &mut bar);
-    bar.clear();
+    let terminal = io.err_is_terminal;
+    let trained = {
+        let mut progress = super::progress::Stages::new(&mut *io.err, terminal);
+        train_policies(&ix, &name, &demos, a.out_dir.path(), &cfg, &mut progress)
+    };
     let report = match trained {
         Ok(r) => r,
         Err(e) => {
@@ -172,56 +174,4 @@ pub fn policies(a: &PolicyArgs, io: &mut Io) -> u8 {
         let _ = writeln!(io.out, "{} segments left out (see report.json `skipped`)", report.skipped.len());
     }
     EXIT_OK
-}
-
-/// Training progress: one bar over every behavior's steps on a terminal,
-/// and each behavior's summary line on standard error as it finishes.
-#[cfg(feature = "torch")]
-struct Bar<'a> {
-    enabled: bool,
-    bar: Option<indicatif::ProgressBar>,
-    err: &'a mut dyn std::io::Write,
-}
-
-#[cfg(feature = "torch")]
-impl Bar<'_> {
-    fn clear(&mut self) {
-        if let Some(b) = self.bar.take() {
-            b.finish_and_clear();
-        }
-    }
-}
-
-#[cfg(feature = "torch")]
-impl bladec_learn::progress::Progress for Bar<'_> {
-    fn begin(&mut self, what: &str, total: u64) {
-        if !self.enabled {
-            return;
-        }
-        let bar = indicatif::ProgressBar::new(total);
-        if let Ok(style) = indicatif::ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} steps {elapsed} (eta {eta})") {
-            bar.set_style(style.progress_chars("=> "));
-        }
-        bar.set_message(what.to_string());
-        self.bar = Some(bar);
-    }
-
-    fn advance(&mut self, units: u64) {
-        if let Some(b) = &self.bar {
-            b.inc(units);
-        }
-    }
-
-    fn note(&mut self, line: &str) {
-        match &self.bar {
-            Some(b) => b.suspend(|| writeln!(self.err, "{line}")).unwrap_or(()),
-            None => {
-                let _ = writeln!(self.err, "{line}");
-            }
-        }
-    }
-
-    fn end(&mut self, _summary: &str) {
-        self.clear();
-    }
 }
