@@ -290,7 +290,7 @@ enum Command {
         #[arg(long)]
         stdio: bool,
     },
-    /// Learn from demonstrations: state classifiers from annotate's labels (needs `--features torch`).
+    /// Learn from demonstrations: state classifiers from annotate's labels, behavior policies from the segments (needs `--features torch`).
     #[command(subcommand)]
     Train(commands::train::TrainCommand),
     /// Score an artifacts.toml's classifiers against demos' ground truth (needs `--features torch`).

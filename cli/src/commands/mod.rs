@@ -18,6 +18,7 @@ pub mod score;
 pub mod segment;
 pub mod sim;
 pub mod train;
+pub mod train_policies;
 pub mod validate;
 pub mod verify;
 pub mod watchdog;

@@ -6,6 +6,7 @@
 //! a run that stops early leaves no manifest of its own.
 //!
 //! Exit codes: 0 trained; 1 bad inputs (labels, demos, domain); 2 usage or IO.
+//! `bladec train policies` is in `train_policies.rs`.
 
 #[cfg_attr(not(feature = "torch"), allow(unused_imports))]
 use super::{EXIT_ERRORS, EXIT_OK, EXIT_USAGE};
@@ -18,6 +19,8 @@ use std::path::PathBuf;
 pub enum TrainCommand {
     /// One point-cloud classifier per predicate, from annotate's labels.
     Classifiers(ClassifierArgs),
+    /// A diffusion policy per behavior from the demos' segments (TorchScript + artifacts.toml + report.json).
+    Policies(super::train_policies::PolicyArgs),
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -61,6 +64,7 @@ pub struct ClassifierArgs {
 pub fn run(cmd: &TrainCommand, io: &mut Io) -> u8 {
     match cmd {
         TrainCommand::Classifiers(a) => classifiers(a, io),
+        TrainCommand::Policies(a) => super::train_policies::policies(a, io),
     }
 }
 
