@@ -2,7 +2,7 @@
 //! memory. The caller (CLI, LSP, tests) owns the text and does the IO.
 
 use crate::ir::{Domain, Problem};
-use crate::{domain, lints, problem, stdlib};
+use crate::{costs, domain, lints, problem, stdlib};
 use bladec_grammar::ast::Document;
 use bladec_grammar::{parse, Code, Diagnostic, FileId, Span};
 
@@ -110,6 +110,7 @@ pub fn check_parsed(domain_input: ParsedInput, problems: &[ParsedInput]) -> Anal
     }
     let problems: Vec<Problem> = problem_asts.iter().map(|p| problem::lower(p, &domain, &mut uses, &mut diags)).collect();
     lints::domain_lints(&domain, &mut diags);
+    costs::check_costs(&domain, &problems, &mut diags);
     lints::unused_predicates(&domain, &uses, &mut diags);
     finish(Some(domain), problems, diags)
 }

@@ -7,7 +7,8 @@
 //! Entry point: [`check`] on in-memory texts. Modules, in pipeline order:
 //! `stdlib` (the primitive library), `types` (hierarchy), `resolve` (terms,
 //! atoms, formulas, effects), `body` (primitive sequences), `domain` and
-//! `problem` (lowering), `lints` (whole-domain checks), `strata`
+//! `problem` (lowering), `lints` (whole-domain checks), `costs` (the one
+//! range of action costs, shared with the planner and validator), `strata`
 //! (derived-predicate stratification), `ir` (the output). Demonstrations
 //! live a floor up, in `bladec-demo`.
 //! `db` holds the same pipeline as incremental salsa queries keyed by file
@@ -16,6 +17,7 @@
 
 mod analysis;
 mod body;
+pub mod costs;
 pub mod db;
 pub mod deps;
 mod domain;

@@ -23,6 +23,7 @@
 //! false, and, where the history says, which earlier step deleted (or added)
 //! them or that they were so in the initial state.
 
+use bladec_compiler::costs;
 use bladec_compiler::ir::{
     ActionDef, Domain, Effect, EffectKind, Formula, FormulaKind, FuncId, NumExpr, ObjectId, PredId, Problem, Term, TypeId, VarDef, VarId,
 };
@@ -307,8 +308,10 @@ pub struct Report {
     /// Steps applied before the failure (all of them when only the goal fails).
     pub steps_executed: usize,
     /// The final value of `(total-cost)` if the domain declares it, else the
-    /// number of steps executed.
-    pub cost: f64,
+    /// number of steps executed. Summed in checked integer arithmetic over
+    /// the compiler's range of action costs (`bladec_compiler::costs`), so it
+    /// is exact where an `f64` sum would round past 2^53.
+    pub cost: u64,
     pub failure: Option<Failure>,
     /// False preconditions of level >= 2 (without [`Options::all_levels`]).
     pub level2_unmet: Vec<LevelNote>,
@@ -357,6 +360,9 @@ struct Sim<'a> {
     /// Undefined fluents met in comparisons (reported once each).
     undefined_seen: std::cell::RefCell<Vec<String>>,
     total_cost: Option<FuncId>,
+    /// The value of `total-cost` so far (kept out of `values`: it is an
+    /// integer, see [`Report::cost`]).
+    cost: u64,
 }
 
 enum NumErr {
@@ -424,8 +430,8 @@ pub fn validate(domain: &Domain, problem: &Problem, plan: &[PlanStep], opts: &Op
         }
     }
     let cost = match sim.total_cost {
-        Some(f) => sim.values.get(&(f, vec![])).copied().unwrap_or(0.0),
-        None => executed as f64,
+        Some(_) => sim.cost,
+        None => executed as u64,
     };
     let warnings = sim.undefined_seen.borrow().iter().map(|f| format!("`{f}` is undefined where a comparison reads it (the comparison is false)")).collect();
     let mut final_state: Vec<String> = sim.atoms.iter().chain(sim.derived.iter()).map(|a| sim.show_gatom(a)).collect();
@@ -472,8 +478,9 @@ impl<'a> Sim<'a> {
             .collect();
         let atoms = problem.init.iter().map(|a| (a.predicate, a.args.clone())).collect();
         let values = problem.init_values.iter().map(|v| ((v.function, v.args.clone()), v.value)).collect();
-        let total_cost =
-            domain.functions.iter().position(|f| f.params.is_empty() && domain.name_of(f.name).eq_ignore_ascii_case("total-cost")).map(|i| FuncId(i as u32));
+        let total_cost = costs::total_cost(domain);
+        // `check` holds an initial `total-cost` to the same range.
+        let cost = total_cost.and_then(|f| problem.init_values.iter().find(|v| v.function == f)).and_then(|v| costs::action_cost(v.value)).map_or(0, u64::from);
         let mut sim = Sim {
             domain,
             problem,
@@ -486,6 +493,7 @@ impl<'a> Sim<'a> {
             at_goal: false,
             undefined_seen: Default::default(),
             total_cost,
+            cost,
         };
         sim.derive();
         sim
@@ -630,7 +638,7 @@ impl<'a> Sim<'a> {
                 let key = (fluent.function, args);
                 match self.values.get(&key) {
                     Some(v) => Ok(*v),
-                    None if Some(fluent.function) == self.total_cost => Ok(0.0),
+                    None if Some(fluent.function) == self.total_cost => Ok(self.cost as f64),
                     None => Err(NumErr::Undefined(self.show_num(e, env))),
                 }
             }
@@ -959,6 +967,14 @@ impl<'a> Sim<'a> {
             if !was {
                 self.history.insert(a, (k, Change::Added));
             }
+        }
+        let (cost_effects, nums): (Vec<_>, Vec<_>) = nums.into_iter().partition(|(key, ..)| Some(key.0) == self.total_cost);
+        if !cost_effects.is_empty() {
+            // `check` admits only `increase` of `total-cost`; the step's
+            // increases together are one action cost.
+            let step_cost: f64 = cost_effects.iter().map(|(_, op, v, _)| if *op == AssignOp::Increase { *v } else { f64::NAN }).sum();
+            let c = costs::action_cost(step_cost).ok_or_else(|| format!("the step's {}", costs::out_of_range_message(step_cost)))?;
+            self.cost = self.cost.checked_add(u64::from(c)).ok_or_else(|| format!("the plan's total cost overflows {}", u64::MAX))?;
         }
         for (key, op, v, name) in nums {
             let cur = self.values.get(&key).copied().unwrap_or(0.0);

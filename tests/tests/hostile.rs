@@ -151,6 +151,123 @@ fn a_frame_index_past_the_demo_limit_is_refused_not_wrapped() {
     assert!(r.stderr.contains("frame 4294967295 is past the last frame a demo may have"), "{}", r.stderr);
 }
 
+/// A cost domain: `go` costs `(w ?x)`, `twice` costs `(* 2 (w ?x))` (a
+/// computed cost that only grounding and validation can see).
+fn cost_domain(dir: &Path, action_cost: &str) -> String {
+    let text = format!(
+        "(define (domain c) (:requirements :strips :typing :action-costs) (:types t)
+  (:predicates (p ?x - t) (q ?x - t))
+  (:functions (total-cost) - number (w ?x - t) - number)
+  (:action go :parameters (?x - t) :precondition (p ?x) :effect (and (q ?x) (increase (total-cost) {action_cost}))))\n"
+    );
+    write(dir, "c.pddl", &text)
+}
+
+fn cost_problem(dir: &Path, weights: &[&str]) -> String {
+    let objects: Vec<String> = (0..weights.len()).map(|i| format!("o{i}")).collect();
+    let init: String = objects.iter().zip(weights).map(|(o, w)| format!("(p {o}) (= (w {o}) {w}) ")).collect();
+    let goal: String = objects.iter().map(|o| format!("(q {o}) ")).collect();
+    let text =
+        format!("(define (problem cp) (:domain c) (:objects {} - t) (:init {init}) (:goal (and {goal})) (:metric minimize (total-cost)))\n", objects.join(" "));
+    write(dir, "cp.pddl", &text)
+}
+
+#[test]
+fn check_plan_and_validate_share_one_range_of_action_costs() {
+    let dir = scratch_dir("hostile-costs");
+    // Out of range where it is written: `check` says so, and `plan` and
+    // `validate` refuse the domain for the same reason.
+    for (cost, weights, message) in [
+        ("1.5", vec!["1"], "action cost 1.5 is not a whole number from 0 to 4294967295"),
+        ("-1", vec!["1"], "action cost -1 is not a whole number from 0 to 4294967295"),
+        ("9007199254740993", vec!["1"], "is not a whole number from 0 to 4294967295"),
+        ("(w ?x)", vec!["4294967296"], "action cost 4294967296 is not a whole number from 0 to 4294967295"),
+        ("(w ?x)", vec!["0.25"], "action cost 0.25 is not a whole number from 0 to 4294967295"),
+    ] {
+        let d = cost_domain(&dir, cost);
+        let p = cost_problem(&dir, &weights);
+        let plan = write(&dir, "plan.txt", "(go o0)\n");
+        for cmd in [vec!["check", &d, &p], vec!["plan", &d, &p], vec!["validate", &d, &p, &plan]] {
+            let r = bladec(&cmd);
+            assert_eq!(r.code, 1, "{cost} {weights:?} {cmd:?}: {}", r.stdout);
+            assert!(r.stderr.contains(message), "{cost} {weights:?} {cmd:?}: {}", r.stderr);
+        }
+    }
+    // The largest cost is accepted everywhere, and totals are exact
+    // integers (an f64 sum rounds once a total passes 2^53).
+    let d = cost_domain(&dir, "(w ?x)");
+    let p = cost_problem(&dir, &["4294967295", "4294967295", "4294967295"]);
+    assert_eq!(bladec(&["check", &d, &p]).code, 0);
+    let r = bladec(&["plan", &d, &p]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    assert!(r.stdout.contains("; cost = 12884901885"), "{}", r.stdout);
+    let plan = write(&dir, "plan.txt", &r.stdout);
+    let r = bladec(&["validate", "--format", "json", &d, &p, &plan]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let v: serde_json::Value = serde_json::from_str(&r.stdout).expect("JSON");
+    assert_eq!(v["cost"].as_u64(), Some(12_884_901_885), "{v}");
+    // A computed cost out of range is refused by grounding and by the
+    // validator with the same message (`check` cannot see it).
+    let d = cost_domain(&dir, "(* 2 (w ?x))");
+    let p = cost_problem(&dir, &["4294967295"]);
+    assert_eq!(bladec(&["check", &d, &p]).code, 0);
+    let plan = write(&dir, "plan.txt", "(go o0)\n");
+    for cmd in [vec!["plan", &d, &p], vec!["validate", &d, &p, &plan]] {
+        let r = bladec(&cmd);
+        assert_eq!(r.code, 1, "{cmd:?}: {}", r.stdout);
+        // `validate` reports an invalid plan on stdout, `plan` an error on stderr.
+        let said = format!("{}{}", r.stdout, r.stderr);
+        assert!(said.contains("action cost 8589934590 is not a whole number from 0 to 4294967295"), "{cmd:?}: {said}");
+    }
+}
+
+#[test]
+fn total_cost_is_only_increased_and_never_read() {
+    let dir = scratch_dir("hostile-cost-use");
+    for (effect, precondition, message) in [
+        ("(decrease (total-cost) 1)", "(p ?x)", "`total-cost` can only be increased"),
+        ("(increase (total-cost) 1)", "(and (p ?x) (< (total-cost) 5))", "`total-cost` is read here"),
+        ("(increase (total-cost) 1) (increase (total-cost) 4294967295)", "(p ?x)", "this action's costs add up to 4294967296"),
+    ] {
+        let d = write(
+            &dir,
+            "c.pddl",
+            &format!(
+                "(define (domain c) (:requirements :strips :typing :action-costs) (:types t) (:predicates (p ?x - t) (q ?x - t))
+  (:functions (total-cost) - number)
+  (:action go :parameters (?x - t) :precondition {precondition} :effect (and (q ?x) {effect})))\n"
+            ),
+        );
+        let p = write(&dir, "p.pddl", "(define (problem p) (:domain c) (:objects o - t) (:init (p o)) (:goal (q o)) (:metric minimize (total-cost)))\n");
+        for cmd in [vec!["check", &d, &p], vec!["plan", &d, &p]] {
+            let r = bladec(&cmd);
+            assert_eq!(r.code, 1, "{effect} {cmd:?}");
+            assert!(r.stderr.contains(message), "{effect} {cmd:?}: {}", r.stderr);
+        }
+    }
+}
+
+#[test]
+fn check_and_plan_agree_on_repeated_and_cyclic_types() {
+    let dir = scratch_dir("hostile-types");
+    let p = write(&dir, "p.pddl", "(define (problem p) (:domain d) (:objects o - t) (:init (p o)) (:goal (q o)))\n");
+    for (types, ok) in [("t t", true), ("t - object t - object", true), ("t - t", false), ("t - u u - t", false)] {
+        let d = write(
+            &dir,
+            "d.pddl",
+            &format!(
+                "(define (domain d) (:requirements :strips :typing) (:types {types}) (:predicates (p ?x - t) (q ?x - t))
+  (:action a :parameters (?x - t) :precondition (p ?x) :effect (q ?x)))\n"
+            ),
+        );
+        let (check, plan) = (bladec(&["check", &d, &p]), bladec(&["plan", &d, &p]));
+        assert_eq!((check.code == 0, plan.code == 0), (ok, ok), "{types}: {}{}", check.stderr, plan.stderr);
+        if !ok {
+            assert!(check.stderr.contains("E0109") && plan.stderr.contains("E0109"), "{types}: {}{}", check.stderr, plan.stderr);
+        }
+    }
+}
+
 // 6. Hostile files.
 
 #[cfg(unix)]

@@ -11,6 +11,7 @@ use super::{GroundFailure, GroundOptions};
 use crate::fxhash::FxHashMap;
 use crate::limits::Budget;
 use crate::task::{AtomKey, FactId, GroundLiteral};
+use bladec_compiler::costs;
 use bladec_compiler::ir::*;
 use bladec_grammar::Span;
 
@@ -62,20 +63,14 @@ pub(crate) fn disjuncts(g: &G, span: Span) -> Result<Vec<Conj>, GroundFailure> {
     dnf(g).map_err(|_| too_complex(span))
 }
 
-/// The largest cost of one action; a plan's cost is summed in `u64`, so no
-/// plan the search can hold in memory overflows it.
-pub const MAX_ACTION_COST: u64 = u32::MAX as u64;
+/// The largest cost of one action: the compiler's range, which `check` and
+/// `validate` apply too; a plan's cost is summed in `u64`, so no plan the
+/// search can hold in memory overflows it.
+pub use bladec_compiler::costs::MAX_ACTION_COST;
 
 /// An action's summed `increase` values as an integer cost.
 fn integer_cost(cost: f64, span: Span) -> Result<u32, GroundFailure> {
-    if !cost.is_finite() || cost < 0.0 || cost.fract() != 0.0 || cost > MAX_ACTION_COST as f64 {
-        return Err(GroundFailure::Invalid(unsupported(
-            format!("action cost {cost} is not a whole number from 0 to {MAX_ACTION_COST}"),
-            span,
-            "bladec's search adds integer action costs; give `increase (total-cost)` whole, non-negative values",
-        )));
-    }
-    Ok(cost as u32)
+    costs::action_cost(cost).ok_or_else(|| GroundFailure::Invalid(unsupported(costs::out_of_range_message(cost), span, costs::COST_RANGE_HELP)))
 }
 
 /// Operators and axioms of every reachable binding.

@@ -84,7 +84,7 @@ impl<'a> Grounder<'a> {
         let fluent_pred = fluent_predicates(domain);
         let init = problem.init.iter().map(AtomKey::from).collect();
         let values = problem.init_values.iter().map(|v| ((v.function, v.args.clone().into_boxed_slice()), v.value)).collect();
-        let total_cost = domain.functions.iter().position(|f| domain.name_of(f.name).eq_ignore_ascii_case("total-cost")).map(|i| FuncId(i as u32));
+        let total_cost = bladec_compiler::costs::total_cost(domain);
         let uses_costs = match &problem.metric {
             Some(Metric { maximize: false, expr: NumExpr::Fluent { fluent }, .. }) => Some(fluent.function) == total_cost,
             _ => false,
