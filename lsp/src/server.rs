@@ -30,12 +30,42 @@ impl Failure {
     }
 }
 
-type Answer = Result<Value, Failure>;
+/// A request's result as JSON text: serialised straight from the answer's
+/// types, never through a `serde_json::Value` tree (a tree of maps costs
+/// many allocations per symbol or token; on a 5 MB document's outline that
+/// was seconds).
+type Answer = Result<String, Failure>;
+
+/// A message to send: one of `lsp_server`'s, or the answer to a request
+/// whose result is already JSON text.
+enum Outgoing {
+    Message(Message),
+    Result { id: lsp_server::RequestId, json: String },
+}
+
+impl From<Response> for Outgoing {
+    fn from(r: Response) -> Self {
+        Outgoing::Message(r.into())
+    }
+}
+
+impl Outgoing {
+    fn write(self, output: &mut dyn Write) -> std::io::Result<()> {
+        match self {
+            Outgoing::Message(m) => m.write(&mut &mut *output),
+            Outgoing::Result { id, json } => {
+                let id = serde_json::to_string(&id)?;
+                let body = format!("{{\"jsonrpc\":\"2.0\",\"id\":{id},\"result\":{json}}}");
+                write!(output, "Content-Length: {}\r\n\r\n{body}", body.len())
+            }
+        }
+    }
+}
 
 pub struct Server {
     world: World,
     /// Messages to send once the current one is handled.
-    outbox: Vec<Message>,
+    outbox: Vec<Outgoing>,
     /// The diagnostics last sent for each open file.
     published: HashMap<Idx, Vec<Diagnostic>>,
     snippets: bool,
@@ -176,7 +206,7 @@ pub fn serve(input: &mut dyn BufRead, output: &mut dyn Write) -> Result<Ending, 
             (Message::Notification(_) | Message::Response(_), _) => {}
         }
         for m in outbox {
-            m.write(&mut &mut *output).map_err(|e| format!("cannot write a message: {e}"))?;
+            m.write(output).map_err(|e| format!("cannot write a message: {e}"))?;
         }
         output.flush().map_err(|e| format!("cannot write a message: {e}"))?;
     }
@@ -226,7 +256,7 @@ fn params<P: serde::de::DeserializeOwned>(v: Value) -> Result<P, Failure> {
 }
 
 fn to_value(v: impl serde::Serialize) -> Answer {
-    serde_json::to_value(v).map_err(|e| Failure { code: ErrorCode::InternalError as i32, message: e.to_string() })
+    serde_json::to_string(&v).map_err(|e| Failure { code: ErrorCode::InternalError as i32, message: e.to_string() })
 }
 
 /// At most this many directory entries are looked at (a workspace opened
@@ -335,7 +365,7 @@ impl Server {
     }
 
     fn send(&mut self, msg: impl Into<Message>) {
-        self.outbox.push(msg.into());
+        self.outbox.push(Outgoing::Message(msg.into()));
     }
 
     fn send_diagnostics(&mut self, uri: Url, diagnostics: Vec<Diagnostic>) {
@@ -361,7 +391,10 @@ impl Server {
         let (id, method) = (req.id.clone(), req.method.clone());
         let answer = catch_unwind(AssertUnwindSafe(|| self.handle(req)));
         let response = match answer {
-            Ok(Ok(value)) => Response::new_ok(id, value),
+            Ok(Ok(json)) => {
+                self.outbox.push(Outgoing::Result { id, json });
+                return;
+            }
             Ok(Err(f)) => Response::new_err(id, f.code, f.message),
             Err(p) => {
                 let message = format!("internal error in `{method}`: {}", panic_text(&*p));

@@ -51,10 +51,17 @@ pub struct FileSymbols {
 
 impl FileSymbols {
     /// The occurrence under byte `offset` (a cursor just after a name counts).
+    /// Names do not overlap, so only the occurrences starting where the
+    /// last one at or before `offset` starts can hold it: a binary search,
+    /// not a scan of a document's every name.
     pub fn at(&self, offset: u32) -> Option<&Occurrence> {
-        let hit = |o: &&Occurrence| o.span.start <= offset && offset < o.span.end;
-        let touch = |o: &&Occurrence| o.span.start <= offset && offset <= o.span.end;
-        self.occurrences.iter().find(hit).or_else(|| self.occurrences.iter().find(touch))
+        let end = self.occurrences.partition_point(|o| o.span.start <= offset);
+        let start = self.occurrences[..end].last()?.span.start;
+        let first = self.occurrences[..end].partition_point(|o| o.span.start < start);
+        let near = &self.occurrences[first..end];
+        let hit = |o: &&Occurrence| offset < o.span.end;
+        let touch = |o: &&Occurrence| offset <= o.span.end;
+        near.iter().find(hit).or_else(|| near.iter().find(touch))
     }
 
     pub fn of<'a>(&'a self, key: &'a Key) -> impl Iterator<Item = &'a Occurrence> + 'a {

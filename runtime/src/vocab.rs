@@ -82,20 +82,45 @@ impl Vocabulary {
         }
     }
 
-    /// Parses `(pred a b)` against this world; the error says what is wrong.
+    /// Parses `(pred a b)` against this world; the error says what is
+    /// wrong: an unknown name (with "did you mean"), the wrong number of
+    /// arguments, or an argument of a type the predicate's parameter cannot
+    /// take (such an atom could never be true, so a script editing it would
+    /// silently do nothing).
     pub fn parse_atom(&self, text: &str) -> Result<AtomKey, String> {
         let t = text.trim();
         let inner = t.strip_prefix('(').and_then(|s| s.strip_suffix(')')).ok_or_else(|| format!("`{t}` is not an atom: expected `(predicate arg ...)`"))?;
         let mut words = inner.split_whitespace();
         let pname = words.next().ok_or_else(|| format!("`{t}` has no predicate name"))?;
-        let predicate = self.predicate(pname).ok_or_else(|| format!("unknown predicate `{pname}` in `{t}`"))?;
+        let predicate = self.predicate(pname).ok_or_else(|| {
+            let names = self.domain.predicates.iter().map(|p| self.domain.name_of(p.name));
+            format!("unknown predicate `{pname}` in `{t}`{}", did_you_mean(pname, names))
+        })?;
         let mut args = Vec::new();
         for w in words {
-            args.push(self.object(w).ok_or_else(|| format!("unknown object `{w}` in `{t}`"))?);
+            let o = self.object(w).ok_or_else(|| {
+                let names = self.problem.objects.iter().map(|o| self.problem.symbols.resolve(o.name));
+                format!("unknown object `{w}` in `{t}`{}", did_you_mean(w, names))
+            })?;
+            args.push(o);
         }
-        let arity = self.domain.predicates[predicate.index()].params.len();
-        if args.len() != arity {
-            return Err(format!("`{pname}` takes {arity} argument(s), `{t}` gives {}", args.len()));
+        let params = &self.domain.predicates[predicate.index()].params;
+        if args.len() != params.len() {
+            return Err(format!("`{pname}` takes {} argument(s), `{t}` gives {}", params.len(), args.len()));
+        }
+        for (i, (&o, param)) in args.iter().zip(params).enumerate() {
+            if !self.object_has_type(o, &param.types) {
+                let ty = |ts: &[TypeId]| {
+                    ts.iter().map(|t| self.domain.name_of(self.domain.types[t.index()].name).to_ascii_lowercase()).collect::<Vec<_>>().join(" or ")
+                };
+                return Err(format!(
+                    "argument {} of `{t}`: `{}` is of type {}, but `{pname}` takes {} there, so the atom could never hold",
+                    i + 1,
+                    self.object_name(o),
+                    ty(&self.problem.objects[o.index()].types),
+                    ty(&param.types)
+                ));
+            }
         }
         Ok(AtomKey::new(predicate, args))
     }
@@ -176,4 +201,9 @@ impl Vocabulary {
     pub fn goal_holds(&self, atoms: &AtomSet) -> bool {
         crate::formula::eval(&self.problem.goal, &self.problem.goal_vars, self, atoms).unwrap_or(false)
     }
+}
+
+/// "; did you mean `x`?" when a candidate is close to `name`, else nothing.
+pub(crate) fn did_you_mean<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) -> String {
+    bladec_grammar::suggest::closest(name, candidates).map(|s| format!("; did you mean `{}`?", s.to_ascii_lowercase())).unwrap_or_default()
 }

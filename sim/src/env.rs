@@ -154,7 +154,7 @@ pub struct TruthPerception {
 
 impl TruthPerception {
     pub fn new(grounding: &Grounding, noise: f64, seed: u64) -> Self {
-        let fluent = grounding.rules.iter().map(|r| *r != crate::scene::Rule::Tag).collect();
+        let fluent = grounding.rules.iter().map(|r| !r.is_static()).collect();
         TruthPerception { noise, rng: SplitMix64::new(seed ^ 0x006E_6F69_7365), fluent }
     }
 }

@@ -5,6 +5,7 @@ use crate::controllers::ScriptedPolicies;
 use crate::env::{RecordedFrame, SimEnv, TruthPerception};
 use crate::sampler::{init_atoms, realise};
 use crate::scene::{PerturbAction, SceneSpec};
+use crate::stall::Stalls;
 use crate::truth::Grounding;
 use crate::world::{v, World};
 use bladec_planner::rng::SplitMix64;
@@ -41,6 +42,9 @@ pub struct SimEpisode {
     pub bodies: Vec<String>,
     /// Every body's final `[x, y, z, yaw]`, in scene order.
     pub final_poses: Vec<[f32; 4]>,
+    /// A behavior that kept finishing without its effects, and why
+    /// ([`crate::stall`]); `None` when none did twice in a row.
+    pub stall: Option<String>,
 }
 
 /// Budgets sized for low-level control (a behavior is hundreds of steps).
@@ -193,6 +197,7 @@ pub fn run_task_episode_perceiving(
     let mut episode = exec.start(parts, &format!("{}-state{}-seed{}", scene.name, ep.state, ep.seed));
     let mut obs = env.observe(vocab).map_err(|e| e.to_string())?;
     let mut started = 0;
+    let mut stalls = Stalls::default();
     loop {
         match episode.step(obs).map_err(|e| e.to_string())? {
             Decision::Act(action) => {
@@ -201,10 +206,14 @@ pub fn run_task_episode_perceiving(
                     person.behavior_started(&name, started, &mut env);
                     started = episode.behaviors_started();
                 }
-                if episode.behavior_done() {
+                let finishing = episode.behavior_done().then(|| episode.current_behavior().cloned()).flatten();
+                if finishing.is_some() {
                     env.pending.append(&mut person.armed);
                 }
                 obs = env.step(&action, vocab).map_err(|e| e.to_string())?;
+                if let Some(call) = &finishing {
+                    stalls.behavior_finished(call, &env, vocab);
+                }
             }
             Decision::Observe => obs = env.observe(vocab).map_err(|e| e.to_string())?,
             Decision::Stop(_) => break,
@@ -225,6 +234,7 @@ pub fn run_task_episode_perceiving(
         .collect();
     Ok(SimEpisode {
         final_poses,
+        stall: stalls.diagnosis(),
         report,
         success,
         physics_steps: env.world.physics_steps - steps0,
@@ -271,5 +281,8 @@ pub fn explain_failure(e: &SimEpisode) -> String {
     if e.report.trace.outcome.stop == "goal" {
         return format!("the executor stopped at the goal as it perceived it, but the goal does not hold in the scene (perception was wrong); {last}");
     }
-    format!("{}: {}; {}", t.outcome.stop, t.outcome.detail, last)
+    match &e.stall {
+        Some(why) => format!("{}: {}; {}; {why}", t.outcome.stop, t.outcome.detail, last),
+        None => format!("{}: {}; {}", t.outcome.stop, t.outcome.detail, last),
+    }
 }

@@ -10,6 +10,7 @@
 //! - [`truth`]: ground-truth atoms from the physics state.
 //! - [`controllers`]: scripted contact primitives composed by `:body`.
 //! - [`env`]: the runtime's `Environment` and a noisy ground-truth `Perception`.
+//! - [`stall`]: behaviors that finish without their effects, for failure messages.
 //! - [`perturb`]: a person's disturbances between behaviors (`--perturb`).
 //! - [`sampler`]: initial states realised from a problem's `:init`.
 //! - [`episode`]: episodes through the executor; [`evaluate`]: tasks over
@@ -25,6 +26,7 @@ pub mod perturb;
 pub mod record;
 pub mod sampler;
 pub mod scene;
+pub mod stall;
 pub mod truth;
 pub mod world;
 

@@ -11,17 +11,20 @@ use bladec_planner::rng::SplitMix64;
 use rapier3d::prelude::*;
 
 /// Disturbs the scene once; returns what was done, `None` when nothing
-/// could be disturbed. Held objects are never touched.
+/// could be disturbed. Held objects are never touched, and only what the
+/// scene's `[person]` allows is done.
 pub fn disturb(w: &mut World, rng: &mut SplitMix64) -> Option<String> {
     let n = w.bodies.len();
     let held = w.holding();
-    let joints: Vec<usize> =
-        (0..n).filter(|&i| w.spec.bodies[i].joint.as_ref().is_some_and(|j| w.joint(i).is_some_and(|q| q > j.limits[0] + 0.02)) && held != Some(i)).collect();
+    let person = &w.spec.person;
+    let open = |i: usize| w.spec.bodies[i].joint.as_ref().is_some_and(|j| w.joint(i).is_some_and(|q| q > j.limits[0] + 0.02));
+    let joints: Vec<usize> = (0..n).filter(|&i| open(i) && held != Some(i) && person.may_close(&w.spec.bodies[i].name)).collect();
     let free: Vec<usize> = (0..n).filter(|&i| w.spec.bodies[i].kind == BodyKind::Dynamic && w.spec.bodies[i].joint.is_none() && held != Some(i)).collect();
     let on_table = |w: &World, i: usize| -> Option<usize> {
         (0..n).find(|&s| s != i && w.spec.bodies[s].place_region.is_some() && w.spec.bodies[s].interior.is_none() && crate::truth::rests_on(w, i, s))
     };
-    let movable: Vec<(usize, usize)> = free.iter().filter_map(|&i| on_table(w, i).map(|s| (i, s))).collect();
+    let movable: Vec<(usize, usize)> =
+        free.iter().filter(|&&i| person.may_move(&w.spec.bodies[i].name)).filter_map(|&i| on_table(w, i).map(|s| (i, s))).collect();
     if joints.is_empty() && movable.is_empty() {
         return None;
     }

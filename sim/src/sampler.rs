@@ -188,7 +188,16 @@ fn try_realise(world: &mut World, vocab: &Vocabulary, g: &Grounding, init: &Atom
             Rule::Visible => atom.args.iter().all(|o| inside[g.body_of[o.index()]].is_some()),
             _ => matches!(
                 rule,
-                Rule::On | Rule::OnTagged(_) | Rule::Inside | Rule::Blocking | Rule::Held | Rule::Filled | Rule::Over | Rule::Blocks(_) | Rule::NoRoomFor(_)
+                Rule::On
+                    | Rule::OnTagged(_)
+                    | Rule::Inside
+                    | Rule::Blocking
+                    | Rule::Held
+                    | Rule::Filled
+                    | Rule::Over
+                    | Rule::Blocks(_)
+                    | Rule::NoRoomFor(_)
+                    | Rule::Facts(_)
             ),
         };
         if *value != stated && (stated || location) {

@@ -37,6 +37,48 @@ pub struct SceneSpec {
     /// Scripted perturbations (`--perturb`), per task.
     #[serde(default, rename = "perturbation")]
     pub perturbations: Vec<PerturbationSpec>,
+    /// What a person may do in the random disturbances of `--perturb`
+    /// (scenes without scripted perturbations); everything by default.
+    #[serde(default)]
+    pub person: PersonSpec,
+    /// The file and text the scene was read from, so that checks made
+    /// later (against a domain and problem) can say where.
+    #[serde(skip)]
+    pub source: SceneSource,
+}
+
+/// Where a scene came from (empty for scenes built in code).
+#[derive(Clone, Debug, Default)]
+pub struct SceneSource {
+    pub file: PathBuf,
+    pub text: String,
+}
+
+/// The random disturbances a person may cause (`[person]`): closing an
+/// open joint, or moving a free object elsewhere on its support, each
+/// limited to the listed bodies. An unset list allows every body; an empty
+/// one forbids that kind of disturbance.
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PersonSpec {
+    /// Bodies whose joint a person may close (`[]`: none).
+    #[serde(default)]
+    pub close: Option<Vec<String>>,
+    /// Free bodies a person may move.
+    #[serde(default, rename = "move")]
+    pub moves: Option<Vec<String>>,
+}
+
+impl PersonSpec {
+    /// Whether a person may close `body`'s joint.
+    pub fn may_close(&self, body: &str) -> bool {
+        self.close.as_ref().is_none_or(|l| l.iter().any(|b| b == body))
+    }
+
+    /// Whether a person may move `body`.
+    pub fn may_move(&self, body: &str) -> bool {
+        self.moves.as_ref().is_none_or(|l| l.iter().any(|b| b == body))
+    }
 }
 
 #[derive(Clone, Debug, Deserialize)]
@@ -300,14 +342,50 @@ pub enum Rule {
     /// region clear of the other free bodies resting on `x` (the stove is
     /// blocked for the kettle while the pot stands on it).
     NoRoomFor(String),
+    /// A static relation of any arity: `(p a b)` iff `["a", "b"]` is
+    /// listed (`rack-of = { facts = [["top-rack", "dishwasher"]] }`). Nothing
+    /// the robot does changes it, and noise never flips it.
+    Facts(Vec<Vec<String>>),
 }
 
 impl Rule {
-    /// How many arguments a predicate with this rule takes.
-    pub fn arity(&self) -> usize {
+    /// How many arguments a predicate with this rule takes (`None`: a
+    /// `facts` rule with no facts, which fits any arity).
+    pub fn arity(&self) -> Option<usize> {
         match self {
-            Rule::On | Rule::OnTagged(_) | Rule::NotOn | Rule::Inside | Rule::Blocking | Rule::Over => 2,
-            _ => 1,
+            Rule::On | Rule::OnTagged(_) | Rule::NotOn | Rule::Inside | Rule::Blocking | Rule::Over => Some(2),
+            Rule::Facts(f) => f.first().map(Vec::len),
+            _ => Some(1),
+        }
+    }
+
+    /// Whether the rule's atoms never change (tags and listed facts).
+    pub fn is_static(&self) -> bool {
+        matches!(self, Rule::Tag | Rule::Facts(_))
+    }
+
+    /// The rule as a scene file spells it, for messages.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Rule::Tag => "tag",
+            Rule::Held => "held",
+            Rule::On => "on",
+            Rule::OnTagged(_) => "on-tagged",
+            Rule::NotOn => "not-on",
+            Rule::Inside => "inside",
+            Rule::Visible => "visible",
+            Rule::Blocking => "blocking",
+            Rule::SwitchOn => "switch-on",
+            Rule::SwitchOff => "switch-off",
+            Rule::JointAbove(_) => "joint-above",
+            Rule::JointBelow(_) => "joint-below",
+            Rule::Turned(_) => "turned",
+            Rule::Moved { .. } => "moved",
+            Rule::Filled => "filled",
+            Rule::Over => "over",
+            Rule::Blocks(_) => "blocks",
+            Rule::NoRoomFor(_) => "no-room-for",
+            Rule::Facts(_) => "facts",
         }
     }
 }
@@ -374,7 +452,15 @@ impl SceneSpec {
             help: Some("see docs/sim.md for the scene format".into()),
         })?;
         spec.check(text, file)?;
-        Ok(spec)
+        Ok(SceneSpec { source: SceneSource { file: file.to_path_buf(), text: text.to_string() }, ..spec })
+    }
+
+    /// An error about `name` (a quoted value, a key, or a `[table]`
+    /// header of the file), located in the file the scene was read from.
+    pub fn error_at(&self, name: &str, message: String, help: &str) -> SceneError {
+        let text = &self.source.text;
+        let line = if name.starts_with('[') { text.find(name).map(|o| line_col(text, o)) } else { locate(text, name) };
+        SceneError { file: self.source.file.clone(), line, message, help: Some(help.into()) }
     }
 
     pub fn load(path: &Path) -> Result<SceneSpec, SceneError> {
@@ -512,6 +598,41 @@ impl SceneSpec {
                         format!("the rule of `{p}` names an unknown body `{n}`"),
                         "`no-room-for` names the body that needs the room (the kettle)",
                     ));
+                }
+            }
+        }
+        for (p, rule) in &self.predicates {
+            let Rule::Facts(facts) = rule else { continue };
+            let arity = facts.first().map_or(0, Vec::len);
+            for f in facts {
+                if f.len() != arity || f.is_empty() {
+                    return Err(err(
+                        p,
+                        format!("the facts of `{p}` have different numbers of arguments"),
+                        "every fact lists the same number of bodies, e.g. `facts = [[\"a\", \"b\"], [\"c\", \"d\"]]`",
+                    ));
+                }
+                if let Some(n) = f.iter().find(|n| !seen.contains_key(n.as_str())) {
+                    return Err(err(
+                        n,
+                        format!("a fact of `{p}` names an unknown body `{n}`"),
+                        "facts relate bodies of this scene (problem objects are bodies)",
+                    ));
+                }
+            }
+        }
+        let person = [("close", &self.person.close), ("move", &self.person.moves)];
+        for (kind, list) in person {
+            for n in list.iter().flatten() {
+                match self.body(n) {
+                    None => return Err(err(n, format!("`[person]` lets a person {kind} an unknown body `{n}`"), "name bodies of this scene")),
+                    Some(b) if kind == "close" && b.joint.is_none() => {
+                        return Err(err(n, format!("`[person]` lets a person close `{n}`, which has no joint"), "name a body with a `joint`"))
+                    }
+                    Some(b) if kind == "move" && (b.kind != BodyKind::Dynamic || b.joint.is_some()) => {
+                        return Err(err(n, format!("`[person]` lets a person move `{n}`, which is not a free body"), "name a dynamic body without a joint"))
+                    }
+                    _ => {}
                 }
             }
         }

@@ -24,14 +24,21 @@ pub struct Grounding {
 
 impl Grounding {
     /// Matches a problem's objects to bodies by name and the domain's
-    /// predicates to the scene's rules; the error says what is missing.
+    /// predicates to the scene's rules; the error names the scene file (and
+    /// line, where the scene says something) and what to add.
     pub fn new(spec: &SceneSpec, vocab: &Vocabulary) -> Result<Grounding, String> {
         let mut body_of = Vec::new();
         for o in 0..vocab.num_objects() {
             let name = vocab.object_name(ObjectId(o as u32));
             match spec.body_index(&name) {
                 Some(i) => body_of.push(i),
-                None => return Err(format!("object `{name}` of the problem has no body in scene `{}` (add a [[body]] named \"{name}\")", spec.name)),
+                None => {
+                    let names = spec.bodies.iter().map(|b| b.name.as_str());
+                    let hint =
+                        bladec_grammar::suggest::closest(&name, names).map(|s| format!(" (there is a body `{s}`: did you mean it?)")).unwrap_or_default();
+                    let message = format!("the problem's object `{name}` has no body in scene `{}`{hint}", spec.name);
+                    return Err(spec.error_at(&name, message, &format!("add a [[body]] with `name = \"{name}\"`: every problem object is a body")).to_string());
+                }
             }
         }
         let mut rules = Vec::new();
@@ -40,10 +47,26 @@ impl Grounding {
             let name = vocab.predicate_name(PredId(p as u32));
             let arity = vocab.domain.predicates[p].params.len();
             let Some(rule) = spec.predicates.get(&name) else {
-                return Err(format!("predicate `{name}` has no rule in scene `{}` (add it under [predicates])", spec.name));
+                let names = spec.predicates.keys().map(String::as_str);
+                let hint =
+                    bladec_grammar::suggest::closest(&name, names).map(|s| format!(" (there is a rule for `{s}`: did you mean it?)")).unwrap_or_default();
+                let message = format!("the domain's predicate `{name}` has no rule in scene `{}`{hint}", spec.name);
+                let help = if arity > 2 {
+                    format!("add `{name} = {{ facts = [[...]] }}` under [predicates] (a static relation; the other rules take 1 or 2 arguments)")
+                } else {
+                    format!("add `{name} = ...` under [predicates] (docs/sim.md lists the rules; `facts` for a static relation)")
+                };
+                return Err(spec.error_at("[predicates]", message, &help).to_string());
             };
-            if rule.arity() != arity {
-                return Err(format!("predicate `{name}` takes {arity} argument(s) but its rule {rule:?} in scene `{}` takes {}", spec.name, rule.arity()));
+            if let Some(n) = rule.arity().filter(|&n| n != arity) {
+                let message = format!(
+                    "the domain's predicate `{name}` takes {arity} argument{}, but its rule `{}` in scene `{}` is about {n}",
+                    if arity == 1 { "" } else { "s" },
+                    rule.name(),
+                    spec.name
+                );
+                let help = "give it a rule of its arity (docs/sim.md lists them); a static relation is `facts = [[\"a\", \"b\"]]`";
+                return Err(spec.error_at(&name, message, help).to_string());
             }
             visibility.push(vocab.kind(PredId(p as u32)) == PredicateKind::Visibility);
             rules.push(rule.clone());
@@ -215,7 +238,7 @@ fn unary(w: &World, rule: &Rule, name: &str, x: usize, visible: &[bool]) -> bool
         Rule::Filled => w.filled[x],
         Rule::Blocks(j) => w.spec.body_index(j).is_some_and(|j| revolute_or_prismatic_blocking(w, x, j)),
         Rule::NoRoomFor(f) => w.spec.body_index(f).is_some_and(|f| no_room(w, x, f)),
-        Rule::On | Rule::OnTagged(_) | Rule::NotOn | Rule::Inside | Rule::Blocking | Rule::Over => false,
+        Rule::On | Rule::OnTagged(_) | Rule::NotOn | Rule::Inside | Rule::Blocking | Rule::Over | Rule::Facts(_) => false,
     }
 }
 
@@ -257,9 +280,10 @@ pub fn truth(w: &World, vocab: &Vocabulary, g: &Grounding) -> Truth {
             let b: Vec<usize> = atom.args.iter().map(|o| g.body_of[o.index()]).collect();
             let in_scope = scope.is_none_or(|tags| b.iter().zip(tags).all(|(&x, t)| t.is_empty() || w.spec.bodies[x].tags.iter().any(|bt| bt == t)));
             let value = in_scope
-                && match b.as_slice() {
-                    [x] => unary(w, rule, &name, *x, &body_visible),
-                    [x, y] => binary(w, rule, *x, *y),
+                && match (rule, b.as_slice()) {
+                    (Rule::Facts(facts), _) => facts.iter().any(|f| f.len() == b.len() && f.iter().zip(&b).all(|(n, &x)| w.spec.bodies[x].name == *n)),
+                    (_, [x]) => unary(w, rule, &name, *x, &body_visible),
+                    (_, [x, y]) => binary(w, rule, *x, *y),
                     _ => false,
                 };
             values.push((atom, value));
@@ -272,4 +296,57 @@ pub fn truth(w: &World, vocab: &Vocabulary, g: &Grounding) -> Truth {
 /// World AABB as `[minx, miny, minz, maxx, maxy, maxz]`.
 pub fn aabb_array(a: &Aabb) -> [f32; 6] {
     [a.mins.x, a.mins.y, a.mins.z, a.maxs.x, a.maxs.y, a.maxs.z]
+}
+
+/// Why `atom` is false in the world, in the scene's terms: the rule that
+/// computes it and what it measured (a joint's position against the
+/// threshold, what the gripper holds, where a body rests), so a behavior
+/// whose effect never holds can be debugged from the message.
+pub fn why_false(w: &World, vocab: &Vocabulary, g: &Grounding, atom: &AtomKey) -> String {
+    let p = atom.predicate.index();
+    let name = vocab.predicate_name(atom.predicate);
+    let b: Vec<usize> = atom.args.iter().map(|o| g.body_of[o.index()]).collect();
+    let body = |i: usize| w.spec.bodies[i].name.as_str();
+    if let Some(tags) = w.spec.scope.get(&name) {
+        let outside = |(x, t): &(usize, &String)| !t.is_empty() && !w.spec.bodies[*x].tags.iter().any(|bt| bt == *t);
+        if let Some((x, t)) = b.iter().copied().zip(tags).find(outside) {
+            return format!("`[scope]` limits `{name}` to bodies tagged `{t}`, and `{}` is not", body(x));
+        }
+    }
+    let rule = &g.rules[p];
+    let measured = match (rule, b.as_slice()) {
+        (Rule::JointAbove(t) | Rule::JointBelow(t), [x]) => match articulation(w, *x).and_then(|j| w.joint(j).map(|q| (j, q))) {
+            Some((j, q)) => {
+                let limits = w.spec.bodies[j].joint.as_ref().map_or([0.0; 2], |js| js.limits);
+                let side = if matches!(rule, Rule::JointAbove(_)) { "above" } else { "below" };
+                format!("`{}`'s joint is at {q:.3}, not {side} {t} (its limits are [{}, {}])", body(j), limits[0], limits[1])
+            }
+            None => format!("`{}` has no joint", body(*x)),
+        },
+        (Rule::SwitchOn | Rule::SwitchOff, [x]) => match w.switches[*x] {
+            Some(on) => format!("`{}`'s switch is {}", body(*x), if on { "on" } else { "off" }),
+            None => format!("`{}` has no switch", body(*x)),
+        },
+        (Rule::Held, [x]) => match w.holding() {
+            Some(h) => format!("the gripper holds `{}`, not `{}`", body(h), body(*x)),
+            None => format!("the gripper holds nothing (`{}` was not grasped, or slipped)", body(*x)),
+        },
+        (Rule::On | Rule::OnTagged(_), [x, y]) => {
+            let where_ = (0..w.bodies.len()).find(|&s| s != *x && on(w, *x, s)).map_or_else(
+                || if w.holding() == Some(*x) { "it is held".to_string() } else { "it rests on nothing the scene knows".to_string() },
+                |s| format!("it rests on `{}`", body(s)),
+            );
+            format!("`{}` does not rest on `{}`: {where_}", body(*x), body(*y))
+        }
+        (Rule::Inside, [x, y]) => {
+            let p = w.position(*x);
+            format!("`{}`'s centre ({:.3}, {:.3}, {:.3}) is not in `{}`'s interior", body(*x), p.x, p.y, p.z, body(*y))
+        }
+        (Rule::Filled, [x]) => format!("no running outlet has been over `{}`'s interior", body(*x)),
+        (Rule::Visible, [x]) => format!("no camera ray reaches `{}`", body(*x)),
+        (Rule::Tag, [x]) => format!("`{}` is not tagged `{name}`", body(*x)),
+        (Rule::Facts(_), _) => "the scene does not list it among the rule's facts".to_string(),
+        _ => format!("its rule `{}` does not hold", rule.name()),
+    };
+    format!("{} is computed by the rule `{}`: {measured}", vocab.atom_text(atom), rule.name())
 }

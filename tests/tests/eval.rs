@@ -229,6 +229,13 @@ fn scripted_events_reproduce_the_paper_perturbations() {
         ("open-drawer#0: -(is-drawer-open drawer)", "positive number"),
         ("open-drawer: (is-drawer-open drawer)", "starts with `+`"),
         ("open-drawer: -(is-drawer-open cupboard)", "unknown object `cupboard`"),
+        // Misspellings get a suggestion; an atom that could never hold or
+        // never be observed is an error, not a silent no-op.
+        ("open-drawr: -(is-drawer-open drawer)", "did you mean `open-drawer`?"),
+        ("open-drawer: -(is-drawer-opn drawer)", "did you mean `is-drawer-open`?"),
+        ("open-drawer: -(is-drawer-open drawr)", "did you mean `drawer`?"),
+        ("open-drawer: -(is-drawer-open kettle)", "`kettle` is of type container, but `is-drawer-open` takes drawer-box there"),
+        ("open-drawer: +(is-placed-on stove table)", "the edit could never be observed"),
     ] {
         let run = bladec(&["eval", TEA, "domains/make-tea/problems/task5.bpddl", "--event", bad]);
         assert_eq!(run.code, 2, "{bad}");

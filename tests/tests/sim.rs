@@ -200,3 +200,77 @@ fn kitchen_eval_json_reports_the_real_world_categories() {
         assert!(t["mean_replans"].as_f64().is_some_and(|r| r >= 1.0), "{t}");
     }
 }
+
+/// The worked example of docs/sim.md ("A new scene, end to end"): a domain
+/// of its own, a static relation, a person limited to what the scene
+/// allows.
+const DISHWASHER: &str = "tests/data/sim-dishwasher";
+
+#[test]
+fn a_new_scene_with_its_own_domain_runs_end_to_end() {
+    let run = bladec(&["run", "--scene", DISHWASHER, "--task", "1", "--seed", "1"]);
+    assert_eq!(run.code, 0, "{}\n{}", run.stdout, run.stderr);
+    let lines: Vec<&str> = run.stdout.lines().filter(|l| l.starts_with('[')).collect();
+    assert_eq!(
+        lines,
+        ["[1] (pull-out-rack rack washer)", "[2] (pick-cup cup counter)", "[3] (load-cup cup rack)", "[4] (push-in-rack rack washer)"],
+        "{}",
+        run.stdout
+    );
+    // `[person]` lets a person push the rack back in and never move the
+    // cup: with a disturbance before every behavior, each one is the rack
+    // (the executor replans after each; it cannot win against p = 1).
+    let dir = scratch_dir("sim-dishwasher");
+    let trace = dir.join("t.json");
+    let run = bladec(&["run", "--scene", DISHWASHER, "--task", "1", "--seed", "1", "--perturb", "1", "-o", trace.to_str().unwrap_or_default()]);
+    assert!(run.stdout.contains("replans"), "{}\n{}", run.stdout, run.stderr);
+    let t: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&trace).unwrap_or_default()).expect("trace is JSON");
+    let faults: Vec<&str> = t["faults"].as_array().into_iter().flatten().filter_map(|f| f.as_str()).collect();
+    assert!(!faults.is_empty() && faults.iter().all(|f| f.contains("a person pushed rack back")), "{faults:?}");
+}
+
+/// Copies the worked example into a scratch folder with `edit` applied to
+/// one of its files.
+fn dishwasher_variant(name: &str, file: &str, edit: impl Fn(&str) -> String) -> std::path::PathBuf {
+    let dir = scratch_dir(name);
+    std::fs::create_dir_all(dir.join("problems")).expect("mkdir");
+    for f in ["scene.toml", "domain.bpddl", "problems/task1.bpddl"] {
+        let text = std::fs::read_to_string(repo_root().join(DISHWASHER).join(f)).expect("example file");
+        std::fs::write(dir.join(f), if f == file { edit(&text) } else { text }).expect("write");
+    }
+    dir
+}
+
+#[test]
+fn a_scene_that_does_not_fit_its_domain_says_where() {
+    // A rule of the wrong arity: the scene file and line, the rule as the file spells it.
+    let dir = dishwasher_variant("sim-dw-arity", "scene.toml", |t| t.replace("rack-of = { facts = [[\"rack\", \"washer\"]] }", "rack-of = \"tag\""));
+    let run = bladec(&["run", "--scene", dir.to_str().unwrap_or_default(), "--task", "1"]);
+    assert_ne!(run.code, 0);
+    assert!(run.stderr.contains("scene.toml:7:1: the domain's predicate `rack-of` takes 2 arguments, but its rule `tag`"), "{}", run.stderr);
+    assert!(!run.stderr.contains("Tag"), "{}", run.stderr);
+    // A missing rule, with a near miss suggested.
+    let dir = dishwasher_variant("sim-dw-missing", "scene.toml", |t| t.replace("in-rack = \"inside\"", "in-racks = \"inside\""));
+    let run = bladec(&["run", "--scene", dir.to_str().unwrap_or_default(), "--task", "1"]);
+    assert!(run.stderr.contains("the domain's predicate `in-rack` has no rule") && run.stderr.contains("did you mean it?"), "{}", run.stderr);
+    assert!(run.stderr.contains("scene.toml:6:1"), "{}", run.stderr);
+    // A fact naming an unknown body, and a person allowed to move a jointed one.
+    let dir = dishwasher_variant("sim-dw-fact", "scene.toml", |t| t.replace("[[\"rack\", \"washer\"]]", "[[\"rack\", \"washr\"]]"));
+    let run = bladec(&["run", "--scene", dir.to_str().unwrap_or_default(), "--task", "1"]);
+    assert!(run.stderr.contains("a fact of `rack-of` names an unknown body `washr`"), "{}", run.stderr);
+    let dir = dishwasher_variant("sim-dw-person", "scene.toml", |t| t.replace("move = []", "move = [\"rack\"]"));
+    let run = bladec(&["run", "--scene", dir.to_str().unwrap_or_default(), "--task", "1"]);
+    assert!(run.stderr.contains("lets a person move `rack`, which is not a free body"), "{}", run.stderr);
+}
+
+#[test]
+fn a_behavior_the_scene_cannot_carry_out_is_named_with_the_measurement() {
+    // The handle points moved far from the handle bar: pushing there never
+    // moves the rack (the door that "snapped back"). The episode
+    // fails, and says which effect never held and what the joint read.
+    let dir = dishwasher_variant("sim-dw-stall", "scene.toml", |t| t.replace("handle_up = [0.0, -0.1625, 0.0]", "handle_up = [0.0, 0.1, 0.3]"));
+    let run = bladec(&["run", "--scene", dir.to_str().unwrap_or_default(), "--task", "1", "--seed", "1"]);
+    assert_eq!(run.code, 1, "{}\n{}", run.stdout, run.stderr);
+    assert!(run.stdout.contains("behavior (pull-out-rack rack washer) finished"), "{}", run.stdout);
+    assert!(run.stdout.contains("(is-out rack) is computed by the rule `joint-above`: `rack`'s joint is at"), "{}", run.stdout);
+}

@@ -59,7 +59,7 @@ pub fn run_episode(vocab: &Arc<Vocabulary>, config: &EvalConfig, i: usize) -> Re
 /// [`run_episode`], reporting to `observer`.
 pub fn run_episode_observed(vocab: &Arc<Vocabulary>, config: &EvalConfig, i: usize, observer: &mut dyn Observer) -> Result<Episode, RuntimeError> {
     let truth = config.truth.clone().unwrap_or_else(|| vocab.initial_atoms());
-    let mut env = SymbolicEnv::new(vocab, truth, config.faults, episode_seed(config.seed, i))?.with_events(config.events.clone());
+    let mut env = SymbolicEnv::new(vocab, truth, config.faults, episode_seed(config.seed, i))?.with_events(config.events.clone(), vocab)?;
     let exec = Executor::new(vocab.clone(), config.executor.clone());
     let parts = Parts::new(ReadingsPerception, SymbolicPolicies).with_observer(observer);
     let mut report = exec.run(&mut env, parts, &format!("episode-{i}"))?;

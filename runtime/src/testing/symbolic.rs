@@ -95,7 +95,10 @@ impl ScriptedEvent {
             ),
             None => (head.trim(), 1),
         };
-        let after = vocab.domain.action_by_name(name).ok_or_else(|| format!("`{name}` is not a behavior of the domain"))?;
+        let after = vocab.domain.action_by_name(name).ok_or_else(|| {
+            let names = vocab.domain.actions.iter().map(|a| vocab.domain.name_of(a.name));
+            format!("`{name}` is not a behavior of the domain{}", crate::vocab::did_you_mean(name, names))
+        })?;
         let (mut add, mut del) = (Vec::new(), Vec::new());
         let mut rest = edits.trim();
         while !rest.is_empty() {
@@ -192,9 +195,21 @@ impl SymbolicEnv {
         })
     }
 
-    pub fn with_events(mut self, events: Vec<ScriptedEvent>) -> Self {
+    /// Scripts `events`. An edit of an atom that no behavior reads or
+    /// changes and that no initial state holds is refused: nothing would
+    /// ever observe it, so the event would silently do nothing.
+    pub fn with_events(mut self, events: Vec<ScriptedEvent>, vocab: &Vocabulary) -> Result<Self, RuntimeError> {
+        for e in &events {
+            if let Some(a) = e.add.iter().chain(&e.del).find(|a| !self.world_atoms.contains(*a)) {
+                return Err(RuntimeError::Invalid(format!(
+                    "the event after `{}` edits {}, which no behavior's precondition or effect, goal or initial state mentions: the edit could never be observed",
+                    vocab.action_name(e.after),
+                    vocab.atom_text(a)
+                )));
+            }
+        }
         self.events = events;
-        self
+        Ok(self)
     }
 
     /// Also report features a learned perception can read: per world atom
