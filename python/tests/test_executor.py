@@ -218,6 +218,35 @@ def test_truth_and_faults_in_the_symbolic_environment():
     report = bladec.Executor(d, p, truth=truth).run("task7")
     assert report.success and report.replans >= 1
     faulty = bladec.Executor(d, p, truth=truth, fault="fail", fault_rate=0.5)
-    assert faulty.run(seed=1).trace == faulty.run(seed=1).trace
+    first, again = faulty.run(seed=1).trace, faulty.run(seed=1).trace
+    # The second episode re-uses the first one's grounding (one executor
+    # shares the planner's cache); all else is the seed's.
+    assert any(r["reused_grounding"] for r in again["plans"])
+    for t in (first, again):
+        for r in t["plans"]:
+            del r["reused_grounding"]
+    assert first == again and first["faults"]
     with pytest.raises(ValueError, match="unknown fault"):
         bladec.Executor(d, p, fault="meteor")
+
+
+def test_perception_timing_hook_takes_the_episode_path(calvin, task6):
+    """bench/python.sh times perceptions with this: the same path as an episode."""
+    seen = []
+
+    class Counting:
+        def perceive(self, obs):
+            seen.append(len(obs.atoms))
+            return obs.atoms
+
+    ex = bladec.Executor(calvin, task6)
+    assert ex._time_perception(Counting(), 3) >= 0 and ex._time_perception(None, 3) >= 0
+    # One warm-up call, then the timed ones, each with the whole observation.
+    assert len(seen) == 4 and len(set(seen)) == 1 and seen[0] > 100
+
+    class Wrong:
+        def perceive(self, obs):
+            return 7
+
+    with pytest.raises(bladec.ExecutorError, match="wrong type"):
+        ex._time_perception(Wrong(), 3)
