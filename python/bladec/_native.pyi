@@ -106,7 +106,7 @@ class Problem:
 class Validation:
     valid: bool
     steps_executed: int
-    cost: float
+    cost: int
     failure: Optional[Dict[str, Any]]
     message: Optional[str]
     level2_unmet: List[Dict[str, Any]]

@@ -124,7 +124,8 @@ fn plan_error(py: Python<'_>, message: String, status: &str) -> PyErr {
 pub struct Validation {
     pub valid: bool,
     pub steps_executed: usize,
-    pub cost: f64,
+    /// Exact: the validator totals costs as integers.
+    pub cost: u64,
     /// Why the plan fails (a dict with `kind`, `step`, ...), or `None`.
     pub failure: Option<Py<PyAny>>,
     /// The failure's message, or `None`.
