@@ -90,13 +90,18 @@ d, b = sys.argv[1], sys.argv[2]
 p = subprocess.Popen([b, "lsp"], stdin=subprocess.PIPE, stdout=subprocess.PIPE)
 def send(m):
     body = json.dumps(m).encode(); p.stdin.write(b"Content-Length: %d\r\n\r\n" % len(body) + body); p.stdin.flush()
+arrived = [0.0]
 def recv():
+    # The answer's time is when its last byte has arrived; parsing it here,
+    # in Python, is the client's cost, not the server's.
     n = None
     while True:
         line = p.stdout.readline().strip()
         if not line: break
         if line.lower().startswith(b"content-length:"): n = int(line.split(b":")[1])
-    return json.loads(p.stdout.read(n))
+    body = p.stdout.read(n)
+    arrived[0] = time.time()
+    return json.loads(body)
 def until(pred):
     while True:
         m = recv()
@@ -109,7 +114,7 @@ for name in ["lsp-domain.bpddl", "lsp-long.bpddl"]:
     t0 = time.time()
     send({"jsonrpc": "2.0", "method": "textDocument/didOpen", "params": {"textDocument": {"uri": uri(name), "languageId": "bpddl", "version": 1, "text": text}}})
     until(lambda m: m.get("method") == "textDocument/publishDiagnostics" and m["params"]["uri"] == uri(name))
-    opened = time.time() - t0
+    opened = arrived[0] - t0
 size = len(text)
 rows = []
 for i, (method, params) in enumerate([
@@ -119,11 +124,11 @@ for i, (method, params) in enumerate([
     ("textDocument/documentSymbol", {"textDocument": {"uri": uri("lsp-long.bpddl")}}),
 ]):
     t0 = time.time(); send({"jsonrpc": "2.0", "id": 10 + i, "method": method, "params": params}); until(lambda m: m.get("id") == 10 + i)
-    rows.append((method, time.time() - t0))
+    rows.append((method, arrived[0] - t0))
 t0 = time.time()
 send({"jsonrpc": "2.0", "method": "textDocument/didChange", "params": {"textDocument": {"uri": uri("lsp-long.bpddl"), "version": 2}, "contentChanges": [{"range": {"start": {"line": 0, "character": size - 25}, "end": {"line": 0, "character": size - 25}}, "text": " "}]}})
 until(lambda m: m.get("method") == "textDocument/publishDiagnostics" and m["params"]["uri"] == uri("lsp-long.bpddl"))
-rows.append(("didChange -> publishDiagnostics", time.time() - t0))
+rows.append(("didChange -> publishDiagnostics", arrived[0] - t0))
 send({"jsonrpc": "2.0", "id": 99, "method": "shutdown"}); until(lambda m: m.get("id") == 99)
 send({"jsonrpc": "2.0", "method": "exit"}); p.wait()
 print(f"\nLSP on a {size / 1e6:.1f} MB one-line problem (didOpen to its diagnostics {opened:.2f} s):\n")

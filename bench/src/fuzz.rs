@@ -153,6 +153,7 @@ fn seeds() -> Vec<Seed> {
         Seed { kind: Kind::Stream, name: "stream.proprio.csv", bytes: read("tests/data/segment/drawer.proprio.csv") },
         Seed { kind: Kind::Scene, name: "scene.toml", bytes: read("domains/calvin/scene.toml") },
         Seed { kind: Kind::Scene, name: "scene.toml", bytes: read("domains/make-tea/scene.toml") },
+        Seed { kind: Kind::Scene, name: "scene.toml", bytes: read("tests/data/sim-dishwasher/scene.toml") },
         Seed { kind: Kind::Manifest, name: "artifacts.toml", bytes: read("runtime/tests/data/make-tea/artifacts.toml") },
         Seed { kind: Kind::Config, name: "bladec.toml", bytes: b"demos = \"recordings\"\nthreshold = 0.2\nprimitives = true\n".to_vec() },
     ];
@@ -222,8 +223,17 @@ fn run_case(kind: Kind, dir: &Path, name: &str, bytes: &[u8]) -> Result<(), Stri
             cli(&["segment", &p, "--reference", &repo().join("tests/data/segment/drawer.reference.json").display().to_string()]),
         ],
         Kind::Scene => {
+            // Parsed, then matched against a domain of its own (the worked
+            // example's), as `bladec run --scene` does.
             let text = String::from_utf8_lossy(bytes);
-            let _ = bladec_sim::SceneSpec::parse(&text, &path);
+            if let Ok(scene) = bladec_sim::SceneSpec::parse(&text, &path) {
+                let vocab = bladec_runtime::Vocabulary::load(
+                    include_str!("../../tests/data/sim-dishwasher/domain.bpddl"),
+                    include_str!("../../tests/data/sim-dishwasher/problems/task1.bpddl"),
+                )
+                .map_err(|e| e.to_string())?;
+                let _ = bladec_sim::truth::Grounding::new(&scene, &vocab);
+            }
             vec![]
         }
         Kind::Manifest => {
