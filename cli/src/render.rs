@@ -14,6 +14,10 @@ use serde::Serialize;
 /// Lines longer than this (in bytes) are excerpted around the label.
 pub const MAX_EXCERPT: usize = 240;
 
+/// Secondary labels further than this many lines from the primary one are
+/// shown as a note with their location (see [`Human::write`]).
+pub const MAX_LABEL_DISTANCE: u32 = 50;
+
 type AriadneSpan = (u32, std::ops::Range<usize>);
 
 /// The sources of one run's files for ariadne, built on first use.
@@ -87,11 +91,25 @@ impl<'f> Human<'f> {
         // Labels go in source order: ariadne starts a new source block (headed
         // by the primary location) whenever a label lies above the previous one.
         let mut labels: Vec<(Span, &str, Color)> = vec![(d.primary.span, d.primary.message.as_str(), main_color)];
-        labels.extend(d.labels.iter().map(|l| (l.span, l.message.as_str(), Color::Blue)));
+        // ariadne walks every line between a file's first and last label, so
+        // a label far from the primary one (a duplicate's first definition
+        // thousands of lines up) would make each diagnostic cost the lines
+        // between: such labels become a note with their location instead.
+        let line_of = |span: Span| {
+            let f = self.files.get(span.file);
+            f.lines.line_col(&f.text, span.start).line.abs_diff(f.lines.line_col(&f.text, d.primary.span.start).line)
+        };
+        let (near, far): (Vec<_>, Vec<_>) = d.labels.iter().partition(|l| l.span.file != d.primary.span.file || line_of(l.span) <= MAX_LABEL_DISTANCE);
+        labels.extend(near.iter().map(|l| (l.span, l.message.as_str(), Color::Blue)));
         labels.sort_by_key(|(span, _, _)| (span.file != d.primary.span.file, span.file, span.start));
         for (span, message, color) in labels {
             let label = Label::new(self.aspan(span)).with_color(color);
             report = report.with_label(if message.is_empty() { label } else { label.with_message(message) });
+        }
+        for l in far {
+            let f = self.files.get(l.span.file);
+            let at = f.lines.line_col(&f.text, l.span.start);
+            report = report.with_note(format!("{}: {}:{}:{}", if l.message.is_empty() { "see" } else { &l.message }, f.path, at.line, at.column));
         }
         if let Some(h) = &d.help {
             report = report.with_help(h);

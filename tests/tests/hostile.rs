@@ -44,6 +44,21 @@ fn unclosed_parentheses_on_one_long_line_print_bounded_excerpts() {
 }
 
 #[test]
+fn a_label_far_from_its_diagnostic_is_a_note_not_every_line_between() {
+    // ariadne would walk the 5,000 lines between the two definitions for
+    // each such diagnostic; far labels are a located note instead.
+    let dir = scratch_dir("hostile-far-label");
+    let filler: String = (0..5_000).map(|i| format!("    (q{i} ?x)\n")).collect();
+    let d = write(&dir, "d.pddl", &format!("(define (domain d)\n  (:predicates\n    (p ?x)\n{filler}    (p ?x)))\n"));
+    let r = bladec(&["check", "--color", "never", &d]);
+    assert!(r.stderr.contains("predicate `p` is defined twice"), "{}", r.stderr);
+    assert!(r.stderr.contains(&format!("Note: first defined here: {d}:3:6")), "{}", r.stderr);
+    let near = write(&dir, "near.pddl", "(define (domain d)\n  (:predicates\n    (p ?x)\n    (p ?x)))\n");
+    let r = bladec(&["check", "--color", "never", &near]);
+    assert!(r.stderr.contains("first defined here") && !r.stderr.contains("Note: first defined here"), "{}", r.stderr);
+}
+
+#[test]
 fn a_million_objects_are_checked_for_duplicates_by_hash() {
     let dir = scratch_dir("hostile-objects");
     let d = write(&dir, "d.pddl", "(define (domain d) (:predicates (p ?x)) (:action a :parameters (?x) :precondition (p ?x) :effect (not (p ?x))))\n");
