@@ -49,8 +49,18 @@ pub enum SearchArg {
     Ehc,
     /// Greedy best-first search with preferred operators.
     Gbfs,
-    /// A* (optimal with --heuristic max or blind).
+    /// A* (optimal with --heuristic max, blind or lmcut).
     Astar,
+    /// LAMA's first iteration: lazy greedy search with h_FF and landmark count, preferred operators, boosting.
+    Lama,
+    /// IW(1): breadth-first search pruning states that make no fact true for the first time (incomplete).
+    Iw1,
+    /// IW(2): the same with pairs of facts (incomplete).
+    Iw2,
+    /// Best-first width search: novelty within (goals left, relevant facts reached), then goals left.
+    Bfws,
+    /// The default: lama and bfws interleaved in equal time slices; says which found the plan.
+    Portfolio,
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -77,9 +87,9 @@ pub enum HeuristicArg {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Parse, resolve and type-check a domain and its problems.
+    /// Parse, resolve and type-check a domain and its problems, or validate an artifacts.toml.
     Check {
-        /// The domain file (.bpddl or .pddl).
+        /// The domain file (.bpddl or .pddl), or an artifact manifest (.toml).
         domain: PathBuf,
         /// Problem files, each checked against the domain.
         problems: Vec<PathBuf>,
@@ -94,6 +104,9 @@ enum Command {
         /// Treat warnings as errors (exit code 1).
         #[arg(long)]
         deny_warnings: bool,
+        /// For a manifest: the domain to check it against (default: its `domain` key).
+        #[arg(long = "domain", value_name = "DOMAIN")]
+        manifest_domain: Option<PathBuf>,
     },
     /// Pretty-print files in the canonical layout (comments are kept).
     Fmt {
@@ -113,7 +126,7 @@ enum Command {
     Plan {
         domain: PathBuf,
         problem: PathBuf,
-        #[arg(long, value_enum, default_value = "ff")]
+        #[arg(long, value_enum, default_value = "portfolio")]
         search: SearchArg,
         #[arg(long, value_enum, default_value = "ff")]
         heuristic: HeuristicArg,
@@ -140,6 +153,10 @@ enum Command {
         /// Keep the search's plan as found (no action elimination).
         #[arg(long)]
         keep_redundant: bool,
+        /// After the first plan, search for cheaper ones until the time limit
+        /// (restarting weighted A*), printing each better plan as it is found.
+        #[arg(long)]
+        anytime: bool,
     },
     /// Show the grounded task: counts, or everything with --verbose.
     Ground {
@@ -273,6 +290,11 @@ enum Command {
         #[arg(long)]
         stdio: bool,
     },
+    /// Learn from demonstrations: state classifiers from annotate's labels (needs `--features torch`).
+    #[command(subcommand)]
+    Train(commands::train::TrainCommand),
+    /// Score an artifacts.toml's classifiers against demos' ground truth (needs `--features torch`).
+    Score(commands::score::ScoreArgs),
     /// Run one task episode in the physics simulator (a line per behavior; the trace with --out).
     Run(commands::sim::RunArgs),
     /// The physics simulator: evaluation over initial states x seeds, demos.
@@ -379,16 +401,42 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>, io: &mut
     };
     io.color = cli.color.enabled(io.err_is_terminal);
     match cli.command {
-        Command::Check { domain, problems, report, emit, out, deny_warnings } => {
+        Command::Check { domain, problems, report, emit: None, manifest_domain, .. }
+            if domain.extension().is_some_and(|x| x == "toml") && problems.is_empty() =>
+        {
+            commands::artifacts::check(&domain, manifest_domain.as_deref(), report.format, io)
+        }
+        Command::Check { domain, problems, report, emit, out, deny_warnings, manifest_domain: _ } => {
             commands::check::run(&commands::check::Options { domain, problems, format: report.format, emit, out, deny_warnings }, io)
         }
+        Command::Train(cmd) => commands::train::run(&cmd, io),
+        Command::Score(args) => commands::score::run(&args, io),
         Command::Fmt { files, write, check, width } => commands::fmt::run(&files, write, check, width as usize, io),
-        Command::Plan { domain, problem, search, heuristic, heuristic_costs, time_limit, memory_limit, out, report, all_levels, explain, keep_redundant } => {
+        Command::Plan {
+            domain,
+            problem,
+            search,
+            heuristic,
+            heuristic_costs,
+            time_limit,
+            memory_limit,
+            out,
+            report,
+            all_levels,
+            explain,
+            keep_redundant,
+            anytime,
+        } => {
             let algorithm = match search {
                 SearchArg::Ff => bladec_planner::Algorithm::Ff,
                 SearchArg::Ehc => bladec_planner::Algorithm::Ehc,
                 SearchArg::Gbfs => bladec_planner::Algorithm::Gbfs,
                 SearchArg::Astar => bladec_planner::Algorithm::Astar,
+                SearchArg::Lama => bladec_planner::Algorithm::Lama,
+                SearchArg::Iw1 => bladec_planner::Algorithm::Iw1,
+                SearchArg::Iw2 => bladec_planner::Algorithm::Iw2,
+                SearchArg::Bfws => bladec_planner::Algorithm::Bfws,
+                SearchArg::Portfolio => bladec_planner::Algorithm::Portfolio,
             };
             let heuristic = match heuristic {
                 HeuristicArg::Ff => bladec_planner::HeuristicKind::Ff,
@@ -416,6 +464,7 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>, io: &mut
                 all_levels,
                 explain,
                 keep_redundant,
+                anytime,
             };
             commands::plan::run(&opts, io)
         }

@@ -104,6 +104,25 @@ impl SceneRoot {
         out.dedup();
         out
     }
+
+    /// The stems of task `n`'s variations, `problems/taskN-LABEL.bpddl`
+    /// (the paper's task variations: another block colour, the slider the
+    /// other way), sorted.
+    pub fn variations(&self, n: u32) -> Vec<String> {
+        let prefix = format!("task{n}-");
+        let stem = |name: &str| name.strip_suffix(".bpddl").filter(|s| s.starts_with(&prefix) && s.len() > prefix.len()).map(str::to_string);
+        let mut out: Vec<String> = match self {
+            SceneRoot::Shipped(s) => s.files.iter().filter_map(|(p, _)| stem(p.strip_prefix("problems/")?)).collect(),
+            SceneRoot::Dir { dir, .. } => std::fs::read_dir(dir.join("problems"))
+                .into_iter()
+                .flatten()
+                .filter_map(|e| e.ok())
+                .filter_map(|e| e.file_name().to_str().and_then(stem))
+                .collect(),
+        };
+        out.sort_unstable();
+        out
+    }
 }
 
 #[cfg(test)]
@@ -115,6 +134,8 @@ mod tests {
         assert_eq!(shipped_names(), ["boil-water", "calvin", "make-tea"]);
         let calvin = SceneRoot::resolve("calvin").expect("shipped");
         assert_eq!(calvin.tasks(), [1, 2, 3, 4, 5, 6]);
+        assert_eq!(calvin.variations(4), ["task4-blue", "task4-pink"]);
+        assert!(calvin.variations(1).is_empty());
         assert!(calvin.file("scene.toml").ok().flatten().is_some_and(|f| f.text.contains("[predicates]")));
         let tea = SceneRoot::resolve("make-tea").expect("shipped");
         assert!(tea.file("truth/task7.bpddl").ok().flatten().is_some());

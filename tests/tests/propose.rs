@@ -18,6 +18,12 @@ fn stripped_demos(dir: &Path) -> PathBuf {
     std::fs::create_dir_all(&out).expect("scratch");
     let src = repo_root().join("domains/calvin/demos");
     for e in std::fs::read_dir(&src).expect("shipped demos").flatten() {
+        // The paper's listing has the original 21 CALVIN behaviors; the
+        // `*-find-*` demos exercise the two search behaviors this repository
+        // added for tasks 4 and 5 (the block's location hidden).
+        if e.file_name().to_string_lossy().contains("-find-") {
+            continue;
+        }
         let mut v: Value = serde_json::from_str(&std::fs::read_to_string(e.path()).expect("readable")).expect("JSON");
         for s in v["segments"].as_array_mut().expect("segments") {
             let s = s.as_object_mut().expect("segment");
@@ -526,6 +532,9 @@ fn a_wrong_base_url_or_a_server_that_is_not_there_is_a_clear_error() {
     let r = run("localhost:8000/v1");
     assert_eq!(r.code, 2, "{}", r.stderr);
     assert!(r.stderr.contains("did you mean http://localhost:8000/v1?"), "{}", r.stderr);
+    let r = bladec(&["propose", &skeleton, &path(&demos), "--base-url", "http://127.0.0.1:8000/v1", "--model", "", "-o", &path(&out)]);
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    assert!(r.stderr.contains("--model"), "{}", r.stderr);
     let r = run("http://127.0.0.1:8000/v1/chat/completions");
     assert_eq!(r.code, 2, "{}", r.stderr);
     assert!(r.stderr.contains("give its API root `http://127.0.0.1:8000/v1`"), "{}", r.stderr);
