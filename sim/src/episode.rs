@@ -5,6 +5,7 @@ use crate::controllers::ScriptedPolicies;
 use crate::env::{CloudSensor, RecordedFrame, SimEnv, TruthPerception};
 use crate::sampler::{init_atoms, realise};
 use crate::scene::{PerturbAction, SceneSpec};
+use crate::stall::Stalls;
 use crate::truth::Grounding;
 use crate::world::{v, World};
 use bladec_planner::rng::SplitMix64;
@@ -45,6 +46,9 @@ pub struct SimEpisode {
     pub bodies: Vec<String>,
     /// Every body's final `[x, y, z, yaw]`, in scene order.
     pub final_poses: Vec<[f32; 4]>,
+    /// A behavior that kept finishing without its effects, and why
+    /// ([`crate::stall`]); `None` when none did twice in a row.
+    pub stall: Option<String>,
 }
 
 /// Budgets sized for low-level control (a behavior is hundreds of steps).
@@ -264,6 +268,7 @@ fn episode(
     let mut episode = exec.start(parts, &format!("{}-state{}-seed{}", scene.name, ep.state, ep.seed));
     let mut obs = env.observe(vocab).map_err(|e| e.to_string())?;
     let mut started = 0;
+    let mut stalls = Stalls::default();
     // Actions of the running behavior and of the episode, to know which
     // observation the executor perceives next (clouds are made for those only).
     let (mut taken, mut acted) = (0u64, 0u64);
@@ -279,13 +284,17 @@ fn episode(
                 }
                 taken += 1;
                 acted += 1;
-                if episode.behavior_done() {
+                let finishing = episode.behavior_done().then(|| episode.current_behavior().cloned()).flatten();
+                if finishing.is_some() {
                     env.pending.append(&mut person.armed);
                 }
                 if let Some(c) = env.clouds.as_mut() {
                     c.due = episode.behavior_done() || taken >= budgets.max_behavior_steps || acted >= budgets.max_steps;
                 }
                 obs = env.step(&action, vocab).map_err(|e| e.to_string())?;
+                if let Some(call) = &finishing {
+                    stalls.behavior_finished(call, &env, vocab);
+                }
             }
             Decision::Observe => obs = env.observe(vocab).map_err(|e| e.to_string())?,
             Decision::Stop(_) => break,
@@ -306,6 +315,7 @@ fn episode(
         .collect();
     Ok(SimEpisode {
         final_poses,
+        stall: stalls.diagnosis(),
         report,
         success,
         physics_steps: env.world.physics_steps - steps0,
@@ -352,5 +362,8 @@ pub fn explain_failure(e: &SimEpisode) -> String {
     if e.report.trace.outcome.stop == "goal" {
         return format!("the executor stopped at the goal as it perceived it, but the goal does not hold in the scene (perception was wrong); {last}");
     }
-    format!("{}: {}; {}", t.outcome.stop, t.outcome.detail, last)
+    match &e.stall {
+        Some(why) => format!("{}: {}; {}; {why}", t.outcome.stop, t.outcome.detail, last),
+        None => format!("{}: {}; {}", t.outcome.stop, t.outcome.detail, last),
+    }
 }

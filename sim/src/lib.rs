@@ -12,6 +12,7 @@
 //! - [`controllers`]: scripted contact primitives composed by `:body`.
 //! - [`env`]: the runtime's `Environment` (with the clouds as a sensor) and a
 //!   noisy ground-truth `Perception`.
+//! - [`stall`]: behaviors that finish without their effects, for failure messages.
 //! - [`perturb`]: a person's disturbances between behaviors (`--perturb`).
 //! - [`sampler`]: initial states realised from a problem's `:init`.
 //! - [`episode`]: episodes through the executor; [`evaluate`]: tasks over
@@ -28,6 +29,7 @@ pub mod perturb;
 pub mod record;
 pub mod sampler;
 pub mod scene;
+pub mod stall;
 pub mod truth;
 pub mod world;
 
