@@ -2,7 +2,7 @@
 //! tokens, and the time bladec itself spends (the model's time taken out),
 //! for the two scripted runs the tests check (`tests/tests/propose.rs`):
 //! the paper's listing as published against the 24 shipped demos, and the
-//! simulator's demos (`bladec sim demos --n 12 --seed 6`) against the
+//! simulator's demos (`bladec sim demos --n 12 --seed 39`) against the
 //! answers of `tests/data/propose/calvin-sim/`. The model is the scripted
 //! OpenAI-compatible server on a loopback port; the demos are passed as
 //! written, their behavior names (which the skeleton lacks) let go by
@@ -31,7 +31,7 @@ struct Case {
 
 const CASES: &[Case] = &[
     Case { name: "the paper's listing (`calvin-listing/`), 24 shipped demos", answers: "tests/data/propose/calvin-listing", sim: None },
-    Case { name: "simulator demos (`calvin-sim/`), `sim demos --n 12 --seed 6`", answers: "tests/data/propose/calvin-sim", sim: Some((12, 6)) },
+    Case { name: "simulator demos (`calvin-sim/`), `sim demos --n 12 --seed 39`", answers: "tests/data/propose/calvin-sim", sim: Some((12, 39)) },
 ];
 
 fn bladec(args: &[&str]) -> Result<(u8, String), String> {

@@ -249,11 +249,14 @@ fn stripped_sim_demos(dir: &Path, n: u32, seed: u64) -> (PathBuf, PathBuf, Vec<V
 ///   requires the led not off: its own precondition fails every time).
 ///
 /// The other tasks' answers (with their own mistakes) are there for other
-/// seeds.
+/// seeds. Seed 39 is chosen because its twelve demos (drawn over the CALVIN
+/// tasks and their variations) show both verification mistakes in the same
+/// demos, so one regeneration round repairs them; with other draws a
+/// mistake can hide behind another one's failures for a round.
 #[test]
 fn simulator_demos_without_behavior_names_give_back_the_shipped_library() {
     let dir = scratch_dir("propose-sim");
-    let (demos, raw, originals) = stripped_sim_demos(&dir, 12, 6);
+    let (demos, raw, originals) = stripped_sim_demos(&dir, 12, 39);
     let rules = Rule::load_dir(&repo_root().join("tests/data/propose/calvin-sim")).expect("scripted answers");
     let server = Server::start(rules).expect("a loopback port");
     let (r, rep) = propose_calvin(&dir, &demos, &server, &[]);
