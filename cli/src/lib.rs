@@ -41,26 +41,29 @@ pub enum Emit {
     Ir,
 }
 
-#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum SearchArg {
-    /// Enforced hill-climbing, then greedy best-first search (FF).
-    Ff,
-    /// Enforced hill-climbing only (incomplete).
-    Ehc,
-    /// Greedy best-first search with preferred operators.
-    Gbfs,
-    /// A* (optimal with --heuristic max, blind or lmcut).
-    Astar,
-    /// LAMA's first iteration: lazy greedy search with h_FF and landmark count, preferred operators, boosting.
-    Lama,
-    /// IW(1): breadth-first search pruning states that make no fact true for the first time (incomplete).
-    Iw1,
-    /// IW(2): the same with pairs of facts (incomplete).
-    Iw2,
-    /// Best-first width search: novelty within (goals left, relevant facts reached), then goals left.
-    Bfws,
-    /// The default: lama and bfws interleaved in equal time slices; says which found the plan.
-    Portfolio,
+/// `--search`: the planner's algorithms, named and described by the
+/// planner itself ([`bladec_planner::Algorithm::ALL`]), so a new search
+/// needs no second list here.
+#[derive(Clone, Copy, PartialEq, Eq)]
+pub struct SearchArg(pub bladec_planner::Algorithm);
+
+impl ValueEnum for SearchArg {
+    fn value_variants<'a>() -> &'a [Self] {
+        const ALL: [SearchArg; bladec_planner::Algorithm::ALL.len()] = {
+            let mut all = [SearchArg(bladec_planner::Algorithm::Portfolio); bladec_planner::Algorithm::ALL.len()];
+            let mut i = 0;
+            while i < all.len() {
+                all[i] = SearchArg(bladec_planner::Algorithm::ALL[i]);
+                i += 1;
+            }
+            all
+        };
+        &ALL
+    }
+
+    fn to_possible_value(&self) -> Option<clap::builder::PossibleValue> {
+        Some(clap::builder::PossibleValue::new(self.0.name()).help(self.0.summary()))
+    }
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -427,17 +430,7 @@ pub fn run(args: impl IntoIterator<Item = impl Into<OsString> + Clone>, io: &mut
             keep_redundant,
             anytime,
         } => {
-            let algorithm = match search {
-                SearchArg::Ff => bladec_planner::Algorithm::Ff,
-                SearchArg::Ehc => bladec_planner::Algorithm::Ehc,
-                SearchArg::Gbfs => bladec_planner::Algorithm::Gbfs,
-                SearchArg::Astar => bladec_planner::Algorithm::Astar,
-                SearchArg::Lama => bladec_planner::Algorithm::Lama,
-                SearchArg::Iw1 => bladec_planner::Algorithm::Iw1,
-                SearchArg::Iw2 => bladec_planner::Algorithm::Iw2,
-                SearchArg::Bfws => bladec_planner::Algorithm::Bfws,
-                SearchArg::Portfolio => bladec_planner::Algorithm::Portfolio,
-            };
+            let algorithm = search.0;
             let heuristic = match heuristic {
                 HeuristicArg::Ff => bladec_planner::HeuristicKind::Ff,
                 HeuristicArg::Add => bladec_planner::HeuristicKind::Add,

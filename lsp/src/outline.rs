@@ -83,3 +83,9 @@ pub fn outline(world: &World, i: Idx) -> Vec<DocumentSymbol> {
     }
     out
 }
+
+/// About how many bytes `symbols` take as JSON (names and details plus the
+/// fixed fields and two ranges of each symbol), to size the answer's buffer.
+pub fn json_size_hint(symbols: &[DocumentSymbol]) -> usize {
+    symbols.iter().map(|s| 160 + s.name.len() + s.detail.as_ref().map_or(0, String::len) + s.children.as_deref().map_or(0, json_size_hint)).sum()
+}

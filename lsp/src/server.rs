@@ -54,9 +54,13 @@ impl Outgoing {
         match self {
             Outgoing::Message(m) => m.write(&mut &mut *output),
             Outgoing::Result { id, json } => {
+                // Written in pieces: a copy of a large result (an outline of
+                // 60 MB) into one body string would cost as much again.
                 let id = serde_json::to_string(&id)?;
-                let body = format!("{{\"jsonrpc\":\"2.0\",\"id\":{id},\"result\":{json}}}");
-                write!(output, "Content-Length: {}\r\n\r\n{body}", body.len())
+                let head = format!("{{\"jsonrpc\":\"2.0\",\"id\":{id},\"result\":");
+                write!(output, "Content-Length: {}\r\n\r\n{head}", head.len() + json.len() + 1)?;
+                output.write_all(json.as_bytes())?;
+                output.write_all(b"}")
             }
         }
     }
@@ -256,7 +260,17 @@ fn params<P: serde::de::DeserializeOwned>(v: Value) -> Result<P, Failure> {
 }
 
 fn to_value(v: impl serde::Serialize) -> Answer {
-    serde_json::to_string(&v).map_err(|e| Failure { code: ErrorCode::InternalError as i32, message: e.to_string() })
+    to_json_sized(v, 0)
+}
+
+/// [`to_value`] into a buffer of `capacity` bytes, a guess of the answer's
+/// size: a large answer grown by doubling is copied a dozen times and
+/// faults in fresh pages at each step, which was most of an outline's time.
+fn to_json_sized(v: impl serde::Serialize, capacity: usize) -> Answer {
+    let internal = |message: String| Failure { code: ErrorCode::InternalError as i32, message };
+    let mut buf = Vec::with_capacity(capacity);
+    serde_json::to_writer(&mut buf, &v).map_err(|e| internal(e.to_string()))?;
+    String::from_utf8(buf).map_err(|e| internal(e.to_string()))
 }
 
 /// At most this many directory entries are looked at (a workspace opened
@@ -461,7 +475,9 @@ impl Server {
             request::DocumentSymbolRequest::METHOD => {
                 let p: DocumentSymbolParams = params(req.params)?;
                 let i = self.file(&p.text_document)?;
-                to_value(DocumentSymbolResponse::Nested(outline::outline(w, i)))
+                let symbols = outline::outline(w, i);
+                let size = outline::json_size_hint(&symbols);
+                to_json_sized(DocumentSymbolResponse::Nested(symbols), size)
             }
             request::WorkspaceSymbolRequest::METHOD => {
                 let p: WorkspaceSymbolParams = params(req.params)?;

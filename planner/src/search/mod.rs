@@ -73,6 +73,21 @@ impl Algorithm {
         }
     }
 
+    /// One line on what it does, for `--search`'s help and Python's docstrings.
+    pub fn summary(self) -> &'static str {
+        match self {
+            Algorithm::Ff => "Enforced hill-climbing, then greedy best-first search (FF).",
+            Algorithm::Ehc => "Enforced hill-climbing only (incomplete).",
+            Algorithm::Gbfs => "Greedy best-first search with preferred operators.",
+            Algorithm::Astar => "A* (optimal with --heuristic max, blind or lmcut).",
+            Algorithm::Lama => "LAMA's first iteration: lazy greedy search with h_FF and landmark count, preferred operators, boosting.",
+            Algorithm::Iw1 => "IW(1): breadth-first search pruning states that make no fact true for the first time (incomplete).",
+            Algorithm::Iw2 => "IW(2): the same with pairs of facts (incomplete).",
+            Algorithm::Bfws => "Best-first width search: novelty within (goals left, relevant facts reached), then goals left.",
+            Algorithm::Portfolio => "The default: lama and bfws interleaved in equal time slices; says which found the plan.",
+        }
+    }
+
     /// Whether its plans are optimal (with an admissible heuristic).
     pub fn optimal(self) -> bool {
         self == Algorithm::Astar
