@@ -237,7 +237,7 @@ fn a_new_scene_with_its_own_domain_runs_end_to_end() {
 
 /// Copies the worked example into a scratch folder with `edit` applied to
 /// one of its files.
-fn dishwasher_variant(name: &str, file: &str, edit: impl Fn(&str) -> String) -> std::path::PathBuf {
+fn dishwasher_variant(name: &str, file: &str, edit: impl Fn(&str) -> String) -> bladec_tests::Scratch {
     let dir = scratch_dir(name);
     std::fs::create_dir_all(dir.join("problems")).expect("mkdir");
     for f in ["scene.toml", "domain.bpddl", "problems/task1.bpddl"] {

@@ -17,7 +17,8 @@ const LAMPS: (&str, &str) = ("tests/data/plans/lamps/domain.pddl", "tests/data/p
 
 /// Writes `plan` to a scratch file and validates it.
 fn validate_text(domain: &str, problem: &str, plan: &str, extra: &[&str]) -> Run {
-    let path: PathBuf = scratch_dir("validate").join("plan.txt");
+    let dir = scratch_dir("validate");
+    let path: PathBuf = dir.join("plan.txt");
     std::fs::write(&path, plan).expect("scratch is writable");
     let path = path.display().to_string();
     let mut args = vec!["validate", domain, problem, &path];
