@@ -28,8 +28,21 @@ impl Model for TorchModel {
     }
 }
 
+/// libtorch's intra-op threads for inference: one. The models the runtime
+/// serves are small and run a batch per perception or per action chunk;
+/// spread over OpenMP threads they spend their time spin-waiting for each
+/// other whenever the cores are shared (scoring 200 demos spent 80% of its
+/// time in libgomp's spin loop on a loaded 2-core machine). Set once, at
+/// the first load; a caller that wants more calls `tch::set_num_threads`
+/// after loading.
+fn inference_threads() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| tch::set_num_threads(1));
+}
+
 impl ModelLoader for TorchLoader {
     fn load(&mut self, path: &Path) -> Result<Box<dyn Model>, RuntimeError> {
+        inference_threads();
         let m = CModule::load(path).map_err(|e| RuntimeError::Artifact(format!("cannot load TorchScript model {}: {}", path.display(), brief(&e))))?;
         Ok(Box::new(TorchModel(m)))
     }
