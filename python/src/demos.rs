@@ -77,7 +77,7 @@ fn demo_error(py: Python<'_>, bad: &BadDemo) -> PyErr {
 }
 
 /// Paths given as one `str`/`PathLike` or a list of them.
-fn paths(demos: &Bound<'_, PyAny>) -> PyResult<Vec<PathBuf>> {
+pub(crate) fn paths(demos: &Bound<'_, PyAny>) -> PyResult<Vec<PathBuf>> {
     if let Ok(p) = demos.extract::<PathBuf>() {
         return Ok(vec![p]);
     }

@@ -1,8 +1,8 @@
 //! `bladec._native`, the Python extension of bladec (pyo3, abi3 for
 //! CPython 3.9+): the library's values as Python objects and its
 //! algorithms as functions. Floor 6, an edge like the CLI: it may depend on
-//! every library crate (grammar, compiler, demo, planner, runtime, sim),
-//! and nothing depends on it. The Python package `bladec` (`python/bladec`)
+//! every library crate (grammar, compiler, demo, planner, runtime, sim,
+//! learn), and nothing depends on it. The Python package `bladec` (`python/bladec`)
 //! wraps it: pyarrow tables, the Ray and PyTorch helpers, docstrings.
 //!
 //! Modules: `convert` (JSON values to and from Python), `sources` (the
@@ -12,8 +12,10 @@
 //! demos), `atoms` (atom texts made once per vocabulary), `parts` (Python
 //! objects as the runtime's four interfaces), `observer` (a Python object
 //! as its observer), `executor` (the runtime's executor driving them, a
-//! whole episode at a time), `episode` (one episode stepped from Python)
-//! and `symbolic` (the symbolic test world as a Python object).
+//! whole episode at a time), `episode` (one episode stepped from Python),
+//! `symbolic` (the symbolic test world as a Python object) and `learning`
+//! (classifier examples, manifests and scoring on `bladec-learn`, for
+//! `bladec.torch`).
 //! Every call that works for long releases the GIL; every error is a
 //! Python exception.
 
@@ -23,6 +25,7 @@ mod demos;
 mod episode;
 mod executor;
 mod ir;
+mod learning;
 mod observer;
 mod parts;
 mod planning;
@@ -50,5 +53,6 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     demos::register(m)?;
     sim::register(m)?;
     executor::register(m)?;
+    learning::register(m)?;
     Ok(())
 }
