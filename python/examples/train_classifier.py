@@ -68,7 +68,7 @@ class PointNet(nn.Module):
         return torch.sigmoid(self.head(torch.cat([pooled, seen], dim=2).reshape(b, -1)))
 
 
-def train(ds: CloudDataset, *, epochs: int, seed: int, per_epoch: int = 2048, batch: int = 128, lr: float = 2e-3) -> PointNet:
+def train(ds: CloudDataset, *, epochs: int, seed: int, per_epoch: int = 4096, batch: int = 128, lr: float = 2e-3) -> PointNet:
     """Class-weighted binary cross-entropy (labels are lopsided), Adam,
     ``per_epoch`` examples drawn per epoch (a predicate with few frames
     still gets enough steps); the initial weights and the draws follow
@@ -129,6 +129,7 @@ def run(
     n_demos: int = 40,
     seed: int = 1,
     epochs: int = 10,
+    per_epoch: int = 4096,
     predicates: Optional[Sequence[str]] = None,
     task: int = 1,
     states: int = 2,
@@ -159,7 +160,7 @@ def run(
         if ds.positives == 0 or ds.negatives == 0:
             log(f"  {name}: labels of one value only ({ds.positives} true, {ds.negatives} false); left to the sensors")
             continue
-        model = train(ds, epochs=epochs, seed=seed)
+        model = train(ds, epochs=epochs, seed=seed, per_epoch=per_epoch)
         file = f"models/{name}.pt"
         with warnings.catch_warnings():
             # TorchScript is what the runtime's libtorch loads, deprecated or not.
@@ -197,13 +198,14 @@ def main(argv: Optional[Sequence[str]] = None) -> None:
     ap.add_argument("--demos", type=int, default=40)
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--epochs", type=int, default=10)
+    ap.add_argument("--examples-per-epoch", type=int, default=4096)
     ap.add_argument("--predicates", nargs="*", help="train only these (default: every predicate with both labels)")
     ap.add_argument("--task", type=int, default=1, help="the CALVIN task for sim eval")
     ap.add_argument("--states", type=int, default=2)
     ap.add_argument("--seeds", type=int, default=1)
     ap.add_argument("--bladec", help="a bladec built with --features torch")
     a = ap.parse_args(argv)
-    run(a.out, n_demos=a.demos, seed=a.seed, epochs=a.epochs, predicates=a.predicates, task=a.task, states=a.states, seeds=a.seeds, exe=a.bladec)
+    run(a.out, n_demos=a.demos, seed=a.seed, epochs=a.epochs, per_epoch=a.examples_per_epoch, predicates=a.predicates, task=a.task, states=a.states, seeds=a.seeds, exe=a.bladec)
 
 
 if __name__ == "__main__":

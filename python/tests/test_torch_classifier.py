@@ -54,7 +54,7 @@ def trained(tmp_path_factory, torch_cli):
     out = tmp_path_factory.mktemp("py-learned")
     os.chdir(ROOT)
     lines = []
-    result = example().run(out, n_demos=10, seed=3, epochs=2, predicates=[PREDICATE, "pushed-right"], task=1, states=1, seeds=1, exe=torch_cli, log=lines.append)
+    result = example().run(out, n_demos=10, seed=3, epochs=2, per_epoch=2048, predicates=[PREDICATE, "pushed-right"], task=1, states=1, seeds=1, exe=torch_cli, log=lines.append)
     result["log"] = lines
     return result
 
