@@ -83,6 +83,15 @@ def test_bladec_score_agrees_with_the_python_models(trained, torch_cli):
     ours = score(trained["manifest"], d, held, trained["models"])
     assert ours == trained["score"]
     assert sum(r["tp"] + r["fp"] + r["fn"] + r["tn"] for r in ours["predicates"]) > 0
+    # A model the caller does not give, or one that raises, is the caller's error, raised as it was.
+    with pytest.raises(KeyError, match="no model given"):
+        score(trained["manifest"], d, held, {})
+
+    def broken(x):
+        raise RuntimeError("the model broke")
+
+    with pytest.raises(RuntimeError, match="the model broke"):
+        score(trained["manifest"], d, held, {file: broken for file in trained["models"]})
 
 
 def test_sim_eval_runs_episodes_with_the_python_models(trained):
