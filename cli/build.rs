@@ -41,7 +41,12 @@ fn main() {
         println!("cargo:rerun-if-changed={}", dir.display());
         let mut files = vec![dir.join("scene.toml"), dir.join("domain.bpddl")];
         for sub in ["problems", "truth"] {
-            println!("cargo:rerun-if-changed={}", dir.join(sub).display());
+            // Only folders that exist: cargo takes a missing path as changed
+            // and would rebuild the CLI on every build (the scene folder,
+            // watched above, notices one being added).
+            if dir.join(sub).is_dir() {
+                println!("cargo:rerun-if-changed={}", dir.join(sub).display());
+            }
             files.extend(bpddl_files(&dir.join(sub)));
         }
         let _ = writeln!(code, "    ShippedScene {{ name: {name:?}, files: &[");
