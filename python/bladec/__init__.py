@@ -21,7 +21,8 @@ Mirrors the Rust library rather than the CLI:
   built-in symbolic world to step against.
 - ``bladec.sim`` runs simulator episodes and generates demos; ``bladec.ray``
   annotates and verifies sharded corpora on a Ray cluster; ``bladec.torch``
-  turns labels and per-frame observations into a PyTorch dataset.
+  turns labels and the demos' point clouds into PyTorch datasets and binds
+  TorchScript saved from PyTorch in an ``artifacts.toml`` the runtime loads.
 
 Heavy calls release the GIL; every error is a Python exception.
 """
