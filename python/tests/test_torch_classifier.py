@@ -60,12 +60,16 @@ def trained(tmp_path_factory, torch_cli):
 
 
 def test_the_python_model_beats_chance_on_held_out_demos(trained):
+    # On the labelled frames of the held-out demos (labels are lopsided:
+    # most frames of a light are labelled on).
     s = trained["held_out_f1"][PREDICATE]
-    assert s["tp"] + s["fn"] > 0 and s["tn"] + s["fp"] > 0, f"the held-out demos need both labels: {s}"
-    assert s["balanced_accuracy"] >= 0.75, s
-    # bladec score against ground truth on the held-out demos says the same.
+    assert s["tp"] + s["fn"] > 0 and s["f1"] >= 0.6, s
+    # Against ground truth on every perceived frame of the held-out demos
+    # (bladec score), where both values occur: a constant answer scores 0.5.
     row = next(r for r in trained["score"]["predicates"] if r["name"] == PREDICATE)
-    assert row["f1"] >= 0.6, row
+    pos, neg = row["tp"] + row["fn"], row["tn"] + row["fp"]
+    assert pos > 0 and neg > 0, row
+    assert (row["tp"] / pos + row["tn"] / neg) / 2 >= 0.75, row
 
 
 def test_the_manifest_passes_bladec_check(trained, torch_cli):
