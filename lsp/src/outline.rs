@@ -84,8 +84,10 @@ pub fn outline(world: &World, i: Idx) -> Vec<DocumentSymbol> {
     out
 }
 
-/// About how many bytes `symbols` take as JSON (names and details plus the
-/// fixed fields and two ranges of each symbol), to size the answer's buffer.
+/// At least how many bytes `symbols` take as JSON (names and details plus
+/// the keys and two ranges of each symbol, with seven-digit columns), to
+/// size the answer's buffer: too small a guess costs a copy of the whole
+/// answer, too large one only address space that is never touched.
 pub fn json_size_hint(symbols: &[DocumentSymbol]) -> usize {
-    symbols.iter().map(|s| 160 + s.name.len() + s.detail.as_ref().map_or(0, String::len) + s.children.as_deref().map_or(0, json_size_hint)).sum()
+    symbols.iter().map(|s| 256 + s.name.len() + s.detail.as_ref().map_or(0, String::len) + s.children.as_deref().map_or(0, json_size_hint)).sum()
 }
