@@ -52,10 +52,17 @@ if [ ! -f "$OUT/demos/.complete-$N-$SEED" ]; then
 fi
 "$BIN" annotate "$DOMAIN" "$OUT/demos" -o "$OUT/blade.jsonl" 2>"$OUT/annotate-blade.log"
 "$BIN" annotate "$DOMAIN" "$OUT/demos" --first-last-only -o "$OUT/first-last.jsonl" 2>"$OUT/annotate-first-last.log"
+# The two label sets train at once, one process (one libtorch thread) per
+# core; each time is then an upper bound on training alone on 2 cores.
 for labels in blade first-last; do
   timed "$OUT/train-$labels.seconds" "$BIN" train classifiers "$DOMAIN" --labels "$OUT/$labels.jsonl" --demos "$OUT/demos" \
-    -o "$OUT/$labels" --seed "$SEED" --epochs "$EPOCHS" --device cpu >"$OUT/train-$labels.txt" 2>"$OUT/train-$labels.log"
-  "$BIN" sim eval --scene calvin --states "$STATES" --seeds "$SEEDS" --artifacts "$OUT/$labels/artifacts.toml" >"$OUT/eval-$labels.txt"
+    -o "$OUT/$labels" --seed "$SEED" --epochs "$EPOCHS" --device cpu >"$OUT/train-$labels.txt" 2>"$OUT/train-$labels.log" &
 done
-"$BIN" sim eval --scene calvin --states "$STATES" --seeds "$SEEDS" >"$OUT/eval-truth.txt"
+wait
+cut -d' ' -f1-3 /proc/loadavg > "$OUT/train.load"
+# A failed episode is a result here, not an error (--min-success 0).
+for labels in blade first-last; do
+  "$BIN" sim eval --scene calvin --states "$STATES" --seeds "$SEEDS" --min-success 0 --artifacts "$OUT/$labels/artifacts.toml" >"$OUT/eval-$labels.txt"
+done
+"$BIN" sim eval --scene calvin --states "$STATES" --seeds "$SEEDS" --min-success 0 >"$OUT/eval-truth.txt"
 python3 bench/learn_tables.py "$OUT" "$N" "$SEED" "$EPOCHS"

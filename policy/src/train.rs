@@ -480,7 +480,7 @@ pub fn train_policies(
     if cfg.epochs == 0 || cfg.batch == 0 {
         return Err(LearnError::new("epochs and batch size must be at least 1"));
     }
-    // libtorch threads: `cfg.threads` per job, set after the device (which sets all cores).
+    // libtorch threads: `cfg.threads` per job, set after the device (which sets one).
     let (device, _) = bladec_learn::device::select(cfg.device);
     let device_name = if device == Device::Cpu { "cpu".to_string() } else { "cuda:0".to_string() };
     tch::set_num_threads(cfg.threads.max(1) as i32);
