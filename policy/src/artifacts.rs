@@ -29,12 +29,13 @@ fn floats(v: &[f32]) -> String {
     format!("[{}]", items.join(", "))
 }
 
-/// The manifest text binding `entries`; the predicates `sensed` (every
-/// predicate the domain's behaviors change: the manifest must give each a
-/// source) are read from the observation's own atoms (`source =
-/// "sensor"`: the simulator's ground truth), so the policies run with
-/// ground-truth perception until a classifier manifest binds models.
-pub fn manifest_text(header: &str, sensed: &[String], entries: &[PolicyEntry]) -> String {
+/// The manifest text binding `entries` and nothing else. It binds no
+/// predicate: fluent predicates a manifest leaves unbound are read from
+/// the observation's own atoms (the simulator's ground truth), so the
+/// policies run with ground-truth perception on their own, and a
+/// classifier manifest given beside this one (`--artifacts` twice,
+/// `bladec_runtime::manifests`) binds perception without a conflict.
+pub fn manifest_text(header: &str, entries: &[PolicyEntry]) -> String {
     let mut fields: BTreeMap<&str, usize> = BTreeMap::new();
     for e in entries {
         for (f, n) in &e.inputs {
@@ -49,9 +50,7 @@ pub fn manifest_text(header: &str, sensed: &[String], entries: &[PolicyEntry]) -
     for (f, n) in &fields {
         let _ = writeln!(s, "{} = {{ shape = [{n}] }}", quoted(f));
     }
-    for p in sensed {
-        let _ = write!(s, "\n[[predicate]]\nname = {}\nsource = \"sensor\"\n", quoted(p));
-    }
+    s.push_str("\n# No [[predicate]]: perception is the sensors' (ground truth) unless a classifier manifest is given beside this one.\n");
     for e in entries {
         let d = &e.spec;
         let obs: usize = e.inputs.iter().map(|(_, n)| n).sum();

@@ -613,9 +613,6 @@ pub fn train_policies(
     );
     let json = serde_json::to_string_pretty(&report).map_err(|e| LearnError::new(e.to_string()))?;
     write_atomic(&out.join("report.json"), format!("{json}\n").as_bytes())?;
-    let changed = bladec_planner::ground::changed_predicates(ix.domain);
-    let sensed: Vec<String> =
-        ix.domain.predicates.iter().zip(&changed).filter(|(_, c)| **c).map(|(p, _)| ix.domain.name_of(p.name).to_ascii_lowercase()).collect();
-    write_atomic(&out.join("artifacts.toml"), manifest_text(&header, &sensed, &entries).as_bytes())?;
+    write_atomic(&out.join("artifacts.toml"), manifest_text(&header, &entries).as_bytes())?;
     Ok(report)
 }

@@ -17,7 +17,8 @@
 //! Modules for what sits beside the loop: [`behavior`] (ground behaviors
 //! as atom literals, to predict effects), [`manifest`] and [`bindings`]
 //! (`artifacts.toml`: predicates and behaviors bound to learned models;
-//! TorchScript with the `torch` feature in `torch`), [`diffusion`] (the
+//! TorchScript with the `torch` feature in `torch`), [`manifests`] (several
+//! manifests used as one), [`diffusion`] (the
 //! sampling loop of diffusion policies: noise schedule, DDIM, action chunks), [`geometry`] (posed
 //! shapes, sweeps and blocking, the one geometry of bladec). Test doubles
 //! (the symbolic environment with seeded faults) are in `testing`, behind
@@ -32,6 +33,7 @@ mod formula;
 pub mod geometry;
 mod interfaces;
 pub mod manifest;
+pub mod manifests;
 mod observer;
 mod planning;
 #[cfg(feature = "testing")]

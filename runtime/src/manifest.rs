@@ -257,6 +257,42 @@ pub struct Manifest {
     pub predicates: BTreeMap<String, Binding>,
     /// Lowercase behavior name -> policy.
     pub behaviors: BTreeMap<String, PolicyArtifact>,
+    /// Where each field, predicate and behavior entry was written, so a
+    /// merge of several manifests (`manifests::merge`) can name both
+    /// places of an entry bound twice.
+    pub origins: BTreeMap<Entry, Location>,
+}
+
+/// One named entry of a manifest.
+#[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Entry {
+    Field(String),
+    Predicate(String),
+    Behavior(String),
+}
+
+impl fmt::Display for Entry {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Entry::Field(n) => write!(f, "field `{n}`"),
+            Entry::Predicate(n) => write!(f, "predicate `{n}`"),
+            Entry::Behavior(n) => write!(f, "behavior `{n}`"),
+        }
+    }
+}
+
+/// A place in a manifest file (line and column 1-based).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Location {
+    pub file: PathBuf,
+    pub line: usize,
+    pub column: usize,
+}
+
+impl fmt::Display for Location {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}:{}:{}", self.file.display(), self.line, self.column)
+    }
 }
 
 /// Line and column (1-based, columns in characters: the grammar's one convention) of a byte offset.
@@ -271,6 +307,11 @@ struct Ctx<'a> {
 }
 
 impl Ctx<'_> {
+    fn at(&self, span: Range<usize>) -> Location {
+        let (line, column) = line_col(self.text, span.start);
+        Location { file: self.path.to_path_buf(), line, column }
+    }
+
     fn err(&self, span: Range<usize>, message: impl Into<String>, help: Option<String>) -> ManifestError {
         let (line, column) = line_col(self.text, span.start);
         ManifestError { file: self.path.to_path_buf(), line, column, message: message.into(), help }
@@ -571,6 +612,7 @@ impl Manifest {
                 Some("this runtime reads `version = 1`".into()),
             ));
         }
+        let mut origins = BTreeMap::new();
         let mut fields = BTreeMap::new();
         for (name, spec) in &raw.fields {
             cx.dtype(&spec.dtype)?;
@@ -578,6 +620,7 @@ impl Manifest {
                 return Err(cx.err(name.span(), format!("field `{}` needs a non-empty shape without zeros", name.get_ref()), None));
             }
             fields.insert(name.get_ref().clone(), spec.shape.iter().product());
+            origins.insert(Entry::Field(name.get_ref().clone()), cx.at(name.span()));
         }
         let mut predicates = BTreeMap::new();
         for p in &raw.predicate {
@@ -640,6 +683,7 @@ impl Manifest {
             if (p.scope.is_some() || p.distinct.is_some()) && !matches!(binding, Binding::Model(_)) {
                 return Err(cx.err(p.name.span(), format!("`scope` and `distinct` are only for source = \"model\" (predicate `{name}`)"), None));
             }
+            origins.insert(Entry::Predicate(name.clone()), cx.at(p.name.span()));
             predicates.insert(name, binding);
         }
         let mut behaviors = BTreeMap::new();
@@ -651,6 +695,7 @@ impl Manifest {
             if behaviors.contains_key(&name) {
                 return Err(cx.err(b.name.span(), format!("behavior `{name}` is bound twice"), None));
             }
+            origins.insert(Entry::Behavior(name.clone()), cx.at(b.name.span()));
             let model = cx.model_file(&b.model)?;
             cx.dtype(&b.dtype)?;
             let arity = vocab.domain.actions[aid.index()].arity as usize;
@@ -692,6 +737,6 @@ impl Manifest {
             behaviors.insert(name, PolicyArtifact { model, inputs, input_size, command_size: b.command_size, done_threshold, diffusion: None });
         }
         let domain = raw.domain.as_ref().map(|d| cx.file(d, "domain")).transpose()?;
-        Ok(Manifest { path: path.to_path_buf(), domain, fields, predicates, behaviors })
+        Ok(Manifest { path: path.to_path_buf(), domain, fields, predicates, behaviors, origins })
     }
 }

@@ -26,6 +26,21 @@ fn without_libtorch_the_learning_commands_say_how_to_get_it() {
     assert!(r.stderr.contains("is valid, but running its TorchScript models needs libtorch"), "{}", r.stderr);
 }
 
+/// `--artifacts` twice: the manifests are validated as one, so the same
+/// file given twice binds every entry twice, which names both places.
+#[test]
+fn artifacts_given_twice_are_merged_and_a_double_binding_names_both_files() {
+    let m = "runtime/tests/data/make-tea/artifacts.toml";
+    for cmd in [vec!["run", "--scene", "make-tea", "--task", "6"], vec!["sim", "eval", "--scene", "make-tea", "--tasks", "6", "--states", "1", "--seeds", "1"]]
+    {
+        let mut args = cmd.clone();
+        args.extend(["--artifacts", m, "--artifacts", m]);
+        let r = bladec(&args);
+        assert_eq!(r.code, 1, "{r:?}");
+        assert!(r.stderr.contains(&format!("{m}:54:8: predicate `holding` is bound twice: here and in {m}:54:8")), "{}", r.stderr);
+    }
+}
+
 #[test]
 fn check_validates_a_manifest_against_a_domain_without_libtorch() {
     let m = "runtime/tests/data/make-tea/artifacts.toml";

@@ -1,8 +1,8 @@
 //! Artifact manifests at the command line: `bladec check artifacts.toml
 //! [--domain D]` validates one against a domain without loading libtorch
 //! (model files must exist; their contents are not opened), and
-//! `--artifacts A.toml` (on `run` and `sim eval`) loads the bound
-//! classifiers and policies. A build without the `torch` feature validates
+//! `--artifacts A.toml` (on `run` and `sim eval`, repeatable: the
+//! manifests are merged) loads the bound classifiers and policies. A build without the `torch` feature validates
 //! the manifest and then says how to get a build that runs it.
 
 use super::{EXIT_ERRORS, EXIT_OK, EXIT_USAGE};
@@ -111,13 +111,18 @@ pub struct Learned {
     pub policies: Option<(Box<dyn Policies>, BTreeSet<String>)>,
 }
 
-/// Validates the manifest for `vocab` and loads its models.
-pub fn load(path: &Path, vocab: &Vocabulary, io: &mut Io) -> Result<Learned, u8> {
-    let m = Manifest::load(path, vocab).map_err(|e| {
+/// Validates the manifests (`--artifacts`, repeatable) for `vocab`, merges
+/// them (`bladec_runtime::manifests`) and loads their models; `None` when
+/// none is given.
+pub fn load_any(paths: &[PathBuf], vocab: &Vocabulary, io: &mut Io) -> Result<Option<Learned>, u8> {
+    if paths.is_empty() {
+        return Ok(None);
+    }
+    let m = bladec_runtime::manifests::load(paths, vocab).map_err(|e| {
         print_error(&e, Format::Human, io);
         EXIT_ERRORS
     })?;
-    with_models(m, vocab, io)
+    with_models(m, vocab, io).map(Some)
 }
 
 #[cfg(feature = "torch")]

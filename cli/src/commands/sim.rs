@@ -57,9 +57,11 @@ pub struct RunArgs {
     pub record: Option<OutFile>,
     /// Learned artifacts (an artifacts.toml): its classifiers perceive from
     /// the depth camera's clouds, its policies drive their behaviors; what
-    /// it does not bind stays ground truth or scripted.
+    /// it does not bind stays ground truth or scripted. Repeatable: the
+    /// manifests are used as one (a classifier manifest beside a policy
+    /// manifest), and an entry two of them bind is an error.
     #[arg(long, value_name = "FILE")]
-    pub artifacts: Option<PathBuf>,
+    pub artifacts: Vec<PathBuf>,
 }
 
 #[derive(Subcommand)]
@@ -126,9 +128,9 @@ pub struct SimEvalOptions {
     pub plot: Option<OutFile>,
     #[arg(long, value_delimiter = ',', default_value = "0,0.01,0.02,0.05,0.1", allow_negative_numbers = true, value_parser = args::probability)]
     pub noise_levels: Vec<f64>,
-    /// Learned artifacts (an artifacts.toml), as for `bladec run`.
+    /// Learned artifacts (an artifacts.toml; repeatable), as for `bladec run`.
     #[arg(long, value_name = "FILE")]
-    pub artifacts: Option<PathBuf>,
+    pub artifacts: Vec<PathBuf>,
 }
 
 #[derive(Args)]
@@ -273,10 +275,7 @@ fn run_inner(args: &RunArgs, io: &mut Io) -> Result<u8, u8> {
         let _ = writeln!(io.out, "variation: {} (problems/{}-{}.bpddl)", v.label, t.name, v.label);
     }
     let setup = TaskSetup { name: t.name.clone(), truth: v.truth.clone() };
-    let mut stack = match &args.artifacts {
-        Some(path) => Some(super::artifacts::load(path, &v.vocab, io)?),
-        None => None,
-    };
+    let mut stack = super::artifacts::load_any(&args.artifacts, &v.vocab, io)?;
     let out = &mut *io.out;
     let e = run_task_episode_with(
         &scene.spec,
@@ -344,13 +343,10 @@ fn learned(stack: &mut Option<super::artifacts::Learned>) -> Learned<'_> {
     }
 }
 
-fn evaluate_all(scene: &Scene, tasks: &[TaskSpec], opts: &EvalOptions, artifacts: Option<&Path>, io: &mut Io) -> Result<Vec<TaskEval>, u8> {
+fn evaluate_all(scene: &Scene, tasks: &[TaskSpec], opts: &EvalOptions, artifacts: &[PathBuf], io: &mut Io) -> Result<Vec<TaskEval>, u8> {
     let mut out = Vec::new();
     for t in tasks {
-        let mut stack = match artifacts {
-            Some(path) => Some(super::artifacts::load(path, &t.variants[0].vocab, io)?),
-            None => None,
-        };
+        let mut stack = super::artifacts::load_any(artifacts, &t.variants[0].vocab, io)?;
         match evaluate_task_with(&scene.spec, t, opts, &mut learned(&mut stack), |_, _| {}) {
             Ok(e) => out.push(e),
             Err(m) => {
@@ -374,7 +370,7 @@ fn eval_inner(args: &SimEvalOptions, outcome: &OutcomeArgs, io: &mut Io) -> Resu
     let numbers = if args.tasks.is_empty() { scene.root.tasks() } else { args.tasks.clone() };
     let tasks = numbers.iter().map(|&n| task(&scene, n, io)).collect::<Result<Vec<_>, _>>()?;
     let opts = EvalOptions { states: args.states, seeds: args.seeds, noise: args.noise, perturb: args.perturb, executor: sim_executor_config() };
-    let evals = evaluate_all(&scene, &tasks, &opts, args.artifacts.as_deref(), io)?;
+    let evals = evaluate_all(&scene, &tasks, &opts, &args.artifacts, io)?;
     let steps: u64 = evals.iter().map(|e| e.physics_steps).sum();
     let secs: f64 = evals.iter().map(|e| e.physics_time.as_secs_f64()).sum();
     let format = outcome.report.format;
@@ -390,9 +386,9 @@ fn eval_inner(args: &SimEvalOptions, outcome: &OutcomeArgs, io: &mut Io) -> Resu
                 scene.spec.name,
                 args.states,
                 args.seeds,
-                match &args.artifacts {
-                    Some(a) => format!("learned ({})", a.display()),
-                    None => format!("ground truth with noise {}", args.noise),
+                match args.artifacts.as_slice() {
+                    [] => format!("ground truth with noise {}", args.noise),
+                    a => format!("learned ({})", a.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", ")),
                 },
                 args.perturb
             );
@@ -412,7 +408,7 @@ fn eval_inner(args: &SimEvalOptions, outcome: &OutcomeArgs, io: &mut Io) -> Resu
     if let Some(path) = args.plot.as_ref().map(OutFile::path) {
         let mut series: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
         for &p in &args.noise_levels {
-            let evals = evaluate_all(&scene, &tasks, &EvalOptions { noise: p, ..opts.clone() }, args.artifacts.as_deref(), io)?;
+            let evals = evaluate_all(&scene, &tasks, &EvalOptions { noise: p, ..opts.clone() }, &args.artifacts, io)?;
             for e in &evals {
                 let name = format!("{} ({})", e.result.task, e.result.category);
                 match series.iter_mut().find(|s| s.0 == name) {
