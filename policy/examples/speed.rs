@@ -3,7 +3,8 @@
 //! thread count, and one policy step at run time (a chunk sampled with the
 //! default 10 DDIM steps through the runtime's TorchScript loader, then the
 //! steps that replay the chunk), printed as a table:
-//! `cargo run --release -p bladec-policy --features torch --example speed`.
+//! `cargo run --release -p bladec-policy --features torch --example speed [-- --hidden 256 --layers 3]`
+//! (the denoiser's width and depth, as `bladec train policies` takes them).
 
 #[cfg(feature = "torch")]
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -14,6 +15,16 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     use tch::nn::{self, OptimizerConfig};
     use tch::{Device, Kind, Tensor};
 
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let flag = |name: &str| args.windows(2).find(|w| w[0] == name).map(|w| w[1].parse::<i64>().map_err(|_| format!("{name} takes a number")));
+    let mut net_config = NetConfig::default();
+    if let Some(h) = flag("--hidden") {
+        net_config.hidden = h?;
+    }
+    if let Some(l) = flag("--layers") {
+        net_config.layers = l? as usize;
+    }
+    println!("denoiser: {} hidden layers of {}", net_config.layers, net_config.hidden);
     // A two-argument behavior: gripper (6) + two objects' pose, start, joint (9 each).
     let shapes = Shapes { history: 2, obs: 24, chunk: 16, action: 5 };
     let batch = 256;
@@ -24,7 +35,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let vs = nn::VarStore::new(Device::Cpu);
         let eye = Tensor::eye(shapes.obs, (Kind::Float, Device::Cpu));
         let zero = Tensor::zeros([shapes.obs], (Kind::Float, Device::Cpu));
-        let net = Denoiser::new(&vs.root(), shapes, NetConfig::default(), (&eye, &zero));
+        let net = Denoiser::new(&vs.root(), shapes, net_config, (&eye, &zero));
         let mut opt = nn::Adam::default().build(&vs, 1e-3)?;
         let obs = Tensor::randn([batch, shapes.obs_in()], (Kind::Float, Device::Cpu));
         let x = Tensor::randn([batch, shapes.actions()], (Kind::Float, Device::Cpu));
@@ -50,7 +61,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let vs = nn::VarStore::new(Device::Cpu);
     let eye = Tensor::eye(shapes.obs, (Kind::Float, Device::Cpu));
     let zero = Tensor::zeros([shapes.obs], (Kind::Float, Device::Cpu));
-    let net = Denoiser::new(&vs.root(), shapes, NetConfig::default(), (&eye, &zero));
+    let net = Denoiser::new(&vs.root(), shapes, net_config, (&eye, &zero));
     let mut vs = vs;
     vs.freeze();
     let example = Tensor::randn([1, shapes.input()], (Kind::Float, Device::Cpu));

@@ -13,6 +13,7 @@
 
 use crate::manifest::{Entry, Location, Manifest, ManifestError};
 use crate::vocab::Vocabulary;
+use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 /// Loads and validates every manifest of `paths` against `vocab`, then merges them in order.
@@ -51,28 +52,15 @@ pub fn merge(manifests: Vec<Manifest>) -> Result<Manifest, ManifestError> {
                 }
             }
         }
-        for name in m.predicates.keys() {
-            if out.predicates.contains_key(name) {
-                let entry = Entry::Predicate(name.clone());
-                return Err(conflict(
-                    &m,
-                    &entry,
-                    format!("{entry} is bound twice: here and in {}", place(&out, &entry)),
-                    "each predicate takes its value from one manifest: remove one of the two entries",
-                ));
-            }
-        }
-        for name in m.behaviors.keys() {
-            if out.behaviors.contains_key(name) {
-                let entry = Entry::Behavior(name.clone());
-                return Err(conflict(
-                    &m,
-                    &entry,
-                    format!("{entry} is bound twice: here and in {}", place(&out, &entry)),
-                    "each behavior runs one policy: remove one of the two entries, or leave one manifest out",
-                ));
-            }
-        }
+        twice(&out, &m, &out.predicates, &m.predicates, Entry::Predicate, "each predicate takes its value from one manifest: remove one of the two entries")?;
+        twice(
+            &out,
+            &m,
+            &out.behaviors,
+            &m.behaviors,
+            Entry::Behavior,
+            "each behavior runs one policy: remove one of the two entries, or leave one manifest out",
+        )?;
         if out.domain.is_none() {
             out.domain = m.domain;
         }
@@ -85,6 +73,24 @@ pub fn merge(manifests: Vec<Manifest>) -> Result<Manifest, ManifestError> {
         }
     }
     Ok(out)
+}
+
+/// An error when `later` binds a name (of `new`) that `earlier` binds (in `had`).
+fn twice<V>(
+    earlier: &Manifest,
+    later: &Manifest,
+    had: &BTreeMap<String, V>,
+    new: &BTreeMap<String, V>,
+    entry: fn(String) -> Entry,
+    help: &str,
+) -> Result<(), ManifestError> {
+    match new.keys().find(|name| had.contains_key(*name)) {
+        Some(name) => {
+            let e = entry(name.clone());
+            Err(conflict(later, &e, format!("{e} is bound twice: here and in {}", place(earlier, &e)), help))
+        }
+        None => Ok(()),
+    }
 }
 
 /// Where `entry` was written in `m` (its file when unknown).
