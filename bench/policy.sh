@@ -17,12 +17,18 @@
 # Prints Markdown tables (bench/policy_tables.py) and writes everything
 # under OUT.
 #
-#   bench/policy.sh [--n 1000] [--seed 1] [--epochs 8] [--states 20] [--seeds 3]
+#   bench/policy.sh [--n 1000] [--seed 1] [--epochs 25] [--states 20] [--seeds 3]
 #                   [--out /tmp/bladec-policy] [--demos DIR] [--classifiers ARTIFACTS.toml]
-#                   [--tasks 1,2,3,4,5,6] [--train-args "..."]
+#                   [--tasks 1,2,3,4,5,6] [--train-args "..."] [--reuse] [--bin DIR]
 #
+# --bin DIR runs the `bladec` and `examples/tasks` already built in DIR (a
+# release folder) instead of building them.
+# --reuse keeps OUT/policies, OUT/train.time and OUT/load.* from an earlier
+# run (training is the long part) and runs only the evaluations and tables.
 # --train-args passes more flags to `bladec train policies` (the ablation:
-# "--no-history-from-before", "--no-start-bias", "--no-end-padding").
+# "--no-history-from-before", "--no-start-bias", "--no-end-padding"), after
+# the default "--hidden 128 --layers 2" (a denoiser small enough that 1,000
+# demos train in 30 minutes on 2 cores; see README).
 # Needs libtorch (bash ../shared/scripts/install-libtorch.sh ~/.cache/bladec-libtorch);
 # builds `cargo build --release -p bladec --features torch` and the
 # `tasks` example of bladec-policy.
@@ -30,14 +36,16 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 N=1000
 SEED=1
-EPOCHS=8
+EPOCHS=25
 STATES=20
 SEEDS=3
 OUT=/tmp/bladec-policy
 DEMOS=
 CLASSIFIERS=
 TASKS=1,2,3,4,5,6
-TRAIN_ARGS=
+TRAIN_ARGS="--hidden 128 --layers 2"
+REUSE=
+BINDIR=
 while [ $# -gt 0 ]; do
   case "$1" in
     --n) N="$2"; shift 2 ;;
@@ -49,7 +57,9 @@ while [ $# -gt 0 ]; do
     --demos) DEMOS="$2"; shift 2 ;;
     --classifiers) CLASSIFIERS="$2"; shift 2 ;;
     --tasks) TASKS="$2"; shift 2 ;;
-    --train-args) TRAIN_ARGS="$2"; shift 2 ;;
+    --train-args) TRAIN_ARGS="$TRAIN_ARGS $2"; shift 2 ;;
+    --reuse) REUSE=1; shift ;;
+    --bin) BINDIR="$2"; shift 2 ;;
     *) echo "unknown argument $1" >&2; exit 2 ;;
   esac
 done
@@ -57,9 +67,11 @@ LIBTORCH_PREFIX="${LIBTORCH_PREFIX:-$HOME/.cache/bladec-libtorch}"
 bash ../shared/scripts/install-libtorch.sh "$LIBTORCH_PREFIX" >/dev/null
 # shellcheck disable=SC1091
 source "$LIBTORCH_PREFIX/env.sh"
-cargo build -q --release -p bladec --features torch
-cargo build -q --release -p bladec-policy --features torch --example tasks
-TARGET="${CARGO_TARGET_DIR:-target}/release"
+if [ -z "$BINDIR" ]; then
+  cargo build -q --release -p bladec --features torch
+  cargo build -q --release -p bladec-policy --features torch --example tasks
+fi
+TARGET="${BINDIR:-${CARGO_TARGET_DIR:-target}/release}"
 BIN="$TARGET/bladec"
 DOMAIN=domains/calvin/domain.bpddl
 mkdir -p "$OUT"
@@ -75,11 +87,13 @@ fi
 [ -d "$DEMOS" ] || { echo "no demo folder $DEMOS" >&2; exit 2; }
 
 # Training, timed; the load average of the machine before and after.
-cut -d' ' -f1-3 /proc/loadavg >"$OUT/load.before"
-# shellcheck disable=SC2086
-/usr/bin/time -v -o "$OUT/train.time" "$BIN" train policies "$DOMAIN" --demos "$DEMOS" -o "$OUT/policies" \
-  --seed "$SEED" --epochs "$EPOCHS" $TRAIN_ARGS >"$OUT/train.txt" 2>"$OUT/train.log"
-cut -d' ' -f1-3 /proc/loadavg >"$OUT/load.after"
+if [ -z "$REUSE" ] || [ ! -f "$OUT/policies/report.json" ]; then
+  cut -d' ' -f1-3 /proc/loadavg >"$OUT/load.before"
+  # shellcheck disable=SC2086
+  /usr/bin/time -v -o "$OUT/train.time" "$BIN" train policies "$DOMAIN" --demos "$DEMOS" -o "$OUT/policies" \
+    --seed "$SEED" --epochs "$EPOCHS" $TRAIN_ARGS >"$OUT/train.txt" 2>"$OUT/train.log"
+  cut -d' ' -f1-3 /proc/loadavg >"$OUT/load.after"
+fi
 
 # The four settings: policies scripted or learned, perception ground truth or learned.
 POLICIES="$OUT/policies/artifacts.toml"

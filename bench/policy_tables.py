@@ -50,7 +50,7 @@ wall, rss = time_v(f"{out}/train.time")
 load = [open(f"{out}/load.{w}").read().strip() for w in ("before", "after")]
 n_demos = report["demos"]["train"] + report["demos"]["held_out"]
 print(f"CALVIN, {n_demos} demos from {demos} ({report['demos']['train']} for training, {report['demos']['held_out']} held out by demo), "
-      f"seed {seed}, {epochs} epochs, {report['device']}, {os.cpu_count()} cores; "
+      f"seed {report['seed']}, {report['epochs']} epochs, {report['device']}, {os.cpu_count()} cores; "
       f"training {wall:.0f} s wall clock ({wall / 60:.1f} min), peak memory {rss:.0f} MiB; load average (1/5/15 min) {load[0]} before, {load[1]} after\n")
 
 print("| behavior | segments train/held | frames train | action MSE fit | held out | constant | done agreement held out |")
