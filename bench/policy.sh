@@ -97,7 +97,7 @@ fi
 
 # The four settings: policies scripted or learned, perception ground truth or learned.
 POLICIES="$OUT/policies/artifacts.toml"
-eval_into() { local name="$1"; shift; "$BIN" sim eval --scene calvin --tasks "$TASKS" --states "$STATES" --seeds "$SEEDS" "$@" --format json >"$OUT/eval-$name.json"; }
+eval_into() { local name="$1"; shift; "$BIN" sim eval --scene calvin --tasks "$TASKS" --states "$STATES" --seeds "$SEEDS" "$@" --min-success 0 --format json >"$OUT/eval-$name.json"; }
 eval_into scripted
 eval_into learned --artifacts "$POLICIES"
 if [ -n "$CLASSIFIERS" ]; then

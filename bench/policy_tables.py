@@ -84,7 +84,7 @@ def ratio(a, b):
 for task, base in evals["scripted"].items():
     cells = [f"{100 * evals[n][task]['success_rate']:.1f}" for n, _ in present]
     row = f"| {task} | {base['category']} | " + " | ".join(cells)
-    row += f" | {ratio(evals['learned'][task]['successes'], base['successes'])}"
+    row += f" | {ratio(evals['learned'][task]['successes'], base['successes'])}" if evals["learned"] else " | -"
     if evals["learned-classifiers"] is not None:
         row += f" | {ratio(evals['learned-classifiers'][task]['successes'], evals['scripted-classifiers'][task]['successes'])}"
     row += f" | {PAPER.get(base['category'], float('nan')):.1f} |"
