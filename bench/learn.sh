@@ -14,7 +14,8 @@
 #   bench/learn.sh [--n 1000] [--seed 1] [--epochs 10] [--out /tmp/bladec-learn] [--states 20] [--seeds 3]
 #
 # Needs libtorch (bash ../shared/scripts/install-libtorch.sh ~/.cache/bladec-libtorch);
-# builds `cargo build --release -p bladec --features torch`.
+# builds `cargo build --release -p bladec --features torch` (or measures
+# the binary `BLADEC=path/to/bladec` names).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 N=1000
@@ -38,8 +39,12 @@ LIBTORCH_PREFIX="${LIBTORCH_PREFIX:-$HOME/.cache/bladec-libtorch}"
 bash ../shared/scripts/install-libtorch.sh "$LIBTORCH_PREFIX" >/dev/null
 # shellcheck disable=SC1091
 source "$LIBTORCH_PREFIX/env.sh"
-cargo build -q --release -p bladec --features torch
-BIN="${CARGO_TARGET_DIR:-target}/release/bladec"
+if [ -n "${BLADEC:-}" ]; then
+  BIN="$(realpath "$BLADEC")"   # a prebuilt binary with --features torch
+else
+  cargo build -q --release -p bladec --features torch
+  BIN="${CARGO_TARGET_DIR:-target}/release/bladec"
+fi
 DOMAIN=domains/calvin/domain.bpddl
 mkdir -p "$OUT"
 # Milliseconds of wall clock a command takes, written to a file.

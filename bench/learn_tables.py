@@ -48,6 +48,16 @@ print("|---|---:|---:|---:|---:|")
 for key, label in [("overall", "overall"), ("unary", "object states (unary)"), ("binary", "relations (binary)")]:
     a, b = fl[key]["f1"], blade[key]["f1"]
     print(f"| {label} | {a:.3f} | {b:.3f} | {100 * (b - a):+.1f} | +{PAPER_F1_GAIN[key]} |")
+# The rows above sum the counts of every classifier (micro F1), so the
+# predicates with the most atoms weigh most (is-blocking: every block
+# against the door, at every frame); the macro rows weigh each predicate
+# once.
+def macro(rep, arity):
+    f1s = [p["test"]["f1"] for p in rep["predicates"] if p.get("test") and (arity is None or (p["arity"] == 1) == (arity == 1))]
+    return sum(f1s) / len(f1s) if f1s else float("nan")
+for arity, label in [(None, "macro: mean over predicates"), (1, "macro: object states"), (2, "macro: relations")]:
+    a, b = macro(fl, arity), macro(blade, arity)
+    print(f"| {label} | {a:.3f} | {b:.3f} | {100 * (b - a):+.1f} | |")
 print()
 print("| predicate | first/last labels +/- | F1 | BLADE labels +/- | F1 |")
 print("|---|---:|---:|---:|---:|")
