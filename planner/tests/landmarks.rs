@@ -11,20 +11,8 @@ use bladec_planner::heuristic::RelaxedCost;
 use bladec_planner::landmarks::{LandmarkCount, LandmarkGraph, OrderingKind};
 use bladec_planner::successors::{apply, satisfies, Successors};
 use bladec_planner::{Budget, GroundOptions};
-use common::load;
+use common::{lits, load, Action};
 use proptest::prelude::*;
-
-#[derive(Clone, Debug)]
-struct Action {
-    pre: u8,
-    neg: u8,
-    add: u8,
-    del: u8,
-}
-
-fn lits(mask: u8, props: usize, negated: bool) -> String {
-    (0..props).filter(|i| mask & (1 << i) != 0).map(|i| if negated { format!(" (not (p{i}))") } else { format!(" (p{i})") }).collect()
-}
 
 fn pddl(props: usize, actions: &[Action], init: u8, goal: u8, goal_neg: u8) -> (String, String) {
     let mut d = String::from("(define (domain random)\n  (:requirements :strips :negative-preconditions)\n  (:predicates");

@@ -9,17 +9,9 @@ mod common;
 use bladec_planner::state::has;
 use bladec_planner::successors::{apply, Successors};
 use bladec_planner::{AtomKey, Budget, GroundOptions, Grounding};
-use common::{load, optimal_cost};
+use common::{lits, load, optimal_cost, Action};
 use proptest::prelude::*;
 use std::collections::BTreeSet;
-
-#[derive(Clone, Debug)]
-struct Action {
-    pre: u8,
-    neg: u8,
-    add: u8,
-    del: u8,
-}
 
 #[derive(Clone, Debug)]
 struct Case {
@@ -31,10 +23,6 @@ struct Case {
     walk: Vec<usize>,
     /// Disjuncts of (positive mask, negative mask).
     goal: Vec<(u8, u8)>,
-}
-
-fn lits(mask: u8, props: usize, negated: bool) -> String {
-    (0..props).filter(|i| mask & (1 << i) != 0).map(|i| if negated { format!(" (not (p{i}))") } else { format!(" (p{i})") }).collect()
 }
 
 impl Case {

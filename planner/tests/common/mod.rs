@@ -1,5 +1,6 @@
 //! Helpers shared by the planner's integration tests: checking PDDL texts
-//! into IR, finding the shared IPC benchmarks, and solving grounded tasks.
+//! into IR, finding the shared IPC benchmarks, solving grounded tasks, and
+//! writing random propositional STRIPS actions over `p0..p7` as PDDL.
 
 #![allow(dead_code)]
 
@@ -59,4 +60,21 @@ pub fn optimal_cost(task: &Task) -> Option<u64> {
         Status::Unsolvable => None,
         other => panic!("A* stopped with {other:?}"),
     }
+}
+
+/// A random propositional action over the facts `p0..p7`: each field is a
+/// bit mask of fact indices (positive and negative preconditions, adds,
+/// deletes).
+#[derive(Clone, Debug)]
+pub struct Action {
+    pub pre: u8,
+    pub neg: u8,
+    pub add: u8,
+    pub del: u8,
+}
+
+/// The literals of `mask` over the first `props` facts, each with a leading
+/// space (`" (p0) (p3)"`, or negated `" (not (p0))"`).
+pub fn lits(mask: u8, props: usize, negated: bool) -> String {
+    (0..props).filter(|i| mask & (1 << i) != 0).map(|i| if negated { format!(" (not (p{i}))") } else { format!(" (p{i})") }).collect()
 }
